@@ -1,0 +1,62 @@
+//! The safety layer a scenario runs: the paper's method or one of its baselines.
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::str::FromStr;
+
+/// Which lower-layer safety filter the agents run (paper §3.3 and §4.2's comparison).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum SafetyMethod {
+    /// The paper's velocity-obstacle CBF with the threat's worst-case acceleration (47)–(58).
+    #[default]
+    Proposed,
+    /// No safety layer: u = u_nom.
+    None,
+    /// Artificial potential field avoidance (baseline).
+    Apf,
+    /// Traditional distance CBF h = ‖p_r‖² − ρ², threat behaviour ignored (baseline).
+    DistanceCbf,
+    /// Ablation: the VO-CBF without the threat-acceleration term.
+    VoCbfNothreat,
+}
+
+impl SafetyMethod {
+    pub const ALL: [SafetyMethod; 5] = [
+        SafetyMethod::Proposed,
+        SafetyMethod::None,
+        SafetyMethod::Apf,
+        SafetyMethod::DistanceCbf,
+        SafetyMethod::VoCbfNothreat,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            SafetyMethod::Proposed => "proposed",
+            SafetyMethod::None => "none",
+            SafetyMethod::Apf => "apf",
+            SafetyMethod::DistanceCbf => "distance-cbf",
+            SafetyMethod::VoCbfNothreat => "vo-cbf-nothreat",
+        }
+    }
+}
+
+impl fmt::Display for SafetyMethod {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for SafetyMethod {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        SafetyMethod::ALL
+            .iter()
+            .copied()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<_> = SafetyMethod::ALL.iter().map(|m| m.name()).collect();
+                format!("unknown safety method `{s}` (expected one of: {})", names.join(", "))
+            })
+    }
+}

@@ -1,0 +1,168 @@
+//! The messages the processes exchange, as plain data.
+//!
+//! These are values, not a wire format: bus/ encodes them (and rejects malformed bytes). The
+//! agent and world libraries use them without ever seeing a transport. Vectors are plain
+//! `[f64; 3]` in the z-down inertial frame. "None" is encoded as `-1` in id fields so that a
+//! row of telemetry is a fixed set of numbers (never agent 0 — DESIGN.md §8).
+
+use serde::{Deserialize, Serialize};
+
+/// Protocol version every process of a run must agree on.
+pub const PROTOCOL_VERSION: u32 = 1;
+
+/// One tracked object (target or threat) as an agent observes it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Track {
+    pub id: u32,
+    pub pos: [f64; 3],
+    pub vel: [f64; 3],
+}
+
+/// What the world tells agent `agent` at tick `tick` (DESIGN.md §4 step 1).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Observation {
+    pub tick: u64,
+    /// Simulation time t = tick · dt (s).
+    pub t: f64,
+    pub agent: u32,
+    /// Every live target (target tracks go to every agent).
+    pub targets: Vec<Track>,
+    /// Only the threats within the UAV's detection range D_det,uav.
+    pub threats: Vec<Track>,
+}
+
+/// CBBA tables of one agent (Choi, Brunet & How 2009), one entry per task (anchor) and one
+/// timestamp per agent.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct CbbaTables {
+    /// Re-plan generation: bumped when the allocation re-opens; a newer generation wins.
+    pub generation: u32,
+    /// z_ij: the agent i believes wins task j, or −1 for none.
+    pub winners: Vec<i32>,
+    /// y_ij: that winning bid (0 when none).
+    pub bids: Vec<f64>,
+    /// s_ik: time (s) of the latest information i has from agent k (directly or relayed).
+    pub stamps: Vec<f64>,
+}
+
+/// The peer message an agent broadcasts to the agents in radio range (its CBBA tables, t_go,
+/// own state, target claim).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PeerMessage {
+    pub sender: u32,
+    /// Tick at which it was sent.
+    pub tick: u64,
+    pub pos: [f64; 3],
+    pub vel: [f64; 3],
+    /// The sender's time-to-go (40) (s), already bounded (finite).
+    pub t_go: f64,
+    /// Target the sender pursues, or −1.
+    pub target: i32,
+    /// The sender's claim strength for that target (its winning anchor bid); higher wins.
+    pub target_claim: f64,
+    pub cbba: CbbaTables,
+}
+
+/// Everything an agent logs for one tick: the state at the start of the tick and every
+/// intermediate of the command computed from it. One row of `agents.csv`.
+///
+/// When `threat` is −1 (no threat within D_det,uav) `h` and `psi` are 0 and carry no meaning.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Telemetry {
+    pub tick: u64,
+    pub t: f64,
+    pub id: u32,
+    pub pos: [f64; 3],
+    pub vel: [f64; 3],
+    pub speed: f64,
+    pub chi: f64,
+    pub gamma: f64,
+    /// Won anchor index, or −1.
+    pub anchor: i32,
+    /// Selected target id, or −1.
+    pub target: i32,
+    /// The selected target as the agent observed it (zeros when none).
+    pub target_pos: [f64; 3],
+    pub target_vel: [f64; 3],
+    pub u_pn: [f64; 3],
+    pub u_pp: [f64; 3],
+    pub u_t: [f64; 3],
+    pub u_nom: [f64; 3],
+    pub u_safe: [f64; 3],
+    pub u: [f64; 3],
+    pub n_x: f64,
+    pub n_f: f64,
+    pub mu: f64,
+    pub h: f64,
+    pub psi: f64,
+    /// Id of the threat the safety filter considered (nearest within D_det,uav), or −1.
+    pub threat: i32,
+    pub t_go: f64,
+    pub t_go_hat: f64,
+    /// The safety filter changed u_nom this tick.
+    pub safety_active: bool,
+    /// The safety correction was cut by ‖u‖ ≤ a_max (the constraint may not hold).
+    pub safety_saturated: bool,
+    /// The agent's CBBA tables agree with every table it heard this tick.
+    pub cbba_converged: bool,
+}
+
+/// Kinematic state of a UAV as it goes on the wire.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StateMsg {
+    pub pos: [f64; 3],
+    pub speed: f64,
+    pub chi: f64,
+    pub gamma: f64,
+}
+
+impl From<&crate::state::UavState> for StateMsg {
+    fn from(s: &crate::state::UavState) -> Self {
+        StateMsg {
+            pos: crate::frame::arr(&s.pos),
+            speed: s.speed,
+            chi: s.chi,
+            gamma: s.gamma,
+        }
+    }
+}
+
+impl From<&StateMsg> for crate::state::UavState {
+    fn from(s: &StateMsg) -> Self {
+        crate::state::UavState {
+            pos: crate::frame::v3(s.pos),
+            speed: s.speed,
+            chi: s.chi,
+            gamma: s.gamma,
+        }
+    }
+}
+
+/// What an agent sends the world after deciding tick `tick` (DESIGN.md §4 step 2): its
+/// telemetry for the tick and its state after integrating its own dynamics over dt.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AgentReport {
+    pub agent: u32,
+    pub tick: u64,
+    pub telemetry: Telemetry,
+    pub next: StateMsg,
+}
+
+/// Kind of a ground-truth object in `world.csv`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ObjectKind {
+    Target,
+    Threat,
+}
+
+/// One row of `world.csv`: a target or threat at the start of a tick.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct WorldRow {
+    pub tick: u64,
+    pub t: f64,
+    pub kind: ObjectKind,
+    pub id: u32,
+    pub pos: [f64; 3],
+    pub vel: [f64; 3],
+    pub alive: bool,
+}
