@@ -1,0 +1,54 @@
+//! The transport interface between the world and the agents (DESIGN.md §4, one lockstep tick).
+//!
+//! Tick k: the world publishes, per agent, its [`AgentTick`] (observation + which senders'
+//! peer messages of tick k−1 the radio delivers to it). Each agent reads its tick, is handed
+//! only the delivered peer messages, decides, and sends its [`AgentReport`] to the world and
+//! its [`PeerMessage`] to the radio. The world collects the reports and steps.
+
+use hawk_model::msg::{AgentReport, Observation, PeerMessage};
+use std::time::Duration;
+
+/// What the world publishes to one agent at one tick.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AgentTick {
+    pub observation: Observation,
+    /// Senders whose peer message of the previous tick reach this agent (ascending ids).
+    pub deliver_from: Vec<u32>,
+    /// The world asks the agent to stop after this tick (end of run).
+    pub stop: bool,
+}
+
+/// Errors a transport reports.
+#[derive(Debug, thiserror::Error)]
+pub enum TransportError {
+    #[error("timed out after {0:?} waiting for the world")]
+    Timeout(Duration),
+    #[error("the world ended the run")]
+    Closed,
+    #[error("transport failure: {0}")]
+    Other(String),
+}
+
+/// The world's side of a transport.
+pub trait WorldPort {
+    /// Publish tick data to every agent listed (and wake them).
+    fn publish(&mut self, ticks: &[AgentTick]) -> Result<(), TransportError>;
+    /// Collect the reports of tick `tick` from the agents in `expected`, waiting at most
+    /// `deadline`. Agents that did not answer in time are simply absent from the result;
+    /// reports are returned sorted by agent id.
+    fn collect(
+        &mut self,
+        tick: u64,
+        expected: &[u32],
+        deadline: Duration,
+    ) -> Result<Vec<AgentReport>, TransportError>;
+}
+
+/// An agent's side of a transport.
+pub trait AgentPort {
+    /// Wait for the next tick; returns it together with the delivered peer messages (sorted by
+    /// sender id, only those the tick's `deliver_from` lists).
+    fn next(&mut self, timeout: Duration) -> Result<(AgentTick, Vec<PeerMessage>), TransportError>;
+    /// Send the report to the world and the peer message to the radio.
+    fn send(&mut self, report: &AgentReport, peer: &PeerMessage) -> Result<(), TransportError>;
+}
