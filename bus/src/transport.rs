@@ -5,18 +5,9 @@
 //! only the delivered peer messages, decides, and sends its [`AgentReport`] to the world and
 //! its [`PeerMessage`] to the radio. The world collects the reports and steps.
 
-use hawk_model::msg::{AgentReport, Observation, PeerMessage};
+pub use hawk_model::msg::AgentTick;
+use hawk_model::msg::{AgentReport, PeerMessage};
 use std::time::Duration;
-
-/// What the world publishes to one agent at one tick.
-#[derive(Debug, Clone, PartialEq)]
-pub struct AgentTick {
-    pub observation: Observation,
-    /// Senders whose peer message of the previous tick reach this agent (ascending ids).
-    pub deliver_from: Vec<u32>,
-    /// The world asks the agent to stop after this tick (end of run).
-    pub stop: bool,
-}
 
 /// Errors a transport reports.
 #[derive(Debug, thiserror::Error)]

@@ -31,6 +31,16 @@ pub struct Observation {
     pub threats: Vec<Track>,
 }
 
+/// What the world publishes to one agent at one tick.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AgentTick {
+    pub observation: Observation,
+    /// Senders whose peer message of the previous tick reach this agent (ascending ids).
+    pub deliver_from: Vec<u32>,
+    /// The world asks the agent to stop after this tick (end of run).
+    pub stop: bool,
+}
+
 /// CBBA tables of one agent (Choi, Brunet & How 2009), one entry per task (anchor) and one
 /// timestamp per agent.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]

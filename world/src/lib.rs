@@ -1,1 +1,13 @@
-//! placeholder
+//! hawk's world: the ground truth of threats and targets, the referee and the radio medium.
+//!
+//! Pure: [`World`] is stepped with the agents' reports and returns what each agent may see
+//! next. The in-process engine and the world process drive the same code, so both produce
+//! the same bits for the same scenario and seed.
+
+pub mod medium;
+pub mod referee;
+pub mod world;
+
+pub use medium::{Medium, MessageCounts};
+pub use referee::{Outcome, UavStatus};
+pub use world::{TickResult, World, WorldConfig};
