@@ -1,1 +1,205 @@
-//! (being written)
+//! One UAV, one tick: the three layers composed (paper Fig. 2).
+//!
+//! [`decide`] is a pure function of the observation, the delivered peer messages and the
+//! agent's [`Memory`]; [`tick`] adds the integration of the UAV's own dynamics over dt, which
+//! the agent owns (DESIGN.md §4).
+
+use crate::allocation::online::Allocator;
+use crate::allocation::selection::{select_target, Claim, SelectionInput};
+use crate::guidance::pursuit::pursuit;
+use crate::guidance::timesync::{nominal, sync_step, TimeSync};
+use crate::safety::filter;
+use hawk_model::dynamics;
+use hawk_model::frame::{arr, v3};
+use hawk_model::msg::{AgentReport, Observation, PeerMessage, StateMsg, Telemetry};
+use hawk_model::{Params, SafetyMethod, UavState, Vec3};
+
+/// Static configuration of one agent.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AgentConfig {
+    pub id: u32,
+    pub n_agents: usize,
+    pub dt: f64,
+    pub params: Params,
+    pub method: SafetyMethod,
+}
+
+/// What an agent carries from one tick to the next.
+#[derive(Debug, Clone)]
+pub struct Memory {
+    pub cfg: AgentConfig,
+    /// Own state at the start of the next tick (the agent integrates its own dynamics).
+    pub state: UavState,
+    allocator: Allocator,
+    sync: TimeSync,
+    target: Option<u32>,
+}
+
+impl Memory {
+    pub fn new(cfg: AgentConfig, initial: UavState) -> Memory {
+        Memory {
+            allocator: Allocator::new(cfg.id, cfg.n_agents),
+            cfg,
+            state: initial,
+            sync: TimeSync::new(),
+            target: None,
+        }
+    }
+}
+
+/// The decision of one tick: the command, every intermediate, and the peer message to send.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Decision {
+    /// The final acceleration command (after the safety filter and ‖u‖ ≤ a_max).
+    pub u: Vec3,
+    pub telemetry: Telemetry,
+    pub message: PeerMessage,
+}
+
+/// Runs the three layers for one tick.
+pub fn decide(obs: &Observation, inbox: &[PeerMessage], mem: &mut Memory) -> Decision {
+    let p = &mem.cfg.params;
+    let s = mem.state;
+    let pos = s.pos;
+    let vel = s.velocity();
+    let now = obs.t;
+
+    // Upper layer: anchors by CBBA, then the hawk target choice near the own anchor.
+    let target_pos: Vec<Vec3> = obs.targets.iter().map(|t| v3(t.pos)).collect();
+    let tables: Vec<_> = inbox.iter().map(|m| (m.sender, &m.cbba)).collect();
+    let alloc = mem.allocator.step(now, &pos, &target_pos, &tables, p);
+    let claims: Vec<Claim> = inbox
+        .iter()
+        .filter(|m| m.target >= 0)
+        .map(|m| Claim {
+            sender: m.sender,
+            target: m.target as u32,
+            strength: m.target_claim,
+        })
+        .collect();
+    let selection = match (alloc.anchor_pos, &alloc.sphere) {
+        (Some(anchor), Some(sphere)) => select_target(
+            &SelectionInput {
+                id: mem.cfg.id,
+                pos,
+                vel,
+                anchor,
+                targets: &obs.targets,
+                d_env: sphere.d_env,
+                claims: &claims,
+                own_claim: alloc.bid,
+                current: mem.target,
+            },
+            p,
+        )
+        .target,
+        _ => None,
+    };
+    mem.target = selection;
+    let track = selection.and_then(|id| obs.targets.iter().find(|t| t.id == id));
+
+    // Middle layer: PN+PP pursuit and the time-to-go consensus.
+    let neighbours: Vec<f64> = inbox.iter().map(|m| m.t_go).collect();
+    let (pur, sync) = match track {
+        Some(t) => {
+            let (pt, vt) = (v3(t.pos), v3(t.vel));
+            let pur = pursuit(&pos, &vel, &pt, &vt, p);
+            let sync = sync_step(
+                &pos,
+                &vel,
+                &pt,
+                &vt,
+                &neighbours,
+                &mut mem.sync,
+                mem.cfg.dt,
+                p,
+            );
+            (Some(pur), Some(sync))
+        }
+        None => (None, None),
+    };
+    let u_pn = pur.map_or_else(Vec3::zeros, |x| x.u_pn);
+    let u_pp = pur.map_or_else(Vec3::zeros, |x| x.u_pp);
+    let u_t = sync.map_or_else(Vec3::zeros, |x| x.u_t);
+    let u_nom = nominal(&(u_pn + u_pp), &u_t, &vel, p.a_uav_max);
+
+    // Lower layer: the safety filter against the nearest observed threat and the peers.
+    let peers: Vec<(Vec3, Vec3)> = inbox
+        .iter()
+        .map(|m| {
+            // The peer's state was sent at its tick; bring it to now at constant velocity.
+            let age = (now - m.tick as f64 * mem.cfg.dt).max(0.0);
+            (v3(m.pos) + v3(m.vel) * age, v3(m.vel))
+        })
+        .collect();
+    let safe = filter(mem.cfg.method, &pos, &vel, &u_nom, &obs.threats, &peers, p);
+    let u = safe.u;
+    let loads = dynamics::loads_from_accel(&s, &u, p.g);
+
+    let t_go = sync.map_or(0.0, |x| x.t_go);
+    let t_go_hat = sync.map_or(0.0, |x| x.t_go_hat);
+    let anchor = alloc.anchor.map_or(-1, |a| a as i32);
+    let target = selection.map_or(-1, |t| t as i32);
+    let tables = mem.allocator.tables();
+    let converged = inbox.iter().all(|m| m.cbba.winners == tables.winners);
+    let telemetry = Telemetry {
+        tick: obs.tick,
+        t: now,
+        id: mem.cfg.id,
+        pos: arr(&pos),
+        vel: arr(&vel),
+        speed: s.speed,
+        chi: s.chi,
+        gamma: s.gamma,
+        anchor,
+        target,
+        target_pos: track.map_or([0.0; 3], |t| t.pos),
+        target_vel: track.map_or([0.0; 3], |t| t.vel),
+        u_pn: arr(&u_pn),
+        u_pp: arr(&u_pp),
+        u_t: arr(&u_t),
+        u_nom: arr(&u_nom),
+        u_safe: arr(&safe.u_safe),
+        u: arr(&u),
+        n_x: loads.n_x,
+        n_f: loads.n_f,
+        mu: loads.mu,
+        h: safe.h,
+        psi: safe.psi,
+        threat: safe.threat.map_or(-1, |t| t as i32),
+        t_go,
+        t_go_hat,
+        safety_active: safe.active,
+        safety_saturated: safe.saturated,
+        cbba_converged: converged,
+    };
+    let message = PeerMessage {
+        sender: mem.cfg.id,
+        tick: obs.tick,
+        pos: arr(&pos),
+        vel: arr(&vel),
+        t_go,
+        target,
+        target_claim: alloc.bid,
+        cbba: tables,
+    };
+    Decision {
+        u,
+        telemetry,
+        message,
+    }
+}
+
+/// [`decide`], then integrate the own dynamics (1) over dt with the command held.
+/// Returns the report for the world and the peer message for the radio.
+pub fn tick(obs: &Observation, inbox: &[PeerMessage], mem: &mut Memory) -> (AgentReport, PeerMessage) {
+    let d = decide(obs, inbox, mem);
+    mem.state = dynamics::step(&mem.state, &d.u, mem.cfg.dt, &mem.cfg.params);
+    let report = AgentReport {
+        agent: mem.cfg.id,
+        tick: obs.tick,
+        telemetry: d.telemetry,
+        next: StateMsg::from(&mem.state),
+    };
+    (report, d.message)
+}

@@ -12,4 +12,6 @@ pub mod decide;
 pub mod guidance;
 pub mod safety;
 
+pub use decide::{decide, tick, AgentConfig, Decision, Memory};
+
 

@@ -39,6 +39,11 @@ pub struct Outcome {
 /// Minimum distance between two points moving linearly from (a0 → a1) and (b0 → b1) over one
 /// tick. Finite for any finite input.
 pub fn closest_approach(a0: &Vec3, a1: &Vec3, b0: &Vec3, b1: &Vec3) -> f64 {
+    closest_approach_at(a0, a1, b0, b1).0
+}
+
+/// [`closest_approach`] and the fraction s ∈ [0, 1] of the tick at which it happens.
+pub fn closest_approach_at(a0: &Vec3, a1: &Vec3, b0: &Vec3, b1: &Vec3) -> (f64, f64) {
     let r0 = b0 - a0;
     let dr = (b1 - a1) - r0;
     let dd = dr.norm_squared();
@@ -47,7 +52,7 @@ pub fn closest_approach(a0: &Vec3, a1: &Vec3, b0: &Vec3, b1: &Vec3) -> f64 {
     } else {
         0.0
     };
-    (r0 + dr * s).norm()
+    ((r0 + dr * s).norm(), s)
 }
 
 #[cfg(test)]

@@ -1,0 +1,59 @@
+//! Command-line interface of `hawk`.
+
+use clap::{Args, Parser, Subcommand};
+use std::path::PathBuf;
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "hawk",
+    version,
+    about = "Hawk-inspired cooperative encirclement guidance of a fixed-wing UAV swarm: run, measure, compare",
+    long_about = None
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Play one scenario end to end and write a run folder (summary, telemetry, plots).
+    Run(RunArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Scenario file (TOML), e.g. configs/paper-4.1.toml.
+    pub config: PathBuf,
+    /// Run folder to write. Default: runs/<scenario>-seed<N>/ (a numbered suffix is added
+    /// rather than overwrite an earlier run). An explicit folder that exists is an error
+    /// unless --force is given.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Replace an existing --out folder.
+    #[arg(long)]
+    pub force: bool,
+    /// Seed of the generated initial states (default: the scenario's `seed`).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Safety layer: proposed | none | apf | distance-cbf | vo-cbf-nothreat (default: the
+    /// scenario's `safety`).
+    #[arg(long, value_name = "METHOD")]
+    pub safety: Option<String>,
+    /// Simulated duration limit in seconds (default: the scenario's `duration`).
+    #[arg(long, value_name = "S")]
+    pub duration: Option<f64>,
+    /// Run the world and all agents in this one process (the only mode until the
+    /// multi-process runtime lands; kept so scripts stay valid).
+    #[arg(long)]
+    pub in_process: bool,
+    /// Override any scenario key, e.g. --set params.D_com=2000 --set n_threats=12.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Skip the PNG plots (faster; telemetry and summary are still written).
+    #[arg(long)]
+    pub no_plots: bool,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    pub quiet: bool,
+}

@@ -1,0 +1,7 @@
+//! The `hawk` launcher as a library: the CLI, the in-process engine, run folders and outputs.
+
+pub mod cli;
+pub mod engine;
+pub mod output;
+pub mod run;
+pub mod summary;

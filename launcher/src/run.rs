@@ -1,0 +1,191 @@
+//! `hawk run`: load a scenario, play it, write the run folder.
+//!
+//! The folder is written under a temporary name (`.<name>.partial`) and renamed when
+//! complete, so a folder with the final name is always a finished run.
+
+use crate::cli::RunArgs;
+use crate::engine::{run_in_process, MemoryRecorder, RunSpec};
+use crate::output::csv::{write_agents_csv, write_world_csv};
+use crate::output::plots::{render_all, PlotOptions};
+use crate::output::table::{outcome_table, UavOutcomeRow};
+use crate::summary::Summary;
+use anyhow::{anyhow, bail, Context};
+use hawk_model::scenario::Scenario;
+use hawk_model::SafetyMethod;
+use std::fs;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Failures, by exit code.
+#[derive(Debug)]
+pub enum RunError {
+    /// Exit 2: the config, a flag or the output folder is wrong.
+    BadInput(anyhow::Error),
+    /// Exit 3: the run itself failed.
+    Runtime(anyhow::Error),
+}
+
+/// Reads, overrides and validates a scenario file.
+pub fn load_scenario(path: &Path, sets: &[String]) -> anyhow::Result<Scenario> {
+    let text = fs::read_to_string(path)
+        .with_context(|| format!("cannot read scenario file {}", path.display()))?;
+    let overrides = sets
+        .iter()
+        .map(|s| {
+            s.split_once('=')
+                .map(|(k, v)| (k.trim().to_string(), v.trim().to_string()))
+                .ok_or_else(|| anyhow!("--set {s}: expected KEY=VALUE"))
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let origin = path.display().to_string();
+    let scn = Scenario::with_overrides(&text, &origin, &overrides)?;
+    scn.validate()?;
+    Ok(scn)
+}
+
+/// Builds the run spec from a scenario and the flags.
+pub fn spec_from_args(scn: Scenario, args: &RunArgs) -> anyhow::Result<RunSpec> {
+    let method = match &args.safety {
+        Some(m) => m
+            .parse::<SafetyMethod>()
+            .map_err(|e| anyhow!("--safety: {e}"))?,
+        None => scn.safety,
+    };
+    let duration = match args.duration {
+        Some(d) if !(d.is_finite() && d > 0.0) => {
+            bail!("--duration: must be a positive number of seconds, got {d}")
+        }
+        Some(d) => d,
+        None => scn.duration,
+    };
+    Ok(RunSpec {
+        seed: args.seed.unwrap_or(scn.seed),
+        method,
+        duration,
+        scenario: scn,
+    })
+}
+
+fn default_out(spec: &RunSpec) -> PathBuf {
+    let base = PathBuf::from("runs").join(format!("{}-seed{}", spec.scenario.name, spec.seed));
+    if !base.exists() {
+        return base;
+    }
+    (2..)
+        .map(|k| PathBuf::from(format!("{}-{k}", base.display())))
+        .find(|p| !p.exists())
+        .expect("an unused folder name exists")
+}
+
+fn partial_name(out: &Path) -> PathBuf {
+    let name = out
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "run".into());
+    out.with_file_name(format!(".{name}.partial-{}", std::process::id()))
+}
+
+/// Runs `hawk run`; Ok(true) when the mission succeeded.
+pub fn run_command(args: &RunArgs) -> Result<bool, RunError> {
+    let bad = RunError::BadInput;
+    let scn = load_scenario(&args.config, &args.set).map_err(bad)?;
+    let spec = spec_from_args(scn, args).map_err(RunError::BadInput)?;
+    let out = match &args.out {
+        Some(o) if o.exists() && !args.force => {
+            return Err(RunError::BadInput(anyhow!(
+                "--out {}: folder exists (use --force to replace it)",
+                o.display()
+            )))
+        }
+        Some(o) => o.clone(),
+        None => default_out(&spec),
+    };
+
+    let started = Instant::now();
+    let mut rec = MemoryRecorder::default();
+    let world = run_in_process(&spec, &mut rec).map_err(RunError::Runtime)?;
+    let wall = started.elapsed().as_secs_f64();
+    let summary = Summary::from_world(
+        &spec.scenario.name,
+        spec.seed,
+        "in-process",
+        spec.method.name(),
+        &world,
+        wall,
+    );
+    write_run_folder(&out, &summary, &rec, !args.no_plots, args.force).map_err(RunError::Runtime)?;
+    if !args.quiet {
+        print_report(&summary, &out);
+    }
+    Ok(summary.success)
+}
+
+fn write_run_folder(
+    out: &Path,
+    summary: &Summary,
+    rec: &MemoryRecorder,
+    plots: bool,
+    force: bool,
+) -> anyhow::Result<()> {
+    if let Some(parent) = out.parent() {
+        if !parent.as_os_str().is_empty() {
+            fs::create_dir_all(parent)
+                .with_context(|| format!("cannot create {}", parent.display()))?;
+        }
+    }
+    let tmp = partial_name(out);
+    if tmp.exists() {
+        fs::remove_dir_all(&tmp).ok();
+    }
+    fs::create_dir_all(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+    let file = |name: &str| -> anyhow::Result<BufWriter<fs::File>> {
+        let p = tmp.join(name);
+        Ok(BufWriter::new(
+            fs::File::create(&p).with_context(|| format!("cannot create {}", p.display()))?,
+        ))
+    };
+    write_agents_csv(file("agents.csv")?, &rec.agents).context("writing agents.csv")?;
+    write_world_csv(file("world.csv")?, &rec.world).context("writing world.csv")?;
+    let json = serde_json::to_string_pretty(summary)?;
+    fs::write(tmp.join("summary.json"), json + "\n").context("writing summary.json")?;
+    if plots {
+        render_all(&tmp, &rec.agents, &rec.world, &PlotOptions::default())
+            .map_err(|e| anyhow!("plotting: {e}"))?;
+    }
+    if out.exists() && force {
+        fs::remove_dir_all(out).with_context(|| format!("cannot replace {}", out.display()))?;
+    }
+    fs::rename(&tmp, out)
+        .with_context(|| format!("cannot rename {} to {}", tmp.display(), out.display()))?;
+    Ok(())
+}
+
+fn print_report(s: &Summary, out: &Path) {
+    let rows: Vec<UavOutcomeRow> = s
+        .uavs
+        .iter()
+        .map(|u| UavOutcomeRow {
+            id: u.id,
+            status: u.status.to_string(),
+            anchor: u.anchor,
+            target: u.target,
+            arrival_time_s: u.arrival_time_s,
+            min_threat_distance_m: u.min_threat_distance_m.unwrap_or(f64::NAN),
+            min_uav_distance_m: u.min_uav_distance_m.unwrap_or(f64::NAN),
+        })
+        .collect();
+    println!(
+        "{} seed {} · {} · {}",
+        s.scenario, s.seed, s.method, s.mode
+    );
+    print!("{}", outcome_table(&rows, s.arrival_spread_s, s.success));
+    if let Some(f) = &s.failure {
+        println!("mission failed: {f}");
+    }
+    println!(
+        "{} ticks, {:.2} s simulated in {:.2} s wall; messages: {} sent, {} delivered, {} out of range",
+        s.ticks, s.end_time_s, s.wall_time_s, s.messages.sent, s.messages.delivered, s.messages.dropped_range
+    );
+    println!("run folder: {}", out.display());
+}

@@ -1,0 +1,152 @@
+//! The in-process engine end to end: determinism, limited communication, finite outputs.
+
+use hawk::engine::{run_in_process, MemoryRecorder, NullRecorder, Recorder, RunSpec};
+use hawk::output::csv::{write_agents_csv, write_world_csv};
+use hawk_model::msg::{Telemetry, WorldRow};
+use hawk_model::scenario::Scenario;
+use hawk_model::SafetyMethod;
+
+fn scenario(file: &str) -> Scenario {
+    let path = format!("{}/../configs/{file}", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&path).unwrap();
+    let s = Scenario::from_toml_str(&text, &path).unwrap();
+    s.validate().unwrap();
+    s
+}
+
+fn spec(file: &str, method: SafetyMethod, seed: Option<u64>) -> RunSpec {
+    let scenario = scenario(file);
+    RunSpec {
+        seed: seed.unwrap_or(scenario.seed),
+        method,
+        duration: scenario.duration,
+        scenario,
+    }
+}
+
+fn csv_bytes(rec: &MemoryRecorder) -> (Vec<u8>, Vec<u8>) {
+    let mut a = Vec::new();
+    write_agents_csv(&mut a, &rec.agents).unwrap();
+    let mut w = Vec::new();
+    write_world_csv(&mut w, &rec.world).unwrap();
+    (a, w)
+}
+
+fn all_finite_telemetry(t: &Telemetry) -> bool {
+    let vecs = [
+        t.pos, t.vel, t.target_pos, t.target_vel, t.u_pn, t.u_pp, t.u_t, t.u_nom, t.u_safe, t.u,
+    ];
+    let scalars = [
+        t.t, t.speed, t.chi, t.gamma, t.n_x, t.n_f, t.mu, t.h, t.psi, t.t_go, t.t_go_hat,
+    ];
+    vecs.iter().flatten().chain(scalars.iter()).all(|x| x.is_finite())
+}
+
+fn all_finite_world(r: &WorldRow) -> bool {
+    r.pos.iter().chain(r.vel.iter()).all(|x| x.is_finite()) && r.t.is_finite()
+}
+
+#[test]
+fn same_seed_gives_identical_bytes() {
+    let s = spec("paper-4.1.toml", SafetyMethod::Proposed, None);
+    let mut r1 = MemoryRecorder::default();
+    let w1 = run_in_process(&s, &mut r1).unwrap();
+    let mut r2 = MemoryRecorder::default();
+    let w2 = run_in_process(&s, &mut r2).unwrap();
+    assert!(!r1.agents.is_empty());
+    assert_eq!(csv_bytes(&r1), csv_bytes(&r2));
+    assert_eq!(w1.tick(), w2.tick());
+    // A different seed is a different run.
+    let mut r3 = MemoryRecorder::default();
+    let s3 = spec("paper-4.1.toml", SafetyMethod::Proposed, Some(s.seed + 1));
+    run_in_process(&s3, &mut r3).unwrap();
+    assert_ne!(csv_bytes(&r1).0, csv_bytes(&r3).0);
+}
+
+/// Records every delivery and every agent position, to check them after the run.
+#[derive(Default)]
+struct Deliveries {
+    pos: std::collections::HashMap<(u64, u32), [f64; 3]>,
+    delivered: Vec<(u64, u32, u32)>,
+}
+
+impl Recorder for Deliveries {
+    fn world_rows(&mut self, _rows: &[WorldRow]) {}
+    fn agent_row(&mut self, row: &Telemetry) {
+        self.pos.insert((row.tick, row.id), row.pos);
+    }
+    fn deliveries(&mut self, tick: u64, receiver: u32, from: &[u32]) {
+        self.delivered
+            .extend(from.iter().map(|&s| (tick, s, receiver)));
+    }
+}
+
+#[test]
+fn no_message_crosses_more_than_d_com() {
+    let s = spec("far-apart.toml", SafetyMethod::Proposed, None);
+    let d_com = s.scenario.params.D_com;
+    let mut rec = Deliveries::default();
+    let world = run_in_process(&s, &mut rec).unwrap();
+    let c = world.counts();
+    assert!(c.dropped_range > 0, "the UAVs must start out of range: {c:?}");
+    assert!(c.delivered > 0, "the UAVs must close and talk: {c:?}");
+    assert_eq!(c.sent, c.delivered + c.dropped_range);
+    assert_eq!(c.delivered, rec.delivered.len() as u64);
+    // A message sent at tick k−1 is judged on the positions at send time: the states after
+    // integrating tick k−1, which are the positions logged at the start of tick k.
+    for &(tick, from, to) in &rec.delivered {
+        let a = rec.pos[&(tick, from)];
+        let b = rec.pos[&(tick, to)];
+        let d = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
+        assert!(d <= d_com, "tick {tick}: {from} -> {to} delivered at {d:.1} m");
+    }
+    let first = rec.delivered.iter().map(|d| d.0).min().unwrap();
+    assert!(first > 10, "nothing may be delivered while the UAVs are apart (first at tick {first})");
+}
+
+#[test]
+fn outputs_are_finite_for_every_method_and_scenario() {
+    for file in ["smoke.toml", "far-apart.toml", "paper-4.1.toml", "paper-4.2.toml"] {
+        for method in SafetyMethod::ALL {
+            let s = spec(file, method, None);
+            let mut rec = MemoryRecorder::default();
+            run_in_process(&s, &mut rec).unwrap();
+            assert!(
+                rec.agents.iter().all(all_finite_telemetry),
+                "{file} {method}: non-finite telemetry"
+            );
+            assert!(
+                rec.world.iter().all(all_finite_world),
+                "{file} {method}: non-finite world rows"
+            );
+        }
+    }
+}
+
+#[test]
+fn paper_scenarios_succeed_with_the_proposed_method() {
+    for file in ["paper-4.1.toml", "paper-4.2.toml"] {
+        let s = spec(file, SafetyMethod::Proposed, None);
+        let world = run_in_process(&s, &mut NullRecorder).unwrap();
+        let statuses: Vec<_> = world.uavs().iter().map(|u| u.status).collect();
+        assert!(world.success(), "{file}: {statuses:?}");
+        let spread = world.arrival_spread().unwrap();
+        assert!(spread < 1.0, "{file}: arrival spread {spread} s");
+    }
+}
+
+#[test]
+fn without_safety_the_threats_kill_within_ten_seeds() {
+    for file in ["paper-4.1.toml", "paper-4.2.toml"] {
+        let base = scenario(file).seed;
+        let killed = (0..10).any(|k| {
+            let s = spec(file, SafetyMethod::None, Some(base + k));
+            let world = run_in_process(&s, &mut NullRecorder).unwrap();
+            world
+                .uavs()
+                .iter()
+                .any(|u| u.status == hawk_world::UavStatus::Killed)
+        });
+        assert!(killed, "{file}: no UAV killed without safety in ten seeds");
+    }
+}
