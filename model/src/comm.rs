@@ -36,21 +36,20 @@ fn link(adj: &[Vec<bool>], i: usize, j: usize) -> bool {
 /// Hop counts from `src` (None = unreachable), following links forward or, with `reverse`,
 /// backward.
 fn hops_from(adj: &[Vec<bool>], src: usize, reverse: bool) -> Vec<Option<usize>> {
-    let n = adj.len();
-    let mut dist = vec![None; n];
+    let mut dist = vec![None; adj.len()];
     let mut queue = VecDeque::new();
     dist[src] = Some(0);
     queue.push_back(src);
     while let Some(i) = queue.pop_front() {
         let di = dist[i].unwrap_or(0);
-        for j in 0..n {
+        for (j, dj) in dist.iter_mut().enumerate() {
             let l = if reverse {
                 link(adj, j, i)
             } else {
                 link(adj, i, j)
             };
-            if l && dist[j].is_none() {
-                dist[j] = Some(di + 1);
+            if l && dj.is_none() {
+                *dj = Some(di + 1);
                 queue.push_back(j);
             }
         }

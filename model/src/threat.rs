@@ -23,7 +23,7 @@ const DIR_EPS: f64 = 1e-9;
 /// Eq. (10) with the erratum: the distance weight exp(−(1+d²)/D_det,thr²) shared by k_ap and
 /// k_av (multiply by K_ap or K_av).
 pub fn attraction_weight(d: f64, d_det_thr: f64) -> f64 {
-    if !(d_det_thr > 0.0) {
+    if d_det_thr.is_nan() || d_det_thr <= 0.0 {
         return 0.0;
     }
     (-(1.0 + d * d) / (d_det_thr * d_det_thr)).exp()
@@ -32,7 +32,7 @@ pub fn attraction_weight(d: f64, d_det_thr: f64) -> f64 {
 /// Eq. (12): k_sp = K_sp (D_avoid,thr − d)/D_avoid,thr, the repulsion gain between two threats
 /// d apart; zero at and beyond D_avoid,thr (and for a non-positive range).
 pub fn avoidance_gain(d: f64, k_sp: f64, d_avoid_thr: f64) -> f64 {
-    if !(d_avoid_thr > 0.0) || d >= d_avoid_thr {
+    if d_avoid_thr.is_nan() || d_avoid_thr <= 0.0 || d >= d_avoid_thr {
         return 0.0;
     }
     k_sp * (d_avoid_thr - d) / d_avoid_thr
@@ -54,7 +54,9 @@ pub fn threat_accel(j: usize, threats: &[ThreatState], uavs: &[(Vec3, Vec3)], p:
     for (pos, vel) in uavs {
         let los = pos - me.pos;
         let d = los.norm();
-        if !(d <= p.D_det_thr) {
+        // A NaN distance compares false and is skipped with the out-of-range UAVs.
+        let in_attack_set = d <= p.D_det_thr;
+        if !in_attack_set {
             continue;
         }
         let w = attraction_weight(d, p.D_det_thr);
