@@ -78,21 +78,23 @@ pub fn decide(obs: &Observation, inbox: &[PeerMessage], mem: &mut Memory) -> Dec
         })
         .collect();
     let selection = match (alloc.anchor_pos, &alloc.sphere) {
-        (Some(anchor), Some(sphere)) => select_target(
-            &SelectionInput {
-                id: mem.cfg.id,
-                pos,
-                vel,
-                anchor,
-                targets: &obs.targets,
-                d_env: sphere.d_env,
-                claims: &claims,
-                own_claim: alloc.bid,
-                current: mem.target,
-            },
-            p,
-        )
-        .target,
+        (Some(anchor), Some(sphere)) => {
+            select_target(
+                &SelectionInput {
+                    id: mem.cfg.id,
+                    pos,
+                    vel,
+                    anchor,
+                    targets: &obs.targets,
+                    d_env: sphere.d_env,
+                    claims: &claims,
+                    own_claim: alloc.bid,
+                    current: mem.target,
+                },
+                p,
+            )
+            .target
+        }
         _ => None,
     };
     mem.target = selection;
@@ -192,7 +194,11 @@ pub fn decide(obs: &Observation, inbox: &[PeerMessage], mem: &mut Memory) -> Dec
 
 /// [`decide`], then integrate the own dynamics (1) over dt with the command held.
 /// Returns the report for the world and the peer message for the radio.
-pub fn tick(obs: &Observation, inbox: &[PeerMessage], mem: &mut Memory) -> (AgentReport, PeerMessage) {
+pub fn tick(
+    obs: &Observation,
+    inbox: &[PeerMessage],
+    mem: &mut Memory,
+) -> (AgentReport, PeerMessage) {
     let d = decide(obs, inbox, mem);
     mem.state = dynamics::step(&mem.state, &d.u, mem.cfg.dt, &mem.cfg.params);
     let report = AgentReport {

@@ -13,5 +13,3 @@ pub mod guidance;
 pub mod safety;
 
 pub use decide::{decide, tick, AgentConfig, Decision, Memory};
-
-

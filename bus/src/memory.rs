@@ -68,7 +68,9 @@ impl WorldPort for MemoryWorld {
             let slot = sh
                 .ticks
                 .get_mut(t.observation.agent as usize)
-                .ok_or_else(|| TransportError::Other(format!("no agent {}", t.observation.agent)))?;
+                .ok_or_else(|| {
+                    TransportError::Other(format!("no agent {}", t.observation.agent))
+                })?;
             *slot = Some(t.clone());
         }
         Ok(())

@@ -34,12 +34,24 @@ fn csv_bytes(rec: &MemoryRecorder) -> (Vec<u8>, Vec<u8>) {
 
 fn all_finite_telemetry(t: &Telemetry) -> bool {
     let vecs = [
-        t.pos, t.vel, t.target_pos, t.target_vel, t.u_pn, t.u_pp, t.u_t, t.u_nom, t.u_safe, t.u,
+        t.pos,
+        t.vel,
+        t.target_pos,
+        t.target_vel,
+        t.u_pn,
+        t.u_pp,
+        t.u_t,
+        t.u_nom,
+        t.u_safe,
+        t.u,
     ];
     let scalars = [
         t.t, t.speed, t.chi, t.gamma, t.n_x, t.n_f, t.mu, t.h, t.psi, t.t_go, t.t_go_hat,
     ];
-    vecs.iter().flatten().chain(scalars.iter()).all(|x| x.is_finite())
+    vecs.iter()
+        .flatten()
+        .chain(scalars.iter())
+        .all(|x| x.is_finite())
 }
 
 fn all_finite_world(r: &WorldRow) -> bool {
@@ -88,7 +100,10 @@ fn no_message_crosses_more_than_d_com() {
     let mut rec = Deliveries::default();
     let world = run_in_process(&s, &mut rec).unwrap();
     let c = world.counts();
-    assert!(c.dropped_range > 0, "the UAVs must start out of range: {c:?}");
+    assert!(
+        c.dropped_range > 0,
+        "the UAVs must start out of range: {c:?}"
+    );
     assert!(c.delivered > 0, "the UAVs must close and talk: {c:?}");
     assert_eq!(c.sent, c.delivered + c.dropped_range);
     assert_eq!(c.delivered, rec.delivered.len() as u64);
@@ -98,15 +113,26 @@ fn no_message_crosses_more_than_d_com() {
         let a = rec.pos[&(tick, from)];
         let b = rec.pos[&(tick, to)];
         let d = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
-        assert!(d <= d_com, "tick {tick}: {from} -> {to} delivered at {d:.1} m");
+        assert!(
+            d <= d_com,
+            "tick {tick}: {from} -> {to} delivered at {d:.1} m"
+        );
     }
     let first = rec.delivered.iter().map(|d| d.0).min().unwrap();
-    assert!(first > 10, "nothing may be delivered while the UAVs are apart (first at tick {first})");
+    assert!(
+        first > 10,
+        "nothing may be delivered while the UAVs are apart (first at tick {first})"
+    );
 }
 
 #[test]
 fn outputs_are_finite_for_every_method_and_scenario() {
-    for file in ["smoke.toml", "far-apart.toml", "paper-4.1.toml", "paper-4.2.toml"] {
+    for file in [
+        "smoke.toml",
+        "far-apart.toml",
+        "paper-4.1.toml",
+        "paper-4.2.toml",
+    ] {
         for method in SafetyMethod::ALL {
             let s = spec(file, method, None);
             let mut rec = MemoryRecorder::default();

@@ -176,8 +176,7 @@ impl World {
                     .iter()
                     .enumerate()
                     .filter(|(j, th)| {
-                        self.threat_alive[*j]
-                            && (th.pos - pos).norm() <= self.cfg.params.D_det_uav
+                        self.threat_alive[*j] && (th.pos - pos).norm() <= self.cfg.params.D_det_uav
                     })
                     .map(|(j, th)| Track {
                         id: j as u32,
@@ -378,4 +377,3 @@ fn state_is_finite(s: &hawk_model::msg::StateMsg) -> bool {
         && s.chi.is_finite()
         && s.gamma.is_finite()
 }
-
