@@ -1,1 +1,539 @@
-//! (being written)
+//! Consensus-Based Bundle Algorithm (Choi, Brunet & How, IEEE T-RO 2009), the auction the
+//! paper uses for its anchors (§3.1.1, ref. [14]), with one task per agent (bundle of size 1).
+//!
+//! Agent i keeps per task j the winner z_ij and winning bid y_ij, and per agent k the time
+//! s_ik of its latest information from k. One round is [`Cbba::consensus`] on the tables heard
+//! (from the previous round) followed by [`Cbba::build_bundle`], then [`Cbba::tables`] is
+//! broadcast — so what goes out reflects both phases.
+//!
+//! Ties: an equal bid is won by the lower agent id, everywhere (bundle building and every bid
+//! comparison in the consensus table), so all agents order bids the same way. Between tasks of
+//! equal score an agent takes the lower task index.
+
+use hawk_model::msg::CbbaTables;
+
+/// Time stamp meaning "no information yet". Finite (a table may be written to JSON, which has
+/// no infinities) and below every real time.
+pub const NEVER: f64 = f64::MIN;
+
+/// What agent i does with its entry for one task after reading agent k's (DESIGN.md §8).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Action {
+    /// Copy z_kj, y_kj.
+    Update,
+    /// z_ij = none, y_ij = 0.
+    Reset,
+    /// Keep z_ij, y_ij.
+    Leave,
+}
+
+/// Whose claim a table entry names, seen from the receiver i and the sender k.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Who {
+    Receiver,
+    Sender,
+    Other(usize),
+    Nobody,
+}
+
+/// Bid `a` (held by `wa`) beats bid `b` (held by `wb`): higher bid, or equal bid and lower id.
+/// A claim by nobody is beaten by any claim.
+fn beats(a: f64, wa: Option<u32>, b: f64, wb: Option<u32>) -> bool {
+    match (wa, wb) {
+        (None, _) => false,
+        (Some(_), None) => true,
+        (Some(ia), Some(ib)) => a > b || (a == b && ia < ib),
+    }
+}
+
+/// One agent's CBBA state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Cbba {
+    id: u32,
+    n_agents: usize,
+    n_tasks: usize,
+    generation: u32,
+    /// z_ij.
+    winners: Vec<Option<u32>>,
+    /// y_ij.
+    bids: Vec<f64>,
+    /// s_ik.
+    stamps: Vec<f64>,
+    /// The bundle (at most one task).
+    assigned: Option<usize>,
+}
+
+impl Cbba {
+    /// Fresh state of agent `id` among `n_agents` agents (ids 0..n_agents) and `n_tasks` tasks,
+    /// generation 0. An `id` outside 0..n_agents widens the agent range to include it rather
+    /// than fail: every table still has a slot for every id it can meet.
+    pub fn new(id: u32, n_agents: usize, n_tasks: usize) -> Cbba {
+        let n_agents = n_agents.max(id as usize + 1);
+        Cbba {
+            id,
+            n_agents,
+            n_tasks,
+            generation: 0,
+            winners: vec![None; n_tasks],
+            bids: vec![0.0; n_tasks],
+            stamps: vec![NEVER; n_agents],
+            assigned: None,
+        }
+    }
+
+    /// Forget every claim and every time stamp and start generation `generation` with
+    /// `n_tasks` tasks (a re-opened auction). Stamps go too: a stamp vouches for information
+    /// held in these tables, and the tables no longer hold any from before the reset.
+    pub fn reset(&mut self, generation: u32, n_tasks: usize) {
+        let own = self.stamps[self.id as usize];
+        *self = Cbba::new(self.id, self.n_agents, n_tasks);
+        self.generation = generation;
+        self.stamps[self.id as usize] = own;
+    }
+
+    pub fn id(&self) -> u32 {
+        self.id
+    }
+    pub fn n_agents(&self) -> usize {
+        self.n_agents
+    }
+    pub fn n_tasks(&self) -> usize {
+        self.n_tasks
+    }
+    pub fn generation(&self) -> u32 {
+        self.generation
+    }
+    /// z_ij for every task j.
+    pub fn winners(&self) -> &[Option<u32>] {
+        &self.winners
+    }
+    /// y_ij for every task j.
+    pub fn bids(&self) -> &[f64] {
+        &self.bids
+    }
+    /// s_ik for every agent k.
+    pub fn stamps(&self) -> &[f64] {
+        &self.stamps
+    }
+
+    /// The task in the bundle, if any.
+    pub fn assigned(&self) -> Option<usize> {
+        self.assigned
+    }
+
+    /// Own bid on the own task; 0 when holding none.
+    pub fn winning_bid(&self) -> f64 {
+        self.assigned.map_or(0.0, |j| self.bids[j])
+    }
+
+    /// Bundle building with one task per bundle. First drop the own task if the last consensus
+    /// gave it to someone else; then, holding nothing, take the best-scoring task this agent
+    /// can outbid (score above the winning bid, or equal and lower id; any positive score
+    /// beats no winner). `scores[j]` is c_ij; a missing, non-finite or non-positive score
+    /// means "cannot bid on j". A held task keeps its bid.
+    pub fn build_bundle(&mut self, scores: &[f64]) {
+        if let Some(j) = self.assigned {
+            if self.winners[j] != Some(self.id) {
+                self.assigned = None;
+            }
+        }
+        if self.assigned.is_some() {
+            return;
+        }
+        let mut best: Option<(usize, f64)> = None;
+        for (j, &c) in scores.iter().enumerate().take(self.n_tasks) {
+            if !(c.is_finite() && c > 0.0) {
+                continue;
+            }
+            if !beats(c, Some(self.id), self.bids[j], self.winners[j]) {
+                continue;
+            }
+            if best.is_none_or(|(_, b)| c > b) {
+                best = Some((j, c));
+            }
+        }
+        if let Some((j, c)) = best {
+            self.assigned = Some(j);
+            self.winners[j] = Some(self.id);
+            self.bids[j] = c;
+        }
+    }
+
+    /// A table is usable when it is of this generation and shaped like ours, with finite bids
+    /// and winner ids in range; anything else is ignored whole (a malformed or foreign table
+    /// must not corrupt ours, and never panic).
+    fn usable(&self, sender: u32, t: &CbbaTables) -> bool {
+        (sender as usize) < self.n_agents
+            && sender != self.id
+            && t.generation == self.generation
+            && t.winners.len() == self.n_tasks
+            && t.bids.len() == self.n_tasks
+            && t.stamps.len() == self.n_agents
+            && t.bids.iter().all(|b| b.is_finite())
+            && t.stamps.iter().all(|s| !s.is_nan())
+            && t.winners
+                .iter()
+                .all(|&w| w == -1 || (w >= 0 && (w as usize) < self.n_agents))
+    }
+
+    fn who(&self, k: u32, w: Option<u32>) -> Who {
+        match w {
+            None => Who::Nobody,
+            Some(x) if x == self.id => Who::Receiver,
+            Some(x) if x == k => Who::Sender,
+            Some(x) => Who::Other(x as usize),
+        }
+    }
+
+    /// The decision table of Choi, Brunet & How 2009, Table I (DESIGN.md §8), for task j of the
+    /// message from k. `sk` are k's stamps; `self.stamps` are still the pre-round stamps.
+    fn decide(&self, k: u32, sk: &[f64], zk: Option<u32>, yk: f64, j: usize) -> Action {
+        use Action::*;
+        let zi = self.winners[j];
+        let yi = self.bids[j];
+        let si = &self.stamps;
+        let k_beats = beats(yk, zk, yi, zi);
+        let newer = |m: usize| sk[m] > si[m];
+        match (self.who(k, zk), self.who(k, zi)) {
+            // k thinks k wins j.
+            (Who::Sender, Who::Receiver) => {
+                if k_beats {
+                    Update
+                } else {
+                    Leave
+                }
+            }
+            (Who::Sender, Who::Sender) => Update,
+            (Who::Sender, Who::Other(m)) => {
+                if newer(m) || k_beats {
+                    Update
+                } else {
+                    Leave
+                }
+            }
+            (Who::Sender, Who::Nobody) => Update,
+            // k thinks i wins j.
+            (Who::Receiver, Who::Receiver) => Leave,
+            (Who::Receiver, Who::Sender) => Reset,
+            (Who::Receiver, Who::Other(m)) => {
+                if newer(m) {
+                    Reset
+                } else {
+                    Leave
+                }
+            }
+            (Who::Receiver, Who::Nobody) => Leave,
+            // k thinks a third agent m wins j.
+            (Who::Other(m), Who::Receiver) => {
+                if newer(m) && k_beats {
+                    Update
+                } else {
+                    Leave
+                }
+            }
+            (Who::Other(m), Who::Sender) => {
+                if newer(m) {
+                    Update
+                } else {
+                    Reset
+                }
+            }
+            (Who::Other(m), Who::Other(n)) if m == n => {
+                if newer(m) {
+                    Update
+                } else {
+                    Leave
+                }
+            }
+            (Who::Other(m), Who::Other(n)) => {
+                if newer(m) && (newer(n) || k_beats) {
+                    Update
+                } else if sk[m] < si[m] && newer(n) {
+                    Reset
+                } else {
+                    Leave
+                }
+            }
+            (Who::Other(m), Who::Nobody) => {
+                if newer(m) {
+                    Update
+                } else {
+                    Leave
+                }
+            }
+            // k thinks nobody wins j.
+            (Who::Nobody, Who::Receiver) => Leave,
+            (Who::Nobody, Who::Sender) => Update,
+            (Who::Nobody, Who::Other(m)) => {
+                if newer(m) {
+                    Update
+                } else {
+                    Leave
+                }
+            }
+            (Who::Nobody, Who::Nobody) => Leave,
+        }
+    }
+
+    /// Consensus on every table heard this round: resolve every task of every message with the
+    /// decision table first, against the stamps from *before* the round (updating the stamps
+    /// first would make "s_km > s_im" never true), then s_ik = now for each direct sender and
+    /// s_in = max(s_in, s_kn) for n ≠ i, and s_ii = now. Messages are taken in the given
+    /// order; unusable ones (see the generation rule in [`CbbaTables::generation`]) are
+    /// skipped. `now` should grow from round to round.
+    pub fn consensus(&mut self, now: f64, msgs: &[(u32, &CbbaTables)]) {
+        let usable: Vec<(u32, &CbbaTables)> = msgs
+            .iter()
+            .filter(|(k, t)| self.usable(*k, t))
+            .map(|&(k, t)| (k, t))
+            .collect();
+        for &(k, t) in &usable {
+            for j in 0..self.n_tasks {
+                let zk = u32::try_from(t.winners[j]).ok();
+                let yk = t.bids[j];
+                match self.decide(k, &t.stamps, zk, yk, j) {
+                    Action::Update => {
+                        self.winners[j] = zk;
+                        self.bids[j] = if zk.is_some() { yk } else { 0.0 };
+                    }
+                    Action::Reset => {
+                        self.winners[j] = None;
+                        self.bids[j] = 0.0;
+                    }
+                    Action::Leave => {}
+                }
+            }
+        }
+        let me = self.id as usize;
+        for &(k, t) in &usable {
+            for (n, &s) in t.stamps.iter().enumerate() {
+                if n != me && s > self.stamps[n] {
+                    self.stamps[n] = s;
+                }
+            }
+            self.stamps[k as usize] = self.stamps[k as usize].max(now);
+        }
+        self.stamps[me] = self.stamps[me].max(now);
+    }
+
+    /// The tables to broadcast (winners as i32, −1 for none).
+    pub fn tables(&self) -> CbbaTables {
+        CbbaTables {
+            generation: self.generation,
+            winners: self
+                .winners
+                .iter()
+                .map(|w| w.map_or(-1, |x| x as i32))
+                .collect(),
+            bids: self.bids.clone(),
+            stamps: self.stamps.clone(),
+        }
+    }
+
+    /// Whether this agent's allocation agrees with every table given: same generation, same
+    /// winner and same winning bid for every task. When it holds for every pair of neighbours
+    /// of a connected graph, no two agents claim one task. An empty list is trivially agreed.
+    pub fn conflict_free_with(&self, others: &[&CbbaTables]) -> bool {
+        let mine = self.tables();
+        others.iter().all(|t| {
+            t.generation == mine.generation && t.winners == mine.winners && t.bids == mine.bids
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn table(gen: u32, winners: &[i32], bids: &[f64], stamps: &[f64]) -> CbbaTables {
+        CbbaTables {
+            generation: gen,
+            winners: winners.to_vec(),
+            bids: bids.to_vec(),
+            stamps: stamps.to_vec(),
+        }
+    }
+
+    /// Agent 0 with its entry for task 0 set to (z, y) and stamps `s`.
+    fn receiver(z: Option<u32>, y: f64, s: &[f64]) -> Cbba {
+        let mut c = Cbba::new(0, 4, 1);
+        c.winners[0] = z;
+        c.bids[0] = y;
+        c.stamps = s.to_vec();
+        if z == Some(0) {
+            c.assigned = Some(0);
+        }
+        c
+    }
+
+    /// Run one message from agent 1 and return the receiver's (z, y) for task 0.
+    fn run(
+        rz: Option<u32>,
+        ry: f64,
+        rs: &[f64],
+        kz: i32,
+        ky: f64,
+        ks: &[f64],
+    ) -> (Option<u32>, f64) {
+        let mut c = receiver(rz, ry, rs);
+        let t = table(0, &[kz], &[ky], ks);
+        c.consensus(10.0, &[(1, &t)]);
+        (c.winners[0], c.bids[0])
+    }
+
+    // Agents: receiver i = 0, sender k = 1, third agents m = 2, n = 3.
+    const OLD: [f64; 4] = [0.0, 0.0, 1.0, 1.0];
+    const NEW: [f64; 4] = [0.0, 0.0, 5.0, 5.0];
+
+    #[test]
+    fn row_k_i() {
+        assert_eq!(run(Some(0), 1.0, &OLD, 1, 2.0, &OLD), (Some(1), 2.0));
+        assert_eq!(run(Some(0), 3.0, &OLD, 1, 2.0, &OLD), (Some(0), 3.0));
+        // Tie: lower id (0) keeps it.
+        assert_eq!(run(Some(0), 2.0, &OLD, 1, 2.0, &OLD), (Some(0), 2.0));
+    }
+
+    #[test]
+    fn row_k_i_tie_goes_to_lower_sender() {
+        let mut c = Cbba::new(2, 3, 1);
+        c.build_bundle(&[2.0]);
+        let t = table(0, &[1], &[2.0], &[0.0; 3]);
+        c.consensus(1.0, &[(1, &t)]);
+        assert_eq!(c.winners[0], Some(1));
+        c.build_bundle(&[2.0]);
+        assert_eq!(c.assigned(), None);
+    }
+
+    #[test]
+    fn row_k_k_and_k_none() {
+        assert_eq!(run(Some(1), 5.0, &OLD, 1, 2.0, &OLD), (Some(1), 2.0));
+        assert_eq!(run(None, 0.0, &OLD, 1, 2.0, &OLD), (Some(1), 2.0));
+    }
+
+    #[test]
+    fn row_k_m() {
+        // Newer news of m, lower bid: update.
+        assert_eq!(run(Some(2), 5.0, &OLD, 1, 2.0, &NEW), (Some(1), 2.0));
+        // Older news of m, higher bid: update.
+        assert_eq!(run(Some(2), 1.0, &NEW, 1, 2.0, &OLD), (Some(1), 2.0));
+        // Older news, lower bid: leave.
+        assert_eq!(run(Some(2), 5.0, &NEW, 1, 2.0, &OLD), (Some(2), 5.0));
+    }
+
+    #[test]
+    fn rows_k_thinks_i() {
+        assert_eq!(run(Some(0), 1.0, &OLD, 0, 1.0, &OLD), (Some(0), 1.0));
+        assert_eq!(run(Some(1), 1.0, &OLD, 0, 1.0, &OLD), (None, 0.0));
+        assert_eq!(run(Some(2), 1.0, &OLD, 0, 1.0, &NEW), (None, 0.0));
+        assert_eq!(run(Some(2), 1.0, &NEW, 0, 1.0, &OLD), (Some(2), 1.0));
+        assert_eq!(run(None, 0.0, &OLD, 0, 1.0, &OLD), (None, 0.0));
+    }
+
+    #[test]
+    fn rows_k_thinks_m() {
+        // m | i: both newer and higher needed.
+        assert_eq!(run(Some(0), 1.0, &OLD, 2, 2.0, &NEW), (Some(2), 2.0));
+        assert_eq!(run(Some(0), 3.0, &OLD, 2, 2.0, &NEW), (Some(0), 3.0));
+        assert_eq!(run(Some(0), 1.0, &NEW, 2, 2.0, &OLD), (Some(0), 1.0));
+        // m | k: update if newer, else reset.
+        assert_eq!(run(Some(1), 1.0, &OLD, 2, 2.0, &NEW), (Some(2), 2.0));
+        assert_eq!(run(Some(1), 1.0, &NEW, 2, 2.0, &OLD), (None, 0.0));
+        // m | m.
+        assert_eq!(run(Some(2), 1.0, &OLD, 2, 2.0, &NEW), (Some(2), 2.0));
+        assert_eq!(run(Some(2), 1.0, &NEW, 2, 2.0, &OLD), (Some(2), 1.0));
+        // m | none.
+        assert_eq!(run(None, 0.0, &OLD, 2, 2.0, &NEW), (Some(2), 2.0));
+        assert_eq!(run(None, 0.0, &NEW, 2, 2.0, &OLD), (None, 0.0));
+    }
+
+    #[test]
+    fn row_m_n() {
+        // i: z = n (3); k: z = m (2).
+        let s = |m: f64, n: f64| [0.0, 0.0, m, n];
+        // s_km > s_im and s_kn > s_in: update even with a lower bid.
+        assert_eq!(
+            run(Some(3), 9.0, &s(1.0, 1.0), 2, 2.0, &s(5.0, 5.0)),
+            (Some(2), 2.0)
+        );
+        // s_km > s_im, older n, higher bid: update.
+        assert_eq!(
+            run(Some(3), 1.0, &s(1.0, 5.0), 2, 2.0, &s(5.0, 1.0)),
+            (Some(2), 2.0)
+        );
+        // s_km > s_im, older n, lower bid: leave.
+        assert_eq!(
+            run(Some(3), 9.0, &s(1.0, 5.0), 2, 2.0, &s(5.0, 1.0)),
+            (Some(3), 9.0)
+        );
+        // s_km < s_im and s_kn > s_in: reset.
+        assert_eq!(
+            run(Some(3), 9.0, &s(5.0, 1.0), 2, 2.0, &s(1.0, 5.0)),
+            (None, 0.0)
+        );
+        // s_km < s_im and s_kn <= s_in: leave.
+        assert_eq!(
+            run(Some(3), 9.0, &s(5.0, 5.0), 2, 2.0, &s(1.0, 1.0)),
+            (Some(3), 9.0)
+        );
+    }
+
+    #[test]
+    fn rows_k_thinks_none() {
+        assert_eq!(run(Some(0), 1.0, &OLD, -1, 0.0, &OLD), (Some(0), 1.0));
+        assert_eq!(run(Some(1), 1.0, &OLD, -1, 0.0, &OLD), (None, 0.0));
+        assert_eq!(run(Some(2), 1.0, &OLD, -1, 0.0, &NEW), (None, 0.0));
+        assert_eq!(run(Some(2), 1.0, &NEW, -1, 0.0, &OLD), (Some(2), 1.0));
+        assert_eq!(run(None, 0.0, &OLD, -1, 0.0, &OLD), (None, 0.0));
+    }
+
+    #[test]
+    fn stamps_after_resolution() {
+        let mut c = Cbba::new(0, 4, 1);
+        let t = table(0, &[-1], &[0.0], &[0.0, 3.0, 7.0, NEVER]);
+        c.consensus(10.0, &[(1, &t)]);
+        assert_eq!(c.stamps(), &[10.0, 10.0, 7.0, NEVER]);
+    }
+
+    #[test]
+    fn foreign_tables_ignored() {
+        let mut c = Cbba::new(0, 3, 2);
+        c.build_bundle(&[1.0, 0.5]);
+        let before = c.clone();
+        let bad = [
+            table(1, &[1, 1], &[5.0, 5.0], &[0.0; 3]), // other generation
+            table(0, &[1], &[5.0], &[0.0; 3]),         // wrong task count
+            table(0, &[7, 1], &[5.0, 5.0], &[0.0; 3]), // winner out of range
+            table(0, &[1, 1], &[f64::NAN, 5.0], &[0.0; 3]), // NaN bid
+        ];
+        for t in &bad {
+            c.consensus(1.0, &[(1, t)]);
+            c.consensus(1.0, &[(9, t)]);
+        }
+        assert_eq!(c.winners, before.winners);
+        assert_eq!(c.bids, before.bids);
+    }
+
+    #[test]
+    fn outbid_agent_releases_and_rebids() {
+        let mut c = Cbba::new(1, 2, 2);
+        c.build_bundle(&[2.0, 1.0]);
+        assert_eq!(c.assigned(), Some(0));
+        assert_eq!(c.winning_bid(), 2.0);
+        let t = table(0, &[0, -1], &[3.0, 0.0], &[0.0, NEVER]);
+        c.consensus(1.0, &[(0, &t)]);
+        c.build_bundle(&[2.0, 1.0]);
+        assert_eq!(c.assigned(), Some(1));
+        assert_eq!(c.winning_bid(), 1.0);
+        assert_eq!(c.tables().winners, vec![0, 1]);
+    }
+
+    #[test]
+    fn no_bid_without_positive_score() {
+        let mut c = Cbba::new(0, 1, 2);
+        c.build_bundle(&[0.0, f64::NAN]);
+        assert_eq!(c.assigned(), None);
+        assert_eq!(c.winning_bid(), 0.0);
+        c.build_bundle(&[]);
+        assert_eq!(c.assigned(), None);
+    }
+}

@@ -1,1 +1,327 @@
-//! (being written)
+//! The online anchor allocation an agent runs every tick: task sphere and anchors (21)–(22),
+//! scores (23), and one CBBA round per message exchange.
+//!
+//! The paper calls the allocation online but gives no re-planning rule (DESIGN.md §2). CBBA
+//! converges only for static scores, and (23) changes every tick (targets and UAVs move), so
+//! bidding on live scores would keep re-auctioning and could chatter between anchors. Instead
+//! an auction *round* freezes this agent's scores when it opens, runs CBBA to agreement and then
+//! HOLDS the result. A round re-opens only on a material change:
+//! - a peer is newly heard, or lost: no news of it (directly or relayed through the CBBA time
+//!   stamps) for [`OnlineConfig::t_loss`] seconds;
+//! - the number of targets changed (a capture, a new track);
+//! - the sphere moved: its centre moved, or D_task changed, by more than
+//!   [`OnlineConfig::sphere_shift`]·D_task (at least [`MIN_SPHERE_SHIFT`]) since the round
+//!   opened. Anchors are fixed in direction (see [`anchor_points`]) and follow the sphere, so
+//!   an anchor index keeps meaning the same sector; only a large move changes who is best.
+//!
+//! Re-opening bumps [`CbbaTables::generation`]. A table from an older generation is ignored
+//! (its claims may name dead agents or stale scores); a newer one makes this agent reset its
+//! own tables to that generation, open a round with fresh scores, then process it. Two agents
+//! that re-open independently both land on "own generation + 1", so they rarely diverge, and
+//! the newest generation floods the graph in one diameter of rounds.
+//!
+//! Hysteresis: when a round opens, the anchor this agent held in the previous round scores
+//! (1 + [`OnlineConfig::hold_bonus`]) times its value, so a re-plan only moves a UAV when
+//! another anchor is clearly better.
+
+use hawk_model::msg::CbbaTables;
+use hawk_model::{Params, Vec3};
+
+use super::cbba::{Cbba, NEVER};
+use super::sphere::{anchor_points, anchor_score, task_sphere, TaskSphere};
+
+/// Default T_loss (s): a peer with no news for this long is taken as lost. Long against a
+/// tick (0.01 s) and the relay delay of a diameter of hops, short against a run (~60 s).
+pub const T_LOSS_DEFAULT: f64 = 2.0;
+
+/// Default sphere move (fraction of D_task) that re-opens the auction. Targets at 10 m/s move
+/// a 2 km sphere by a quarter of its radius in ~50 s: about one re-plan per run.
+pub const SPHERE_SHIFT_DEFAULT: f64 = 0.25;
+
+/// Floor (m) on the sphere move that re-opens the auction, for a degenerate sphere (one target
+/// and D_bound = 0) whose radius is zero.
+pub const MIN_SPHERE_SHIFT: f64 = 1.0;
+
+/// Default score bonus of the anchor held in the previous round.
+pub const HOLD_BONUS_DEFAULT: f64 = 0.1;
+
+/// Tuning of the re-planning rule (none of it is in the paper).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OnlineConfig {
+    /// T_loss (s).
+    pub t_loss: f64,
+    /// Sphere move that re-opens, as a fraction of D_task.
+    pub sphere_shift: f64,
+    /// Relative score bonus of the previously held anchor.
+    pub hold_bonus: f64,
+}
+
+impl Default for OnlineConfig {
+    fn default() -> Self {
+        OnlineConfig {
+            t_loss: T_LOSS_DEFAULT,
+            sphere_shift: SPHERE_SHIFT_DEFAULT,
+            hold_bonus: HOLD_BONUS_DEFAULT,
+        }
+    }
+}
+
+/// What the allocation decided this tick.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AllocationStep {
+    /// Index of the won anchor, if any.
+    pub anchor: Option<usize>,
+    /// Its position on the *current* sphere (it follows the moving targets).
+    pub anchor_pos: Option<Vec3>,
+    /// Own winning bid (0 when none).
+    pub bid: f64,
+    /// Local convergence: this round did not re-open this tick and the own tables agree with
+    /// every table heard this tick (vacuously true with no one in range).
+    pub converged: bool,
+    /// The current task sphere (None without targets).
+    pub sphere: Option<TaskSphere>,
+}
+
+/// What a round was opened on.
+#[derive(Debug, Clone, PartialEq)]
+struct Snapshot {
+    alive: Vec<bool>,
+    n_targets: usize,
+    sphere: Option<TaskSphere>,
+}
+
+/// One agent's online anchor allocator.
+#[derive(Debug, Clone)]
+pub struct Allocator {
+    id: u32,
+    n_agents: usize,
+    cfg: OnlineConfig,
+    cbba: Cbba,
+    /// Latest time of any news of each agent, from any generation.
+    last_news: Vec<f64>,
+    /// None until the first round opens.
+    snapshot: Option<Snapshot>,
+    /// Own scores, frozen when the round opened.
+    scores: Vec<f64>,
+    /// Set by [`Allocator::set_agents`]: re-open with this many anchors at the next step.
+    pending: Option<usize>,
+    reopens: u64,
+}
+
+impl Allocator {
+    /// Allocator of agent `id` among `n_agents` (ids 0..n_agents), with N = n_agents anchors
+    /// and the default [`OnlineConfig`].
+    pub fn new(id: u32, n_agents: usize) -> Allocator {
+        Allocator::with_config(id, n_agents, OnlineConfig::default())
+    }
+
+    pub fn with_config(id: u32, n_agents: usize, cfg: OnlineConfig) -> Allocator {
+        let cbba = Cbba::new(id, n_agents, n_agents.max(id as usize + 1));
+        let n_agents = cbba.n_agents();
+        Allocator {
+            id,
+            n_agents,
+            cfg,
+            cbba,
+            last_news: vec![NEVER; n_agents],
+            snapshot: None,
+            scores: Vec::new(),
+            pending: None,
+            reopens: 0,
+        }
+    }
+
+    /// Hook for re-planning over survivors: the number of anchors becomes the number of
+    /// distinct valid ids in `alive` (at least 1), and if that changed the auction re-opens
+    /// with a new generation at the next step. Peers that have not been told adopt the anchor
+    /// count of the newer generation when they hear it.
+    pub fn set_agents(&mut self, alive: &[u32]) {
+        let mut ids: Vec<u32> = alive
+            .iter()
+            .copied()
+            .filter(|&k| (k as usize) < self.n_agents)
+            .collect();
+        ids.sort_unstable();
+        ids.dedup();
+        let n = ids.len().max(1);
+        self.pending = (n != self.cbba.n_tasks()).then_some(n);
+    }
+
+    /// The tables to broadcast after [`Allocator::step`].
+    pub fn tables(&self) -> CbbaTables {
+        self.cbba.tables()
+    }
+
+    /// The CBBA state (for telemetry and tests).
+    pub fn cbba(&self) -> &Cbba {
+        &self.cbba
+    }
+
+    /// Current generation.
+    pub fn generation(&self) -> u32 {
+        self.cbba.generation()
+    }
+
+    /// How many rounds this agent has opened (its own re-opens and adoptions).
+    pub fn reopens(&self) -> u64 {
+        self.reopens
+    }
+
+    /// One tick: liveness bookkeeping, adoption of a newer generation, one CBBA consensus on
+    /// the tables heard, re-open on a material change, one bundle building with the frozen
+    /// scores. `inbox` holds the tables the peers broadcast last tick (only those delivered).
+    pub fn step(
+        &mut self,
+        now: f64,
+        own_pos: &Vec3,
+        targets: &[Vec3],
+        inbox: &[(u32, &CbbaTables)],
+        p: &Params,
+    ) -> AllocationStep {
+        let sphere = task_sphere(targets, p.D_bound);
+        self.hear(now, inbox);
+
+        let held = self.cbba.assigned();
+        let mut opened = self.snapshot.is_none();
+        if let Some((g, n)) = self.newest(inbox) {
+            self.cbba.reset(g, n);
+            opened = true;
+        }
+
+        self.cbba.consensus(now, inbox);
+
+        let alive = self.alive(now);
+        if !opened
+            && (self.pending.is_some() || self.material_change(&alive, targets.len(), &sphere))
+        {
+            let g = self.cbba.generation().saturating_add(1);
+            let n = self.pending.unwrap_or(self.cbba.n_tasks());
+            self.cbba.reset(g, n);
+            opened = true;
+        }
+        if opened {
+            self.pending = None;
+            self.reopens += 1;
+            self.snapshot = Some(Snapshot {
+                alive,
+                n_targets: targets.len(),
+                sphere,
+            });
+            self.scores = self.freeze_scores(own_pos, targets, &sphere, held, p);
+        }
+
+        self.cbba.build_bundle(&self.scores);
+
+        let heard: Vec<&CbbaTables> = inbox
+            .iter()
+            .filter(|(k, _)| *k != self.id)
+            .map(|&(_, t)| t)
+            .collect();
+        let converged = !opened && self.cbba.conflict_free_with(&heard);
+        let anchor = self.cbba.assigned();
+        let anchor_pos = match (anchor, &sphere) {
+            (Some(m), Some(s)) => anchor_points(s, self.cbba.n_tasks()).get(m).copied(),
+            _ => None,
+        };
+        AllocationStep {
+            anchor,
+            anchor_pos,
+            bid: self.cbba.winning_bid(),
+            converged,
+            sphere,
+        }
+    }
+
+    /// News of a peer: a direct message (any generation) is news now; a relayed stamp is news
+    /// as of that stamp (never later than now).
+    fn hear(&mut self, now: f64, inbox: &[(u32, &CbbaTables)]) {
+        for &(k, t) in inbox {
+            let k = k as usize;
+            if k >= self.n_agents || k == self.id as usize {
+                continue;
+            }
+            self.last_news[k] = self.last_news[k].max(now);
+            if t.stamps.len() == self.n_agents {
+                for (n, &s) in t.stamps.iter().enumerate() {
+                    if s.is_finite() && s > self.last_news[n] {
+                        self.last_news[n] = s.min(now);
+                    }
+                }
+            }
+        }
+        let me = self.id as usize;
+        self.last_news[me] = self.last_news[me].max(now);
+    }
+
+    /// The newest generation heard, if newer than ours, with its anchor count (from a table of
+    /// plausible shape: 1..=n_agents anchors).
+    fn newest(&self, inbox: &[(u32, &CbbaTables)]) -> Option<(u32, usize)> {
+        inbox
+            .iter()
+            .filter(|(k, t)| {
+                (*k as usize) < self.n_agents
+                    && *k != self.id
+                    && t.generation > self.cbba.generation()
+                    && (1..=self.n_agents).contains(&t.winners.len())
+            })
+            .map(|(_, t)| (t.generation, t.winners.len()))
+            .max_by_key(|&(g, _)| g)
+    }
+
+    fn alive(&self, now: f64) -> Vec<bool> {
+        let me = self.id as usize;
+        self.last_news
+            .iter()
+            .enumerate()
+            .map(|(k, &s)| k == me || (s != NEVER && now - s <= self.cfg.t_loss))
+            .collect()
+    }
+
+    fn material_change(
+        &self,
+        alive: &[bool],
+        n_targets: usize,
+        sphere: &Option<TaskSphere>,
+    ) -> bool {
+        let Some(snap) = &self.snapshot else {
+            return true;
+        };
+        if snap.alive != alive || snap.n_targets != n_targets {
+            return true;
+        }
+        match (&snap.sphere, sphere) {
+            (Some(a), Some(b)) => {
+                let limit = (self.cfg.sphere_shift * a.d_task).max(MIN_SPHERE_SHIFT);
+                (a.center - b.center).norm() > limit || (a.d_task - b.d_task).abs() > limit
+            }
+            (None, None) => false,
+            _ => true,
+        }
+    }
+
+    fn freeze_scores(
+        &self,
+        own_pos: &Vec3,
+        targets: &[Vec3],
+        sphere: &Option<TaskSphere>,
+        held: Option<usize>,
+        p: &Params,
+    ) -> Vec<f64> {
+        let n = self.cbba.n_tasks();
+        let Some(s) = sphere else {
+            return vec![0.0; n];
+        };
+        anchor_points(s, n)
+            .iter()
+            .enumerate()
+            .map(|(m, a)| {
+                let b = anchor_score(own_pos, a, targets, s.d_env, p.K_bid);
+                if held == Some(m) {
+                    b * (1.0 + self.cfg.hold_bonus.max(0.0))
+                } else {
+                    b
+                }
+            })
+            .collect()
+    }
+}
