@@ -142,7 +142,7 @@ impl Cbba {
         }
         let mut best: Option<(usize, f64)> = None;
         for (j, &c) in scores.iter().enumerate().take(self.n_tasks) {
-            if !(c.is_finite() && c > 0.0) {
+            if !c.is_finite() || c <= 0.0 {
                 continue;
             }
             if !beats(c, Some(self.id), self.bids[j], self.winners[j]) {

@@ -69,11 +69,13 @@ impl Default for OnlineConfig {
 /// What the allocation decided this tick.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AllocationStep {
-    /// Index of the won anchor, if any.
+    /// The anchor to fly for: the one won in the last locally converged state of the auction
+    /// (held while a re-opened round is still being settled, so the UAV does not follow the
+    /// transient bids), or, before any convergence, the tentative one.
     pub anchor: Option<usize>,
     /// Its position on the *current* sphere (it follows the moving targets).
     pub anchor_pos: Option<Vec3>,
-    /// Own winning bid (0 when none).
+    /// Own winning bid on that anchor (0 when none).
     pub bid: f64,
     /// Local convergence: this round did not re-open this tick and the own tables agree with
     /// every table heard this tick (vacuously true with no one in range).
@@ -106,6 +108,8 @@ pub struct Allocator {
     /// Set by [`Allocator::set_agents`]: re-open with this many anchors at the next step.
     pending: Option<usize>,
     reopens: u64,
+    /// (anchor, bid) at the last locally converged step.
+    settled: Option<(Option<usize>, f64)>,
 }
 
 impl Allocator {
@@ -128,6 +132,7 @@ impl Allocator {
             scores: Vec::new(),
             pending: None,
             reopens: 0,
+            settled: None,
         }
     }
 
@@ -218,15 +223,23 @@ impl Allocator {
             .map(|&(_, t)| t)
             .collect();
         let converged = !opened && self.cbba.conflict_free_with(&heard);
-        let anchor = self.cbba.assigned();
+        if converged {
+            self.settled = Some((self.cbba.assigned(), self.cbba.winning_bid()));
+        }
+        let n_tasks = self.cbba.n_tasks();
+        let (anchor, bid) = match self.settled {
+            Some((Some(m), b)) if m < n_tasks => (Some(m), b),
+            Some((None, _)) => (None, 0.0),
+            _ => (self.cbba.assigned(), self.cbba.winning_bid()),
+        };
         let anchor_pos = match (anchor, &sphere) {
-            (Some(m), Some(s)) => anchor_points(s, self.cbba.n_tasks()).get(m).copied(),
+            (Some(m), Some(s)) => anchor_points(s, n_tasks).get(m).copied(),
             _ => None,
         };
         AllocationStep {
             anchor,
             anchor_pos,
-            bid: self.cbba.winning_bid(),
+            bid,
             converged,
             sphere,
         }

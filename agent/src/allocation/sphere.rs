@@ -29,7 +29,7 @@ pub struct TaskSphere {
 }
 
 /// Task sphere (21)–(22) of the targets: centre = mean position, D_env = max distance from it,
-/// D_task = D_env + D_bound.
+/// D_task = D_env + D_bound. The result does not depend on the order of `targets`, bit for bit.
 ///
 /// `None` when there is no target. A negative `d_bound` is read as 0 (a boundary layer cannot
 /// be thinner than nothing, and a negative D_task would put anchors inside out).
@@ -37,7 +37,15 @@ pub fn task_sphere(targets: &[Vec3], d_bound: f64) -> Option<TaskSphere> {
     if targets.is_empty() {
         return None;
     }
-    let sum = targets.iter().fold(Vec3::zeros(), |acc, p| acc + p);
+    // Float addition is not associative: sum in a canonical order so that two agents that
+    // list the same targets differently still get the same bits.
+    let mut sorted: Vec<&Vec3> = targets.iter().collect();
+    sorted.sort_by(|a, b| {
+        a.x.total_cmp(&b.x)
+            .then(a.y.total_cmp(&b.y))
+            .then(a.z.total_cmp(&b.z))
+    });
+    let sum = sorted.iter().fold(Vec3::zeros(), |acc, p| acc + *p);
     let center = sum / targets.len() as f64;
     let d_env = targets
         .iter()
@@ -92,7 +100,7 @@ pub fn anchor_points(s: &TaskSphere, n: usize) -> Vec<Vec3> {
 /// and every UAV can win one. The distance is floored at [`MIN_ANCHOR_DISTANCE`]. Returns 0 for
 /// a non-positive K_B (no bid) and never a NaN: a non-finite result is reported as 0.
 pub fn anchor_score(p_i: &Vec3, anchor: &Vec3, targets: &[Vec3], d_env: f64, k_bid: f64) -> f64 {
-    if !(k_bid > 0.0) {
+    if k_bid.is_nan() || k_bid <= 0.0 {
         return 0.0;
     }
     let near = targets
