@@ -1,1 +1,356 @@
-//! (being written)
+//! Hawk target selection, paper §3.1.2, eqs. (24)–(31).
+//!
+//! Three hawk criteria — proximity (24), margin (25)–(26), density (27)–(28) — each propose one
+//! target near the UAV's own anchor; the evaluation J = J_d·J_o (29)–(31) picks one of the
+//! three. On top of the paper (DESIGN.md §2: nothing in (24)–(31) stops two UAVs choosing the
+//! same target) targets claimed by a stronger peer are taken out first, and a hysteresis keeps
+//! the current target so the choice does not flip from tick to tick.
+//!
+//! The procedure, in order:
+//! 1. **Available targets.** A target claimed by a peer with a higher claim strength (equal
+//!    strength: the lower id wins) is not available. Only the claims the peers sent are used.
+//!    If every observed target is claimed away (fewer targets than UAVs) duplicates are
+//!    unavoidable and all targets are available again.
+//! 2. **Candidate set N_env,i** (24): the available targets within `d_env` of the own anchor.
+//!    If it is empty (an anchor with no target in reach, or all of them claimed away), it falls
+//!    back to the [`FALLBACK_NEAREST`] available targets nearest the anchor — the smallest
+//!    widening that keeps the choice local to the anchor.
+//! 3. **Criteria** over N_env,i give T_i1, T_i2, T_i3; the neighbourhoods of (26)–(28) are over
+//!    *all* observed targets (the flock's shape does not depend on who claims what).
+//! 4. **Evaluation** (29)–(31): J is a cost, the minimum wins (ties: criterion order).
+//! 5. **Hysteresis.** The current target (if still observed and available) is kept unless the
+//!    best candidate's J is below (1 − [`SWITCH_MARGIN`]) times the current target's J
+//!    (evaluated with the same normalisation).
+
+use hawk_model::frame::v3;
+use hawk_model::msg::Track;
+use hawk_model::{Params, Vec3};
+
+/// When N_env,i is empty, the number of nearest available targets to the anchor used instead.
+pub const FALLBACK_NEAREST: usize = 3;
+
+/// Relative improvement of J needed to leave the current target (hysteresis). 20 %: targets
+/// move at 10 m/s against UAVs at 300 m/s, so J changes slowly and a real change of situation
+/// (a new anchor, a claim lost, a much better target) exceeds it, while measurement and
+/// geometry drift do not.
+pub const SWITCH_MARGIN: f64 = 0.2;
+
+/// A peer's claim on a target, as it told us.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Claim {
+    pub sender: u32,
+    pub target: u32,
+    /// The peer's winning anchor bid; higher wins, a non-finite value never wins.
+    pub strength: f64,
+}
+
+/// Everything target selection needs for one UAV and one tick.
+#[derive(Debug, Clone, Copy)]
+pub struct SelectionInput<'a> {
+    /// Own agent id (the tie-break of equal claim strengths: lower id wins).
+    pub id: u32,
+    /// Own position p_i and velocity v_i.
+    pub pos: Vec3,
+    pub vel: Vec3,
+    /// Own anchor p̃_env,i (the anchor point won in the allocation).
+    pub anchor: Vec3,
+    /// The observed targets (id, position, velocity).
+    pub targets: &'a [Track],
+    /// D_env, the envelope sphere's radius (22), the reach of the candidate set (24).
+    pub d_env: f64,
+    /// The claims heard from the peers this tick.
+    pub claims: &'a [Claim],
+    /// Own claim strength (own winning anchor bid).
+    pub strength: f64,
+    /// The target pursued so far, if any (hysteresis).
+    pub current: Option<u32>,
+}
+
+/// Result of [`select_target`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Selection {
+    /// The chosen target, `None` only when no target is observed.
+    pub target: Option<u32>,
+    /// T_i1 (proximity), T_i2 (margin), T_i3 (density).
+    pub candidates: [Option<u32>; 3],
+    /// J of each candidate (31); `f64::INFINITY` where there is no candidate.
+    pub costs: [f64; 3],
+}
+
+/// A target with finite position and velocity (others are ignored).
+#[derive(Debug, Clone, Copy)]
+struct Tg {
+    id: u32,
+    p: Vec3,
+}
+
+fn usable(targets: &[Track]) -> Vec<Tg> {
+    targets
+        .iter()
+        .filter(|t| t.pos.iter().chain(t.vel.iter()).all(|x| x.is_finite()))
+        .map(|t| Tg {
+            id: t.id,
+            p: v3(t.pos),
+        })
+        .collect()
+}
+
+/// Whether a peer's claim takes `target` away from agent `id` with claim `strength`.
+fn claimed_away(id: u32, strength: f64, target: u32, claims: &[Claim]) -> bool {
+    let own = if strength.is_nan() {
+        f64::NEG_INFINITY
+    } else {
+        strength
+    };
+    claims.iter().any(|c| {
+        c.sender != id
+            && c.target == target
+            && !c.strength.is_nan()
+            && (c.strength > own || (c.strength == own && c.sender < id))
+    })
+}
+
+/// Index in `pool` of the largest `score` (NaN never wins; ties: lower target id).
+fn arg_best(pool: &[usize], all: &[Tg], score: impl Fn(usize) -> f64) -> Option<usize> {
+    let mut best: Option<(usize, f64)> = None;
+    for &j in pool {
+        let s = score(j);
+        if s.is_nan() {
+            continue;
+        }
+        best = match best {
+            Some((b, bs)) if bs > s || (bs == s && all[b].id < all[j].id) => Some((b, bs)),
+            _ => Some((j, s)),
+        };
+    }
+    best.map(|(j, _)| j)
+}
+
+/// Neighbours N_nei,j of target j (26)–(28): the other targets within D_nei.
+fn neighbours<'a>(j: usize, all: &'a [Tg], d_nei: f64) -> impl Iterator<Item = &'a Tg> + 'a {
+    let pj = all[j].p;
+    all.iter()
+        .enumerate()
+        .filter(move |(k, t)| *k != j && (t.p - pj).norm() <= d_nei)
+        .map(|(_, t)| t)
+}
+
+/// Margin score of target j, the quantity maximised in (25): ⟨LOS_ij/‖·‖, p'_j/‖p'_j‖⟩ with
+/// p'_j (26) the mean unit vector from j's neighbours to j (j's "outward" direction).
+///
+/// Read literally (the sign is the paper's): a target scores high when its outward direction
+/// points along the UAV's line of sight, i.e. it is on the rim of the flock on the far side as
+/// seen from the UAV (the anchor restricts the candidates to the UAV's sector, so this is the
+/// outermost target of that sector for a UAV coming from across the flock). A target with no neighbour is peripheral in every direction and gets
+/// the top score 1; a target whose neighbours surround it evenly (p'_j ≈ 0, no outward
+/// direction) gets 0, as does a UAV sitting on the target (no LOS).
+fn margin_score(j: usize, all: &[Tg], p_uav: &Vec3, d_nei: f64) -> f64 {
+    let pj = all[j].p;
+    let (sum, n) = neighbours(j, all, d_nei).fold((Vec3::zeros(), 0usize), |(s, n), k| {
+        let d = pj - k.p;
+        let nd = d.norm();
+        // Coincident targets have no direction between them.
+        if nd > 0.0 {
+            (s + d / nd, n + 1)
+        } else {
+            (s, n)
+        }
+    });
+    if n == 0 {
+        return 1.0;
+    }
+    let outward = sum / n as f64;
+    let los = pj - p_uav;
+    let (no, nl) = (outward.norm(), los.norm());
+    if no <= 1e-9 || nl <= 0.0 || !nl.is_finite() {
+        return 0.0;
+    }
+    (los / nl).dot(&(outward / no))
+}
+
+/// Density score of target j, the quantity maximised in (27): ‖p_j − p̄_j‖ / (1 + e^(−|N_nei,j|)).
+///
+/// Erratum (DESIGN.md §2, (28)): p̄_j is read as the mean neighbour *position* (the printed
+/// mean of unit position vectors subtracted from a position is dimensionally wrong). The score
+/// is high for a target at the edge of a crowded neighbourhood, facing the largest blank area.
+/// A target with no neighbour has no neighbourhood to be off-centre in: score 0.
+fn density_score(j: usize, all: &[Tg], d_nei: f64) -> f64 {
+    let (sum, n) =
+        neighbours(j, all, d_nei).fold((Vec3::zeros(), 0usize), |(s, n), k| (s + k.p, n + 1));
+    if n == 0 {
+        return 0.0;
+    }
+    let mean = sum / n as f64;
+    (all[j].p - mean).norm() / (1.0 + (-(n as f64)).exp())
+}
+
+/// Orientation factor J_o,ij of (30) for a target at `pt`.
+///
+/// Erratum (DESIGN.md §2, (30)): δ_i, δ_ij are undefined. ⟨·,·⟩ is the inner product as in
+/// (25), taken between the unit velocity v̂_i and the unit LOS to candidate j, i.e. cos δ_ij
+/// with δ_ij the deviation angle: J_o = 1 − cos δ_ij / π ∈ [1 − 1/π, 1 + 1/π]. It grows with
+/// the deviation, so J = J_d·J_o is a cost (the reading "1 − δ_ij/π" would shrink with the
+/// deviation and make a target straight behind the cheapest). No velocity or no LOS: cos = 0.
+fn orientation(p: &Vec3, v: &Vec3, pt: &Vec3) -> f64 {
+    let los = pt - p;
+    let denom = los.norm() * v.norm();
+    let cos = if denom.is_finite() && denom > 0.0 {
+        (los.dot(v) / denom).clamp(-1.0, 1.0)
+    } else {
+        0.0
+    };
+    1.0 - cos / std::f64::consts::PI
+}
+
+/// Choose the target to pursue, eqs. (24)–(31) with de-duplication and hysteresis (see the
+/// module docs for the procedure).
+pub fn select_target(inp: &SelectionInput, p: &Params) -> Selection {
+    let none = Selection {
+        target: None,
+        candidates: [None; 3],
+        costs: [f64::INFINITY; 3],
+    };
+    let all = usable(inp.targets);
+    let own_finite = inp.pos.iter().chain(inp.vel.iter()).all(|x| x.is_finite())
+        && inp.anchor.iter().all(|x| x.is_finite());
+    if all.is_empty() || !own_finite {
+        return none;
+    }
+
+    let mut avail: Vec<usize> = (0..all.len())
+        .filter(|&j| !claimed_away(inp.id, inp.strength, all[j].id, inp.claims))
+        .collect();
+    if avail.is_empty() {
+        avail = (0..all.len()).collect();
+    }
+
+    let to_anchor = |j: usize| (all[j].p - inp.anchor).norm();
+    let mut pool: Vec<usize> = avail
+        .iter()
+        .copied()
+        .filter(|&j| to_anchor(j) <= inp.d_env)
+        .collect();
+    if pool.is_empty() {
+        let mut near = avail.clone();
+        near.sort_by(|&a, &b| {
+            to_anchor(a)
+                .total_cmp(&to_anchor(b))
+                .then(all[a].id.cmp(&all[b].id))
+        });
+        near.truncate(FALLBACK_NEAREST);
+        pool = near;
+    }
+
+    let d_nei = p.D_nei;
+    let picks = [
+        arg_best(&pool, &all, |j| -to_anchor(j)),
+        arg_best(&pool, &all, |j| margin_score(j, &all, &inp.pos, d_nei)),
+        arg_best(&pool, &all, |j| density_score(j, &all, d_nei)),
+    ];
+
+    // (29): J_d normalises each distance by the mean over the three candidates T_i.
+    let dist = |j: usize| (inp.pos - all[j].p).norm();
+    let chosen: Vec<usize> = picks.iter().flatten().copied().collect();
+    let mean_d = chosen.iter().map(|&j| dist(j)).sum::<f64>() / chosen.len().max(1) as f64;
+    let cost = |j: usize| {
+        let j_d = if mean_d > 0.0 && mean_d.is_finite() {
+            dist(j) / mean_d
+        } else {
+            1.0
+        };
+        j_d * orientation(&inp.pos, &inp.vel, &all[j].p)
+    };
+
+    let mut out = none;
+    let mut best: Option<(usize, f64)> = None;
+    for (slot, pick) in picks.iter().enumerate() {
+        if let Some(j) = *pick {
+            let c = cost(j);
+            out.candidates[slot] = Some(all[j].id);
+            out.costs[slot] = c;
+            if best.is_none_or(|(_, bc)| c < bc) {
+                best = Some((j, c));
+            }
+        }
+    }
+
+    let kept = inp.current.and_then(|cur| {
+        let j = avail.iter().copied().find(|&j| all[j].id == cur)?;
+        let c_cur = cost(j);
+        match best {
+            Some((_, bc)) if bc < (1.0 - SWITCH_MARGIN) * c_cur => None,
+            _ => Some(all[j].id),
+        }
+    });
+    out.target = kept.or(best.map(|(j, _)| all[j].id));
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tg(id: u32, x: f64, y: f64) -> Tg {
+        Tg {
+            id,
+            p: Vec3::new(x, y, 0.0),
+        }
+    }
+
+    #[test]
+    fn isolated_and_surrounded_targets() {
+        let all = [tg(0, 0.0, 0.0), tg(1, 5000.0, 0.0)];
+        let uav = Vec3::new(-1000.0, 0.0, 0.0);
+        assert_eq!(margin_score(1, &all, &uav, 1600.0), 1.0);
+        assert_eq!(density_score(1, &all, 1600.0), 0.0);
+        // Evenly surrounded: no outward direction.
+        let ring = [
+            tg(0, 0.0, 0.0),
+            tg(1, 100.0, 0.0),
+            tg(2, -100.0, 0.0),
+            tg(3, 0.0, 100.0),
+            tg(4, 0.0, -100.0),
+        ];
+        assert_eq!(margin_score(0, &ring, &uav, 1600.0), 0.0);
+        assert_eq!(density_score(0, &ring, 1600.0), 0.0);
+    }
+
+    #[test]
+    fn density_denominator_prefers_crowded_neighbourhoods() {
+        // Same offset from the neighbour mean (100 m), 1 vs 3 neighbours.
+        let a = [tg(0, 0.0, 0.0), tg(1, 100.0, 0.0)];
+        let b = [
+            tg(0, 0.0, 0.0),
+            tg(1, 100.0, 10.0),
+            tg(2, 100.0, -10.0),
+            tg(3, 100.0, 0.0),
+        ];
+        let sa = density_score(0, &a, 1600.0);
+        let sb = density_score(0, &b, 1600.0);
+        assert!((sa - 100.0 / (1.0 + (-1.0f64).exp())).abs() < 1e-9);
+        assert!((sb - 100.0 / (1.0 + (-3.0f64).exp())).abs() < 1e-9);
+        assert!(sb > sa);
+    }
+
+    #[test]
+    fn claims_tie_break_on_lower_id() {
+        let c = [Claim {
+            sender: 2,
+            target: 7,
+            strength: 1.0,
+        }];
+        assert!(claimed_away(5, 1.0, 7, &c));
+        assert!(!claimed_away(1, 1.0, 7, &c));
+        assert!(claimed_away(1, 0.5, 7, &c));
+        assert!(!claimed_away(5, 2.0, 7, &c));
+        assert!(!claimed_away(5, 0.5, 8, &c));
+        let nan = [Claim {
+            sender: 2,
+            target: 7,
+            strength: f64::NAN,
+        }];
+        assert!(!claimed_away(5, 0.0, 7, &nan));
+        // Own claims are not peers' claims.
+        assert!(!claimed_away(2, 0.0, 7, &c));
+    }
+}
