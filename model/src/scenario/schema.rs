@@ -1,0 +1,242 @@
+//! The scenario schema: one struct per TOML table, all with `deny_unknown_fields`.
+
+use serde::{Deserialize, Serialize};
+
+use crate::{Params, SafetyMethod};
+
+/// A closed interval `[min, max]` (TOML: a two-element array). `min == max` pins the value;
+/// `min > max` is rejected by validation.
+pub type Range = [f64; 2];
+
+/// Largest accepted `n_uavs`: every UAV is an OS process, and beyond this the run cannot fit.
+pub const MAX_UAVS: usize = 10_000;
+/// Largest accepted `n_targets`.
+pub const MAX_TARGETS: usize = 100_000;
+/// Largest accepted `n_threats`.
+pub const MAX_THREATS: usize = 100_000;
+/// Largest accepted number of ticks `duration / dt`.
+pub const MAX_TICKS: f64 = 1.0e9;
+
+/// A whole scenario file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Human-readable name of the scenario.
+    pub name: String,
+    /// Default seed of a run (the CLI may override it); drives every random initial state.
+    #[serde(default)]
+    pub seed: u64,
+    /// Time step dt (s). Default 0.01.
+    #[serde(default = "default_dt")]
+    pub dt: f64,
+    /// Simulated duration (s).
+    pub duration: f64,
+    /// Lower-layer safety method (`proposed`, `none`, `apf`, `distance-cbf`, `vo-cbf-nothreat`).
+    #[serde(default)]
+    pub safety: SafetyMethod,
+    /// Number of UAVs (≥ 1).
+    pub n_uavs: usize,
+    /// Number of targets (≥ 1).
+    pub n_targets: usize,
+    /// Number of threats (may be 0).
+    #[serde(default)]
+    pub n_threats: usize,
+    /// Table 1 parameters (`[params]`), keys are the paper's symbols.
+    #[serde(default)]
+    pub params: Params,
+    /// The referee's radii (`[outcome]`).
+    #[serde(default)]
+    pub outcome: Outcome,
+    /// Initial states (`[init]`): generated regions and/or explicit lists.
+    #[serde(default)]
+    pub init: Init,
+    /// Where the scenario came from (a file path, `<inline>`, ...). Not part of the file; every
+    /// error names it.
+    #[serde(skip)]
+    pub origin: String,
+}
+
+fn default_dt() -> f64 {
+    0.01
+}
+
+/// `[outcome]`: how the referee decides kills, captures and collisions.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Outcome {
+    /// A threat within this distance of a UAV kills it (m). Default 40 = D_safe,uav.
+    pub kill_radius: f64,
+    /// A UAV within this distance of its target has captured ("arrived at") it (m). Default 20:
+    /// at ≤ 400 m/s and dt = 0.01 s a UAV moves ≤ 4 m a tick, so sampling once a tick cannot
+    /// skip a 20 m sphere on a pass through its centre. Validation rejects a combination where
+    /// one tick's step V_uav,max·dt reaches the sphere's diameter.
+    pub capture_radius: f64,
+    /// Two UAVs within this distance of each other have collided (m). Default 10.
+    pub collision_radius: f64,
+}
+
+impl Default for Outcome {
+    fn default() -> Self {
+        Outcome {
+            kill_radius: 40.0,
+            capture_radius: 20.0,
+            collision_radius: 10.0,
+        }
+    }
+}
+
+/// `[init]`: each kind of vehicle is either generated from the seed inside its region or given
+/// explicitly (`[[init.uav]]`, `[[init.target]]`, `[[init.threat]]`); an explicit list must have
+/// exactly as many entries as the count. Generation order is targets → UAVs → threats, each
+/// using the states already made (UAVs aim at the actual target centre, threats guard the
+/// actual UAVs' corridors), so explicit and generated kinds mix.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Init {
+    /// Region of generated targets (`[init.target_region]`).
+    pub target_region: TargetRegion,
+    /// Region of generated UAVs (`[init.uav_region]`).
+    pub uav_region: UavRegion,
+    /// Region of generated threats (`[init.threat_region]`).
+    pub threat_region: ThreatRegion,
+    /// Explicit UAV states (`[[init.uav]]`); when present, `uav_region` is unused.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub uav: Option<Vec<UavInit>>,
+    /// Explicit target states (`[[init.target]]`); when present, `target_region` is unused.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub target: Option<Vec<TargetInit>>,
+    /// Explicit threat states (`[[init.threat]]`); when present, `threat_region` is unused.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub threat: Option<Vec<ThreatInit>>,
+}
+
+/// `[init.target_region]`: targets uniformly in a flat horizontal disc, all moving at V_tg on
+/// heading χ_tg with path angle γ_tg (from `[params]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TargetRegion {
+    /// Centre of the disc (m, z-down). Default `[0, 0, -1000]` (1 km up).
+    pub centre: [f64; 3],
+    /// Disc radius (m). Default 1500.
+    pub radius: f64,
+    /// Altitude offset from the centre (m), uniform in `[min, max]`. Default `[-200, 200]`.
+    pub altitude_offset: Range,
+}
+
+impl Default for TargetRegion {
+    fn default() -> Self {
+        TargetRegion {
+            centre: [0.0, 0.0, -1000.0],
+            radius: 1500.0,
+            altitude_offset: [-200.0, 200.0],
+        }
+    }
+}
+
+/// `[init.uav_region]`: UAVs on an arc around the target centre, level, heading for the
+/// targets. Bearings (from +x toward +y, as seen from the target centre) are
+/// `bearing_centre_deg + (i − (N−1)/2)·s ± bearing_jitter_deg` with
+/// `s = min(bearing_spacing_deg, 360/N)`, so a large swarm wraps the full circle once instead
+/// of overlapping itself. The draw is repeated (same seeded stream) until the comm graph of
+/// range D_com is connected, at most `max_draws` times.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct UavRegion {
+    /// Horizontal distance from the target centre (m). Default `[18000, 24000]`.
+    pub distance: Range,
+    /// Bearing of the middle of the arc (deg). Default 180 (UAVs on the −x side).
+    pub bearing_centre_deg: f64,
+    /// Bearing step between neighbouring UAVs (deg). Default 15.
+    pub bearing_spacing_deg: f64,
+    /// Uniform bearing jitter ± (deg). Default 3.
+    pub bearing_jitter_deg: f64,
+    /// Altitude (m, positive up). Default `[1500, 3500]`.
+    pub altitude: Range,
+    /// Initial speed (m/s); must lie within `[V_uav_min, V_uav_max]`. Default `[300, 380]`.
+    pub speed: Range,
+    /// Uniform heading error ± (deg) about the bearing to the target centre. Default 10.
+    pub heading_jitter_deg: f64,
+    /// Require the comm graph (range D_com) to be connected at start. Default true.
+    pub require_connected: bool,
+    /// How many draws to try for a connected graph before giving up. Default 100.
+    pub max_draws: u32,
+}
+
+impl Default for UavRegion {
+    fn default() -> Self {
+        UavRegion {
+            distance: [18_000.0, 24_000.0],
+            bearing_centre_deg: 180.0,
+            bearing_spacing_deg: 15.0,
+            bearing_jitter_deg: 3.0,
+            altitude: [1500.0, 3500.0],
+            speed: [300.0, 380.0],
+            heading_jitter_deg: 10.0,
+            require_connected: true,
+            max_draws: 100,
+        }
+    }
+}
+
+/// `[init.threat_region]`: one threat per UAV corridor (threat k guards UAV k mod N_uav). The
+/// corridor is the line from the UAV's predicted intercept point I — the target centre
+/// extrapolated in a straight line at the targets' velocity to the time the UAV, flying
+/// straight at its initial speed, can reach it — back to the UAV. The threat sits `distance`
+/// from I along that line, displaced uniformly within a disc of radius `off_line`
+/// perpendicular to it, and flies head-on toward the UAV.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ThreatRegion {
+    /// Distance from the predicted intercept point along the corridor (m). Default `[3000, 7000]`.
+    pub distance: Range,
+    /// Largest displacement off the corridor line (m). Default 100.
+    pub off_line: f64,
+    /// Initial speed (m/s); at most V_thr,max. Default `[150, 250]`.
+    pub speed: Range,
+}
+
+impl Default for ThreatRegion {
+    fn default() -> Self {
+        ThreatRegion {
+            distance: [3000.0, 7000.0],
+            off_line: 100.0,
+            speed: [150.0, 250.0],
+        }
+    }
+}
+
+/// `[[init.uav]]`: one explicit UAV state.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UavInit {
+    /// Position (m, z-down).
+    pub pos: [f64; 3],
+    /// Speed V (m/s), within `[V_uav_min, V_uav_max]`.
+    pub speed: f64,
+    /// Heading χ (deg, from +x toward +y).
+    pub chi_deg: f64,
+    /// Flight-path angle γ (deg, positive climbing). Default 0.
+    #[serde(default)]
+    pub gamma_deg: f64,
+}
+
+/// `[[init.target]]`: one explicit target state.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TargetInit {
+    /// Position (m, z-down).
+    pub pos: [f64; 3],
+    /// Velocity (m/s, z-down). Default: V_tg on heading χ_tg, path angle γ_tg.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vel: Option<[f64; 3]>,
+}
+
+/// `[[init.threat]]`: one explicit threat state.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ThreatInit {
+    /// Position (m, z-down).
+    pub pos: [f64; 3],
+    /// Velocity (m/s, z-down); its norm is at most V_thr,max.
+    pub vel: [f64; 3],
+}
