@@ -154,6 +154,10 @@ fn comm_graph_connected_at_start() {
             assert!((st.uavs[i].pos - st.uavs[j].pos).norm() > 4.0 * far.params.D_com);
         }
     }
+    // … and flying straight in they come into range before they arrive (~71 s).
+    let at = |t: f64| -> Vec<Vec3> { st.uavs.iter().map(|u| u.pos + u.velocity() * t).collect() };
+    assert!(!connected(&at(50.0), far.params.D_com));
+    assert!(connected(&at(60.0), far.params.D_com));
 }
 
 #[test]

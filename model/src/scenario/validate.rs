@@ -62,7 +62,7 @@ impl Check<'_> {
             Some(l) if l.len() != n => Err(self.err(
                 key,
                 format!(
-                    "{} entries but {count_key} = {n}: an explicit list must match the count",
+                    "the list has {} entries but {count_key} = {n}: an explicit list must match the count",
                     l.len()
                 ),
             )),
