@@ -1,1 +1,18 @@
 //! Lower layer: the safety filter (paper §3.3) and the baselines of §4.2.
+//!
+//! - [`vo_cbf`] — the adaptive 3D velocity-obstacle CBF (47), its Lie derivatives (corrected
+//!   (51)) and the threat-aware robust constraint (48)/(54)
+//! - [`constraint`] — the closed-form CBF-QP solution (20)/(57) and the acceleration bound
+//! - [`distance_cbf`] — baseline: high-order distance CBF, threat behaviour ignored
+//! - [`apf`] — baseline: artificial potential field repulsion
+//! - [`uav_conflict`] — UAV–UAV deconfliction (constant-radius VO-CBF, shared responsibility)
+//! - [`filter`] — the one entry point, [`filter()`](filter::filter)
+
+pub mod apf;
+pub mod constraint;
+pub mod distance_cbf;
+pub mod filter;
+pub mod uav_conflict;
+pub mod vo_cbf;
+
+pub use filter::{filter, SafetyOutput};

@@ -1,0 +1,147 @@
+//! The 3D adaptive velocity-obstacle CBF (47) and its Lie derivatives for the relative double
+//! integrator (2)/(50).
+//!
+//! State x = (p_r, v_r) with p_r = p_th − p_i, v_r = v_th − v_i, and (50): ṗ_r = v_r,
+//! v̇_r = u_th − u_i. With r = ‖p_r‖ and s = ‖p_r‖ cos φ = √(r² − ρ²), (47) reads
+//!
+//! h = s‖v_r‖ + p_rᵀv_r,
+//!
+//! which is ≥ 0 exactly when the angle between v_r and −p_r is at least the cone half-angle
+//! (sin of it = ρ/r), i.e. v_r is outside the collision cone.
+//!
+//! Erratum (51): the under-braces are misplaced. The first two terms of (51) (vᵀv and the
+//! ρρ̇ term) together are L_f h; the u_i terms are L_g h^i·u_i; the u_th terms are
+//! L_g h^th·u_th; and D_sj must read ρ_ij. The correct split, derived here, is
+//!
+//! - ∂h/∂p_r = ‖v_r‖ (ds/dr) p̂_r + v_r,  ds/dr = (r − ρ dρ/dr)/s = (r − d ρ²/r)/s
+//!   (dρ/dr = d ρ / r for ρ = r^d / D_s^(d−1)),
+//! - ∂h/∂v_r = s v̂_r + p_r,
+//! - L_f h = ∂h/∂p_r · v_r = ‖v_r‖² + ‖v_r‖ (ds/dr) (p̂_rᵀv_r),
+//! - L_g h^i = −∂h/∂v_r (w.r.t. u_i), L_g h^th = +∂h/∂v_r (w.r.t. u_th).
+
+use hawk_model::frame::unit_or_none;
+use hawk_model::Vec3;
+
+/// Floor of s/r in ds/dr. Just outside the danger zone ds/dr grows like 1/√(r − D_s); the
+/// floor keeps it finite (≤ 10⁹ r/r) without changing it anywhere a test or a flight can tell.
+const S_FLOOR_REL: f64 = 1e-9;
+
+/// (47) evaluated at one relative state, with its gradient.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VoCbf {
+    /// h of (47).
+    pub h: f64,
+    /// Danger radius ρ = ‖p_r‖^d / D_s^(d−1) (47).
+    pub rho: f64,
+    /// s = ‖p_r‖ cos φ = √(‖p_r‖² − ρ²); 0 inside the danger zone.
+    pub s: f64,
+    /// ‖p_r‖ ≤ ρ: the cone is undefined (cos φ imaginary), see [`eval`].
+    pub inside: bool,
+    /// ∂h/∂p_r.
+    pub dh_dp: Vec3,
+    /// ∂h/∂v_r.
+    pub dh_dv: Vec3,
+}
+
+/// Lie derivatives of (47) along (50).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Lie {
+    /// L_f h = ∂h/∂p_r · v_r.
+    pub lf: f64,
+    /// L_g h^i = −∂h/∂v_r: the row multiplying u_i.
+    pub lg_own: Vec3,
+    /// L_g h^th = +∂h/∂v_r: the row multiplying u_th.
+    pub lg_thr: Vec3,
+}
+
+/// Danger radius ρ = ‖p_r‖^d / D_s^(d−1) of (47), written D_s (r/D_s)^d so that it neither
+/// overflows nor divides by zero; d = 0.5 gives √(r D_s), d = 0 the constant D_s.
+/// A non-positive D_s means a point obstacle (ρ = 0).
+pub fn danger_radius(r: f64, d: f64, d_s: f64) -> f64 {
+    if d_s > 0.0 {
+        d_s * (r / d_s).powf(d)
+    } else {
+        0.0
+    }
+}
+
+/// Evaluates (47) and its gradient at (p_r, v_r) with exponent `d` and danger range `d_s`.
+///
+/// Inside the danger zone (‖p_r‖ ≤ ρ, i.e. ‖p_r‖ ≤ D_s for 0 < d < 1) the cone is undefined;
+/// we take φ = 90° (s = 0), so h = p_rᵀv_r: safe iff the threat recedes. This is the limit of
+/// (47) as ‖p_r‖ → ρ from outside, so h is continuous across the boundary.
+///
+/// At v_r = 0, ‖v_r‖ is not differentiable; we use the subgradient with v̂_r = 0, which gives
+/// h = 0, ∂h/∂v_r = p_r (the correction then pushes straight away from the threat).
+pub fn eval(p_r: &Vec3, v_r: &Vec3, d: f64, d_s: f64) -> VoCbf {
+    let r = p_r.norm();
+    let vn = v_r.norm();
+    let p_hat = unit_or_none(p_r, 0.0).unwrap_or_else(Vec3::zeros);
+    let v_hat = unit_or_none(v_r, 0.0).unwrap_or_else(Vec3::zeros);
+    let rho = danger_radius(r, d, d_s);
+    let s2 = r * r - rho * rho;
+    let pv = p_r.dot(v_r);
+    if !(rho.is_finite() && s2 > 0.0) {
+        return VoCbf {
+            h: pv,
+            rho: if rho.is_finite() { rho } else { r },
+            s: 0.0,
+            inside: true,
+            dh_dp: *v_r,
+            dh_dv: *p_r,
+        };
+    }
+    let s = s2.sqrt();
+    // r > ρ ≥ 0 here, so r > 0.
+    let ds_dr = (r - d * rho * rho / r) / s.max(S_FLOOR_REL * r);
+    VoCbf {
+        h: s * vn + pv,
+        rho,
+        s,
+        inside: false,
+        dh_dp: p_hat * (vn * ds_dr) + v_r,
+        dh_dv: v_hat * s + p_r,
+    }
+}
+
+/// Lie derivatives of (47) along the relative double integrator (50) (see module doc for
+/// the corrected (51)).
+pub fn lie(cbf: &VoCbf, v_r: &Vec3) -> Lie {
+    Lie {
+        lf: cbf.dh_dp.dot(v_r),
+        lg_own: -cbf.dh_dv,
+        lg_thr: cbf.dh_dv,
+    }
+}
+
+/// The threat-aware robust constraint (48)/(54) on u_i against one threat, with h.
+///
+/// Erratum (48)/(52)–(55): the sign of the threat term flips between lines. The consistent
+/// min–max reading is the worst admissible threat acceleration, min over ‖u_th‖ ≤ a_thr,max
+/// of L_g h^th·u_th = −a_thr,max‖L_g h^th‖, so
+///
+/// ψ(u_i) = L_f h + L_g h^i·u_i − a_thr,max‖L_g h^th‖ + κh ≥ 0.
+///
+/// `robust = false` drops the threat term (the `vo-cbf-nothreat` ablation: u_th = 0).
+pub fn threat_constraint(
+    p_r: &Vec3,
+    v_r: &Vec3,
+    d: f64,
+    d_s: f64,
+    kappa: f64,
+    a_thr_max: f64,
+    robust: bool,
+) -> (crate::safety::constraint::Constraint, VoCbf) {
+    let cbf = eval(p_r, v_r, d, d_s);
+    let l = lie(&cbf, v_r);
+    let worst = if robust {
+        a_thr_max.max(0.0) * l.lg_thr.norm()
+    } else {
+        0.0
+    };
+    let con = crate::safety::constraint::Constraint {
+        a: l.lg_own,
+        c: l.lf - worst + kappa * cbf.h,
+    };
+    (con, cbf)
+}
