@@ -26,10 +26,14 @@ impl Constraint {
     pub fn correction(&self, u: &Vec3) -> Vec3 {
         let a2 = self.a.norm_squared();
         let psi = self.psi(u);
-        if a2 > A2_MIN && psi < 0.0 && psi.is_finite() {
+        if !(a2 > A2_MIN && psi < 0.0) {
+            return Vec3::zeros();
+        }
+        if psi.is_finite() {
             -self.a * (psi / a2)
         } else {
-            Vec3::zeros()
+            // ψ = −∞: an unboundedly large push along a; [`bound`] turns it into a_max·â.
+            self.a * (1e300 / a2.sqrt())
         }
     }
 }

@@ -123,6 +123,13 @@ pub fn lie(cbf: &VoCbf, v_r: &Vec3) -> Lie {
 /// ψ(u_i) = L_f h + L_g h^i·u_i − a_thr,max‖L_g h^th‖ + κh ≥ 0.
 ///
 /// `robust = false` drops the threat term (the `vo-cbf-nothreat` ablation: u_th = 0).
+///
+/// Behaviour worth knowing (it is the paper's law, kept as is): ‖L_g h^th‖ ≈ ‖p_r‖ grows with
+/// distance like κh ≈ κ‖p_r‖‖v_r‖, so at relative speeds below ~a_thr,max/κ (≈ 80–110 m/s
+/// with Table 1) the filter acts at any range, e.g. against a slow threat chasing from behind
+/// (DESIGN.md §7). And exactly on the line of sight (v_r ∥ −p_r) ∂h/∂v_r ∥ p_r, so the
+/// correction is pure braking — the usual CBF deadlock; any lateral offset (≥ ~1 m at 4 km in
+/// the tests) breaks it, and the exactly head-on case is left as the paper has it.
 pub fn threat_constraint(
     p_r: &Vec3,
     v_r: &Vec3,
