@@ -1,0 +1,239 @@
+//! `agents.csv` and `world.csv`: one row per agent (or object) per tick.
+//!
+//! Every float is written in its shortest representation that parses back to the same bits,
+//! so a recording can be re-analysed without loss. The writers stream: a run of any length
+//! needs one row in memory at a time.
+
+use std::io::{self, BufWriter, Write};
+
+use hawk_model::msg::{ObjectKind, Telemetry, WorldRow};
+
+/// Columns of `agents.csv`, in order. Booleans are written as 0/1, ids of "none" as −1.
+pub const AGENT_COLUMNS: [&str; 49] = [
+    "t",
+    "tick",
+    "id",
+    "x",
+    "y",
+    "z",
+    "vx",
+    "vy",
+    "vz",
+    "V",
+    "chi",
+    "gamma",
+    "anchor",
+    "target",
+    "tx",
+    "ty",
+    "tz",
+    "tvx",
+    "tvy",
+    "tvz",
+    "u_pn_x",
+    "u_pn_y",
+    "u_pn_z",
+    "u_pp_x",
+    "u_pp_y",
+    "u_pp_z",
+    "u_t_x",
+    "u_t_y",
+    "u_t_z",
+    "u_nom_x",
+    "u_nom_y",
+    "u_nom_z",
+    "u_safe_x",
+    "u_safe_y",
+    "u_safe_z",
+    "u_x",
+    "u_y",
+    "u_z",
+    "n_x",
+    "n_f",
+    "mu",
+    "h",
+    "psi",
+    "threat",
+    "t_go",
+    "t_go_hat",
+    "safety_active",
+    "safety_saturated",
+    "cbba_converged",
+];
+
+/// Columns of `world.csv`, in order. `kind` is `target` or `threat`, `alive` is 0/1.
+pub const WORLD_COLUMNS: [&str; 11] = [
+    "t", "tick", "kind", "id", "x", "y", "z", "vx", "vy", "vz", "alive",
+];
+
+/// Writes `x` so that `s.parse::<f64>()` gives back the same bits.
+///
+/// `Display` and `LowerExp` both print the shortest round-trip digits; `Display` alone would
+/// spell 1e-300 with 300 zeros, so magnitudes far from 1 switch to the exponent form.
+fn put_f64<W: Write>(w: &mut W, x: f64) -> io::Result<()> {
+    let a = x.abs();
+    if a == 0.0 || !a.is_finite() || (1e-5..1e16).contains(&a) {
+        write!(w, "{x}")
+    } else {
+        write!(w, "{x:e}")
+    }
+}
+
+/// Writes each value preceded by a comma.
+fn put_f64s<W: Write>(w: &mut W, xs: &[f64]) -> io::Result<()> {
+    for x in xs {
+        w.write_all(b",")?;
+        put_f64(w, *x)?;
+    }
+    Ok(())
+}
+
+fn put_header<W: Write>(w: &mut W, cols: &[&str]) -> io::Result<()> {
+    w.write_all(cols.join(",").as_bytes())?;
+    w.write_all(b"\n")
+}
+
+fn bit(b: bool) -> &'static str {
+    if b {
+        "1"
+    } else {
+        "0"
+    }
+}
+
+/// Streaming writer of `agents.csv`: the header on creation, then one [`Telemetry`] per
+/// [`AgentsCsv::row`]. Buffered internally; call [`AgentsCsv::finish`] to flush and see errors.
+pub struct AgentsCsv<W: Write> {
+    w: BufWriter<W>,
+}
+
+impl<W: Write> AgentsCsv<W> {
+    /// Starts the file: writes the header line.
+    pub fn new(w: W) -> io::Result<Self> {
+        let mut w = BufWriter::new(w);
+        put_header(&mut w, &AGENT_COLUMNS)?;
+        Ok(AgentsCsv { w })
+    }
+
+    /// Appends one row.
+    pub fn row(&mut self, r: &Telemetry) -> io::Result<()> {
+        let w = &mut self.w;
+        put_f64(w, r.t)?;
+        write!(w, ",{},{}", r.tick, r.id)?;
+        put_f64s(w, &r.pos)?;
+        put_f64s(w, &r.vel)?;
+        put_f64s(w, &[r.speed, r.chi, r.gamma])?;
+        write!(w, ",{},{}", r.anchor, r.target)?;
+        put_f64s(w, &r.target_pos)?;
+        put_f64s(w, &r.target_vel)?;
+        for v in [&r.u_pn, &r.u_pp, &r.u_t, &r.u_nom, &r.u_safe, &r.u] {
+            put_f64s(w, v)?;
+        }
+        put_f64s(w, &[r.n_x, r.n_f, r.mu, r.h, r.psi])?;
+        write!(w, ",{}", r.threat)?;
+        put_f64s(w, &[r.t_go, r.t_go_hat])?;
+        writeln!(
+            w,
+            ",{},{},{}",
+            bit(r.safety_active),
+            bit(r.safety_saturated),
+            bit(r.cbba_converged)
+        )
+    }
+
+    /// Flushes the buffer and hands back the underlying writer.
+    pub fn finish(self) -> io::Result<W> {
+        self.w.into_inner().map_err(|e| e.into_error())
+    }
+}
+
+/// Streaming writer of `world.csv`, like [`AgentsCsv`].
+pub struct WorldCsv<W: Write> {
+    w: BufWriter<W>,
+}
+
+impl<W: Write> WorldCsv<W> {
+    /// Starts the file: writes the header line.
+    pub fn new(w: W) -> io::Result<Self> {
+        let mut w = BufWriter::new(w);
+        put_header(&mut w, &WORLD_COLUMNS)?;
+        Ok(WorldCsv { w })
+    }
+
+    /// Appends one row.
+    pub fn row(&mut self, r: &WorldRow) -> io::Result<()> {
+        let w = &mut self.w;
+        put_f64(w, r.t)?;
+        let kind = match r.kind {
+            ObjectKind::Target => "target",
+            ObjectKind::Threat => "threat",
+        };
+        write!(w, ",{},{kind},{}", r.tick, r.id)?;
+        put_f64s(w, &r.pos)?;
+        put_f64s(w, &r.vel)?;
+        writeln!(w, ",{}", bit(r.alive))
+    }
+
+    /// Flushes the buffer and hands back the underlying writer.
+    pub fn finish(self) -> io::Result<W> {
+        self.w.into_inner().map_err(|e| e.into_error())
+    }
+}
+
+/// Writes a whole `agents.csv` (header and `rows`, in the given order).
+pub fn write_agents_csv<W: Write>(w: W, rows: &[Telemetry]) -> io::Result<()> {
+    let mut out = AgentsCsv::new(w)?;
+    for r in rows {
+        out.row(r)?;
+    }
+    out.finish().map(drop)
+}
+
+/// Writes a whole `world.csv` (header and `rows`, in the given order).
+pub fn write_world_csv<W: Write>(w: W, rows: &[WorldRow]) -> io::Result<()> {
+    let mut out = WorldCsv::new(w)?;
+    for r in rows {
+        out.row(r)?;
+    }
+    out.finish().map(drop)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn roundtrip(x: f64) -> f64 {
+        let mut s = Vec::new();
+        put_f64(&mut s, x).unwrap();
+        String::from_utf8(s).unwrap().parse().unwrap()
+    }
+
+    #[test]
+    fn floats_round_trip_bit_exact() {
+        let xs = [
+            0.0,
+            -0.0,
+            0.1,
+            1.0 / 3.0,
+            -2.5e-7,
+            1e-300,
+            f64::MIN_POSITIVE,
+            5e-324,
+            1e16,
+            -1.2345678901234567e22,
+            f64::MAX,
+            f64::MIN,
+            12345.678,
+        ];
+        for x in xs {
+            assert_eq!(roundtrip(x).to_bits(), x.to_bits(), "{x:e}");
+        }
+    }
+
+    #[test]
+    fn tiny_values_stay_short() {
+        let mut s = Vec::new();
+        put_f64(&mut s, 1e-300).unwrap();
+        assert!(s.len() < 10, "{}", String::from_utf8_lossy(&s));
+    }
+}

@@ -1,0 +1,44 @@
+//! Colours and text sizes shared by the figures.
+
+use plotters::style::{HSLColor, RGBColor};
+
+pub(super) const TITLE_PX: u32 = 26;
+pub(super) const CAPTION_PX: u32 = 20;
+pub(super) const LABEL_PX: u32 = 16;
+pub(super) const LEGEND_PX: u32 = 15;
+
+/// Ten well-separated colours (the "tab10" set) for the first UAVs.
+const UAV_COLOURS: [RGBColor; 10] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(23, 190, 207),
+    RGBColor(188, 189, 34),
+    RGBColor(127, 127, 127),
+    RGBColor(31, 31, 120),
+];
+
+pub(super) const THREAT: RGBColor = RGBColor(214, 39, 40);
+pub(super) const TARGET: RGBColor = RGBColor(90, 90, 90);
+
+/// Colour of the `i`-th UAV (by position in the run, not by id).
+pub(super) fn uav_colour(i: usize) -> RGBColor {
+    if let Some(c) = UAV_COLOURS.get(i) {
+        return *c;
+    }
+    // Golden-angle hue steps keep any number of further colours apart.
+    let h = ((i as f64) * 0.618_033_988_75).fract();
+    let (r, g, b) = hsl_to_rgb(HSLColor(h, 0.65, 0.45));
+    RGBColor(r, g, b)
+}
+
+fn hsl_to_rgb(c: HSLColor) -> (u8, u8, u8) {
+    use plotters::style::Color;
+    c.rgb()
+}
+
+/// Legends list at most this many UAVs; beyond it the colours alone identify them.
+pub(super) const MAX_LEGEND: usize = 12;

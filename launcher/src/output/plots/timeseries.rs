@@ -1,0 +1,271 @@
+//! Figures 7–9: quantities against time, one line per UAV.
+
+use hawk_model::msg::Telemetry;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use super::data::{span, unwrap_angles, RunData};
+use super::style::{uav_colour, CAPTION_PX, LABEL_PX, LEGEND_PX, MAX_LEGEND, TITLE_PX};
+use super::FONT;
+
+type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+
+/// One UAV's curve in a panel, possibly broken into pieces where the quantity is undefined.
+struct Curve {
+    label: String,
+    colour: RGBColor,
+    pieces: Vec<Vec<(f64, f64)>>,
+}
+
+/// One curve per UAV of `f(row)`; `None` breaks the line.
+fn curves(run: &RunData, f: impl Fn(&Telemetry) -> Option<f64>) -> Vec<Curve> {
+    run.uavs
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            let mut pieces: Vec<Vec<(f64, f64)>> = Vec::new();
+            let mut open = false;
+            for r in &s.rows {
+                match f(r).filter(|v| v.is_finite()) {
+                    Some(v) if open => pieces.last_mut().into_iter().for_each(|p| p.push((r.t, v))),
+                    Some(v) => {
+                        pieces.push(vec![(r.t, v)]);
+                        open = true;
+                    }
+                    None => open = false,
+                }
+            }
+            Curve {
+                label: format!("UAV {}", s.id),
+                colour: uav_colour(i),
+                pieces,
+            }
+        })
+        .collect()
+}
+
+/// Like [`curves`] for an angle (rad), drawn unwrapped in degrees.
+fn angle_curves(run: &RunData, f: impl Fn(&Telemetry) -> f64) -> Vec<Curve> {
+    run.uavs
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            let deg = unwrap_angles(s.rows.iter().map(|r| f(r)))
+                .into_iter()
+                .map(f64::to_degrees);
+            let pts: Vec<(f64, f64)> = s
+                .rows
+                .iter()
+                .zip(deg)
+                .filter(|(_, d)| d.is_finite())
+                .map(|(r, d)| (r.t, d))
+                .collect();
+            Curve {
+                label: format!("UAV {}", s.id),
+                colour: uav_colour(i),
+                pieces: vec![pts],
+            }
+        })
+        .collect()
+}
+
+fn norm(v: &[f64; 3]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}
+
+fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    norm(&[a[0] - b[0], a[1] - b[1], a[2] - b[2]])
+}
+
+/// Draws one panel: `curves` against time with the given titles, a legend when asked.
+fn panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    run: &RunData,
+    title: &str,
+    y_desc: &str,
+    curves: &[Curve],
+    legend: bool,
+) -> DrawResult<DB> {
+    let y = span(
+        curves
+            .iter()
+            .flat_map(|c| c.pieces.iter().flatten().map(|p| p.1)),
+        0.05,
+    );
+    let (t0, t1) = run.t_range;
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, (FONT, CAPTION_PX))
+        .margin(12)
+        .x_label_area_size(48)
+        .y_label_area_size(78)
+        .build_cartesian_2d(t0..t1, y.0..y.1)?;
+    chart
+        .configure_mesh()
+        .x_desc("t (s)")
+        .y_desc(y_desc)
+        .label_style((FONT, LABEL_PX))
+        .axis_desc_style((FONT, LABEL_PX))
+        .light_line_style(BLACK.mix(0.05))
+        .bold_line_style(BLACK.mix(0.15))
+        .draw()?;
+    if run.uavs.is_empty() {
+        let (w, h) = area.dim_in_pixel();
+        area.draw(&Text::new(
+            "no telemetry",
+            (w as i32 / 2 - 50, h as i32 / 2),
+            (FONT, LABEL_PX),
+        ))?;
+    }
+    for (i, c) in curves.iter().enumerate() {
+        let style = c.colour.stroke_width(2);
+        for (k, piece) in c.pieces.iter().enumerate() {
+            let series = chart.draw_series(LineSeries::new(piece.iter().copied(), style))?;
+            if legend && k == 0 && i < MAX_LEGEND {
+                let colour = c.colour;
+                series.label(c.label.clone()).legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 22, y)], colour.stroke_width(3))
+                });
+            }
+        }
+    }
+    if legend && !curves.is_empty() {
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .label_font((FONT, LEGEND_PX))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK.mix(0.4))
+            .draw()?;
+    }
+    Ok(())
+}
+
+fn titled<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+) -> Result<DrawingArea<DB, Shift>, DrawingAreaErrorKind<DB::ErrorType>> {
+    root.fill(&WHITE)?;
+    root.titled(title, (FONT, TITLE_PX).into_font().style(FontStyle::Bold))
+}
+
+/// Figure 7: speed V, heading χ and path angle γ of every UAV against time.
+pub(super) fn fig7<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    run: &RunData,
+) -> DrawResult<DB> {
+    let area = titled(root, "Figure 7 - UAV states")?;
+    let panels = area.split_evenly((3, 1));
+    panel(
+        &panels[0],
+        run,
+        "speed",
+        "V (m/s)",
+        &curves(run, |r| Some(r.speed)),
+        true,
+    )?;
+    panel(
+        &panels[1],
+        run,
+        "heading (unwrapped)",
+        "χ (deg)",
+        &angle_curves(run, |r| r.chi),
+        false,
+    )?;
+    panel(
+        &panels[2],
+        run,
+        "flight-path angle",
+        "γ (deg)",
+        &curves(run, |r| Some(r.gamma.to_degrees())),
+        false,
+    )
+}
+
+/// Figure 8: the commanded acceleration u (components and magnitude), the loads n_x, n_f,
+/// bank μ they map to through (4)–(5), and the size of the safety correction u_safe (19).
+pub(super) fn fig8<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    run: &RunData,
+) -> DrawResult<DB> {
+    let area = titled(root, "Figure 8 - acceleration and control inputs")?;
+    let p = area.split_evenly((2, 4));
+    let axis = ["x", "y", "z"];
+    for (k, name) in axis.iter().enumerate() {
+        panel(
+            &p[k],
+            run,
+            &format!("u_{name}"),
+            &format!("u_{name} (m/s²)"),
+            &curves(run, |r| Some(r.u[k])),
+            k == 0,
+        )?;
+    }
+    panel(
+        &p[3],
+        run,
+        "|u|",
+        "|u| (m/s²)",
+        &curves(run, |r| Some(norm(&r.u))),
+        false,
+    )?;
+    panel(
+        &p[4],
+        run,
+        "tangential load",
+        "n_x (g)",
+        &curves(run, |r| Some(r.n_x)),
+        false,
+    )?;
+    panel(
+        &p[5],
+        run,
+        "normal load",
+        "n_f (g)",
+        &curves(run, |r| Some(r.n_f)),
+        false,
+    )?;
+    panel(
+        &p[6],
+        run,
+        "bank angle",
+        "μ (deg)",
+        &curves(run, |r| Some(r.mu.to_degrees())),
+        false,
+    )?;
+    panel(
+        &p[7],
+        run,
+        "safety correction",
+        "|u_safe| (m/s²)",
+        &curves(run, |r| Some(norm(&r.u_safe))),
+        false,
+    )
+}
+
+/// Figure 9: (a) distance from each UAV to the target it pursues (as it observes it; no
+/// line while it has none), (b) its time-to-go t_go (40).
+pub(super) fn fig9<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    run: &RunData,
+) -> DrawResult<DB> {
+    let area = titled(root, "Figure 9 - spatio-temporal synchronisation")?;
+    let p = area.split_evenly((2, 1));
+    panel(
+        &p[0],
+        run,
+        "(a) distance from UAV to its target",
+        "distance (km)",
+        &curves(run, |r| {
+            (r.target >= 0).then(|| dist(&r.pos, &r.target_pos) / 1000.0)
+        }),
+        true,
+    )?;
+    panel(
+        &p[1],
+        run,
+        "(b) time-to-go",
+        "t_go (s)",
+        &curves(run, |r| Some(r.t_go)),
+        false,
+    )
+}
