@@ -5,6 +5,7 @@
 
 mod data;
 mod fig6;
+mod legend;
 mod style;
 mod timeseries;
 
@@ -101,7 +102,7 @@ pub fn render_all(
         path: dir.to_path_buf(),
         source,
     })?;
-    let run = RunData::new(agents, world, opts.max_points.max(2));
+    let run = RunData::new(agents, world, opts.max_points);
     let size = (opts.width, opts.height);
 
     let mut written = Vec::with_capacity(FIGURE_FILES.len());

@@ -137,11 +137,8 @@ mod tests {
         // Right-aligned numeric columns end at the same character position.
         let end_of = |l: &str, pat: &str| l.find(pat).map(|i| i + pat.len());
         assert_eq!(end_of(lines[0], "arrival (s)"), end_of(lines[3], "61.24"));
-        assert!(lines[2].starts_with(" 0  killed "), "{t}");
-        assert!(
-            lines[2].contains(" -1 ") || lines[2].contains("  - "),
-            "{t}"
-        );
+        let cells: Vec<&str> = lines[2].split_whitespace().collect();
+        assert_eq!(cells, ["0", "killed", "-", "7", "-", "123.5", "-"], "{t}");
         assert!(lines[3].contains("123.5"));
         assert!(lines[4].contains("0.250 s") && lines[4].ends_with("success: no"));
     }

@@ -4,13 +4,13 @@ use std::collections::BTreeMap;
 
 use hawk_model::msg::{ObjectKind, Telemetry, WorldRow};
 
-/// One UAV's rows, sorted by tick and thinned.
+/// One UAV's rows, sorted by tick (all of them: each figure thins what it draws).
 pub(super) struct UavSeries<'a> {
     pub id: u32,
     pub rows: Vec<&'a Telemetry>,
 }
 
-/// One target's or threat's rows, sorted by tick and thinned.
+/// One target's or threat's rows, sorted by tick.
 pub(super) struct ObjectSeries<'a> {
     pub rows: Vec<&'a WorldRow>,
 }
@@ -21,6 +21,8 @@ pub(super) struct RunData<'a> {
     pub targets: Vec<ObjectSeries<'a>>,
     /// Time axis covering every row (never empty, never degenerate).
     pub t_range: (f64, f64),
+    /// Longest series a figure may draw.
+    pub max_points: usize,
 }
 
 impl<'a> RunData<'a> {
@@ -33,10 +35,7 @@ impl<'a> RunData<'a> {
             .into_iter()
             .map(|(id, mut rows)| {
                 rows.sort_by_key(|r| r.tick);
-                UavSeries {
-                    id,
-                    rows: thin(rows, max_points),
-                }
+                UavSeries { id, rows }
             })
             .collect();
 
@@ -50,9 +49,7 @@ impl<'a> RunData<'a> {
         let (mut threats, mut targets) = (Vec::new(), Vec::new());
         for ((is_threat, _), mut rows) in by_obj {
             rows.sort_by_key(|r| r.tick);
-            let s = ObjectSeries {
-                rows: thin(rows, max_points),
-            };
+            let s = ObjectSeries { rows };
             if is_threat {
                 threats.push(s);
             } else {
@@ -69,6 +66,7 @@ impl<'a> RunData<'a> {
             threats,
             targets,
             t_range,
+            max_points: max_points.max(8),
         }
     }
 
@@ -90,6 +88,56 @@ pub(super) fn thin<T>(v: Vec<T>, max: usize) -> Vec<T> {
         .filter(|(i, _)| i % stride == 0 || *i == last)
         .map(|(_, x)| x)
         .collect()
+}
+
+/// Thins a time series to at most 4 points per time bucket — the first, the lowest, the
+/// highest and the last (the "M4" scheme) — so a line drawn at one bucket per few pixels
+/// looks like the full series: unlike keeping every k-th sample, a one-tick spike survives.
+pub(super) fn envelope(pts: &[(f64, f64)], t_range: (f64, f64), buckets: usize) -> Vec<(f64, f64)> {
+    let buckets = buckets.max(1);
+    if pts.len() <= 4 * buckets {
+        return pts.to_vec();
+    }
+    let (t0, t1) = t_range;
+    let width = (t1 - t0).max(f64::MIN_POSITIVE);
+    let bucket_of = |t: f64| {
+        let b = ((t - t0) / width * buckets as f64).floor();
+        if b.is_finite() {
+            b.clamp(0.0, (buckets - 1) as f64) as usize
+        } else {
+            0
+        }
+    };
+    let mut out = Vec::with_capacity(4 * buckets);
+    let mut start = 0;
+    while start < pts.len() {
+        let b = bucket_of(pts[start].0);
+        let mut end = start + 1;
+        while end < pts.len() && bucket_of(pts[end].0) == b {
+            end += 1;
+        }
+        let run = &pts[start..end];
+        let (mut lo, mut hi) = (0, 0);
+        for (i, p) in run.iter().enumerate() {
+            if p.1 < run[lo].1 {
+                lo = i;
+            }
+            if p.1 > run[hi].1 {
+                hi = i;
+            }
+        }
+        let mut keep = [0, lo.min(hi), lo.max(hi), run.len() - 1];
+        keep.sort_unstable();
+        let mut last = None;
+        for i in keep {
+            if last != Some(i) {
+                out.push(run[i]);
+                last = Some(i);
+            }
+        }
+        start = end;
+    }
+    out
 }
 
 /// The range of the finite values, widened by `pad` (a fraction of its width) on each side.
@@ -141,6 +189,19 @@ mod tests {
         assert_eq!(t.last(), Some(&10_000));
         let short: Vec<usize> = (0..5).collect();
         assert_eq!(thin(short.clone(), 2000), short);
+    }
+
+    #[test]
+    fn envelope_keeps_a_one_sample_spike() {
+        let mut pts: Vec<(f64, f64)> = (0..100_000).map(|i| (i as f64 * 0.01, 0.0)).collect();
+        pts[54_321].1 = 30.0;
+        pts[12_345].1 = -5.0;
+        let e = envelope(&pts, (0.0, 1000.0), 500);
+        assert!(e.len() <= 2000, "{}", e.len());
+        assert!(e.contains(&pts[54_321]) && e.contains(&pts[12_345]));
+        assert_eq!(e.first(), pts.first());
+        assert_eq!(e.last(), pts.last());
+        assert!(e.windows(2).all(|w| w[0].0 < w[1].0));
     }
 
     #[test]

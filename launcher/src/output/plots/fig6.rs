@@ -1,20 +1,23 @@
 //! Figure 6: trajectories of UAVs, threats and targets, in 3D and seen from above.
 //!
-//! The frame is z-down with x north and y east, so the 3D view plots (east, altitude = −z,
-//! north) with altitude up, and the top view puts east to the right and north up, which is
-//! the view from above (the (x, y) plane drawn with x right and y up would be seen from below).
+//! The frame is z-down with x north and y east. plotters' 3D axes (X, Y up, Z) are
+//! right-handed, so the 3D view plots (north, altitude = −z, east); the top view puts east to
+//! the right and north up. Both are then views from above, not mirror images (the (x, y) plane
+//! drawn with x right and y up would be seen from below).
 
 use plotters::coord::Shift;
-use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 
-use super::data::{span, RunData};
-use super::style::{
-    uav_colour, CAPTION_PX, LABEL_PX, LEGEND_PX, MAX_LEGEND, TARGET, THREAT, TITLE_PX,
-};
+use super::data::{span, thin, RunData};
+use super::legend::{self, Entry, Swatch};
+use super::style::{uav_colour, CAPTION_PX, LABEL_PX, TARGET, THREAT, TITLE_PX};
 use super::FONT;
 
 type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+
+/// Samples per drawn path. Trajectories are smooth; more samples only make sub-pixel
+/// segments whose rounding shows as a ragged line.
+const PATH_POINTS: usize = 500;
 
 /// (east, north, altitude) in km of a z-down position.
 fn enu_km(p: &[f64; 3]) -> (f64, f64, f64) {
@@ -57,7 +60,10 @@ pub(super) fn draw<DB: DrawingBackend>(
         (FONT, TITLE_PX).into_font().style(FontStyle::Bold),
     )?;
     let (w, _) = area.dim_in_pixel();
-    let (left, right) = area.split_horizontally(w * 11 / 20);
+    let (area, strip) = area.split_horizontally(w.saturating_sub(legend::STRIP_PX));
+    legend::draw(&strip, &entries(run))?;
+    let (w, _) = area.dim_in_pixel();
+    let (left, right) = area.split_horizontally(w / 2);
 
     let east = span(all_points(run).map(|p| p.0), 0.05);
     let north = span(all_points(run).map(|p| p.1), 0.05);
@@ -76,6 +82,41 @@ pub(super) fn draw<DB: DrawingBackend>(
     Ok(())
 }
 
+fn entries(run: &RunData) -> Vec<Entry> {
+    let mut out: Vec<Entry> = run
+        .uavs
+        .iter()
+        .enumerate()
+        .map(|(i, s)| Entry {
+            label: format!("UAV {}", s.id),
+            swatch: Swatch::Line(uav_colour(i)),
+        })
+        .collect();
+    if !run.uavs.is_empty() {
+        out.push(Entry {
+            label: "UAV start".into(),
+            swatch: Swatch::Dot(BLACK),
+        });
+    }
+    if !run.threats.is_empty() {
+        out.push(Entry {
+            label: "threat".into(),
+            swatch: Swatch::Dashed(THREAT),
+        });
+        out.push(Entry {
+            label: "threat start".into(),
+            swatch: Swatch::Triangle(THREAT),
+        });
+    }
+    if !run.targets.is_empty() {
+        out.push(Entry {
+            label: "target".into(),
+            swatch: Swatch::Line(TARGET),
+        });
+    }
+    out
+}
+
 fn draw_3d<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     run: &RunData,
@@ -84,9 +125,9 @@ fn draw_3d<DB: DrawingBackend>(
     alt: (f64, f64),
 ) -> DrawResult<DB> {
     let mut chart = ChartBuilder::on(area)
-        .caption("3D view (km)", (FONT, CAPTION_PX))
-        .margin(20)
-        .build_cartesian_3d(east.0..east.1, alt.0..alt.1, north.0..north.1)?;
+        .caption("3D view", (FONT, CAPTION_PX))
+        .margin(24)
+        .build_cartesian_3d(north.0..north.1, alt.0..alt.1, east.0..east.1)?;
     chart.with_projection(|mut p| {
         p.yaw = 0.7;
         p.pitch = 0.45;
@@ -101,63 +142,55 @@ fn draw_3d<DB: DrawingBackend>(
         .max_light_lines(2)
         .draw()?;
 
-    // Axis names: plotters' 3D axes have tick labels but no descriptions.
+    // plotters' 3D axes have tick labels but no axis names: place them beyond the ticks.
     let label = (FONT, LABEL_PX).into_font().color(&BLACK);
-    let (em, nm, am) = (
-        (east.0 + east.1) / 2.0,
-        (north.0 + north.1) / 2.0,
-        (alt.0 + alt.1) / 2.0,
-    );
+    let (dn, de, da) = (north.1 - north.0, east.1 - east.0, alt.1 - alt.0);
     chart.draw_series([
         Text::new(
-            "east y (km)",
-            (em, alt.0, north.1 + 0.12 * (north.1 - north.0)),
-            label.clone(),
-        ),
-        Text::new(
             "north x (km)",
-            (east.1 + 0.15 * (east.1 - east.0), alt.0, nm),
+            ((north.0 + north.1) / 2.0, alt.0, east.1 + 0.25 * de),
             label.clone(),
         ),
         Text::new(
-            "altitude (km)",
-            (east.0, alt.1 + 0.08 * (alt.1 - alt.0), north.0),
+            "east y (km)",
+            (north.1 + 0.2 * dn, alt.0, (east.0 + east.1) / 2.0),
             label.clone(),
         ),
+        Text::new("altitude (km)", (north.0, alt.1 + 0.08 * da, east.1), label),
     ])?;
-    let _ = am;
 
     let xyz = |p: &[f64; 3]| {
         let (e, n, a) = enu_km(p);
-        (e, a, n)
+        (n, a, e)
     };
+    let max = run.max_points.min(PATH_POINTS);
     for s in &run.targets {
+        let rows = thin(s.rows.clone(), max);
         chart.draw_series(LineSeries::new(
-            s.rows.iter().map(|r| xyz(&r.pos)),
+            rows.iter().map(|r| xyz(&r.pos)),
             TARGET.mix(0.6).stroke_width(1),
         ))?;
-        if let Some(r) = s.rows.first() {
-            chart.draw_series([Circle::new(xyz(&r.pos), 2, TARGET.filled())])?;
-        }
     }
     for s in &run.threats {
+        let rows = thin(s.rows.clone(), max);
         chart.draw_series(DashedLineSeries::new(
-            s.rows.iter().map(|r| xyz(&r.pos)),
+            rows.iter().map(|r| xyz(&r.pos)),
             8,
             5,
             THREAT.stroke_width(2),
         ))?;
-        if let Some(r) = s.rows.first() {
+        if let Some(r) = rows.first() {
             chart.draw_series([TriangleMarker::new(xyz(&r.pos), 6, THREAT.filled())])?;
         }
     }
     for (i, s) in run.uavs.iter().enumerate() {
         let c = uav_colour(i);
+        let rows = thin(s.rows.clone(), max);
         chart.draw_series(LineSeries::new(
-            s.rows.iter().map(|r| xyz(&r.pos)),
+            rows.iter().map(|r| xyz(&r.pos)),
             c.stroke_width(2),
         ))?;
-        if let Some(r) = s.rows.first() {
+        if let Some(r) = rows.first() {
             chart.draw_series([Circle::new(xyz(&r.pos), 5, c.filled())])?;
         }
     }
@@ -197,59 +230,36 @@ fn draw_top<DB: DrawingBackend>(
         let (e, n, _) = enu_km(p);
         (e, n)
     };
-    for (k, s) in run.targets.iter().enumerate() {
-        let series = chart.draw_series(LineSeries::new(
-            s.rows.iter().map(|r| en(&r.pos)),
+    let max = run.max_points.min(PATH_POINTS);
+    for s in &run.targets {
+        let rows = thin(s.rows.clone(), max);
+        chart.draw_series(LineSeries::new(
+            rows.iter().map(|r| en(&r.pos)),
             TARGET.mix(0.6).stroke_width(1),
         ))?;
-        if k == 0 {
-            series
-                .label("target")
-                .legend(|(x, y)| Circle::new((x + 11, y), 3, TARGET.filled()));
-        }
-        if let Some(r) = s.rows.first() {
-            chart.draw_series([Circle::new(en(&r.pos), 2, TARGET.filled())])?;
-        }
     }
-    for (k, s) in run.threats.iter().enumerate() {
-        let series = chart.draw_series(DashedLineSeries::new(
-            s.rows.iter().map(|r| en(&r.pos)),
+    for s in &run.threats {
+        let rows = thin(s.rows.clone(), max);
+        chart.draw_series(DashedLineSeries::new(
+            rows.iter().map(|r| en(&r.pos)),
             8,
             5,
             THREAT.stroke_width(2),
         ))?;
-        if k == 0 {
-            series.label("threat").legend(|(x, y)| {
-                DashedPathElement::new(vec![(x, y), (x + 22, y)], 6, 4, THREAT.stroke_width(2))
-            });
-        }
-        if let Some(r) = s.rows.first() {
+        if let Some(r) = rows.first() {
             chart.draw_series([TriangleMarker::new(en(&r.pos), 6, THREAT.filled())])?;
         }
     }
     for (i, s) in run.uavs.iter().enumerate() {
         let c = uav_colour(i);
-        let series = chart.draw_series(LineSeries::new(
-            s.rows.iter().map(|r| en(&r.pos)),
+        let rows = thin(s.rows.clone(), max);
+        chart.draw_series(LineSeries::new(
+            rows.iter().map(|r| en(&r.pos)),
             c.stroke_width(2),
         ))?;
-        if i < MAX_LEGEND {
-            series.label(format!("UAV {}", s.id)).legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 22, y)], c.stroke_width(3))
-            });
-        }
-        if let Some(r) = s.rows.first() {
+        if let Some(r) = rows.first() {
             chart.draw_series([Circle::new(en(&r.pos), 5, c.filled())])?;
         }
-    }
-    if !run.is_empty() {
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .label_font((FONT, LEGEND_PX))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK.mix(0.4))
-            .draw()?;
     }
     Ok(())
 }

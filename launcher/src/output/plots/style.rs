@@ -39,6 +39,3 @@ fn hsl_to_rgb(c: HSLColor) -> (u8, u8, u8) {
     use plotters::style::Color;
     c.rgb()
 }
-
-/// Legends list at most this many UAVs; beyond it the colours alone identify them.
-pub(super) const MAX_LEGEND: usize = 12;

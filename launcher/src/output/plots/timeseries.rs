@@ -4,15 +4,15 @@ use hawk_model::msg::Telemetry;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::data::{span, unwrap_angles, RunData};
-use super::style::{uav_colour, CAPTION_PX, LABEL_PX, LEGEND_PX, MAX_LEGEND, TITLE_PX};
+use super::data::{envelope, span, unwrap_angles, RunData};
+use super::legend::{self, Entry, Swatch};
+use super::style::{uav_colour, CAPTION_PX, LABEL_PX, TITLE_PX};
 use super::FONT;
 
 type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
 
 /// One UAV's curve in a panel, possibly broken into pieces where the quantity is undefined.
 struct Curve {
-    label: String,
     colour: RGBColor,
     pieces: Vec<Vec<(f64, f64)>>,
 }
@@ -26,17 +26,16 @@ fn curves(run: &RunData, f: impl Fn(&Telemetry) -> Option<f64>) -> Vec<Curve> {
             let mut pieces: Vec<Vec<(f64, f64)>> = Vec::new();
             let mut open = false;
             for r in &s.rows {
-                match f(r).filter(|v| v.is_finite()) {
-                    Some(v) if open => pieces.last_mut().into_iter().for_each(|p| p.push((r.t, v))),
-                    Some(v) => {
+                match (f(r).filter(|v| v.is_finite()), pieces.last_mut()) {
+                    (Some(v), Some(p)) if open => p.push((r.t, v)),
+                    (Some(v), _) => {
                         pieces.push(vec![(r.t, v)]);
                         open = true;
                     }
-                    None => open = false,
+                    (None, _) => open = false,
                 }
             }
             Curve {
-                label: format!("UAV {}", s.id),
                 colour: uav_colour(i),
                 pieces,
             }
@@ -61,7 +60,6 @@ fn angle_curves(run: &RunData, f: impl Fn(&Telemetry) -> f64) -> Vec<Curve> {
                 .map(|(r, d)| (r.t, d))
                 .collect();
             Curve {
-                label: format!("UAV {}", s.id),
                 colour: uav_colour(i),
                 pieces: vec![pts],
             }
@@ -77,14 +75,13 @@ fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
     norm(&[a[0] - b[0], a[1] - b[1], a[2] - b[2]])
 }
 
-/// Draws one panel: `curves` against time with the given titles, a legend when asked.
+/// Draws one panel: `curves` against time, thinned to what the panel's width can show.
 fn panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     run: &RunData,
     title: &str,
     y_desc: &str,
     curves: &[Curve],
-    legend: bool,
 ) -> DrawResult<DB> {
     let y = span(
         curves
@@ -116,28 +113,44 @@ fn panel<DB: DrawingBackend>(
             (FONT, LABEL_PX),
         ))?;
     }
-    for (i, c) in curves.iter().enumerate() {
+    // About one bucket per 3 px: finer only redraws the same pixels, coarser shows steps.
+    let plot_w = chart.plotting_area().dim_in_pixel().0 as usize;
+    let buckets = (plot_w / 3).clamp(1, run.max_points / 4);
+    for c in curves {
         let style = c.colour.stroke_width(2);
-        for (k, piece) in c.pieces.iter().enumerate() {
-            let series = chart.draw_series(LineSeries::new(piece.iter().copied(), style))?;
-            if legend && k == 0 && i < MAX_LEGEND {
-                let colour = c.colour;
-                series.label(c.label.clone()).legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 22, y)], colour.stroke_width(3))
-                });
-            }
+        for piece in &c.pieces {
+            chart.draw_series(LineSeries::new(
+                envelope(piece, run.t_range, buckets),
+                style,
+            ))?;
         }
     }
-    if legend && !curves.is_empty() {
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .label_font((FONT, LEGEND_PX))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK.mix(0.4))
-            .draw()?;
-    }
     Ok(())
+}
+
+/// One legend entry per UAV, in the colours of [`curves`].
+fn uav_entries(run: &RunData) -> Vec<Entry> {
+    run.uavs
+        .iter()
+        .enumerate()
+        .map(|(i, s)| Entry {
+            label: format!("UAV {}", s.id),
+            swatch: Swatch::Line(uav_colour(i)),
+        })
+        .collect()
+}
+
+/// Fills the image, draws the title and the UAV legend strip, and returns the panel area.
+fn frame<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    run: &RunData,
+    title: &str,
+) -> Result<DrawingArea<DB, Shift>, DrawingAreaErrorKind<DB::ErrorType>> {
+    let area = titled(root, title)?;
+    let (w, _) = area.dim_in_pixel();
+    let (main, strip) = area.split_horizontally(w.saturating_sub(legend::STRIP_PX));
+    legend::draw(&strip, &uav_entries(run))?;
+    Ok(main)
 }
 
 fn titled<DB: DrawingBackend>(
@@ -153,7 +166,7 @@ pub(super) fn fig7<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     run: &RunData,
 ) -> DrawResult<DB> {
-    let area = titled(root, "Figure 7 - UAV states")?;
+    let area = frame(root, run, "Figure 7 - UAV states")?;
     let panels = area.split_evenly((3, 1));
     panel(
         &panels[0],
@@ -161,7 +174,6 @@ pub(super) fn fig7<DB: DrawingBackend>(
         "speed",
         "V (m/s)",
         &curves(run, |r| Some(r.speed)),
-        true,
     )?;
     panel(
         &panels[1],
@@ -169,7 +181,6 @@ pub(super) fn fig7<DB: DrawingBackend>(
         "heading (unwrapped)",
         "χ (deg)",
         &angle_curves(run, |r| r.chi),
-        false,
     )?;
     panel(
         &panels[2],
@@ -177,7 +188,6 @@ pub(super) fn fig7<DB: DrawingBackend>(
         "flight-path angle",
         "γ (deg)",
         &curves(run, |r| Some(r.gamma.to_degrees())),
-        false,
     )
 }
 
@@ -187,7 +197,7 @@ pub(super) fn fig8<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     run: &RunData,
 ) -> DrawResult<DB> {
-    let area = titled(root, "Figure 8 - acceleration and control inputs")?;
+    let area = frame(root, run, "Figure 8 - acceleration and control inputs")?;
     let p = area.split_evenly((2, 4));
     let axis = ["x", "y", "z"];
     for (k, name) in axis.iter().enumerate() {
@@ -197,7 +207,6 @@ pub(super) fn fig8<DB: DrawingBackend>(
             &format!("u_{name}"),
             &format!("u_{name} (m/s²)"),
             &curves(run, |r| Some(r.u[k])),
-            k == 0,
         )?;
     }
     panel(
@@ -206,7 +215,6 @@ pub(super) fn fig8<DB: DrawingBackend>(
         "|u|",
         "|u| (m/s²)",
         &curves(run, |r| Some(norm(&r.u))),
-        false,
     )?;
     panel(
         &p[4],
@@ -214,7 +222,6 @@ pub(super) fn fig8<DB: DrawingBackend>(
         "tangential load",
         "n_x (g)",
         &curves(run, |r| Some(r.n_x)),
-        false,
     )?;
     panel(
         &p[5],
@@ -222,7 +229,6 @@ pub(super) fn fig8<DB: DrawingBackend>(
         "normal load",
         "n_f (g)",
         &curves(run, |r| Some(r.n_f)),
-        false,
     )?;
     panel(
         &p[6],
@@ -230,7 +236,6 @@ pub(super) fn fig8<DB: DrawingBackend>(
         "bank angle",
         "μ (deg)",
         &curves(run, |r| Some(r.mu.to_degrees())),
-        false,
     )?;
     panel(
         &p[7],
@@ -238,7 +243,6 @@ pub(super) fn fig8<DB: DrawingBackend>(
         "safety correction",
         "|u_safe| (m/s²)",
         &curves(run, |r| Some(norm(&r.u_safe))),
-        false,
     )
 }
 
@@ -248,7 +252,7 @@ pub(super) fn fig9<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     run: &RunData,
 ) -> DrawResult<DB> {
-    let area = titled(root, "Figure 9 - spatio-temporal synchronisation")?;
+    let area = frame(root, run, "Figure 9 - spatio-temporal synchronisation")?;
     let p = area.split_evenly((2, 1));
     panel(
         &p[0],
@@ -258,7 +262,6 @@ pub(super) fn fig9<DB: DrawingBackend>(
         &curves(run, |r| {
             (r.target >= 0).then(|| dist(&r.pos, &r.target_pos) / 1000.0)
         }),
-        true,
     )?;
     panel(
         &p[1],
@@ -266,6 +269,5 @@ pub(super) fn fig9<DB: DrawingBackend>(
         "(b) time-to-go",
         "t_go (s)",
         &curves(run, |r| Some(r.t_go)),
-        false,
     )
 }
