@@ -346,7 +346,9 @@ fn renders_empty_and_single_tick_runs() {
         let dir = scratch_dir(tag);
         let paths = render_all(&dir, &agents, &world, &small).unwrap();
         assert_pngs(&paths, 2_000);
-        std::fs::remove_dir_all(&dir).unwrap();
+        if std::env::var_os("HAWK_KEEP_PLOTS").is_none() {
+            std::fs::remove_dir_all(&dir).unwrap();
+        }
     }
 }
 

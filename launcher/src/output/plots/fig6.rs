@@ -10,7 +10,7 @@ use plotters::prelude::*;
 
 use super::data::{span, thin, RunData};
 use super::legend::{self, Entry, Swatch};
-use super::style::{uav_colour, CAPTION_PX, LABEL_PX, TARGET, THREAT, TITLE_PX};
+use super::style::{label_counts, uav_colour, CAPTION_PX, LABEL_PX, TARGET, THREAT, TITLE_PX};
 use super::FONT;
 
 type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
@@ -75,7 +75,7 @@ pub(super) fn draw<DB: DrawingBackend>(
         let (w, h) = area.dim_in_pixel();
         area.draw(&Text::new(
             "no telemetry",
-            (w as i32 / 2 - 50, h as i32 / 2),
+            (w as i32 / 2 - 60, h as i32 - 2 * CAPTION_PX as i32),
             (FONT, CAPTION_PX),
         ))?;
     }
@@ -210,6 +210,7 @@ fn draw_top<DB: DrawingBackend>(
         h.saturating_sub(label_x + 2 * margin + CAPTION_PX + 10),
     );
     let (east, north) = equal_aspect(east, north, plot_px);
+    let (nx, ny) = label_counts(plot_px.0, plot_px.1);
     let mut chart = ChartBuilder::on(area)
         .caption("top view", (FONT, CAPTION_PX))
         .margin(margin)
@@ -220,6 +221,8 @@ fn draw_top<DB: DrawingBackend>(
         .configure_mesh()
         .x_desc("east y (km)")
         .y_desc("north x (km)")
+        .x_labels(nx)
+        .y_labels(ny)
         .label_style((FONT, LABEL_PX))
         .axis_desc_style((FONT, LABEL_PX))
         .light_line_style(BLACK.mix(0.04))

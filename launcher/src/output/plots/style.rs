@@ -39,3 +39,12 @@ fn hsl_to_rgb(c: HSLColor) -> (u8, u8, u8) {
     use plotters::style::Color;
     c.rgb()
 }
+
+/// Tick-label counts that keep labels apart on an area of `w`×`h` px (one per ~110 px
+/// across, ~32 px up).
+pub(super) fn label_counts(w: u32, h: u32) -> (usize, usize) {
+    (
+        (w as usize / 110).clamp(2, 12),
+        (h as usize / 32).clamp(3, 10),
+    )
+}

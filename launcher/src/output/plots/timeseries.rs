@@ -6,7 +6,7 @@ use plotters::prelude::*;
 
 use super::data::{envelope, span, unwrap_angles, RunData};
 use super::legend::{self, Entry, Swatch};
-use super::style::{uav_colour, CAPTION_PX, LABEL_PX, TITLE_PX};
+use super::style::{label_counts, uav_colour, CAPTION_PX, LABEL_PX, TITLE_PX};
 use super::FONT;
 
 type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
@@ -90,6 +90,8 @@ fn panel<DB: DrawingBackend>(
         0.05,
     );
     let (t0, t1) = run.t_range;
+    let (w, h) = area.dim_in_pixel();
+    let (nx, ny) = label_counts(w.saturating_sub(100), h.saturating_sub(110));
     let mut chart = ChartBuilder::on(area)
         .caption(title, (FONT, CAPTION_PX))
         .margin(12)
@@ -100,6 +102,8 @@ fn panel<DB: DrawingBackend>(
         .configure_mesh()
         .x_desc("t (s)")
         .y_desc(y_desc)
+        .x_labels(nx)
+        .y_labels(ny)
         .label_style((FONT, LABEL_PX))
         .axis_desc_style((FONT, LABEL_PX))
         .light_line_style(BLACK.mix(0.05))
@@ -119,10 +123,15 @@ fn panel<DB: DrawingBackend>(
     for c in curves {
         let style = c.colour.stroke_width(2);
         for piece in &c.pieces {
-            chart.draw_series(LineSeries::new(
-                envelope(piece, run.t_range, buckets),
-                style,
-            ))?;
+            if let [p] = piece.as_slice() {
+                // A lone sample draws no line; mark it so a one-tick run still shows.
+                chart.draw_series([Circle::new(*p, 3, c.colour.filled())])?;
+            } else {
+                chart.draw_series(LineSeries::new(
+                    envelope(piece, run.t_range, buckets),
+                    style,
+                ))?;
+            }
         }
     }
     Ok(())
