@@ -33,7 +33,14 @@ pub struct Memory {
     allocator: Allocator,
     sync: TimeSync,
     target: Option<u32>,
+    /// Own t_go of the previous tick (s); +∞ before the first.
+    last_t_go: f64,
 }
+
+/// Final-approach commitment (s of t_go): closer than this, the UAV keeps its target whatever
+/// the allocation or the selection would say now. At 400 m/s and 30 m/s² a fixed-wing UAV
+/// turns on a ~5 km radius: a target switch in the last seconds is a miss, never a gain.
+pub const COMMIT_T_GO_S: f64 = 10.0;
 
 impl Memory {
     pub fn new(cfg: AgentConfig, initial: UavState) -> Memory {
@@ -43,6 +50,7 @@ impl Memory {
             state: initial,
             sync: TimeSync::new(),
             target: None,
+            last_t_go: f64::INFINITY,
         }
     }
 }
@@ -77,8 +85,12 @@ pub fn decide(obs: &Observation, inbox: &[PeerMessage], mem: &mut Memory) -> Dec
             strength: m.target_claim,
         })
         .collect();
-    let selection = match (alloc.anchor_pos, &alloc.sphere) {
-        (Some(anchor), Some(sphere)) => {
+    let committed = mem
+        .target
+        .filter(|id| mem.last_t_go < COMMIT_T_GO_S && obs.targets.iter().any(|t| t.id == *id));
+    let selection = match (committed, alloc.anchor_pos, &alloc.sphere) {
+        (Some(id), _, _) => Some(id),
+        (None, Some(anchor), Some(sphere)) => {
             select_target(
                 &SelectionInput {
                     id: mem.cfg.id,
@@ -88,7 +100,7 @@ pub fn decide(obs: &Observation, inbox: &[PeerMessage], mem: &mut Memory) -> Dec
                     targets: &obs.targets,
                     d_env: sphere.d_env,
                     claims: &claims,
-                    own_claim: alloc.bid,
+                    strength: alloc.bid,
                     current: mem.target,
                 },
                 p,
@@ -139,6 +151,7 @@ pub fn decide(obs: &Observation, inbox: &[PeerMessage], mem: &mut Memory) -> Dec
     let loads = dynamics::loads_from_accel(&s, &u, p.g);
 
     let t_go = sync.map_or(0.0, |x| x.t_go);
+    mem.last_t_go = sync.map_or(f64::INFINITY, |x| x.t_go);
     let t_go_hat = sync.map_or(0.0, |x| x.t_go_hat);
     let anchor = alloc.anchor.map_or(-1, |a| a as i32);
     let target = selection.map_or(-1, |t| t as i32);

@@ -408,15 +408,12 @@ fn moving_targets_do_not_cause_chattering() {
         }
     }
     assert!(settled);
-    // 60 s at 10 m/s moves the sphere 600 m, past the re-open threshold (a quarter of D_task)
-    // once: one re-plan, and each agent moves at most once for it.
+    // 60 s at 10 m/s translates the sphere 600 m. The anchors ride with it, so a translating
+    // group is no material change: no re-plan, no anchor change after settling.
     let replans = swarm.allocs[0].reopens() - reopens_at_settle;
-    assert!((1..=2).contains(&replans), "re-planned {replans} times");
+    assert_eq!(replans, 0, "re-planned {replans} times");
     for (i, c) in changes.iter().enumerate() {
-        assert!(
-            c.len() as u64 <= replans,
-            "agent {i} changed anchor at {c:?}"
-        );
+        assert!(c.is_empty(), "agent {i} changed anchor at {c:?}");
     }
     assert!(prev.iter().all(Option::is_some));
 }

@@ -114,7 +114,8 @@ pub fn run_command(args: &RunArgs) -> Result<bool, RunError> {
         &world,
         wall,
     );
-    write_run_folder(&out, &summary, &rec, !args.no_plots, args.force).map_err(RunError::Runtime)?;
+    write_run_folder(&out, &summary, &rec, !args.no_plots, args.force)
+        .map_err(RunError::Runtime)?;
     if !args.quiet {
         print_report(&summary, &out);
     }
@@ -141,9 +142,9 @@ fn write_run_folder(
     fs::create_dir_all(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
     let file = |name: &str| -> anyhow::Result<BufWriter<fs::File>> {
         let p = tmp.join(name);
-        Ok(BufWriter::new(
-            fs::File::create(&p).with_context(|| format!("cannot create {}", p.display()))?,
-        ))
+        Ok(BufWriter::new(fs::File::create(&p).with_context(|| {
+            format!("cannot create {}", p.display())
+        })?))
     };
     write_agents_csv(file("agents.csv")?, &rec.agents).context("writing agents.csv")?;
     write_world_csv(file("world.csv")?, &rec.world).context("writing world.csv")?;
@@ -175,10 +176,7 @@ fn print_report(s: &Summary, out: &Path) {
             min_uav_distance_m: u.min_uav_distance_m.unwrap_or(f64::NAN),
         })
         .collect();
-    println!(
-        "{} seed {} · {} · {}",
-        s.scenario, s.seed, s.method, s.mode
-    );
+    println!("{} seed {} · {} · {}", s.scenario, s.seed, s.method, s.mode);
     print!("{}", outcome_table(&rows, s.arrival_spread_s, s.success));
     if let Some(f) = &s.failure {
         println!("mission failed: {f}");

@@ -9,10 +9,10 @@
 //! - a peer is newly heard, or lost: no news of it (directly or relayed through the CBBA time
 //!   stamps) for [`OnlineConfig::t_loss`] seconds;
 //! - the number of targets changed (a capture, a new track);
-//! - the sphere moved: its centre moved, or D_task changed, by more than
-//!   [`OnlineConfig::sphere_shift`]·D_task (at least [`MIN_SPHERE_SHIFT`]) since the round
-//!   opened. Anchors are fixed in direction (see [`anchor_points`]) and follow the sphere, so
-//!   an anchor index keeps meaning the same sector; only a large move changes who is best.
+//! - the sphere changed size: D_task changed by more than [`OnlineConfig::sphere_shift`]·D_task
+//!   (at least [`MIN_SPHERE_SHIFT`]) since the round opened. Anchors are fixed in direction
+//!   (see [`anchor_points`]) and follow the sphere's centre, so an anchor index keeps meaning
+//!   the same sector while the group translates; a drifting centre is not a material change.
 //!
 //! Re-opening bumps [`CbbaTables::generation`]. A table from an older generation is ignored
 //! (its claims may name dead agents or stale scores); a newer one makes this agent reset its
@@ -305,7 +305,11 @@ impl Allocator {
         match (&snap.sphere, sphere) {
             (Some(a), Some(b)) => {
                 let limit = (self.cfg.sphere_shift * a.d_task).max(MIN_SPHERE_SHIFT);
-                (a.center - b.center).norm() > limit || (a.d_task - b.d_task).abs() > limit
+                // The anchors are fixed in direction and ride with the sphere, so a pure
+                // translation of the target group (10 m/s for the paper's targets) keeps every
+                // anchor's meaning; only a change of the group's size re-opens. Re-opening on
+                // the centre's drift re-planned paper-4.1 ~50 s in, seconds before arrival.
+                (a.d_task - b.d_task).abs() > limit
             }
             (None, None) => false,
             _ => true,
