@@ -11,5 +11,3 @@ pub mod allocation;
 pub mod decide;
 pub mod guidance;
 pub mod safety;
-
-

@@ -5,5 +5,7 @@
 //! a transport: the agent side of a transport hands it only the peer messages the radio
 //! medium delivered.
 
+pub mod codec;
+pub mod ipc;
 pub mod memory;
 pub mod transport;

@@ -1,0 +1,534 @@
+//! The wire codec of the messages the processes exchange.
+//!
+//! A frame is a fixed 13-byte header followed by a bincode 2 payload (serde, standard config,
+//! size-limited):
+//!
+//! | bytes | field |
+//! |---|---|
+//! | 0..4 | magic `b"HAWK"` |
+//! | 4..8 | protocol version, u32 little endian ([`PROTOCOL_VERSION`]) |
+//! | 8 | message kind ([`MessageKind`]) |
+//! | 9..13 | payload length, u32 little endian |
+//!
+//! Bytes arriving over shared memory come from another process and are treated as hostile:
+//! decoding checks the header, the exact frame length and the payload bound before it lets
+//! bincode allocate anything, and then checks that the value makes sense for a run of
+//! `n_agents` UAVs (finite floats, ids in range, consistent vector lengths). Every failure is a
+//! distinct [`CodecError`] variant so a caller can count rejections by cause
+//! ([`CodecError::label`]). Encoding validates too, so a process never puts a NaN on the wire.
+
+use crate::transport::AgentTick;
+use hawk_model::msg::{
+    AgentReport, CbbaTables, Observation, PeerMessage, StateMsg, Telemetry, Track, PROTOCOL_VERSION,
+};
+use serde::{Deserialize, Serialize};
+
+/// First four bytes of every frame.
+pub const MAGIC: [u8; 4] = *b"HAWK";
+/// Header length in bytes.
+pub const HEADER_LEN: usize = 13;
+/// Largest payload accepted (and produced). Generous: a CBBA table at N = 1000 is ~24 kB.
+pub const MAX_PAYLOAD: usize = 1 << 20;
+
+/// bincode's own limit, so a hostile length prefix inside the payload (a `Vec` claiming 2^60
+/// elements) fails instead of allocating.
+fn config() -> impl bincode::config::Config {
+    bincode::config::standard().with_limit::<MAX_PAYLOAD>()
+}
+
+/// What a frame carries (byte 8 of the header).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+pub enum MessageKind {
+    Observation = 1,
+    PeerMessage = 2,
+    AgentReport = 3,
+    AgentTick = 4,
+}
+
+impl MessageKind {
+    fn from_byte(b: u8) -> Option<Self> {
+        match b {
+            1 => Some(Self::Observation),
+            2 => Some(Self::PeerMessage),
+            3 => Some(Self::AgentReport),
+            4 => Some(Self::AgentTick),
+            _ => None,
+        }
+    }
+}
+
+/// Why bytes were rejected (or a message could not be encoded).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CodecError {
+    #[error("frame of {got} bytes is shorter than the {HEADER_LEN}-byte header")]
+    ShortHeader { got: usize },
+    #[error("bad magic {found:?}")]
+    BadMagic { found: [u8; 4] },
+    #[error("protocol version {found}, this build speaks {PROTOCOL_VERSION}")]
+    Version { found: u32 },
+    #[error("unknown message kind {0}")]
+    UnknownKind(u8),
+    #[error("expected a {expected:?} frame, got {found:?}")]
+    WrongKind {
+        expected: MessageKind,
+        found: MessageKind,
+    },
+    #[error("payload length {len} exceeds the limit {MAX_PAYLOAD}")]
+    Oversized { len: usize },
+    #[error("frame truncated: header announces {announced} payload bytes, {got} present")]
+    Truncated { announced: usize, got: usize },
+    #[error("{extra} bytes after the announced payload")]
+    TrailingFrame { extra: usize },
+    #[error("payload does not decode: {0}")]
+    Payload(String),
+    #[error("payload decoded with {extra} bytes unused")]
+    TrailingPayload { extra: usize },
+    #[error("cannot encode: {0}")]
+    Encode(String),
+    #[error("{field} is not finite")]
+    NonFinite { field: &'static str },
+    #[error("{field} = {value} out of range (allowed {min}..{max})")]
+    OutOfRange {
+        field: &'static str,
+        value: i64,
+        min: i64,
+        max: i64,
+    },
+    #[error("{field} has length {found}, expected {expected}")]
+    Length {
+        field: &'static str,
+        expected: usize,
+        found: usize,
+    },
+    #[error("{field} disagrees with {other}")]
+    Inconsistent {
+        field: &'static str,
+        other: &'static str,
+    },
+    #[error("deliver_from is not strictly ascending or lists the receiver itself")]
+    DeliverFrom,
+}
+
+impl CodecError {
+    /// A stable short name per variant, for rejection counters.
+    pub fn label(&self) -> &'static str {
+        match self {
+            Self::ShortHeader { .. } => "short_header",
+            Self::BadMagic { .. } => "bad_magic",
+            Self::Version { .. } => "version",
+            Self::UnknownKind(_) => "unknown_kind",
+            Self::WrongKind { .. } => "wrong_kind",
+            Self::Oversized { .. } => "oversized",
+            Self::Truncated { .. } => "truncated",
+            Self::TrailingFrame { .. } => "trailing_frame",
+            Self::Payload(_) => "payload",
+            Self::TrailingPayload { .. } => "trailing_payload",
+            Self::Encode(_) => "encode",
+            Self::NonFinite { .. } => "non_finite",
+            Self::OutOfRange { .. } => "out_of_range",
+            Self::Length { .. } => "length",
+            Self::Inconsistent { .. } => "inconsistent",
+            Self::DeliverFrom => "deliver_from",
+        }
+    }
+}
+
+/// A message that has a frame on the wire.
+///
+/// `n_agents` is the run's UAV count: ids (agents, anchors = one per UAV, CBBA winners) must be
+/// below it.
+pub trait Wire: Sized {
+    const KIND: MessageKind;
+    /// Semantic sanity of a value for a run of `n_agents` UAVs.
+    fn validate(&self, n_agents: usize) -> Result<(), CodecError>;
+    #[doc(hidden)]
+    fn encode_payload(&self) -> Result<Vec<u8>, CodecError>;
+    #[doc(hidden)]
+    fn decode_payload(bytes: &[u8]) -> Result<Self, CodecError>;
+}
+
+/// Validate `msg` and append its frame to `out`.
+pub fn encode_into<M: Wire>(msg: &M, n_agents: usize, out: &mut Vec<u8>) -> Result<(), CodecError> {
+    msg.validate(n_agents)?;
+    let payload = msg.encode_payload()?;
+    if payload.len() > MAX_PAYLOAD {
+        return Err(CodecError::Oversized { len: payload.len() });
+    }
+    out.reserve(HEADER_LEN + payload.len());
+    out.extend_from_slice(&MAGIC);
+    out.extend_from_slice(&PROTOCOL_VERSION.to_le_bytes());
+    out.push(M::KIND as u8);
+    // Fits: payload.len() <= MAX_PAYLOAD < u32::MAX.
+    out.extend_from_slice(&(payload.len() as u32).to_le_bytes());
+    out.extend_from_slice(&payload);
+    Ok(())
+}
+
+/// Validate `msg` and return its frame.
+pub fn encode<M: Wire>(msg: &M, n_agents: usize) -> Result<Vec<u8>, CodecError> {
+    let mut out = Vec::new();
+    encode_into(msg, n_agents, &mut out)?;
+    Ok(out)
+}
+
+/// Check a frame's header and length; returns its kind and payload.
+pub fn split_frame(bytes: &[u8]) -> Result<(MessageKind, &[u8]), CodecError> {
+    if bytes.len() < HEADER_LEN {
+        return Err(CodecError::ShortHeader { got: bytes.len() });
+    }
+    let (header, payload) = bytes.split_at(HEADER_LEN);
+    let magic: [u8; 4] = [header[0], header[1], header[2], header[3]];
+    if magic != MAGIC {
+        return Err(CodecError::BadMagic { found: magic });
+    }
+    let version = u32::from_le_bytes([header[4], header[5], header[6], header[7]]);
+    if version != PROTOCOL_VERSION {
+        return Err(CodecError::Version { found: version });
+    }
+    let kind = MessageKind::from_byte(header[8]).ok_or(CodecError::UnknownKind(header[8]))?;
+    let len = u32::from_le_bytes([header[9], header[10], header[11], header[12]]) as usize;
+    if len > MAX_PAYLOAD {
+        return Err(CodecError::Oversized { len });
+    }
+    match payload.len().cmp(&len) {
+        std::cmp::Ordering::Less => Err(CodecError::Truncated {
+            announced: len,
+            got: payload.len(),
+        }),
+        std::cmp::Ordering::Greater => Err(CodecError::TrailingFrame {
+            extra: payload.len() - len,
+        }),
+        std::cmp::Ordering::Equal => Ok((kind, payload)),
+    }
+}
+
+/// Decode and validate one frame of type `M`.
+pub fn decode<M: Wire>(bytes: &[u8], n_agents: usize) -> Result<M, CodecError> {
+    let (kind, payload) = split_frame(bytes)?;
+    if kind != M::KIND {
+        return Err(CodecError::WrongKind {
+            expected: M::KIND,
+            found: kind,
+        });
+    }
+    let msg = M::decode_payload(payload)?;
+    msg.validate(n_agents)?;
+    Ok(msg)
+}
+
+fn encode_serde<T: Serialize>(value: &T) -> Result<Vec<u8>, CodecError> {
+    bincode::serde::encode_to_vec(value, config()).map_err(|e| CodecError::Encode(e.to_string()))
+}
+
+fn decode_serde<T: for<'de> Deserialize<'de>>(bytes: &[u8]) -> Result<T, CodecError> {
+    let (value, used) = bincode::serde::decode_from_slice::<T, _>(bytes, config())
+        .map_err(|e| CodecError::Payload(e.to_string()))?;
+    if used != bytes.len() {
+        return Err(CodecError::TrailingPayload {
+            extra: bytes.len() - used,
+        });
+    }
+    Ok(value)
+}
+
+fn finite(field: &'static str, x: f64) -> Result<(), CodecError> {
+    if x.is_finite() {
+        Ok(())
+    } else {
+        Err(CodecError::NonFinite { field })
+    }
+}
+
+fn finite3(field: &'static str, v: &[f64; 3]) -> Result<(), CodecError> {
+    v.iter().try_for_each(|&x| finite(field, x))
+}
+
+/// `value` in `min..max` (max exclusive).
+fn in_range(field: &'static str, value: i64, min: i64, max: i64) -> Result<(), CodecError> {
+    if (min..max).contains(&value) {
+        Ok(())
+    } else {
+        Err(CodecError::OutOfRange {
+            field,
+            value,
+            min,
+            max,
+        })
+    }
+}
+
+fn agent_id(field: &'static str, id: u32, n_agents: usize) -> Result<(), CodecError> {
+    in_range(field, i64::from(id), 0, n_agents as i64)
+}
+
+/// An optional id: −1 (none) or `0..max`.
+fn opt_id(field: &'static str, id: i32, max: usize) -> Result<(), CodecError> {
+    in_range(field, i64::from(id), -1, max as i64)
+}
+
+fn track(field: &'static str, t: &Track) -> Result<(), CodecError> {
+    finite3(field, &t.pos)?;
+    finite3(field, &t.vel)
+}
+
+fn state(s: &StateMsg) -> Result<(), CodecError> {
+    finite3("next.pos", &s.pos)?;
+    finite("next.speed", s.speed)?;
+    finite("next.chi", s.chi)?;
+    finite("next.gamma", s.gamma)
+}
+
+/// CBBA tables: one winner and one bid per task, one stamp per agent. The paper puts one
+/// anchor (task) per UAV, so both lengths are `n_agents`; an agent that has not built its
+/// tables yet sends them empty, which is accepted.
+fn cbba(c: &CbbaTables, n_agents: usize) -> Result<(), CodecError> {
+    if c.winners.len() != c.bids.len() {
+        return Err(CodecError::Length {
+            field: "cbba.bids",
+            expected: c.winners.len(),
+            found: c.bids.len(),
+        });
+    }
+    for (field, len) in [
+        ("cbba.winners", c.winners.len()),
+        ("cbba.stamps", c.stamps.len()),
+    ] {
+        if len != 0 && len != n_agents {
+            return Err(CodecError::Length {
+                field,
+                expected: n_agents,
+                found: len,
+            });
+        }
+    }
+    c.winners
+        .iter()
+        .try_for_each(|&w| opt_id("cbba.winners", w, n_agents))?;
+    c.bids.iter().try_for_each(|&b| finite("cbba.bids", b))?;
+    c.stamps.iter().try_for_each(|&s| finite("cbba.stamps", s))
+}
+
+fn telemetry(t: &Telemetry, n_agents: usize) -> Result<(), CodecError> {
+    finite("telemetry.t", t.t)?;
+    for (field, v) in [
+        ("telemetry.pos", &t.pos),
+        ("telemetry.vel", &t.vel),
+        ("telemetry.target_pos", &t.target_pos),
+        ("telemetry.target_vel", &t.target_vel),
+        ("telemetry.u_pn", &t.u_pn),
+        ("telemetry.u_pp", &t.u_pp),
+        ("telemetry.u_t", &t.u_t),
+        ("telemetry.u_nom", &t.u_nom),
+        ("telemetry.u_safe", &t.u_safe),
+        ("telemetry.u", &t.u),
+    ] {
+        finite3(field, v)?;
+    }
+    for (field, x) in [
+        ("telemetry.speed", t.speed),
+        ("telemetry.chi", t.chi),
+        ("telemetry.gamma", t.gamma),
+        ("telemetry.n_x", t.n_x),
+        ("telemetry.n_f", t.n_f),
+        ("telemetry.mu", t.mu),
+        ("telemetry.h", t.h),
+        ("telemetry.psi", t.psi),
+        ("telemetry.t_go", t.t_go),
+        ("telemetry.t_go_hat", t.t_go_hat),
+    ] {
+        finite(field, x)?;
+    }
+    opt_id("telemetry.anchor", t.anchor, n_agents)?;
+    // Target and threat ids are bounded by the scenario, which the codec does not know.
+    opt_id("telemetry.target", t.target, i32::MAX as usize)?;
+    opt_id("telemetry.threat", t.threat, i32::MAX as usize)
+}
+
+impl Wire for Observation {
+    const KIND: MessageKind = MessageKind::Observation;
+
+    fn validate(&self, n_agents: usize) -> Result<(), CodecError> {
+        finite("observation.t", self.t)?;
+        agent_id("observation.agent", self.agent, n_agents)?;
+        self.targets
+            .iter()
+            .try_for_each(|t| track("observation.targets", t))?;
+        self.threats
+            .iter()
+            .try_for_each(|t| track("observation.threats", t))
+    }
+
+    fn encode_payload(&self) -> Result<Vec<u8>, CodecError> {
+        encode_serde(self)
+    }
+
+    fn decode_payload(bytes: &[u8]) -> Result<Self, CodecError> {
+        decode_serde(bytes)
+    }
+}
+
+impl Wire for PeerMessage {
+    const KIND: MessageKind = MessageKind::PeerMessage;
+
+    fn validate(&self, n_agents: usize) -> Result<(), CodecError> {
+        agent_id("peer.sender", self.sender, n_agents)?;
+        finite3("peer.pos", &self.pos)?;
+        finite3("peer.vel", &self.vel)?;
+        finite("peer.t_go", self.t_go)?;
+        opt_id("peer.target", self.target, i32::MAX as usize)?;
+        finite("peer.target_claim", self.target_claim)?;
+        cbba(&self.cbba, n_agents)
+    }
+
+    fn encode_payload(&self) -> Result<Vec<u8>, CodecError> {
+        encode_serde(self)
+    }
+
+    fn decode_payload(bytes: &[u8]) -> Result<Self, CodecError> {
+        decode_serde(bytes)
+    }
+}
+
+impl Wire for AgentReport {
+    const KIND: MessageKind = MessageKind::AgentReport;
+
+    fn validate(&self, n_agents: usize) -> Result<(), CodecError> {
+        agent_id("report.agent", self.agent, n_agents)?;
+        if self.telemetry.id != self.agent {
+            return Err(CodecError::Inconsistent {
+                field: "telemetry.id",
+                other: "report.agent",
+            });
+        }
+        if self.telemetry.tick != self.tick {
+            return Err(CodecError::Inconsistent {
+                field: "telemetry.tick",
+                other: "report.tick",
+            });
+        }
+        telemetry(&self.telemetry, n_agents)?;
+        state(&self.next)
+    }
+
+    fn encode_payload(&self) -> Result<Vec<u8>, CodecError> {
+        encode_serde(self)
+    }
+
+    fn decode_payload(bytes: &[u8]) -> Result<Self, CodecError> {
+        decode_serde(bytes)
+    }
+}
+
+/// `AgentTick` is the transport's own type (no serde derive), so it travels as this mirror.
+#[derive(Serialize)]
+struct TickRef<'a> {
+    observation: &'a Observation,
+    deliver_from: &'a [u32],
+    stop: bool,
+}
+
+#[derive(Deserialize)]
+struct TickOwned {
+    observation: Observation,
+    deliver_from: Vec<u32>,
+    stop: bool,
+}
+
+impl Wire for AgentTick {
+    const KIND: MessageKind = MessageKind::AgentTick;
+
+    fn validate(&self, n_agents: usize) -> Result<(), CodecError> {
+        self.observation.validate(n_agents)?;
+        let me = self.observation.agent;
+        if self.deliver_from.contains(&me) || self.deliver_from.windows(2).any(|w| w[0] >= w[1]) {
+            return Err(CodecError::DeliverFrom);
+        }
+        self.deliver_from
+            .iter()
+            .try_for_each(|&s| agent_id("tick.deliver_from", s, n_agents))
+    }
+
+    fn encode_payload(&self) -> Result<Vec<u8>, CodecError> {
+        encode_serde(&TickRef {
+            observation: &self.observation,
+            deliver_from: &self.deliver_from,
+            stop: self.stop,
+        })
+    }
+
+    fn decode_payload(bytes: &[u8]) -> Result<Self, CodecError> {
+        let t: TickOwned = decode_serde(bytes)?;
+        Ok(AgentTick {
+            observation: t.observation,
+            deliver_from: t.deliver_from,
+            stop: t.stop,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn obs(agent: u32) -> Observation {
+        Observation {
+            tick: 3,
+            t: 0.3,
+            agent,
+            targets: vec![Track {
+                id: 7,
+                pos: [1.0, 2.0, -3.0],
+                vel: [10.0, 0.0, 0.0],
+            }],
+            threats: vec![],
+        }
+    }
+
+    #[test]
+    fn header_layout_is_fixed() {
+        let bytes = encode(&obs(1), 4).unwrap();
+        assert_eq!(&bytes[..4], b"HAWK");
+        assert_eq!(&bytes[4..8], &PROTOCOL_VERSION.to_le_bytes());
+        assert_eq!(bytes[8], MessageKind::Observation as u8);
+        let len = u32::from_le_bytes([bytes[9], bytes[10], bytes[11], bytes[12]]) as usize;
+        assert_eq!(len, bytes.len() - HEADER_LEN);
+    }
+
+    #[test]
+    fn encode_refuses_nan_and_bad_ids() {
+        let mut o = obs(1);
+        o.t = f64::NAN;
+        assert_eq!(encode(&o, 4).unwrap_err().label(), "non_finite");
+        assert_eq!(encode(&obs(4), 4).unwrap_err().label(), "out_of_range");
+    }
+
+    #[test]
+    fn wrong_kind_is_reported() {
+        let bytes = encode(&obs(1), 4).unwrap();
+        let err = decode::<PeerMessage>(&bytes, 4).unwrap_err();
+        assert_eq!(
+            err,
+            CodecError::WrongKind {
+                expected: MessageKind::PeerMessage,
+                found: MessageKind::Observation
+            }
+        );
+    }
+
+    #[test]
+    fn deliver_from_must_be_ascending_without_self() {
+        let mut tick = AgentTick {
+            observation: obs(1),
+            deliver_from: vec![0, 2, 3],
+            stop: false,
+        };
+        assert!(encode(&tick, 4).is_ok());
+        tick.deliver_from = vec![2, 0];
+        assert_eq!(encode(&tick, 4).unwrap_err(), CodecError::DeliverFrom);
+        tick.deliver_from = vec![0, 1];
+        assert_eq!(encode(&tick, 4).unwrap_err(), CodecError::DeliverFrom);
+        tick.deliver_from = vec![0, 0];
+        assert_eq!(encode(&tick, 4).unwrap_err(), CodecError::DeliverFrom);
+    }
+}

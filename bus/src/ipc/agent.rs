@@ -1,0 +1,296 @@
+//! An agent's side of the iceoryx2 transport.
+
+use super::config::other;
+use super::*;
+use crate::codec;
+use crate::transport::{AgentPort, AgentTick};
+use hawk_model::msg::{AgentReport, PeerMessage};
+use iceoryx2::config::Config;
+use iceoryx2::identifiers::UniquePublisherId;
+use iceoryx2::node::NodeView;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use std::time::{Duration, Instant};
+
+/// What an agent side saw.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct AgentStats {
+    /// Frames (ticks and peer messages) that failed to decode, validate or authenticate, by
+    /// cause.
+    pub rejected: Rejections,
+    /// Ticks skipped because a newer one was already waiting (the agent fell behind).
+    pub skipped_ticks: u64,
+    /// Peer messages listed in `deliver_from` that had not arrived (sender late or dead).
+    pub missing_peers: u64,
+}
+
+struct Peer {
+    id: u32,
+    service: PubSub,
+    subscriber: Subscriber<Ipc, [u8], ()>,
+    /// The publisher on this service already proven to belong to node `hawk-agent-{id}`.
+    trusted: Option<UniquePublisherId>,
+    /// Valid messages heard from this peer, ascending by tick. A fast peer may already have
+    /// sent its message of tick k while this agent still serves tick k (it gets tick k's
+    /// deliveries = messages of k−1), so more than one can be pending.
+    heard: Vec<PeerMessage>,
+}
+
+/// Agent `id`'s ports.
+pub struct IpcAgent {
+    node: Node<Ipc>,
+    config: Config,
+    id: u32,
+    n_agents: usize,
+    tick: Subscriber<Ipc, [u8], ()>,
+    report: Publisher<Ipc, [u8], ()>,
+    radio: Publisher<Ipc, [u8], ()>,
+    peers: Vec<Peer>,
+    wake_world: Notifier<Ipc>,
+    wake_me: Listener<Ipc>,
+    last_tick: Option<u64>,
+    world_gone: bool,
+    frame: Vec<u8>,
+    stats: AgentStats,
+}
+
+/// Open (or create) agent `id`'s ports in run `run` of `n_agents` UAVs.
+pub fn agent_port(run: &RunId, id: u32, n_agents: usize) -> Result<IpcAgent, TransportError> {
+    check_n(n_agents)?;
+    if id as usize >= n_agents {
+        return Err(TransportError::Other(format!(
+            "agent id {id} in a run of {n_agents}"
+        )));
+    }
+    let node = create_node(run, &node_name_agent(id))?;
+    let config = run_config(run)?;
+    let n_peers = (n_agents - 1).max(1);
+    let tick_service = slice_service(&node, &tick_service_name(id), 1, 1)?;
+    let report_service = slice_service(&node, &report_service_name(id), 1, 1)?;
+    let radio_service = slice_service(&node, &radio_service_name(id), 1, n_peers)?;
+    let mut peers = Vec::with_capacity(n_agents - 1);
+    for j in (0..n_agents as u32).filter(|&j| j != id) {
+        let service = slice_service(&node, &radio_service_name(j), 1, n_peers)?;
+        let subscriber = subscriber(&service)?;
+        peers.push(Peer {
+            id: j,
+            service,
+            subscriber,
+            trusted: None,
+            heard: Vec::new(),
+        });
+    }
+    let wake_agents = event_service(&node, WAKE_AGENTS, 1, n_agents)?;
+    let wake_world = event_service(&node, WAKE_WORLD, n_agents, 1)?;
+    Ok(IpcAgent {
+        id,
+        n_agents,
+        tick: subscriber(&tick_service)?,
+        report: publisher(&report_service, MAX_REPORT_FRAME)?,
+        radio: publisher(&radio_service, max_radio_frame(n_agents))?,
+        peers,
+        wake_world: wake_world
+            .notifier_builder()
+            .default_event_id(EV_DATA)
+            .create()
+            .map_err(|e| other("creating notifier", e))?,
+        wake_me: wake_agents
+            .listener_builder()
+            .create()
+            .map_err(|e| other("creating listener", e))?,
+        last_tick: None,
+        world_gone: false,
+        frame: Vec::with_capacity(INITIAL_SLICE),
+        stats: AgentStats::default(),
+        node,
+        config,
+    })
+}
+
+/// Does publisher `publisher` of `service` belong to the live node named `expected`?
+fn publisher_is(
+    config: &Config,
+    service: &PubSub,
+    publisher: UniquePublisherId,
+    expected: &str,
+) -> bool {
+    let mut node_id = None;
+    service.dynamic_config().list_publishers(|details| {
+        if details.publisher_id == publisher {
+            node_id = Some(details.node_id);
+            CallbackProgression::Stop
+        } else {
+            CallbackProgression::Continue
+        }
+    });
+    let Some(node_id) = node_id else {
+        return false;
+    };
+    match Node::<Ipc>::state_of(config, node_id) {
+        Ok(Some(NodeState::Alive(view))) => view
+            .details()
+            .as_ref()
+            .is_some_and(|d| d.name().as_str() == expected),
+        _ => false,
+    }
+}
+
+impl IpcAgent {
+    pub fn id(&self) -> u32 {
+        self.id
+    }
+
+    pub fn stats(&self) -> &AgentStats {
+        &self.stats
+    }
+
+    pub fn node(&self) -> &Node<Ipc> {
+        &self.node
+    }
+
+    /// The newest valid tick waiting, if any (older ones are counted as skipped).
+    fn drain_ticks(&mut self) -> Result<Option<AgentTick>, TransportError> {
+        let mut newest: Option<AgentTick> = None;
+        while let Some(sample) = self
+            .tick
+            .receive()
+            .map_err(|e| other("receiving tick", e))?
+        {
+            match codec::decode::<AgentTick>(sample.payload(), self.n_agents) {
+                Err(e) => count(&mut self.stats.rejected, e.label()),
+                Ok(t) if t.observation.agent != self.id => {
+                    count(&mut self.stats.rejected, "misaddressed")
+                }
+                Ok(t) if self.last_tick.is_some_and(|k| t.observation.tick <= k) => {
+                    count(&mut self.stats.rejected, "old_tick")
+                }
+                Ok(t) => {
+                    if newest.is_some() {
+                        self.stats.skipped_ticks += 1;
+                    }
+                    newest = Some(t);
+                }
+            }
+        }
+        Ok(newest)
+    }
+
+    /// Take every pending peer message; keep each peer's newest authentic one.
+    fn drain_radio(&mut self) -> Result<(), TransportError> {
+        for peer in &mut self.peers {
+            while let Some(sample) = peer
+                .subscriber
+                .receive()
+                .map_err(|e| other("receiving peer message", e))?
+            {
+                let publisher = sample.header().publisher_id();
+                if peer.trusted != Some(publisher) {
+                    if publisher_is(
+                        &self.config,
+                        &peer.service,
+                        publisher,
+                        &node_name_agent(peer.id),
+                    ) {
+                        peer.trusted = Some(publisher);
+                    } else {
+                        count(&mut self.stats.rejected, "impostor");
+                        continue;
+                    }
+                }
+                match codec::decode::<PeerMessage>(sample.payload(), self.n_agents) {
+                    Err(e) => count(&mut self.stats.rejected, e.label()),
+                    Ok(m) if m.sender != peer.id => count(&mut self.stats.rejected, "impostor"),
+                    Ok(m) => match peer.heard.binary_search_by_key(&m.tick, |h| h.tick) {
+                        // A repeated tick from the trusted publisher: the newer send wins.
+                        Ok(at) => peer.heard[at] = m,
+                        Err(at) => peer.heard.insert(at, m),
+                    },
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The peer messages of tick k−1 from the senders `tick` lists, sorted by sender.
+    fn delivered(&mut self, tick: &AgentTick) -> Vec<PeerMessage> {
+        let Some(sent) = tick.observation.tick.checked_sub(1) else {
+            return Vec::new();
+        };
+        let mut out = Vec::with_capacity(tick.deliver_from.len());
+        for peer in &mut self.peers {
+            // Older than k−1 can never be delivered again.
+            peer.heard.retain(|m| m.tick >= sent);
+        }
+        // deliver_from ascends (validated by the codec), and so do `peers`.
+        for &s in &tick.deliver_from {
+            let msg = self
+                .peers
+                .iter()
+                .find(|p| p.id == s)
+                .and_then(|p| p.heard.first())
+                .filter(|m| m.tick == sent);
+            match msg {
+                Some(m) => out.push(m.clone()),
+                None => self.stats.missing_peers += 1,
+            }
+        }
+        out
+    }
+}
+
+impl AgentPort for IpcAgent {
+    fn next(&mut self, timeout: Duration) -> Result<(AgentTick, Vec<PeerMessage>), TransportError> {
+        let start = Instant::now();
+        let tick = loop {
+            if let Some(t) = self.drain_ticks()? {
+                break t;
+            }
+            if self.world_gone {
+                return Err(TransportError::Closed);
+            }
+            let left = timeout.saturating_sub(start.elapsed());
+            if left.is_zero() {
+                return Err(TransportError::Timeout(timeout));
+            }
+            let mut gone = false;
+            self.wake_me
+                .timed_wait(
+                    |ev| gone |= ev.id == EV_NOTIFIER_GONE || ev.id == EV_NOTIFIER_DEAD,
+                    left,
+                )
+                .map_err(|e| other("waiting for a tick", e))?;
+            // A final tick may have been published just before the world left: drain first.
+            self.world_gone |= gone;
+        };
+        self.last_tick = Some(tick.observation.tick);
+        self.drain_radio()?;
+        let inbox = self.delivered(&tick);
+        Ok((tick, inbox))
+    }
+
+    fn send(&mut self, report: &AgentReport, peer: &PeerMessage) -> Result<(), TransportError> {
+        if report.agent != self.id || peer.sender != self.id {
+            return Err(TransportError::Other(format!(
+                "agent {} cannot send as {} / {}",
+                self.id, report.agent, peer.sender
+            )));
+        }
+        // The peer message goes first: once the world holds every report of tick k, every
+        // peer message of tick k is already in its receivers' queues, so tick k+1's
+        // deliveries never race the radio.
+        self.frame.clear();
+        codec::encode_into(peer, self.n_agents, &mut self.frame)
+            .map_err(|e| other("encoding peer message", e))?;
+        send_frame(&self.radio, &self.frame)?;
+        self.frame.clear();
+        codec::encode_into(report, self.n_agents, &mut self.frame)
+            .map_err(|e| other("encoding report", e))?;
+        send_frame(&self.report, &self.frame)?;
+        self.wake_world
+            .notify()
+            .map_err(|e| other("waking the world", e))?;
+        Ok(())
+    }
+}

@@ -1,0 +1,241 @@
+//! One run = one iceoryx2 namespace.
+//!
+//! Every process of a run builds its iceoryx2 [`Config`] from the same [`RunId`]: the run id
+//! becomes `global.prefix`, so every shared-memory object and file of the run carries it, two
+//! runs (or two tests) on one machine never see each other, and a dead node's resources are
+//! cleaned with the same config that created them (DESIGN.md §5).
+
+use crate::transport::TransportError;
+use iceoryx2::config::Config;
+use iceoryx2::node::NodeView;
+use iceoryx2::prelude::*;
+use std::fmt;
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// Longest run id accepted; iceoryx2 prefixes every file name with it, and file names are
+/// limited to 255 bytes.
+const MAX_RUN_ID: usize = 48;
+
+/// The name of one run, passed to every process of the run (e.g. on the command line).
+///
+/// Only ASCII letters, digits, `-` and `_`, so it is a valid file-name prefix everywhere.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct RunId(String);
+
+impl RunId {
+    pub fn new(id: &str) -> Result<Self, TransportError> {
+        let ok = !id.is_empty()
+            && id.len() <= MAX_RUN_ID
+            && id
+                .bytes()
+                .all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_');
+        if ok {
+            Ok(RunId(id.to_owned()))
+        } else {
+            Err(TransportError::Other(format!(
+                "run id {id:?} must be 1..={MAX_RUN_ID} characters of [A-Za-z0-9_-]"
+            )))
+        }
+    }
+
+    /// A fresh id, unique on this machine: `label`, the process id, the wall clock and a
+    /// per-process counter (so threads of one process starting together still differ).
+    pub fn unique(label: &str) -> Self {
+        static COUNTER: AtomicU64 = AtomicU64::new(0);
+        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_nanos() as u64)
+            .unwrap_or(0);
+        let clean: String = label
+            .chars()
+            .filter(|c| c.is_ascii_alphanumeric() || *c == '-' || *c == '_')
+            .take(16)
+            .collect();
+        RunId(format!(
+            "{clean}-{}-{:x}-{n}",
+            std::process::id(),
+            nanos & 0xffff_ffff_ffff
+        ))
+    }
+
+    pub fn as_str(&self) -> &str {
+        &self.0
+    }
+
+    /// The iceoryx2 `global.prefix` of the run.
+    pub fn prefix(&self) -> String {
+        format!("hawk_{}_", self.0)
+    }
+}
+
+impl fmt::Display for RunId {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl FromStr for RunId {
+    type Err = TransportError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        RunId::new(s)
+    }
+}
+
+pub(crate) fn other(context: &str, e: impl fmt::Debug) -> TransportError {
+    TransportError::Other(format!("{context}: {e:?}"))
+}
+
+/// The iceoryx2 config of a run: the defaults with the run's prefix, and iceoryx2's automatic
+/// dead-node cleanup (on node creation, node drop and service open) switched off: with it on,
+/// nodes created concurrently (agents starting together) intermittently broke each other's
+/// ports in our tests. Dead nodes are cleaned explicitly with [`clean_dead_nodes`] instead —
+/// by the world or launcher, at points where no node is being created.
+pub fn run_config(run: &RunId) -> Result<Config, TransportError> {
+    let mut config = Config::default();
+    config.global.prefix =
+        FileName::new(run.prefix().as_bytes()).map_err(|e| other("run prefix", e))?;
+    config.global.node.cleanup_dead_nodes_on_creation = false;
+    config.global.node.cleanup_dead_nodes_on_destruction = false;
+    config.global.service.cleanup_dead_nodes_on_open = false;
+    Ok(config)
+}
+
+/// What [`clean_dead_nodes`] / [`remove_run`] found and did.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct CleanupReport {
+    /// Nodes of the run still alive (their owners have not exited).
+    pub alive: usize,
+    /// Dead nodes (crashed or SIGKILLed processes) whose stale resources were removed.
+    pub dead_cleaned: usize,
+    /// Dead nodes that could not be cleaned (another process is cleaning, or permissions).
+    pub dead_failed: usize,
+    /// Nodes in an inaccessible or undefined state.
+    pub unknown: usize,
+    /// Leftover files of the run removed by [`remove_run`].
+    pub files_removed: usize,
+}
+
+/// Remove the stale resources of every dead node of the run, and count the live ones.
+///
+/// Safe to call while the run is going on: live nodes are left alone. This is what lets a
+/// replacement agent reuse the services of one that was killed.
+pub fn clean_dead_nodes(run: &RunId) -> Result<CleanupReport, TransportError> {
+    let config = run_config(run)?;
+    let mut report = CleanupReport::default();
+    Node::<ipc::Service>::list(&config, |state| {
+        match state {
+            NodeState::Alive(_) => report.alive += 1,
+            NodeState::Dead(dead) => match dead.try_remove_stale_resources() {
+                Ok(()) => report.dead_cleaned += 1,
+                Err(_) => report.dead_failed += 1,
+            },
+            NodeState::Inaccessible(_) | NodeState::Undefined(_) => report.unknown += 1,
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| other("listing nodes", e))?;
+    Ok(report)
+}
+
+/// The names of the live nodes of the run (for diagnostics and readiness checks).
+pub fn alive_node_names(run: &RunId) -> Result<Vec<String>, TransportError> {
+    let config = run_config(run)?;
+    let mut names = Vec::new();
+    Node::<ipc::Service>::list(&config, |state| {
+        if let NodeState::Alive(view) = state {
+            if let Some(details) = view.details() {
+                names.push(details.name().as_str().to_owned());
+            }
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| other("listing nodes", e))?;
+    Ok(names)
+}
+
+/// Where iceoryx2 puts the run's objects: POSIX shared memory (`/dev/shm` on Linux) and the
+/// config's root path (`/tmp/iceoryx2/` by default) with its subdirectories.
+fn run_dirs(config: &Config) -> Vec<PathBuf> {
+    let root = PathBuf::from(config.global.root_path().to_string());
+    vec![PathBuf::from("/dev/shm"), root]
+}
+
+fn prefixed_files(dir: &Path, prefix: &str, out: &mut Vec<PathBuf>) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let path = entry.path();
+        let Ok(kind) = entry.file_type() else {
+            continue;
+        };
+        if kind.is_dir() {
+            prefixed_files(&path, prefix, out);
+        } else if entry.file_name().to_string_lossy().starts_with(prefix) {
+            out.push(path);
+        }
+    }
+}
+
+/// Every file of the run still on disk or in shared memory.
+pub fn leftover_files(run: &RunId) -> Result<Vec<PathBuf>, TransportError> {
+    let config = run_config(run)?;
+    let prefix = run.prefix();
+    let mut out = Vec::new();
+    for dir in run_dirs(&config) {
+        prefixed_files(&dir, &prefix, &mut out);
+    }
+    out.sort();
+    Ok(out)
+}
+
+/// End of a run: clean dead nodes, then — only when no node of the run is alive — remove the
+/// run's remaining files (after a clean exit that is the one `*.global_mgmt` segment per prefix
+/// iceoryx2 keeps on purpose, DESIGN.md §5).
+///
+/// Refuses (returns an error) while a node of the run is alive, since removing the management
+/// segment under a live process would break it.
+pub fn remove_run(run: &RunId) -> Result<CleanupReport, TransportError> {
+    let mut report = clean_dead_nodes(run)?;
+    if report.alive > 0 {
+        return Err(TransportError::Other(format!(
+            "run {run} still has {} live node(s)",
+            report.alive
+        )));
+    }
+    for path in leftover_files(run)? {
+        // A file that vanished in between (another cleaner) is fine.
+        match std::fs::remove_file(&path) {
+            Ok(()) => report.files_removed += 1,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(other(&format!("removing {}", path.display()), e)),
+        }
+    }
+    Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn run_ids_are_validated() {
+        assert!(RunId::new("paper-4_1").is_ok());
+        assert!(RunId::new("").is_err());
+        assert!(RunId::new("a/b").is_err());
+        assert!(RunId::new("a b").is_err());
+        assert!(RunId::new(&"x".repeat(MAX_RUN_ID + 1)).is_err());
+    }
+
+    #[test]
+    fn unique_ids_differ_and_parse() {
+        let a = RunId::unique("t");
+        let b = RunId::unique("t");
+        assert_ne!(a, b);
+        assert_eq!(a.as_str().parse::<RunId>().unwrap(), a);
+        assert!(run_config(&a).is_ok());
+    }
+}

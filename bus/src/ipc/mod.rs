@@ -1,0 +1,217 @@
+//! The iceoryx2 transport: the world and every agent in their own process, lockstep
+//! (DESIGN.md §4), over shared memory.
+//!
+//! Services of a run (all under the run's `global.prefix`, see [`config`]):
+//!
+//! | service | pattern | publisher / notifier | subscriber / listener |
+//! |---|---|---|---|
+//! | `hawk/tick/{i}` | pub/sub `[u8]` | world | agent i |
+//! | `hawk/report/{i}` | pub/sub `[u8]` | agent i | world |
+//! | `hawk/radio/{i}` | pub/sub `[u8]` | agent i | every other agent |
+//! | `hawk/wake/agents` | event | world | every agent |
+//! | `hawk/wake/world` | event | every agent | world |
+//!
+//! Why one tick service per agent rather than one shared: an agent must only see its own
+//! observation (threats within its own detection range), and a shared service would make every
+//! agent receive and decode N ticks a step (N² receives — DESIGN.md §5 measured the same
+//! effect on the reply side). Reports: one service per agent for the same measured reason.
+//! Radio: one service per sender, so the service a sample arrives on *is* the sender's
+//! identity; each radio service admits a single publisher, and the agent side additionally
+//! checks that the sample's publisher (from `sample.header().publisher_id()`) belongs to the
+//! node named after that sender, and that the payload's `sender` agrees.
+//!
+//! Every frame on every service is a [`crate::codec`] frame. All waits are blocking waits on
+//! an event listener with a timeout; since events collapse, every wake is followed by
+//! draining all the relevant subscribers, and a wake may carry nothing.
+
+pub mod agent;
+pub mod config;
+pub mod world;
+
+pub use agent::{agent_port, AgentStats, IpcAgent};
+pub use config::{
+    alive_node_names, clean_dead_nodes, leftover_files, remove_run, run_config, CleanupReport,
+    RunId,
+};
+pub use world::{world_port, IpcWorld, WorldStats};
+
+use crate::transport::TransportError;
+use config::other;
+use iceoryx2::node::Node;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::{event, publish_subscribe};
+use std::collections::BTreeMap;
+
+pub(crate) type Ipc = ipc::Service;
+pub(crate) type PubSub = publish_subscribe::PortFactory<Ipc, [u8], ()>;
+pub(crate) type EventService = event::PortFactory<Ipc>;
+
+/// Event ids on both wake services.
+pub(crate) const EV_DATA: EventId = EventId::new(1);
+/// Emitted by iceoryx2 itself when a notifier is dropped (its owner ended cleanly).
+pub(crate) const EV_NOTIFIER_GONE: EventId = EventId::new(2);
+/// Emitted by iceoryx2 when a dead notifier's node is cleaned up.
+pub(crate) const EV_NOTIFIER_DEAD: EventId = EventId::new(3);
+
+/// Largest frame on a tick service: an observation of ~1200 tracks.
+pub const MAX_TICK_FRAME: usize = 64 * 1024;
+/// Largest frame on a report service (telemetry is fixed-size, ~0.4 kB).
+pub const MAX_REPORT_FRAME: usize = 4 * 1024;
+/// Largest frame on a radio service of a run of `n` UAVs: CBBA tables are three vectors of
+/// length N (≤ 21 bytes per agent encoded) plus ~100 bytes of state.
+pub fn max_radio_frame(n: usize) -> usize {
+    (1024 + 32 * n).next_power_of_two()
+}
+
+/// Scratch size for encoding.
+const INITIAL_SLICE: usize = 4096;
+/// Samples a subscriber keeps: in lockstep one is in flight; the spare absorbs a late sample
+/// from the previous tick (safe overflow drops the oldest beyond that).
+const BUFFER: usize = 2;
+/// Nodes beyond the owners: a replacement for a killed process (before its stale node is
+/// cleaned) and a monitor.
+const SPARE_NODES: usize = 2;
+
+pub(crate) fn node_name_world() -> String {
+    "hawk-world".to_owned()
+}
+
+pub(crate) fn node_name_agent(id: u32) -> String {
+    format!("hawk-agent-{id}")
+}
+
+pub(crate) fn create_node(run: &RunId, name: &str) -> Result<Node<Ipc>, TransportError> {
+    let config = run_config(run)?;
+    let name = NodeName::new(name).map_err(|e| other("node name", e))?;
+    NodeBuilder::new()
+        .config(&config)
+        .name(&name)
+        // The transport's owner decides about signals; iceoryx2 must not swallow SIGINT.
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<Ipc>()
+        .map_err(|e| other("creating node", e))
+}
+
+fn service_name(name: &str) -> Result<ServiceName, TransportError> {
+    ServiceName::new(name).map_err(|e| other("service name", e))
+}
+
+/// A slice service with `publishers` / `subscribers` ports at most; every process opens it
+/// with the same settings, so whichever comes first creates it.
+pub(crate) fn slice_service(
+    node: &Node<Ipc>,
+    name: &str,
+    publishers: usize,
+    subscribers: usize,
+) -> Result<PubSub, TransportError> {
+    node.service_builder(&service_name(name)?)
+        .publish_subscribe::<[u8]>()
+        .max_publishers(publishers)
+        .max_subscribers(subscribers)
+        .max_nodes(publishers + subscribers + SPARE_NODES)
+        .subscriber_max_buffer_size(BUFFER)
+        .history_size(0)
+        .enable_safe_overflow(true)
+        .open_or_create()
+        .map_err(|e| other(&format!("opening service {name}"), e))
+}
+
+pub(crate) fn event_service(
+    node: &Node<Ipc>,
+    name: &str,
+    notifiers: usize,
+    listeners: usize,
+) -> Result<EventService, TransportError> {
+    node.service_builder(&service_name(name)?)
+        .event()
+        .max_notifiers(notifiers)
+        .max_listeners(listeners)
+        .max_nodes(notifiers + listeners + SPARE_NODES)
+        .event_id_max_value(EV_NOTIFIER_DEAD.as_value())
+        .disable_notifier_created_event()
+        .notifier_dropped_event(EV_NOTIFIER_GONE)
+        .notifier_dead_event(EV_NOTIFIER_DEAD)
+        .open_or_create()
+        .map_err(|e| other(&format!("opening event service {name}"), e))
+}
+
+/// A slice publisher whose samples hold `max_frame` bytes.
+///
+/// Static allocation on purpose: with a growing strategy (`PowerOfTwo`) iceoryx2 0.10 lost
+/// samples here ("Lost chunk ... the receiver has not mapped the reallocated data segment")
+/// even for frames below the initial size, and a dropped peer message breaks the radio's
+/// delivery contract. Shared memory pages are only backed once touched, so a generous bound
+/// costs little.
+pub(crate) fn publisher(
+    service: &PubSub,
+    max_frame: usize,
+) -> Result<iceoryx2::port::publisher::Publisher<Ipc, [u8], ()>, TransportError> {
+    service
+        .publisher_builder()
+        .initial_max_slice_len(max_frame)
+        .allocation_strategy(AllocationStrategy::Static)
+        .create()
+        .map_err(|e| other("creating publisher", e))
+}
+
+pub(crate) fn subscriber(
+    service: &PubSub,
+) -> Result<iceoryx2::port::subscriber::Subscriber<Ipc, [u8], ()>, TransportError> {
+    service
+        .subscriber_builder()
+        .buffer_size(BUFFER)
+        .create()
+        .map_err(|e| other("creating subscriber", e))
+}
+
+/// Copy one encoded frame into a loaned sample and send it.
+pub(crate) fn send_frame(
+    publisher: &iceoryx2::port::publisher::Publisher<Ipc, [u8], ()>,
+    frame: &[u8],
+) -> Result<(), TransportError> {
+    let max = publisher.initial_max_slice_len();
+    if frame.len() > max {
+        return Err(TransportError::Other(format!(
+            "frame of {} bytes exceeds the service's {max}-byte samples",
+            frame.len()
+        )));
+    }
+    let sample = publisher
+        .loan_slice_uninit(frame.len())
+        .map_err(|e| other("loaning sample", e))?;
+    sample
+        .write_from_slice(frame)
+        .send()
+        .map_err(|e| other("sending sample", e))?;
+    Ok(())
+}
+
+pub(crate) fn tick_service_name(agent: u32) -> String {
+    format!("hawk/tick/{agent}")
+}
+pub(crate) fn report_service_name(agent: u32) -> String {
+    format!("hawk/report/{agent}")
+}
+pub(crate) fn radio_service_name(agent: u32) -> String {
+    format!("hawk/radio/{agent}")
+}
+pub(crate) const WAKE_AGENTS: &str = "hawk/wake/agents";
+pub(crate) const WAKE_WORLD: &str = "hawk/wake/world";
+
+/// Rejected frames by cause ([`crate::codec::CodecError::label`] or a transport-level cause
+/// such as `"impostor"`).
+pub type Rejections = BTreeMap<&'static str, u64>;
+
+pub(crate) fn count(rejections: &mut Rejections, cause: &'static str) {
+    *rejections.entry(cause).or_insert(0) += 1;
+}
+
+/// An agent count the transport can carry: ids are u32 and every service needs ≥ 1 port.
+pub(crate) fn check_n(n_agents: usize) -> Result<(), TransportError> {
+    if n_agents == 0 || n_agents > u32::MAX as usize {
+        return Err(TransportError::Other(format!(
+            "n_agents = {n_agents} must be in 1..=u32::MAX"
+        )));
+    }
+    Ok(())
+}

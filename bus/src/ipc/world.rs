@@ -1,0 +1,239 @@
+//! The world's side of the iceoryx2 transport.
+
+use super::config::other;
+use super::*;
+use crate::codec;
+use crate::transport::{AgentTick, WorldPort};
+use hawk_model::msg::AgentReport;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use std::time::{Duration, Instant};
+
+/// What the world side saw, for the run's latency / health report.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct WorldStats {
+    /// Report frames that failed to decode or validate, by cause.
+    pub rejected: Rejections,
+    /// Valid reports of an older tick than the one collected (a late agent).
+    pub stale_reports: u64,
+    /// Agents that missed a `collect` deadline (summed over ticks).
+    pub missed: u64,
+}
+
+/// The world's ports: one tick publisher and one report subscriber per agent, the agents'
+/// wake notifier and the world's wake listener.
+pub struct IpcWorld {
+    node: Node<Ipc>,
+    n_agents: usize,
+    tick_services: Vec<PubSub>,
+    report_services: Vec<PubSub>,
+    radio_services: Vec<PubSub>,
+    wake_agents_service: EventService,
+    ticks: Vec<Publisher<Ipc, [u8], ()>>,
+    reports: Vec<Subscriber<Ipc, [u8], ()>>,
+    wake_agents: Notifier<Ipc>,
+    wake_me: Listener<Ipc>,
+    ready: bool,
+    ready_timeout: Duration,
+    frame: Vec<u8>,
+    stats: WorldStats,
+}
+
+/// Open (or create) every service of the run and the world's ports.
+///
+/// The agents may start before or after; the first [`WorldPort::publish`] waits (up to
+/// [`IpcWorld::set_ready_timeout`], 10 s by default) until every agent's ports are connected, so
+/// no agent misses tick 0 and no peer message of tick 0 is lost.
+pub fn world_port(run: &RunId, n_agents: usize) -> Result<IpcWorld, TransportError> {
+    check_n(n_agents)?;
+    let node = create_node(run, &node_name_world())?;
+    let peers = (n_agents - 1).max(1);
+    let mut tick_services = Vec::with_capacity(n_agents);
+    let mut report_services = Vec::with_capacity(n_agents);
+    let mut radio_services = Vec::with_capacity(n_agents);
+    let mut ticks = Vec::with_capacity(n_agents);
+    let mut reports = Vec::with_capacity(n_agents);
+    for i in 0..n_agents as u32 {
+        let tick = slice_service(&node, &tick_service_name(i), 1, 1)?;
+        let report = slice_service(&node, &report_service_name(i), 1, 1)?;
+        // The world opens the radio services only to watch who is connected.
+        let radio = slice_service(&node, &radio_service_name(i), 1, peers)?;
+        ticks.push(publisher(&tick, MAX_TICK_FRAME)?);
+        reports.push(subscriber(&report)?);
+        tick_services.push(tick);
+        report_services.push(report);
+        radio_services.push(radio);
+    }
+    let wake_agents_service = event_service(&node, WAKE_AGENTS, 1, n_agents)?;
+    let wake_world_service = event_service(&node, WAKE_WORLD, n_agents, 1)?;
+    let wake_agents = wake_agents_service
+        .notifier_builder()
+        .default_event_id(EV_DATA)
+        .create()
+        .map_err(|e| other("creating notifier", e))?;
+    let wake_me = wake_world_service
+        .listener_builder()
+        .create()
+        .map_err(|e| other("creating listener", e))?;
+    Ok(IpcWorld {
+        node,
+        n_agents,
+        tick_services,
+        report_services,
+        radio_services,
+        wake_agents_service,
+        ticks,
+        reports,
+        wake_agents,
+        wake_me,
+        ready: false,
+        ready_timeout: Duration::from_secs(10),
+        frame: Vec::with_capacity(INITIAL_SLICE),
+        stats: WorldStats::default(),
+    })
+}
+
+impl IpcWorld {
+    pub fn n_agents(&self) -> usize {
+        self.n_agents
+    }
+
+    pub fn stats(&self) -> &WorldStats {
+        &self.stats
+    }
+
+    /// The iceoryx2 node (for node-state queries by the caller).
+    pub fn node(&self) -> &Node<Ipc> {
+        &self.node
+    }
+
+    pub fn set_ready_timeout(&mut self, timeout: Duration) {
+        self.ready_timeout = timeout;
+    }
+
+    /// Every agent has its tick subscriber, report publisher, radio publisher, a subscriber
+    /// on every peer's radio service, and its wake listener.
+    pub fn agents_connected(&self) -> bool {
+        let peers = self.n_agents - 1;
+        (0..self.n_agents).all(|i| {
+            self.tick_services[i]
+                .dynamic_config()
+                .number_of_subscribers()
+                >= 1
+                && self.report_services[i]
+                    .dynamic_config()
+                    .number_of_publishers()
+                    >= 1
+                && self.radio_services[i]
+                    .dynamic_config()
+                    .number_of_publishers()
+                    >= 1
+                && self.radio_services[i]
+                    .dynamic_config()
+                    .number_of_subscribers()
+                    >= peers
+        }) && self
+            .wake_agents_service
+            .dynamic_config()
+            .number_of_listeners()
+            >= self.n_agents
+    }
+
+    /// Block until [`Self::agents_connected`], polling the service registry every 1 ms (this
+    /// runs once per run, before tick 0; there is no event for "a port appeared").
+    pub fn wait_for_agents(&mut self, timeout: Duration) -> Result<(), TransportError> {
+        let start = Instant::now();
+        while !self.agents_connected() {
+            if start.elapsed() >= timeout {
+                return Err(TransportError::Timeout(timeout));
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        self.ready = true;
+        Ok(())
+    }
+
+    /// Take every pending report of agent `i`; keep the one of `tick`.
+    fn drain(&mut self, i: usize, tick: u64) -> Result<Option<AgentReport>, TransportError> {
+        let mut found = None;
+        while let Some(sample) = self.reports[i]
+            .receive()
+            .map_err(|e| other("receiving report", e))?
+        {
+            match codec::decode::<AgentReport>(sample.payload(), self.n_agents) {
+                Err(e) => count(&mut self.stats.rejected, e.label()),
+                // The service is agent i's; a report naming another agent is forged or broken.
+                Ok(r) if r.agent as usize != i => count(&mut self.stats.rejected, "impostor"),
+                Ok(r) if r.tick == tick => found = Some(r),
+                Ok(r) if r.tick < tick => self.stats.stale_reports += 1,
+                Ok(_) => count(&mut self.stats.rejected, "future_tick"),
+            }
+        }
+        Ok(found)
+    }
+}
+
+impl WorldPort for IpcWorld {
+    fn publish(&mut self, ticks: &[AgentTick]) -> Result<(), TransportError> {
+        if !self.ready {
+            self.wait_for_agents(self.ready_timeout)?;
+        }
+        for tick in ticks {
+            let i = tick.observation.agent as usize;
+            if i >= self.n_agents {
+                return Err(TransportError::Other(format!(
+                    "tick for agent {i} in a run of {}",
+                    self.n_agents
+                )));
+            }
+            self.frame.clear();
+            codec::encode_into(tick, self.n_agents, &mut self.frame)
+                .map_err(|e| other("encoding tick", e))?;
+            send_frame(&self.ticks[i], &self.frame)?;
+        }
+        self.wake_agents
+            .notify()
+            .map_err(|e| other("waking agents", e))?;
+        Ok(())
+    }
+
+    fn collect(
+        &mut self,
+        tick: u64,
+        expected: &[u32],
+        deadline: Duration,
+    ) -> Result<Vec<AgentReport>, TransportError> {
+        let start = Instant::now();
+        let mut pending: Vec<u32> = expected
+            .iter()
+            .copied()
+            .filter(|&i| (i as usize) < self.n_agents)
+            .collect();
+        pending.sort_unstable();
+        pending.dedup();
+        let mut got = Vec::with_capacity(pending.len());
+        loop {
+            let mut still = Vec::with_capacity(pending.len());
+            for &i in &pending {
+                match self.drain(i as usize, tick)? {
+                    Some(r) => got.push(r),
+                    None => still.push(i),
+                }
+            }
+            pending = still;
+            let left = deadline.saturating_sub(start.elapsed());
+            if pending.is_empty() || left.is_zero() {
+                break;
+            }
+            // Collapsed wakes: whatever woke us, the loop drains every pending agent again.
+            self.wake_me
+                .timed_wait(|_| {}, left)
+                .map_err(|e| other("waiting for reports", e))?;
+        }
+        self.stats.missed += pending.len() as u64;
+        got.sort_by_key(|r| r.agent);
+        Ok(got)
+    }
+}

@@ -1,0 +1,233 @@
+//! The iceoryx2 transport end to end, with the world and the agents as threads of this test
+//! process (each with its own iceoryx2 node, as separate processes would have). Every test
+//! uses its own run id, so they run in parallel, and checks that the run leaves nothing in
+//! shared memory.
+
+use hawk_bus::ipc::{self, RunId};
+use hawk_bus::transport::{AgentPort, AgentTick, TransportError, WorldPort};
+use hawk_model::msg::{AgentReport, Observation, PeerMessage, StateMsg, Telemetry, Track};
+use std::time::Duration;
+
+const WAIT: Duration = Duration::from_secs(10);
+
+/// The radio's delivery decision for (tick, sender → receiver): a fixed pattern that drops
+/// about a quarter of the links and changes every tick.
+fn delivered(tick: u64, sender: u32, receiver: u32) -> bool {
+    sender != receiver
+        && tick > 0
+        && (tick + 3 * u64::from(sender) + 5 * u64::from(receiver)) % 4 != 0
+}
+
+fn deliver_from(tick: u64, receiver: u32, n: usize) -> Vec<u32> {
+    (0..n as u32)
+        .filter(|&s| delivered(tick, s, receiver))
+        .collect()
+}
+
+fn observation(tick: u64, agent: u32) -> Observation {
+    Observation {
+        tick,
+        t: tick as f64 * 0.1,
+        agent,
+        targets: (0..3)
+            .map(|j| Track {
+                id: j,
+                pos: [tick as f64, f64::from(j), -100.0],
+                vel: [10.0, 0.0, 0.0],
+            })
+            .collect(),
+        threats: vec![],
+    }
+}
+
+fn peer_message(tick: u64, sender: u32) -> PeerMessage {
+    PeerMessage {
+        sender,
+        tick,
+        pos: [f64::from(sender), tick as f64, -50.0],
+        vel: [20.0, 0.0, 0.0],
+        t_go: 30.0,
+        target: -1,
+        target_claim: 0.0,
+        cbba: Default::default(),
+    }
+}
+
+fn report(tick: u64, agent: u32) -> AgentReport {
+    AgentReport {
+        agent,
+        tick,
+        telemetry: Telemetry {
+            tick,
+            id: agent,
+            t: tick as f64 * 0.1,
+            anchor: -1,
+            target: -1,
+            threat: -1,
+            ..Default::default()
+        },
+        next: StateMsg {
+            pos: [f64::from(agent) + tick as f64, 0.0, -50.0],
+            speed: 20.0,
+            chi: 0.0,
+            gamma: 0.0,
+        },
+    }
+}
+
+/// Agent `id`: answer every tick until told to stop; check each inbox against the radio's
+/// decision. Returns the number of ticks served.
+fn run_agent(run: RunId, id: u32, n: usize) -> u64 {
+    let mut port = ipc::agent_port(&run, id, n).expect("agent port");
+    let mut served = 0;
+    loop {
+        let (tick, inbox) = port.next(WAIT).expect("tick");
+        let k = tick.observation.tick;
+        assert_eq!(tick.observation, observation(k, id));
+        assert_eq!(tick.deliver_from, deliver_from(k, id, n));
+        let expected: Vec<PeerMessage> = tick
+            .deliver_from
+            .iter()
+            .map(|&s| peer_message(k - 1, s))
+            .collect();
+        assert_eq!(inbox, expected, "agent {id} tick {k}: {:?}", port.stats());
+        port.send(&report(k, id), &peer_message(k, id))
+            .expect("send");
+        served += 1;
+        if tick.stop {
+            break;
+        }
+    }
+    let stats = port.stats();
+    assert!(stats.rejected.is_empty(), "{:?}", stats.rejected);
+    assert_eq!(stats.missing_peers, 0);
+    assert_eq!(stats.skipped_ticks, 0);
+    served
+}
+
+fn assert_clean(run: &RunId) {
+    let report = ipc::remove_run(run).expect("remove run");
+    assert_eq!(report.alive, 0);
+    assert_eq!(
+        ipc::leftover_files(run).unwrap(),
+        Vec::<std::path::PathBuf>::new()
+    );
+    let prefix = run.prefix();
+    let shm: Vec<String> = std::fs::read_dir("/dev/shm")
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|name| name.starts_with(&prefix))
+        .collect();
+    assert!(shm.is_empty(), "left in /dev/shm: {shm:?}");
+}
+
+#[test]
+fn six_agents_two_hundred_lockstep_ticks() {
+    const N: usize = 6;
+    const TICKS: u64 = 200;
+    let run = RunId::unique("lockstep");
+    let mut world = ipc::world_port(&run, N).expect("world port");
+    let agents: Vec<_> = (0..N as u32)
+        .map(|id| {
+            let run = run.clone();
+            std::thread::spawn(move || run_agent(run, id, N))
+        })
+        .collect();
+    let all: Vec<u32> = (0..N as u32).collect();
+    for k in 0..TICKS {
+        let ticks: Vec<AgentTick> = all
+            .iter()
+            .map(|&i| AgentTick {
+                observation: observation(k, i),
+                deliver_from: deliver_from(k, i, N),
+                stop: k + 1 == TICKS,
+            })
+            .collect();
+        world.publish(&ticks).expect("publish");
+        let reports = world.collect(k, &all, WAIT).expect("collect");
+        let expected: Vec<AgentReport> = all.iter().map(|&i| report(k, i)).collect();
+        assert_eq!(reports, expected, "tick {k}");
+    }
+    for a in agents {
+        assert_eq!(a.join().expect("agent thread"), TICKS);
+    }
+    assert!(world.stats().rejected.is_empty());
+    assert_eq!(world.stats().missed, 0);
+    drop(world);
+    assert_clean(&run);
+}
+
+#[test]
+fn a_silent_agent_is_absent_after_the_deadline() {
+    let run = RunId::unique("silent");
+    let mut world = ipc::world_port(&run, 2).expect("world port");
+    // Both agents connect, only agent 0 answers. iceoryx2 ipc ports are not Send, so each
+    // port is created on the thread that uses it.
+    let a1 = ipc::agent_port(&run, 1, 2).expect("agent 1");
+    let run0 = run.clone();
+    let handle = std::thread::spawn(move || {
+        let mut a0 = ipc::agent_port(&run0, 0, 2).expect("agent 0");
+        let (tick, inbox) = a0.next(WAIT).expect("tick");
+        assert!(inbox.is_empty());
+        a0.send(&report(tick.observation.tick, 0), &peer_message(0, 0))
+            .unwrap();
+    });
+    let ticks: Vec<AgentTick> = (0..2)
+        .map(|i| AgentTick {
+            observation: observation(0, i),
+            deliver_from: vec![],
+            stop: false,
+        })
+        .collect();
+    world.publish(&ticks).unwrap();
+    let reports = world
+        .collect(0, &[0, 1], Duration::from_millis(200))
+        .unwrap();
+    assert_eq!(reports, vec![report(0, 0)]);
+    assert_eq!(world.stats().missed, 1);
+    handle.join().unwrap();
+    drop(a1);
+    drop(world);
+    assert_clean(&run);
+}
+
+#[test]
+fn agent_sees_the_world_leave() {
+    let run = RunId::unique("closed");
+    let world = ipc::world_port(&run, 1).expect("world port");
+    let mut agent = ipc::agent_port(&run, 0, 1).expect("agent port");
+    assert!(matches!(
+        agent.next(Duration::from_millis(20)),
+        Err(TransportError::Timeout(_))
+    ));
+    drop(world);
+    assert!(matches!(agent.next(WAIT), Err(TransportError::Closed)));
+    drop(agent);
+    assert_clean(&run);
+}
+
+#[test]
+fn a_second_publisher_cannot_join_a_radio_service() {
+    let run = RunId::unique("impostor");
+    let world = ipc::world_port(&run, 2).expect("world port");
+    let a0 = ipc::agent_port(&run, 0, 2).expect("agent 0");
+    // Another agent 0 (a rogue or misconfigured process) cannot claim agent 0's radio.
+    assert!(ipc::agent_port(&run, 0, 2).is_err());
+    drop(a0);
+    drop(world);
+    assert_clean(&run);
+}
+
+#[test]
+fn remove_run_refuses_while_nodes_live() {
+    let run = RunId::unique("live");
+    let world = ipc::world_port(&run, 1).expect("world port");
+    assert!(ipc::remove_run(&run).is_err());
+    assert_eq!(
+        ipc::alive_node_names(&run).unwrap(),
+        vec!["hawk-world".to_owned()]
+    );
+    drop(world);
+    assert_clean(&run);
+}
