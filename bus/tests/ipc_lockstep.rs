@@ -15,7 +15,7 @@ const WAIT: Duration = Duration::from_secs(10);
 fn delivered(tick: u64, sender: u32, receiver: u32) -> bool {
     sender != receiver
         && tick > 0
-        && (tick + 3 * u64::from(sender) + 5 * u64::from(receiver)) % 4 != 0
+        && !(tick + 3 * u64::from(sender) + 5 * u64::from(receiver)).is_multiple_of(4)
 }
 
 fn deliver_from(tick: u64, receiver: u32, n: usize) -> Vec<u32> {
