@@ -11,3 +11,5 @@ pub mod allocation;
 pub mod decide;
 pub mod guidance;
 pub mod safety;
+
+

@@ -56,10 +56,7 @@ impl FromStr for SafetyMethod {
             .find(|m| m.name() == s)
             .ok_or_else(|| {
                 let names: Vec<_> = SafetyMethod::ALL.iter().map(|m| m.name()).collect();
-                format!(
-                    "unknown safety method `{s}` (expected one of: {})",
-                    names.join(", ")
-                )
+                format!("unknown safety method `{s}` (expected one of: {})", names.join(", "))
             })
     }
 }

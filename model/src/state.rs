@@ -20,7 +20,11 @@ impl UavState {
     pub fn velocity(&self) -> Vec3 {
         let (sc, cc) = self.chi.sin_cos();
         let (sg, cg) = self.gamma.sin_cos();
-        Vec3::new(self.speed * cg * cc, self.speed * cg * sc, -self.speed * sg)
+        Vec3::new(
+            self.speed * cg * cc,
+            self.speed * cg * sc,
+            -self.speed * sg,
+        )
     }
 
     /// The state whose velocity is `vel` (speed, heading and path angle recovered from it).
