@@ -1,0 +1,133 @@
+//! decide() over arbitrary and singular inputs: every output finite, ‖u‖ ≤ a_max, no panic.
+//! Coincident targets, a single target, targets on the UAV, threats inside the danger zone or
+//! on the UAV, zero relative velocity, peers on top of the UAV, and empty neighbour sets.
+
+use hawk_agent::decide::{decide, tick, AgentConfig, Memory};
+use hawk_model::msg::{CbbaTables, Observation, PeerMessage, Telemetry, Track};
+use hawk_model::{Params, SafetyMethod, UavState, Vec3};
+use proptest::prelude::*;
+
+fn finite(t: &Telemetry) -> bool {
+    let v = [
+        t.pos,
+        t.vel,
+        t.target_pos,
+        t.target_vel,
+        t.u_pn,
+        t.u_pp,
+        t.u_t,
+        t.u_nom,
+        t.u_safe,
+        t.u,
+    ];
+    let s = [
+        t.speed, t.chi, t.gamma, t.n_x, t.n_f, t.mu, t.h, t.psi, t.t_go, t.t_go_hat,
+    ];
+    v.iter().flatten().chain(s.iter()).all(|x| x.is_finite())
+}
+
+/// Coordinates drawn from a coarse grid so that coincidences are frequent.
+fn coord() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        Just(0.0),
+        Just(40.0),
+        Just(-40.0),
+        (-50i32..50).prop_map(|k| k as f64 * 100.0),
+        -30_000.0..30_000.0f64,
+    ]
+}
+
+fn vec3() -> impl Strategy<Value = [f64; 3]> {
+    [coord(), coord(), coord()]
+}
+
+fn vel() -> impl Strategy<Value = [f64; 3]> {
+    prop_oneof![
+        Just([0.0, 0.0, 0.0]),
+        [-400.0..400.0f64, -400.0..400.0f64, -100.0..100.0f64],
+    ]
+}
+
+fn method() -> impl Strategy<Value = SafetyMethod> {
+    prop::sample::select(SafetyMethod::ALL.to_vec())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(400))]
+
+    #[test]
+    fn decide_is_total(
+        own in vec3(),
+        speed in 150.0..400.0f64,
+        chi in -3.2..3.2f64,
+        gamma in -1.4..1.4f64,
+        targets in prop::collection::vec((vec3(), vel()), 1..6),
+        same_target in any::<bool>(),
+        threats in prop::collection::vec((vec3(), vel()), 0..4),
+        peers in prop::collection::vec((vec3(), vel(), 0.0..100.0f64), 0..4),
+        threat_on_uav in any::<bool>(),
+        m in method(),
+        ticks in 1usize..4,
+    ) {
+        let n = 5;
+        let p = Params::default();
+        let cfg = AgentConfig { id: 0, n_agents: n, dt: 0.01, params: p.clone(), method: m };
+        let state = UavState { pos: Vec3::new(own[0], own[1], own[2]), speed, chi, gamma };
+        let mut mem = Memory::new(cfg, state);
+        let mut targets: Vec<Track> = targets
+            .iter()
+            .enumerate()
+            .map(|(j, (pos, vel))| Track { id: j as u32, pos: *pos, vel: *vel })
+            .collect();
+        if same_target {
+            let first = targets[0];
+            for t in &mut targets {
+                t.pos = first.pos;
+            }
+        }
+        let mut threats: Vec<Track> = threats
+            .iter()
+            .enumerate()
+            .map(|(j, (pos, vel))| Track { id: j as u32, pos: *pos, vel: *vel })
+            .collect();
+        if threat_on_uav {
+            threats.push(Track { id: 99, pos: own, vel: hawk_model::frame::arr(&state.velocity()) });
+        }
+        let inbox: Vec<PeerMessage> = peers
+            .iter()
+            .enumerate()
+            .map(|(k, (pos, vel, t_go))| PeerMessage {
+                sender: k as u32 + 1,
+                tick: 0,
+                pos: *pos,
+                vel: *vel,
+                t_go: *t_go,
+                target: (k % targets.len()) as i32,
+                target_claim: 1e-4 * k as f64,
+                cbba: CbbaTables {
+                    generation: 0,
+                    winners: vec![-1; n],
+                    bids: vec![0.0; n],
+                    stamps: vec![0.0; n],
+                },
+            })
+            .collect();
+        for k in 0..ticks {
+            let obs = Observation {
+                tick: k as u64 + 1,
+                t: (k + 1) as f64 * 0.01,
+                agent: 0,
+                targets: targets.clone(),
+                threats: threats.clone(),
+            };
+            let d = decide(&obs, &inbox, &mut mem.clone());
+            prop_assert!(finite(&d.telemetry), "{:?}", d.telemetry);
+            prop_assert!(d.u.norm() <= p.a_uav_max * (1.0 + 1e-9), "‖u‖ = {}", d.u.norm());
+            let (r, msg) = tick(&obs, if k == 0 { &[] } else { &inbox }, &mut mem);
+            prop_assert!(finite(&r.telemetry));
+            prop_assert!(msg.t_go.is_finite() && msg.target_claim.is_finite());
+            prop_assert!(r.next.pos.iter().all(|x| x.is_finite()) && r.next.speed.is_finite());
+            prop_assert!(r.next.speed >= p.V_uav_min - 1e-9 && r.next.speed <= p.V_uav_max + 1e-9);
+        }
+    }
+}

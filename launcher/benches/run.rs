@@ -1,0 +1,48 @@
+//! One whole paper-4.1 run in-process (release, plots and files off): wall time per run and
+//! per agent-tick. `cargo bench -p hawk --bench run`.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use hawk::engine::{run_in_process, NullRecorder, RunSpec};
+use hawk_model::scenario::Scenario;
+use std::hint::black_box;
+
+fn spec(file: &str) -> RunSpec {
+    let path = format!("{}/../configs/{file}", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&path).unwrap();
+    let scenario = Scenario::from_toml_str(&text, &path).unwrap();
+    RunSpec {
+        seed: scenario.seed,
+        method: scenario.safety,
+        duration: scenario.duration,
+        scenario,
+    }
+}
+
+fn bench_run(c: &mut Criterion) {
+    let mut g = c.benchmark_group("run-in-process");
+    g.sample_size(10);
+    for file in ["paper-4.1.toml", "paper-4.2.toml"] {
+        let s = spec(file);
+        // Agent-ticks of this run, to turn the time per run into a time per agent-tick.
+        let world = run_in_process(&s, &mut NullRecorder).unwrap();
+        let agent_ticks: u64 = world
+            .uavs()
+            .iter()
+            .map(|u| {
+                let end = u.end_time.unwrap_or(world.time());
+                (end / s.scenario.dt).ceil() as u64
+            })
+            .sum();
+        eprintln!(
+            "{file}: {} ticks, ~{agent_ticks} agent-ticks per run",
+            world.tick()
+        );
+        g.bench_function(file, |b| {
+            b.iter(|| black_box(run_in_process(black_box(&s), &mut NullRecorder).unwrap()))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench_run);
+criterion_main!(benches);
