@@ -64,8 +64,42 @@ pub struct Decision {
     pub message: PeerMessage,
 }
 
+/// The stages of one decision, in order, as a [`Stopwatch`] sees them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Layer {
+    /// Upper layer, CBBA anchor allocation (21)–(23).
+    Allocation,
+    /// Upper layer, hawk target selection (24)–(31).
+    Selection,
+    /// Middle layer, pursuit and time synchronisation (32)–(46).
+    Guidance,
+    /// Lower layer, the safety filter (47)–(58), and the loads (4)–(5).
+    Safety,
+}
+
+/// Told when each stage of [`decide_timed`] finishes. The library never reads a clock; a
+/// process shell that wants per-layer latency passes one that does.
+pub trait Stopwatch {
+    fn lap(&mut self, finished: Layer);
+}
+
+/// No timing.
+impl Stopwatch for () {
+    fn lap(&mut self, _finished: Layer) {}
+}
+
 /// Runs the three layers for one tick.
 pub fn decide(obs: &Observation, inbox: &[PeerMessage], mem: &mut Memory) -> Decision {
+    decide_timed(obs, inbox, mem, &mut ())
+}
+
+/// [`decide`], telling `sw` as each stage finishes.
+pub fn decide_timed<S: Stopwatch + ?Sized>(
+    obs: &Observation,
+    inbox: &[PeerMessage],
+    mem: &mut Memory,
+    sw: &mut S,
+) -> Decision {
     let p = &mem.cfg.params;
     let s = mem.state;
     let pos = s.pos;
@@ -76,6 +110,7 @@ pub fn decide(obs: &Observation, inbox: &[PeerMessage], mem: &mut Memory) -> Dec
     let target_pos: Vec<Vec3> = obs.targets.iter().map(|t| v3(t.pos)).collect();
     let tables: Vec<_> = inbox.iter().map(|m| (m.sender, &m.cbba)).collect();
     let alloc = mem.allocator.step(now, &pos, &target_pos, &tables, p);
+    sw.lap(Layer::Allocation);
     let claims: Vec<Claim> = inbox
         .iter()
         .filter(|m| m.target >= 0)
@@ -111,6 +146,7 @@ pub fn decide(obs: &Observation, inbox: &[PeerMessage], mem: &mut Memory) -> Dec
     };
     mem.target = selection;
     let track = selection.and_then(|id| obs.targets.iter().find(|t| t.id == id));
+    sw.lap(Layer::Selection);
 
     // Middle layer: PN+PP pursuit and the time-to-go consensus.
     let neighbours: Vec<f64> = inbox.iter().map(|m| m.t_go).collect();
@@ -136,6 +172,7 @@ pub fn decide(obs: &Observation, inbox: &[PeerMessage], mem: &mut Memory) -> Dec
     let u_pp = pur.map_or_else(Vec3::zeros, |x| x.u_pp);
     let u_t = sync.map_or_else(Vec3::zeros, |x| x.u_t);
     let u_nom = nominal(&(u_pn + u_pp), &u_t, &vel, p.a_uav_max);
+    sw.lap(Layer::Guidance);
 
     // Lower layer: the safety filter against the nearest observed threat and the peers.
     let peers: Vec<(Vec3, Vec3)> = inbox
@@ -149,6 +186,7 @@ pub fn decide(obs: &Observation, inbox: &[PeerMessage], mem: &mut Memory) -> Dec
     let safe = filter(mem.cfg.method, &pos, &vel, &u_nom, &obs.threats, &peers, p);
     let u = safe.u;
     let loads = dynamics::loads_from_accel(&s, &u, p.g);
+    sw.lap(Layer::Safety);
 
     let t_go = sync.map_or(0.0, |x| x.t_go);
     mem.last_t_go = sync.map_or(f64::INFINITY, |x| x.t_go);
@@ -212,7 +250,17 @@ pub fn tick(
     inbox: &[PeerMessage],
     mem: &mut Memory,
 ) -> (AgentReport, PeerMessage) {
-    let d = decide(obs, inbox, mem);
+    tick_timed(obs, inbox, mem, &mut ())
+}
+
+/// [`tick`] with a [`Stopwatch`] over the layers of the decision.
+pub fn tick_timed<S: Stopwatch + ?Sized>(
+    obs: &Observation,
+    inbox: &[PeerMessage],
+    mem: &mut Memory,
+    sw: &mut S,
+) -> (AgentReport, PeerMessage) {
+    let d = decide_timed(obs, inbox, mem, sw);
     mem.state = dynamics::step(&mem.state, &d.u, mem.cfg.dt, &mem.cfg.params);
     let report = AgentReport {
         agent: mem.cfg.id,

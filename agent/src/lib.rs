@@ -12,4 +12,6 @@ pub mod decide;
 pub mod guidance;
 pub mod safety;
 
-pub use decide::{decide, tick, AgentConfig, Decision, Memory};
+pub use decide::{
+    decide, decide_timed, tick, tick_timed, AgentConfig, Decision, Layer, Memory, Stopwatch,
+};

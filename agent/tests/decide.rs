@@ -131,3 +131,59 @@ proptest! {
         }
     }
 }
+
+/// The stopwatch hears the four stages once each, in order, and the timed decision is the
+/// same as the untimed one.
+#[test]
+fn stopwatch_hears_each_layer_in_order() {
+    use hawk_agent::decide::{decide_timed, Layer, Stopwatch};
+    struct Laps(Vec<Layer>);
+    impl Stopwatch for Laps {
+        fn lap(&mut self, l: Layer) {
+            self.0.push(l);
+        }
+    }
+    let p = Params::default();
+    let cfg = AgentConfig {
+        id: 0,
+        n_agents: 2,
+        dt: 0.01,
+        params: p,
+        method: SafetyMethod::Proposed,
+    };
+    let state = UavState {
+        pos: Vec3::new(-20_000.0, 0.0, -2000.0),
+        speed: 300.0,
+        chi: 0.0,
+        gamma: 0.0,
+    };
+    let mem = Memory::new(cfg, state);
+    let obs = Observation {
+        tick: 0,
+        t: 0.0,
+        agent: 0,
+        targets: vec![Track {
+            id: 0,
+            pos: [0.0, 0.0, -1000.0],
+            vel: [7.0, -7.0, 0.0],
+        }],
+        threats: vec![Track {
+            id: 0,
+            pos: [-17_000.0, 50.0, -2000.0],
+            vel: [-200.0, 0.0, 0.0],
+        }],
+    };
+    let mut laps = Laps(Vec::new());
+    let timed = decide_timed(&obs, &[], &mut mem.clone(), &mut laps);
+    let plain = decide(&obs, &[], &mut mem.clone());
+    assert_eq!(
+        laps.0,
+        vec![
+            Layer::Allocation,
+            Layer::Selection,
+            Layer::Guidance,
+            Layer::Safety
+        ]
+    );
+    assert_eq!(timed, plain);
+}
