@@ -19,6 +19,12 @@ pub struct Cli {
 pub enum Command {
     /// Play one scenario end to end and write a run folder (summary, telemetry, plots).
     Run(RunArgs),
+    /// The world process of a multi-process run (started by `hawk run`).
+    #[command(hide = true)]
+    World(crate::runtime::WorldArgs),
+    /// One UAV's process of a multi-process run (started by `hawk run`).
+    #[command(hide = true)]
+    Agent(crate::runtime::AgentArgs),
 }
 
 #[derive(Debug, Args)]
@@ -43,10 +49,14 @@ pub struct RunArgs {
     /// Simulated duration limit in seconds (default: the scenario's `duration`).
     #[arg(long, value_name = "S")]
     pub duration: Option<f64>,
-    /// Run the world and all agents in this one process (the only mode until the
-    /// multi-process runtime lands; kept so scripts stay valid).
+    /// Run the world and all agents in this one process. Default: the world and every UAV
+    /// each in its own process, talking over shared memory.
     #[arg(long)]
     pub in_process: bool,
+    /// Also write deliveries.csv: every peer message the radio delivered (tick, sender,
+    /// receiver).
+    #[arg(long)]
+    pub log_deliveries: bool,
     /// Override any scenario key, e.g. --set params.D_com=2000 --set n_threats=12.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,

@@ -4,4 +4,5 @@ pub mod cli;
 pub mod engine;
 pub mod output;
 pub mod run;
+pub mod runtime;
 pub mod summary;

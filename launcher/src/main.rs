@@ -10,6 +10,8 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run(args) => run_command(&args),
+        Command::World(args) => hawk::runtime::world_main(&args),
+        Command::Agent(args) => hawk::runtime::agent_main(&args).map(|()| true),
     };
     match result {
         Ok(true) => ExitCode::from(0),

@@ -4,16 +4,17 @@
 //! complete, so a folder with the final name is always a finished run.
 
 use crate::cli::RunArgs;
-use crate::engine::{run_in_process, MemoryRecorder, RunSpec};
+use crate::engine::{run_in_process, MemoryRecorder, Recorder, RunSpec};
 use crate::output::csv::{write_agents_csv, write_world_csv};
 use crate::output::plots::{render_all, PlotOptions};
 use crate::output::table::{outcome_table, UavOutcomeRow};
 use crate::summary::Summary;
 use anyhow::{anyhow, bail, Context};
+use hawk_model::msg::{Telemetry, WorldRow};
 use hawk_model::scenario::Scenario;
 use hawk_model::SafetyMethod;
 use std::fs;
-use std::io::BufWriter;
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -78,16 +79,69 @@ fn default_out(spec: &RunSpec) -> PathBuf {
         .expect("an unused folder name exists")
 }
 
-fn partial_name(out: &Path) -> PathBuf {
+/// The temporary name of `out` while process `pid` writes it.
+pub fn partial_name(out: &Path, pid: u32) -> PathBuf {
     let name = out
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| "run".into());
-    out.with_file_name(format!(".{name}.partial-{}", std::process::id()))
+    out.with_file_name(format!(".{name}.partial-{pid}"))
 }
 
-/// Runs `hawk run`; Ok(true) when the mission succeeded.
-pub fn run_command(args: &RunArgs) -> Result<bool, RunError> {
+/// The rows of a run as the run folder needs them; optionally every radio delivery.
+#[derive(Default)]
+pub struct FolderRecorder {
+    pub rows: MemoryRecorder,
+    /// (tick, sender, receiver) of every delivered peer message, when asked for.
+    pub deliveries: Option<Vec<(u64, u32, u32)>>,
+}
+
+impl FolderRecorder {
+    pub fn new(log_deliveries: bool) -> Self {
+        FolderRecorder {
+            rows: MemoryRecorder::default(),
+            deliveries: log_deliveries.then(Vec::new),
+        }
+    }
+}
+
+impl Recorder for FolderRecorder {
+    fn world_rows(&mut self, rows: &[WorldRow]) {
+        self.rows.world_rows(rows);
+    }
+    fn agent_row(&mut self, row: &Telemetry) {
+        self.rows.agent_row(row);
+    }
+    fn deliveries(&mut self, tick: u64, receiver: u32, from: &[u32]) {
+        if let Some(log) = &mut self.deliveries {
+            log.extend(from.iter().map(|&s| (tick, s, receiver)));
+        }
+    }
+}
+
+/// Where a finished run goes and what is shown of it.
+#[derive(Debug, Clone)]
+pub struct FolderOptions {
+    pub out: PathBuf,
+    pub plots: bool,
+    pub force: bool,
+    pub quiet: bool,
+}
+
+impl FolderOptions {
+    pub fn from_args(args: &RunArgs, out: PathBuf) -> Self {
+        FolderOptions {
+            out,
+            plots: !args.no_plots,
+            force: args.force,
+            quiet: args.quiet,
+        }
+    }
+}
+
+/// Checks the flags, loads the scenario and picks the run folder: everything a run needs
+/// before it starts, whichever mode plays it.
+pub fn prepare(args: &RunArgs) -> Result<(RunSpec, PathBuf), RunError> {
     let bad = RunError::BadInput;
     let scn = load_scenario(&args.config, &args.set).map_err(bad)?;
     let spec = spec_from_args(scn, args).map_err(RunError::BadInput)?;
@@ -101,9 +155,18 @@ pub fn run_command(args: &RunArgs) -> Result<bool, RunError> {
         Some(o) => o.clone(),
         None => default_out(&spec),
     };
+    Ok((spec, out))
+}
 
+/// Runs `hawk run`; Ok(true) when the mission succeeded.
+pub fn run_command(args: &RunArgs) -> Result<bool, RunError> {
+    let (spec, out) = prepare(args)?;
+    let folder = FolderOptions::from_args(args, out);
+    if !args.in_process {
+        return crate::runtime::launch(args, &spec, &folder);
+    }
     let started = Instant::now();
-    let mut rec = MemoryRecorder::default();
+    let mut rec = FolderRecorder::new(args.log_deliveries);
     let world = run_in_process(&spec, &mut rec).map_err(RunError::Runtime)?;
     let wall = started.elapsed().as_secs_f64();
     let summary = Summary::from_world(
@@ -114,18 +177,27 @@ pub fn run_command(args: &RunArgs) -> Result<bool, RunError> {
         &world,
         wall,
     );
-    write_run_folder(&out, &summary, &rec, !args.no_plots, args.force)
-        .map_err(RunError::Runtime)?;
-    if !args.quiet {
-        print_report(&summary, &out);
-    }
+    finish_run(&folder, &summary, &rec).map_err(RunError::Runtime)?;
     Ok(summary.success)
+}
+
+/// Writes the run folder and prints the report: the end of a run in either mode.
+pub fn finish_run(
+    folder: &FolderOptions,
+    summary: &Summary,
+    rec: &FolderRecorder,
+) -> anyhow::Result<()> {
+    write_run_folder(&folder.out, summary, rec, folder.plots, folder.force)?;
+    if !folder.quiet {
+        print_report(summary, &folder.out);
+    }
+    Ok(())
 }
 
 fn write_run_folder(
     out: &Path,
     summary: &Summary,
-    rec: &MemoryRecorder,
+    rec: &FolderRecorder,
     plots: bool,
     force: bool,
 ) -> anyhow::Result<()> {
@@ -135,7 +207,7 @@ fn write_run_folder(
                 .with_context(|| format!("cannot create {}", parent.display()))?;
         }
     }
-    let tmp = partial_name(out);
+    let tmp = partial_name(out, std::process::id());
     if tmp.exists() {
         fs::remove_dir_all(&tmp).ok();
     }
@@ -146,12 +218,16 @@ fn write_run_folder(
             format!("cannot create {}", p.display())
         })?))
     };
-    write_agents_csv(file("agents.csv")?, &rec.agents).context("writing agents.csv")?;
-    write_world_csv(file("world.csv")?, &rec.world).context("writing world.csv")?;
+    let rows = &rec.rows;
+    write_agents_csv(file("agents.csv")?, &rows.agents).context("writing agents.csv")?;
+    write_world_csv(file("world.csv")?, &rows.world).context("writing world.csv")?;
+    if let Some(log) = &rec.deliveries {
+        write_deliveries_csv(file("deliveries.csv")?, log).context("writing deliveries.csv")?;
+    }
     let json = serde_json::to_string_pretty(summary)?;
     fs::write(tmp.join("summary.json"), json + "\n").context("writing summary.json")?;
     if plots {
-        render_all(&tmp, &rec.agents, &rec.world, &PlotOptions::default())
+        render_all(&tmp, &rows.agents, &rows.world, &PlotOptions::default())
             .map_err(|e| anyhow!("plotting: {e}"))?;
     }
     if out.exists() && force {
@@ -160,6 +236,16 @@ fn write_run_folder(
     fs::rename(&tmp, out)
         .with_context(|| format!("cannot rename {} to {}", tmp.display(), out.display()))?;
     Ok(())
+}
+
+/// `deliveries.csv`: one row per peer message the radio delivered, `tick` being the tick at
+/// which the receiver was handed the message its sender broadcast at `tick − 1`.
+fn write_deliveries_csv(mut w: impl Write, log: &[(u64, u32, u32)]) -> std::io::Result<()> {
+    writeln!(w, "tick,sender,receiver")?;
+    for (tick, sender, receiver) in log {
+        writeln!(w, "{tick},{sender},{receiver}")?;
+    }
+    w.flush()
 }
 
 fn print_report(s: &Summary, out: &Path) {

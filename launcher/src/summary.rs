@@ -33,6 +33,22 @@ pub struct Summary {
     pub uavs: Vec<UavSummary>,
     pub messages: MessageCounts,
     pub wall_time_s: f64,
+    /// The processes of a multi-process run; absent for an in-process run.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub processes: Option<Processes>,
+}
+
+/// Who took part in a multi-process run.
+#[derive(Debug, Clone, Serialize)]
+pub struct Processes {
+    /// The iceoryx2 namespace of the run.
+    pub run_id: String,
+    pub launcher_pid: u32,
+    pub world_pid: u32,
+    /// Process id of agent i at index i.
+    pub agent_pids: Vec<u32>,
+    /// From the world's start until every agent was connected (s).
+    pub startup_s: f64,
 }
 
 fn finite_min(d: f64) -> Option<f64> {
@@ -78,6 +94,7 @@ impl Summary {
             uavs,
             messages: world.counts(),
             wall_time_s,
+            processes: None,
         }
     }
 }

@@ -1,0 +1,146 @@
+//! The hidden command lines of the world and agent processes, and how the launcher builds
+//! them. Every process of a run gets the same scenario file, overrides, seed, method and
+//! duration, so each builds the same [`RunSpec`] — and the same seeded initial state — itself.
+
+use crate::engine::RunSpec;
+use crate::run::load_scenario;
+use clap::Args;
+use hawk_model::SafetyMethod;
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+/// What every process of a run is started with.
+#[derive(Debug, Clone, Args)]
+pub struct ChildArgs {
+    /// Scenario file (TOML), the same the launcher read.
+    pub config: PathBuf,
+    /// The launcher's scenario overrides, in order.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    #[arg(long)]
+    pub seed: u64,
+    #[arg(long, value_name = "METHOD")]
+    pub safety: String,
+    #[arg(long, value_name = "S")]
+    pub duration: f64,
+    /// The run's iceoryx2 namespace ([`hawk_bus::ipc::RunId`]).
+    #[arg(long)]
+    pub run_id: String,
+    /// The wire protocol version the launcher speaks; a child that speaks another refuses
+    /// to start.
+    #[arg(long)]
+    pub protocol: u32,
+    /// The launcher's process id: the child exits if it is not (or no longer) its parent.
+    #[arg(long)]
+    pub parent: u32,
+}
+
+/// `hawk world`: the world process of a multi-process run.
+#[derive(Debug, Clone, Args)]
+pub struct WorldArgs {
+    #[command(flatten)]
+    pub child: ChildArgs,
+    /// Process ids of agents 0, 1, …, recorded in the summary.
+    #[arg(long, value_delimiter = ',', required = true)]
+    pub agent_pids: Vec<u32>,
+    /// The run folder to write (the launcher has already checked it may be written).
+    #[arg(long)]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub force: bool,
+    #[arg(long)]
+    pub no_plots: bool,
+    #[arg(long)]
+    pub quiet: bool,
+    #[arg(long)]
+    pub log_deliveries: bool,
+    /// How long to wait for every agent to connect before tick 0.
+    #[arg(long, value_name = "S", default_value_t = 60.0)]
+    pub ready_timeout: f64,
+    /// How long to wait for the agents' reports of one tick.
+    #[arg(long, value_name = "S", default_value_t = 10.0)]
+    pub deadline: f64,
+}
+
+/// `hawk agent --id i`: one UAV's process.
+#[derive(Debug, Clone, Args)]
+pub struct AgentArgs {
+    #[command(flatten)]
+    pub child: ChildArgs,
+    #[arg(long)]
+    pub id: u32,
+    /// How long to wait for the world to appear before giving up.
+    #[arg(long, value_name = "S", default_value_t = 60.0)]
+    pub startup_timeout: f64,
+}
+
+impl ChildArgs {
+    /// The launcher's view of a run, to hand to its children.
+    pub fn for_run(
+        config: &Path,
+        set: &[String],
+        spec: &RunSpec,
+        run_id: &str,
+        protocol: u32,
+    ) -> ChildArgs {
+        ChildArgs {
+            config: config.to_path_buf(),
+            set: set.to_vec(),
+            seed: spec.seed,
+            safety: spec.method.name().to_owned(),
+            duration: spec.duration,
+            run_id: run_id.to_owned(),
+            protocol,
+            parent: std::process::id(),
+        }
+    }
+
+    /// The command-line form parsed back by [`ChildArgs`] (the config path comes last).
+    pub fn to_args(&self) -> Vec<OsString> {
+        let mut out: Vec<OsString> = Vec::new();
+        for s in &self.set {
+            out.push("--set".into());
+            out.push(s.into());
+        }
+        // `{}` of an f64 is its shortest round-trip form: the child parses the same bits.
+        for (flag, value) in [
+            ("--seed", self.seed.to_string()),
+            ("--safety", self.safety.clone()),
+            ("--duration", self.duration.to_string()),
+            ("--run-id", self.run_id.clone()),
+            ("--protocol", self.protocol.to_string()),
+            ("--parent", self.parent.to_string()),
+        ] {
+            out.push(flag.into());
+            out.push(value.into());
+        }
+        out.push("--".into());
+        out.push(self.config.clone().into_os_string());
+        out
+    }
+
+    /// The run spec, built exactly as the launcher built it.
+    pub fn spec(&self) -> anyhow::Result<RunSpec> {
+        let scenario = load_scenario(&self.config, &self.set)?;
+        let method = self
+            .safety
+            .parse::<SafetyMethod>()
+            .map_err(|e| anyhow::anyhow!("--safety: {e}"))?;
+        anyhow::ensure!(
+            self.duration.is_finite() && self.duration > 0.0,
+            "--duration must be positive"
+        );
+        Ok(RunSpec {
+            scenario,
+            seed: self.seed,
+            method,
+            duration: self.duration,
+        })
+    }
+}
+
+/// Seconds from the command line as a [`Duration`] (non-finite or negative → zero).
+pub fn seconds(s: f64) -> Duration {
+    Duration::try_from_secs_f64(s).unwrap_or(Duration::ZERO)
+}

@@ -1,0 +1,25 @@
+//! The multi-process runtime (DESIGN.md §3–§4): every UAV in its own OS process, a world
+//! process that owns the ground truth, and the launcher that starts and watches them. They
+//! talk over iceoryx2 shared memory ([`hawk_bus::ipc`]) in lockstep.
+//!
+//! All three are the one `hawk` executable: `hawk run` starts `hawk world` and
+//! `hawk agent --id i` (hidden subcommands) via [`std::env::current_exe`], so a fresh build
+//! of `hawk` is all a run needs.
+//!
+//! Lifecycle: each run has its own iceoryx2 namespace ([`hawk_bus::ipc::RunId`], passed to
+//! every child); children die with the launcher (parent-death signal) and refuse a launcher
+//! of another protocol version; SIGINT/SIGTERM to the launcher stops every child; the run's
+//! shared memory is removed at the end whatever happened, and a crashed earlier run's at the
+//! next start ([`stale`]).
+
+pub mod agent;
+pub mod args;
+pub mod child;
+pub mod launch;
+pub mod stale;
+pub mod world;
+
+pub use agent::agent_main;
+pub use args::{AgentArgs, ChildArgs, WorldArgs};
+pub use launch::launch;
+pub use world::world_main;
