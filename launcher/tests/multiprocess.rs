@@ -1,0 +1,432 @@
+//! The multi-process runtime end to end: the real `hawk` binary, its world and agent
+//! processes. Every launcher is started in its own process group, so a watchdog can kill the
+//! whole run (launcher and children) if it hangs, and the test can see which processes of
+//! the run are still there.
+
+use hawk_bus::ipc::{self, RunId};
+use nix::sys::signal::{kill, killpg, Signal};
+use nix::unistd::Pid;
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Output, Stdio};
+use std::time::{Duration, Instant};
+
+const WATCHDOG: Duration = Duration::from_secs(120);
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn out_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("hawk-mp-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn hawk(args: &[&str]) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_hawk"));
+    c.current_dir(repo())
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .process_group(0);
+    c
+}
+
+/// Kills the process group of a launcher when dropped: no test leaves processes behind,
+/// whatever fails.
+struct Group(Child);
+
+impl Group {
+    fn start(args: &[&str]) -> Group {
+        Group(hawk(args).spawn().expect("start hawk"))
+    }
+
+    fn pgid(&self) -> Pid {
+        Pid::from_raw(self.0.id() as i32)
+    }
+
+    /// Waits for the launcher under the watchdog; on timeout kills the whole group.
+    fn finish(mut self) -> Output {
+        let start = Instant::now();
+        loop {
+            if self.0.try_wait().expect("try_wait").is_some() {
+                break;
+            }
+            if start.elapsed() > WATCHDOG {
+                let _ = killpg(self.pgid(), Signal::SIGKILL);
+                panic!("watchdog: hawk did not finish in {WATCHDOG:?}");
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        // Read the pipes after exit: a run prints far less than a pipe buffer.
+        let child = std::mem::replace(&mut self.0, Command::new("true").spawn().unwrap());
+        child.wait_with_output().expect("output")
+    }
+}
+
+impl Drop for Group {
+    fn drop(&mut self) {
+        let _ = killpg(self.pgid(), Signal::SIGKILL);
+        let _ = self.0.wait();
+    }
+}
+
+fn run(args: &[&str]) -> Output {
+    Group::start(args).finish()
+}
+
+fn code(status: ExitStatus) -> Option<i32> {
+    status.code()
+}
+
+fn summary(out: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(out.join("summary.json")).expect("summary.json");
+    serde_json::from_str(&text).expect("summary json")
+}
+
+/// Live (non-zombie) processes of process group `pgid`, with their command lines.
+fn group_members(pgid: Pid) -> Vec<(i32, String)> {
+    let mut out = Vec::new();
+    for entry in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = entry.file_name().to_string_lossy().parse::<i32>() else {
+            continue;
+        };
+        let Ok(stat) = std::fs::read_to_string(format!("/proc/{pid}/stat")) else {
+            continue;
+        };
+        // Fields after the parenthesised command: state ppid pgrp ...
+        let Some(rest) = stat.rsplit_once(')').map(|(_, r)| r) else {
+            continue;
+        };
+        let fields: Vec<&str> = rest.split_whitespace().collect();
+        if fields.len() < 3 || fields[0] == "Z" || fields[2] != pgid.as_raw().to_string() {
+            continue;
+        }
+        let cmd = std::fs::read(format!("/proc/{pid}/cmdline"))
+            .map(|b| String::from_utf8_lossy(&b).replace('\0', " "))
+            .unwrap_or_default();
+        out.push((pid, cmd));
+    }
+    out
+}
+
+/// Waits until `n` children of the group run; returns the run id from their command lines.
+fn wait_for_children(g: &Group, n: usize) -> RunId {
+    let start = Instant::now();
+    loop {
+        let members = group_members(g.pgid());
+        let children: Vec<_> = members
+            .iter()
+            .filter(|(pid, _)| *pid != g.pgid().as_raw())
+            .collect();
+        if children.len() >= n {
+            let cmd = &children[0].1;
+            let id = cmd
+                .split_whitespace()
+                .skip_while(|a| *a != "--run-id")
+                .nth(1)
+                .expect("--run-id on a child's command line");
+            return RunId::new(id).unwrap();
+        }
+        assert!(start.elapsed() < WATCHDOG, "children never started");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn wait_until_gone(pgid: Pid) {
+    let start = Instant::now();
+    while !group_members(pgid).is_empty() {
+        assert!(
+            start.elapsed() < Duration::from_secs(10),
+            "processes left: {:?}",
+            group_members(pgid)
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Checks N + 1 distinct processes took part and returns the agents' pids.
+fn check_processes(s: &serde_json::Value, n: usize) {
+    assert_eq!(s["mode"], "multi-process");
+    let p = &s["processes"];
+    let mut pids: Vec<u64> = p["agent_pids"]
+        .as_array()
+        .expect("agent_pids")
+        .iter()
+        .map(|v| v.as_u64().unwrap())
+        .collect();
+    assert_eq!(pids.len(), n);
+    pids.push(p["world_pid"].as_u64().unwrap());
+    pids.push(p["launcher_pid"].as_u64().unwrap());
+    pids.sort_unstable();
+    pids.dedup();
+    assert_eq!(pids.len(), n + 2, "distinct launcher, world and agent pids");
+    let run = RunId::new(p["run_id"].as_str().unwrap()).unwrap();
+    assert!(
+        ipc::leftover_files(&run).unwrap().is_empty(),
+        "a finished run leaves nothing behind"
+    );
+}
+
+fn both_modes(config: &str, sets: &[&str], name: &str) -> (PathBuf, PathBuf) {
+    let mp = out_dir(&format!("{name}-mp"));
+    let ip = out_dir(&format!("{name}-ip"));
+    let mut common = vec!["run", config, "--no-plots", "--quiet"];
+    for s in sets {
+        common.extend(["--set", s]);
+    }
+    let mut a = common.clone();
+    a.extend(["--out", mp.to_str().unwrap()]);
+    let o = run(&a);
+    assert!(o.status.success(), "multi-process: {o:?}");
+    let mut b = common;
+    b.extend(["--out", ip.to_str().unwrap(), "--in-process"]);
+    let o = run(&b);
+    assert!(o.status.success(), "in-process: {o:?}");
+    (mp, ip)
+}
+
+fn assert_same_recordings(mp: &Path, ip: &Path) {
+    for f in ["agents.csv", "world.csv"] {
+        let a = std::fs::read(mp.join(f)).unwrap();
+        let b = std::fs::read(ip.join(f)).unwrap();
+        assert!(!a.is_empty());
+        assert!(
+            a == b,
+            "{f} differs between the modes ({} vs {} bytes)",
+            a.len(),
+            b.len()
+        );
+    }
+}
+
+#[test]
+fn paper_scenarios_are_byte_identical_in_both_modes_with_seven_processes() {
+    for (config, name) in [
+        ("configs/paper-4.1.toml", "p41"),
+        ("configs/paper-4.2.toml", "p42"),
+    ] {
+        let (mp, ip) = both_modes(config, &[], name);
+        assert_same_recordings(&mp, &ip);
+        let s = summary(&mp);
+        assert_eq!(s["success"], true, "{name}");
+        check_processes(&s, 6);
+        assert_eq!(summary(&ip)["mode"], "in-process");
+        let _ = std::fs::remove_dir_all(mp);
+        let _ = std::fs::remove_dir_all(ip);
+    }
+}
+
+#[test]
+fn sixteen_uavs_in_seventeen_processes() {
+    // 16 threats leave one UAV circling until the duration runs out (a guidance limit, the
+    // same in both modes); 8 give a mission the swarm completes.
+    let sets = ["n_uavs=16", "n_targets=20", "n_threats=8"];
+    let (mp, ip) = both_modes("configs/paper-4.1.toml", &sets, "n16");
+    assert_same_recordings(&mp, &ip);
+    let (s, si) = (summary(&mp), summary(&ip));
+    check_processes(&s, 16);
+    // The outcome is the in-process engine's, UAV by UAV.
+    assert_eq!(s["success"], true);
+    assert_eq!(si["success"], true);
+    assert_eq!(s["uavs"], si["uavs"]);
+    assert_eq!(s["uavs"].as_array().unwrap().len(), 16);
+    let _ = std::fs::remove_dir_all(mp);
+    let _ = std::fs::remove_dir_all(ip);
+}
+
+fn csv_rows(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(str::to_owned)
+        .collect();
+    let rows = lines
+        .map(|l| l.split(',').map(str::to_owned).collect())
+        .collect();
+    (header, rows)
+}
+
+#[test]
+fn uavs_beyond_d_com_exchange_nothing_until_they_close() {
+    let out = out_dir("far");
+    let o = run(&[
+        "run",
+        "configs/far-apart.toml",
+        "--no-plots",
+        "--quiet",
+        "--log-deliveries",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{o:?}");
+    let s = summary(&out);
+    check_processes(&s, 3);
+    let m = &s["messages"];
+    assert!(m["dropped_range"].as_u64().unwrap() > 0, "{m}");
+    assert!(m["delivered"].as_u64().unwrap() > 0, "{m}");
+    // The world's delivery log against the agents' own positions (agents.csv).
+    let (h, agents) = csv_rows(&out.join("agents.csv"));
+    let col = |name: &str| h.iter().position(|c| c == name).unwrap();
+    let (ct, ci, cx, cy, cz) = (col("tick"), col("id"), col("x"), col("y"), col("z"));
+    let mut pos = std::collections::HashMap::new();
+    for r in &agents {
+        let p: [f64; 3] = [&r[cx], &r[cy], &r[cz]].map(|v| v.parse().unwrap());
+        pos.insert(
+            (r[ct].parse::<u64>().unwrap(), r[ci].parse::<u32>().unwrap()),
+            p,
+        );
+    }
+    let (_, log) = csv_rows(&out.join("deliveries.csv"));
+    assert_eq!(log.len() as u64, m["delivered"].as_u64().unwrap());
+    let d_com = 10_000.0;
+    let mut first = u64::MAX;
+    for r in &log {
+        let (tick, from, to): (u64, u32, u32) = (
+            r[0].parse().unwrap(),
+            r[1].parse().unwrap(),
+            r[2].parse().unwrap(),
+        );
+        let (a, b) = (pos[&(tick, from)], pos[&(tick, to)]);
+        let d = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
+        assert!(
+            d <= d_com,
+            "tick {tick}: {from} -> {to} delivered at {d:.1} m"
+        );
+        first = first.min(tick);
+    }
+    // ~55 s of flight before the first pair is within D_com (configs/far-apart.toml).
+    assert!(first > 4000, "first delivery at tick {first}");
+    let _ = std::fs::remove_dir_all(out);
+}
+
+#[test]
+fn sigkill_of_the_launcher_leaves_no_process_and_the_next_run_cleans_up() {
+    let out = out_dir("killed");
+    let g = Group::start(&[
+        "run",
+        "configs/paper-4.2.toml",
+        "--no-plots",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let run_id = wait_for_children(&g, 7);
+    // Let the run get going, then kill only the launcher.
+    std::thread::sleep(Duration::from_millis(300));
+    kill(g.pgid(), Signal::SIGKILL).unwrap();
+    wait_until_gone(g.pgid());
+    drop(g);
+    assert!(
+        !ipc::leftover_files(&run_id).unwrap().is_empty(),
+        "killed processes leave shared memory behind (else this test shows nothing)"
+    );
+    let next = out_dir("after-kill");
+    let o = run(&[
+        "run",
+        "configs/smoke.toml",
+        "--no-plots",
+        "--quiet",
+        "--out",
+        next.to_str().unwrap(),
+    ]);
+    assert!(code(o.status).is_some_and(|c| c == 0 || c == 1), "{o:?}");
+    assert_eq!(ipc::leftover_files(&run_id).unwrap(), Vec::<PathBuf>::new());
+    assert!(
+        !out.exists(),
+        "a killed run never leaves a finished-looking folder"
+    );
+    let _ = std::fs::remove_dir_all(next);
+}
+
+#[test]
+fn sigterm_stops_every_child_and_cleans_the_run() {
+    let out = out_dir("term");
+    let g = Group::start(&[
+        "run",
+        "configs/paper-4.1.toml",
+        "--no-plots",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let run_id = wait_for_children(&g, 7);
+    std::thread::sleep(Duration::from_millis(300));
+    kill(g.pgid(), Signal::SIGTERM).unwrap();
+    let pgid = g.pgid();
+    let o = g.finish();
+    assert_eq!(code(o.status), Some(3), "{o:?}");
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("interrupted"),
+        "{o:?}"
+    );
+    wait_until_gone(pgid);
+    assert_eq!(ipc::leftover_files(&run_id).unwrap(), Vec::<PathBuf>::new());
+    assert!(!out.exists());
+}
+
+#[test]
+fn a_crashed_agent_is_a_runtime_failure() {
+    let out = out_dir("crash");
+    let g = Group::start(&[
+        "run",
+        "configs/paper-4.1.toml",
+        "--no-plots",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let run_id = wait_for_children(&g, 7);
+    std::thread::sleep(Duration::from_millis(300));
+    let agent = group_members(g.pgid())
+        .into_iter()
+        .find(|(_, cmd)| cmd.contains(" agent "))
+        .expect("an agent process");
+    kill(Pid::from_raw(agent.0), Signal::SIGKILL).unwrap();
+    let pgid = g.pgid();
+    let o = g.finish();
+    assert_eq!(code(o.status), Some(3), "{o:?}");
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("agent"),
+        "{o:?}"
+    );
+    wait_until_gone(pgid);
+    assert_eq!(ipc::leftover_files(&run_id).unwrap(), Vec::<PathBuf>::new());
+    assert!(!out.exists());
+}
+
+#[test]
+fn a_child_of_another_protocol_version_refuses_clearly() {
+    let o = run(&[
+        "agent",
+        "--id",
+        "0",
+        "--seed",
+        "1",
+        "--safety",
+        "proposed",
+        "--duration",
+        "1",
+        "--run-id",
+        "proto-check",
+        "--protocol",
+        "999",
+        "--parent",
+        "1",
+        "configs/smoke.toml",
+    ]);
+    assert_eq!(code(o.status), Some(2), "{o:?}");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("protocol version mismatch"), "{err}");
+}
+
+#[test]
+fn bad_input_is_exit_two_before_any_process_starts() {
+    let o = run(&["run", "configs/no-such-file.toml", "--quiet"]);
+    assert_eq!(code(o.status), Some(2), "{o:?}");
+}
