@@ -6,12 +6,13 @@ use crate::codec;
 use crate::transport::{AgentPort, AgentTick};
 use hawk_model::msg::{AgentReport, PeerMessage};
 use iceoryx2::config::Config;
-use iceoryx2::identifiers::UniquePublisherId;
+use iceoryx2::identifiers::{UniqueNodeId, UniquePublisherId};
 use iceoryx2::node::NodeView;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
+use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
 /// What an agent side saw.
@@ -54,6 +55,8 @@ pub struct IpcAgent {
     world_gone: bool,
     frame: Vec<u8>,
     stats: AgentStats,
+    /// Names of the live nodes of the run, by id, as last listed (see [`publisher_is`]).
+    node_names: HashMap<UniqueNodeId, String>,
 }
 
 /// Open (or create) agent `id`'s ports in run `run` of `n_agents` UAVs.
@@ -104,14 +107,35 @@ pub fn agent_port(run: &RunId, id: u32, n_agents: usize) -> Result<IpcAgent, Tra
         world_gone: false,
         frame: Vec::with_capacity(INITIAL_SLICE),
         stats: AgentStats::default(),
+        node_names: HashMap::new(),
         node,
         config,
     })
 }
 
+/// The names of the run's live nodes, by id.
+fn live_node_names(config: &Config) -> HashMap<UniqueNodeId, String> {
+    let mut names = HashMap::new();
+    let _ = Node::<Ipc>::list(config, |state| {
+        if let NodeState::Alive(view) = &state {
+            if let Some(details) = view.details() {
+                names.insert(*view.id(), details.name().as_str().to_owned());
+            }
+        }
+        CallbackProgression::Continue
+    });
+    names
+}
+
 /// Does publisher `publisher` of `service` belong to the live node named `expected`?
+///
+/// Node names come from `names`, refreshed from the node registry only when the publisher's
+/// node is not in it: every listing reads and parses every node's details file, so asking
+/// the registry once per peer (`Node::state_of` lists all nodes too) cost O(N²) parses per
+/// agent — at N = 64 the first tick took ~10 s.
 fn publisher_is(
     config: &Config,
+    names: &mut HashMap<UniqueNodeId, String>,
     service: &PubSub,
     publisher: UniquePublisherId,
     expected: &str,
@@ -128,13 +152,10 @@ fn publisher_is(
     let Some(node_id) = node_id else {
         return false;
     };
-    match Node::<Ipc>::state_of(config, node_id) {
-        Ok(Some(NodeState::Alive(view))) => view
-            .details()
-            .as_ref()
-            .is_some_and(|d| d.name().as_str() == expected),
-        _ => false,
+    if !names.contains_key(&node_id) {
+        *names = live_node_names(config);
     }
+    names.get(&node_id).is_some_and(|name| name == expected)
 }
 
 impl IpcAgent {
@@ -189,6 +210,7 @@ impl IpcAgent {
                 if peer.trusted != Some(publisher) {
                     if publisher_is(
                         &self.config,
+                        &mut self.node_names,
                         &peer.service,
                         publisher,
                         &node_name_agent(peer.id),
