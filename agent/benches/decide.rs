@@ -26,6 +26,9 @@ fn snapshot(warm_ticks: u64) -> (AgentTick, Vec<PeerMessage>, Memory) {
             },
             dt: scn.dt,
             duration: scn.duration,
+            faults: scn.faults.clone(),
+            seed: scn.seed,
+            lost_after_missed: hawk_world::LOST_AFTER_MISSED_DEFAULT,
         },
         &init,
     );

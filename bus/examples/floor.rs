@@ -92,6 +92,7 @@ fn lockstep(run: &RunId, n: usize, ticks: u64) -> Result<(), Box<dyn std::error:
                     threats: vec![],
                 },
                 deliver_from: all.iter().copied().filter(|&s| s != i && k > 0).collect(),
+                late: vec![],
                 stop: k + 1 == ticks,
             })
             .collect();

@@ -108,6 +108,8 @@ pub enum CodecError {
     },
     #[error("deliver_from is not strictly ascending or lists the receiver itself")]
     DeliverFrom,
+    #[error("late is not strictly ascending by (sender, tick), lists the receiver itself, or a message not older than the previous tick")]
+    Late,
 }
 
 impl CodecError {
@@ -130,6 +132,7 @@ impl CodecError {
             Self::Length { .. } => "length",
             Self::Inconsistent { .. } => "inconsistent",
             Self::DeliverFrom => "deliver_from",
+            Self::Late => "late",
         }
     }
 }
@@ -290,17 +293,20 @@ fn cbba(c: &CbbaTables, n_agents: usize) -> Result<(), CodecError> {
             found: c.bids.len(),
         });
     }
-    for (field, len) in [
-        ("cbba.winners", c.winners.len()),
-        ("cbba.stamps", c.stamps.len()),
-    ] {
-        if len != 0 && len != n_agents {
-            return Err(CodecError::Length {
-                field,
-                expected: n_agents,
-                found: len,
-            });
-        }
+    // One anchor per agent still alive: a re-plan over survivors has fewer anchors than agents.
+    if c.winners.len() > n_agents {
+        return Err(CodecError::Length {
+            field: "cbba.winners",
+            expected: n_agents,
+            found: c.winners.len(),
+        });
+    }
+    if c.stamps.len() != 0 && c.stamps.len() != n_agents {
+        return Err(CodecError::Length {
+            field: "cbba.stamps",
+            expected: n_agents,
+            found: c.stamps.len(),
+        });
     }
     c.winners
         .iter()
@@ -425,6 +431,7 @@ impl Wire for AgentReport {
 struct TickRef<'a> {
     observation: &'a Observation,
     deliver_from: &'a [u32],
+    late: &'a [(u32, u64)],
     stop: bool,
 }
 
@@ -432,6 +439,7 @@ struct TickRef<'a> {
 struct TickOwned {
     observation: Observation,
     deliver_from: Vec<u32>,
+    late: Vec<(u32, u64)>,
     stop: bool,
 }
 
@@ -446,13 +454,28 @@ impl Wire for AgentTick {
         }
         self.deliver_from
             .iter()
-            .try_for_each(|&s| agent_id("tick.deliver_from", s, n_agents))
+            .try_for_each(|&s| agent_id("tick.deliver_from", s, n_agents))?;
+        // A late message was sent before tick k−1 (k−1 is `deliver_from`'s), at most once per
+        // (sender, tick).
+        let k = self.observation.tick;
+        if self
+            .late
+            .iter()
+            .any(|&(s, t)| s == me || t.saturating_add(1) >= k)
+            || self.late.windows(2).any(|w| w[0] >= w[1])
+        {
+            return Err(CodecError::Late);
+        }
+        self.late
+            .iter()
+            .try_for_each(|&(s, _)| agent_id("tick.late", s, n_agents))
     }
 
     fn encode_payload(&self) -> Result<Vec<u8>, CodecError> {
         encode_serde(&TickRef {
             observation: &self.observation,
             deliver_from: &self.deliver_from,
+            late: &self.late,
             stop: self.stop,
         })
     }
@@ -462,6 +485,7 @@ impl Wire for AgentTick {
         Ok(AgentTick {
             observation: t.observation,
             deliver_from: t.deliver_from,
+            late: t.late,
             stop: t.stop,
         })
     }
@@ -521,6 +545,7 @@ mod tests {
         let mut tick = AgentTick {
             observation: obs(1),
             deliver_from: vec![0, 2, 3],
+            late: vec![],
             stop: false,
         };
         assert!(encode(&tick, 4).is_ok());
@@ -530,5 +555,29 @@ mod tests {
         assert_eq!(encode(&tick, 4).unwrap_err(), CodecError::DeliverFrom);
         tick.deliver_from = vec![0, 0];
         assert_eq!(encode(&tick, 4).unwrap_err(), CodecError::DeliverFrom);
+    }
+
+    #[test]
+    fn late_must_be_older_ascending_and_not_self() {
+        let mut tick = AgentTick {
+            observation: obs(1), // tick 3
+            deliver_from: vec![],
+            late: vec![(0, 0), (0, 1), (2, 1)],
+            stop: false,
+        };
+        let bytes = encode(&tick, 4).unwrap();
+        assert_eq!(decode::<AgentTick>(&bytes, 4).unwrap(), tick);
+        for bad in [
+            vec![(0, 1), (0, 0)], // not ascending
+            vec![(0, 1), (0, 1)], // repeated
+            vec![(1, 0)],         // the receiver itself
+            vec![(0, 2)],         // sent at k−1: that is deliver_from's
+            vec![(0, 3)],         // sent now
+        ] {
+            tick.late = bad;
+            assert_eq!(encode(&tick, 4).unwrap_err(), CodecError::Late);
+        }
+        tick.late = vec![(4, 0)];
+        assert_eq!(encode(&tick, 4).unwrap_err().label(), "out_of_range");
     }
 }

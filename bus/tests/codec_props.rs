@@ -127,6 +127,7 @@ fn tick() -> impl Strategy<Value = AgentTick> {
             AgentTick {
                 observation,
                 deliver_from: set.into_iter().filter(|&s| s != me).collect(),
+                late: vec![],
                 stop,
             }
         })

@@ -141,6 +141,7 @@ fn six_agents_two_hundred_lockstep_ticks() {
             .map(|&i| AgentTick {
                 observation: observation(k, i),
                 deliver_from: deliver_from(k, i, N),
+                late: vec![],
                 stop: k + 1 == TICKS,
             })
             .collect();
@@ -177,6 +178,7 @@ fn a_silent_agent_is_absent_after_the_deadline() {
         .map(|i| AgentTick {
             observation: observation(0, i),
             deliver_from: vec![],
+            late: vec![],
             stop: false,
         })
         .collect();

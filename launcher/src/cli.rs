@@ -50,6 +50,22 @@ pub struct RunArgs {
     /// Override any scenario key, e.g. --set params.D_com=2000 --set n_threats=12.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+    /// Fault: drop each message on each link with probability P (= --set
+    /// faults.drop_probability=P).
+    #[arg(long, value_name = "P")]
+    pub drop: Option<f64>,
+    /// Fault: delay every delivered message by D ticks, or uniformly by MIN..MAX ticks
+    /// (= --set faults.delay_ticks=D or [MIN, MAX]).
+    #[arg(long, value_name = "D|MIN..MAX")]
+    pub delay: Option<String>,
+    /// Fault: agent ID stops answering for good at sim time SECONDS (adds a [[faults.kill]];
+    /// repeatable).
+    #[arg(long, value_name = "ID@SECONDS")]
+    pub kill: Vec<String>,
+    /// Fault: agent ID is silent from FROM for DURATION seconds, then resumes (adds a
+    /// [[faults.stall]]; repeatable).
+    #[arg(long, value_name = "ID@FROM+DURATION")]
+    pub stall: Vec<String>,
     /// Skip the PNG plots (faster; telemetry and summary are still written).
     #[arg(long)]
     pub no_plots: bool,

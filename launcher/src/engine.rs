@@ -1,16 +1,22 @@
 //! The in-process engine: the world and every agent stepped in lockstep by one thread,
 //! through the in-memory transport — the same messages, in the same order, as the
 //! multi-process runtime, so both write the same bytes for the same scenario and seed.
+//!
+//! Agent faults in-process: a killed agent is simply never ticked again from its kill time
+//! on; a stalled agent is not ticked (sends nothing, hears nothing) during its stall and then
+//! resumes with its own memory, its kinematic state re-synchronised from the world's truth
+//! (the airframe flew on straight while its guidance was stalled). The world notices both only
+//! through the missing reports, as it would a dead process.
 
 use anyhow::{anyhow, Result};
 use hawk_agent::decide::{tick as agent_tick, AgentConfig, Memory};
 use hawk_bus::memory::MemoryBus;
 use hawk_bus::transport::{AgentPort, WorldPort};
-use hawk_model::msg::{Telemetry, WorldRow};
+use hawk_model::msg::{PeerMessage, Telemetry, WorldRow};
 use hawk_model::scenario::Scenario;
 use hawk_model::SafetyMethod;
 use hawk_world::referee::Outcome;
-use hawk_world::{World, WorldConfig};
+use hawk_world::{World, WorldConfig, LOST_AFTER_MISSED_DEFAULT};
 use std::time::Duration;
 
 /// Where the rows of a run go (files, memory, nowhere).
@@ -19,6 +25,13 @@ pub trait Recorder {
     fn agent_row(&mut self, row: &Telemetry);
     /// The radio delivered to `receiver` at `tick` the messages `from` sent at tick − 1.
     fn deliveries(&mut self, _tick: u64, _receiver: u32, _from: &[u32]) {}
+    /// The radio delivered to `receiver` at `tick` the delayed messages `late` (sender, tick
+    /// sent), each sent before tick − 1.
+    fn late_deliveries(&mut self, _tick: u64, _receiver: u32, _late: &[(u32, u64)]) {}
+    /// The bus handed `receiver` these peer messages for `tick` (on-time and late).
+    fn inbox(&mut self, _tick: u64, _receiver: u32, _inbox: &[PeerMessage]) {}
+    /// An agent broadcast this peer message.
+    fn peer_message(&mut self, _msg: &PeerMessage) {}
 }
 
 /// Keeps nothing: for campaigns and benchmarks.
@@ -66,6 +79,9 @@ impl RunSpec {
             },
             dt: s.dt,
             duration: self.duration,
+            faults: s.faults.clone(),
+            seed: self.seed,
+            lost_after_missed: LOST_AFTER_MISSED_DEFAULT,
         }
     }
 
@@ -83,9 +99,10 @@ impl RunSpec {
 /// Runs one scenario in this process; returns the final world.
 pub fn run_in_process(spec: &RunSpec, rec: &mut dyn Recorder) -> Result<World> {
     let init = spec.scenario.initial_state(spec.seed);
+    let faults = &spec.scenario.faults;
     let n = init.uavs.len();
     let mut world = World::new(spec.world_config(), &init);
-    let bus = MemoryBus::new(n);
+    let bus = MemoryBus::with_max_delay(n, faults.max_delay());
     let mut wport = bus.world();
     let mut agents: Vec<_> = init
         .uavs
@@ -96,27 +113,41 @@ pub fn run_in_process(spec: &RunSpec, rec: &mut dyn Recorder) -> Result<World> {
             (bus.agent(id), Memory::new(spec.agent_config(id, n), *s))
         })
         .collect();
+    let mut was_silent = vec![false; n];
     let no_wait = Duration::ZERO;
     while !world.is_done() {
         rec.world_rows(&world.world_rows());
         let ticks = world.begin_tick();
         wport.publish(&ticks)?;
         let k = world.tick();
-        let flying = world.flying();
-        for &id in &flying {
-            let (port, mem) = &mut agents[id as usize];
+        let t = world.time();
+        let mut ran = Vec::with_capacity(ticks.len());
+        for id in ticks.iter().map(|tk| tk.observation.agent) {
+            let i = id as usize;
+            if faults.silent(id, t) {
+                was_silent[i] = true;
+                continue;
+            }
+            let (port, mem) = &mut agents[i];
+            if std::mem::take(&mut was_silent[i]) {
+                mem.state = world.uavs()[i].state;
+            }
             let (tick, inbox) = port.next(no_wait)?;
             rec.deliveries(k, id, &tick.deliver_from);
+            rec.late_deliveries(k, id, &tick.late);
+            rec.inbox(k, id, &inbox);
             let (report, peer) = agent_tick(&tick.observation, &inbox, mem);
             rec.agent_row(&report.telemetry);
+            rec.peer_message(&peer);
             port.send(&report, &peer)?;
+            ran.push(id);
         }
-        let reports = wport.collect(k, &flying, no_wait)?;
-        if reports.len() != flying.len() {
+        let reports = wport.collect(k, &ran, no_wait)?;
+        if reports.len() != ran.len() {
             return Err(anyhow!(
                 "tick {k}: {} of {} agents reported",
                 reports.len(),
-                flying.len()
+                ran.len()
             ));
         }
         world.end_tick(&reports);

@@ -10,7 +10,7 @@ use crate::output::plots::{render_all, PlotOptions};
 use crate::output::table::{outcome_table, UavOutcomeRow};
 use crate::summary::Summary;
 use anyhow::{anyhow, bail, Context};
-use hawk_model::scenario::Scenario;
+use hawk_model::scenario::{Kill, Scenario, Stall};
 use hawk_model::SafetyMethod;
 use std::fs;
 use std::io::BufWriter;
@@ -24,6 +24,89 @@ pub enum RunError {
     BadInput(anyhow::Error),
     /// Exit 3: the run itself failed.
     Runtime(anyhow::Error),
+}
+
+/// The fault flags as `--set` overrides (`--drop`, `--delay`), in the order they apply: after
+/// the explicit `--set`s, so a flag wins over a `--set` of the same key.
+pub fn fault_overrides(args: &RunArgs) -> anyhow::Result<Vec<String>> {
+    let mut sets = Vec::new();
+    if let Some(p) = args.drop {
+        sets.push(format!("faults.drop_probability={p}"));
+    }
+    if let Some(d) = &args.delay {
+        let value = match d.split_once("..") {
+            Some((a, b)) => format!("[{}, {}]", ticks("--delay", a)?, ticks("--delay", b)?),
+            None => ticks("--delay", d)?.to_string(),
+        };
+        sets.push(format!("faults.delay_ticks={value}"));
+    }
+    Ok(sets)
+}
+
+fn ticks(flag: &str, s: &str) -> anyhow::Result<u64> {
+    s.trim()
+        .parse()
+        .map_err(|_| anyhow!("{flag} {s}: expected a whole number of ticks"))
+}
+
+fn seconds(flag: &str, arg: &str, s: &str) -> anyhow::Result<f64> {
+    s.trim()
+        .parse()
+        .map_err(|_| anyhow!("{flag} {arg}: `{s}` is not a number of seconds"))
+}
+
+/// `--kill ID@SECONDS`.
+pub fn parse_kill(arg: &str) -> anyhow::Result<Kill> {
+    let (id, at) = arg
+        .split_once('@')
+        .ok_or_else(|| anyhow!("--kill {arg}: expected ID@SECONDS, e.g. 2@10"))?;
+    Ok(Kill {
+        agent: id
+            .trim()
+            .parse()
+            .map_err(|_| anyhow!("--kill {arg}: `{id}` is not an agent id"))?,
+        at_s: seconds("--kill", arg, at)?,
+    })
+}
+
+/// `--stall ID@FROM+DURATION`.
+pub fn parse_stall(arg: &str) -> anyhow::Result<Stall> {
+    let bad = || anyhow!("--stall {arg}: expected ID@FROM+DURATION, e.g. 2@20+2");
+    let (id, span) = arg.split_once('@').ok_or_else(bad)?;
+    let (from, dur) = span.split_once('+').ok_or_else(bad)?;
+    Ok(Stall {
+        agent: id
+            .trim()
+            .parse()
+            .map_err(|_| anyhow!("--stall {arg}: `{id}` is not an agent id"))?,
+        from_s: seconds("--stall", arg, from)?,
+        duration_s: seconds("--stall", arg, dur)?,
+    })
+}
+
+/// Reads the scenario of `hawk run` with its `--set`s and fault flags, validated: `--drop`
+/// and `--delay` are overrides; each `--kill` / `--stall` is added to the file's lists.
+pub fn load_run_scenario(args: &RunArgs) -> anyhow::Result<Scenario> {
+    let mut sets = args.set.clone();
+    sets.extend(fault_overrides(args)?);
+    let kills = args
+        .kill
+        .iter()
+        .map(|k| parse_kill(k))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let stalls = args
+        .stall
+        .iter()
+        .map(|s| parse_stall(s))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let mut scn = load_scenario(&args.config, &sets)?;
+    if !kills.is_empty() || !stalls.is_empty() {
+        scn.faults.kill.extend(kills);
+        scn.faults.stall.extend(stalls);
+        scn.validate()
+            .map_err(|e| anyhow!("{e} (set by --kill / --stall)"))?;
+    }
+    Ok(scn)
 }
 
 /// Reads, overrides and validates a scenario file.
@@ -89,7 +172,7 @@ fn partial_name(out: &Path) -> PathBuf {
 /// Runs `hawk run`; Ok(true) when the mission succeeded.
 pub fn run_command(args: &RunArgs) -> Result<bool, RunError> {
     let bad = RunError::BadInput;
-    let scn = load_scenario(&args.config, &args.set).map_err(bad)?;
+    let scn = load_run_scenario(args).map_err(bad)?;
     let spec = spec_from_args(scn, args).map_err(RunError::BadInput)?;
     let out = match &args.out {
         Some(o) if o.exists() && !args.force => {
@@ -181,9 +264,21 @@ fn print_report(s: &Summary, out: &Path) {
     if let Some(f) = &s.failure {
         println!("mission failed: {f}");
     }
+    let m = &s.messages;
     println!(
-        "{} ticks, {:.2} s simulated in {:.2} s wall; messages: {} sent, {} delivered, {} out of range",
-        s.ticks, s.end_time_s, s.wall_time_s, s.messages.sent, s.messages.delivered, s.messages.dropped_range
+        "{} ticks, {:.2} s simulated in {:.2} s wall; messages: {} sent, {} delivered ({} late), {} out of range, {} lost to faults",
+        s.ticks, s.end_time_s, s.wall_time_s, m.sent, m.delivered, m.delivered_late, m.dropped_range, m.dropped_fault
     );
+    for f in &s.faults {
+        let when = |t: Option<f64>| t.map_or_else(|| "never".to_string(), |t| format!("{t:.2} s"));
+        println!(
+            "fault: {} UAV {} at {:.2} s; detected {}; re-admitted {}",
+            f.kind,
+            f.agent,
+            f.at_s,
+            when(f.detected_s),
+            when(f.readmitted_s)
+        );
+    }
     println!("run folder: {}", out.display());
 }

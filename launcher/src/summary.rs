@@ -1,7 +1,33 @@
 //! `summary.json`: the outcome of one run.
 
-use hawk_world::{MessageCounts, World};
+use hawk_model::scenario::{Faults, GilbertElliott};
+use hawk_world::{MessageCounts, World, WorldEvent, WorldEventKind};
 use serde::Serialize;
+
+/// One injected agent fault and what the world made of it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FaultRecord {
+    /// `kill` or `stall`.
+    pub kind: &'static str,
+    pub agent: u32,
+    /// When it was injected (s).
+    pub at_s: f64,
+    /// Stall length (s); `null` for a kill.
+    pub duration_s: Option<f64>,
+    /// When the world declared the agent lost (s), if it did.
+    pub detected_s: Option<f64>,
+    /// When the agent was re-admitted (s), if it was.
+    pub readmitted_s: Option<f64>,
+}
+
+/// The radio faults of the run (`[faults]` link settings).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LinkFaults {
+    pub drop_probability: f64,
+    pub gilbert_elliott: Option<GilbertElliott>,
+    /// `[min, max]` delay in ticks.
+    pub delay_ticks: [u64; 2],
+}
 
 #[derive(Debug, Clone, Serialize)]
 pub struct UavSummary {
@@ -32,6 +58,12 @@ pub struct Summary {
     pub arrival_spread_s: Option<f64>,
     pub uavs: Vec<UavSummary>,
     pub messages: MessageCounts,
+    /// Radio faults; `null` when the links are clean.
+    pub link_faults: Option<LinkFaults>,
+    /// Every injected kill and stall, with its detection.
+    pub faults: Vec<FaultRecord>,
+    /// Every `lost` / `readmitted` event of the world, in order.
+    pub events: Vec<WorldEvent>,
     pub wall_time_s: f64,
 }
 
@@ -64,7 +96,9 @@ impl Summary {
             })
             .collect();
         let success = world.success();
-        let failure = (!success).then(|| failure_reason(&uavs));
+        let messages = world.counts();
+        let failure = (!success).then(|| failure_reason(&uavs, &messages));
+        let faults = &world.config().faults;
         Summary {
             scenario: scenario.to_string(),
             seed,
@@ -76,13 +110,61 @@ impl Summary {
             ticks: world.tick(),
             arrival_spread_s: world.arrival_spread(),
             uavs,
-            messages: world.counts(),
+            messages,
+            link_faults: link_faults(faults),
+            faults: fault_records(faults, world.events()),
+            events: world.events().to_vec(),
             wall_time_s,
         }
     }
 }
 
-fn failure_reason(uavs: &[UavSummary]) -> String {
+fn link_faults(f: &Faults) -> Option<LinkFaults> {
+    f.has_link_faults().then(|| {
+        let (lo, hi) = f.delay_ticks.bounds();
+        LinkFaults {
+            drop_probability: f.drop_probability,
+            gilbert_elliott: f.gilbert_elliott,
+            delay_ticks: [lo, hi],
+        }
+    })
+}
+
+/// Pairs each injected kill / stall with the first `lost` event of that agent at or after
+/// the injection, and (for a stall) the first re-admission after that.
+pub fn fault_records(f: &Faults, events: &[WorldEvent]) -> Vec<FaultRecord> {
+    let first = |agent: u32, kind: WorldEventKind, after: f64| {
+        events
+            .iter()
+            .find(|e| e.agent == agent && e.kind == kind && e.t >= after - 1e-9)
+            .map(|e| e.t)
+    };
+    let kills = f.kill.iter().map(|k| FaultRecord {
+        kind: "kill",
+        agent: k.agent,
+        at_s: k.at_s,
+        duration_s: None,
+        detected_s: first(k.agent, WorldEventKind::Lost, k.at_s),
+        readmitted_s: None,
+    });
+    let stalls = f.stall.iter().map(|s| {
+        let detected = first(s.agent, WorldEventKind::Lost, s.from_s)
+            .filter(|&t| t <= s.from_s + s.duration_s + 1e-9);
+        FaultRecord {
+            kind: "stall",
+            agent: s.agent,
+            at_s: s.from_s,
+            duration_s: Some(s.duration_s),
+            detected_s: detected,
+            readmitted_s: detected.and_then(|t| first(s.agent, WorldEventKind::Readmitted, t)),
+        }
+    });
+    let mut out: Vec<FaultRecord> = kills.chain(stalls).collect();
+    out.sort_by(|a, b| a.at_s.total_cmp(&b.at_s).then(a.agent.cmp(&b.agent)));
+    out
+}
+
+fn failure_reason(uavs: &[UavSummary], m: &MessageCounts) -> String {
     let list = |status: &str| -> Vec<String> {
         uavs.iter()
             .filter(|u| u.status == status)
@@ -93,12 +175,24 @@ fn failure_reason(uavs: &[UavSummary]) -> String {
     for (status, what) in [
         ("killed", "killed by a threat"),
         ("collided", "collided with another UAV"),
+        ("lost", "lost (stopped reporting: killed or stalled)"),
         ("flying", "still flying when the duration ran out"),
     ] {
         let ids = list(status);
         if !ids.is_empty() {
             parts.push(format!("UAV {} {what}", ids.join(", ")));
         }
+    }
+    if m.sent > 0 && m.delivered == 0 {
+        parts.push(format!(
+            "no peer message was delivered ({} sent: {} dropped by faults, {} out of range), so the UAVs could neither share anchors nor synchronise",
+            m.sent, m.dropped_fault, m.dropped_range
+        ));
+    } else if m.dropped_fault > 0 && m.dropped_fault * 2 >= m.sent {
+        parts.push(format!(
+            "the radio lost {} of {} peer messages to faults",
+            m.dropped_fault, m.sent
+        ));
     }
     parts.join("; ")
 }

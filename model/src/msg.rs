@@ -37,6 +37,10 @@ pub struct AgentTick {
     pub observation: Observation,
     /// Senders whose peer message of the previous tick reach this agent (ascending ids).
     pub deliver_from: Vec<u32>,
+    /// Delayed peer messages that reach this agent at this tick: (sender, tick it was sent at),
+    /// each sent before the previous tick, sorted by sender then tick.
+    #[serde(default)]
+    pub late: Vec<(u32, u64)>,
     /// The world asks the agent to stop after this tick (end of run).
     pub stop: bool,
 }

@@ -1,13 +1,17 @@
-//! hawk's world: the ground truth of threats and targets, the referee and the radio medium.
+//! hawk's world: the ground truth of threats and targets, the referee and the radio medium
+//! (range and faults).
 //!
 //! Pure: [`World`] is stepped with the agents' reports and returns what each agent may see
 //! next. The in-process engine and the world process drive the same code, so both produce
 //! the same bits for the same scenario and seed.
 
+pub mod faults;
 pub mod medium;
 pub mod referee;
 pub mod world;
 
-pub use medium::{Medium, MessageCounts};
+pub use medium::{Delivery, Medium, MessageCounts};
 pub use referee::{Outcome, UavStatus};
-pub use world::{TickResult, World, WorldConfig};
+pub use world::{
+    TickResult, World, WorldConfig, WorldEvent, WorldEventKind, LOST_AFTER_MISSED_DEFAULT,
+};

@@ -7,7 +7,7 @@
 use hawk_model::Vec3;
 use serde::Serialize;
 
-/// Status of a UAV at the end of a run.
+/// Status of a UAV (at the end of a run: its outcome).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum UavStatus {
@@ -15,6 +15,10 @@ pub enum UavStatus {
     Arrived,
     Killed,
     Collided,
+    /// The world stopped hearing from the agent (no report for
+    /// [`crate::world::WorldConfig::lost_after_missed`] ticks in a row). Not final: an agent
+    /// that reports again (a stall ends) is flying again.
+    Lost,
 }
 
 impl UavStatus {
@@ -24,6 +28,7 @@ impl UavStatus {
             UavStatus::Arrived => "arrived",
             UavStatus::Killed => "killed",
             UavStatus::Collided => "collided",
+            UavStatus::Lost => "lost",
         }
     }
 }

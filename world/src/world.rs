@@ -8,16 +8,28 @@
 //! Choices where the paper is silent: a threat that kills a UAV is expended (`alive = false`,
 //! no longer observed or stepped) — it is an interceptor; targets are never removed. A flying
 //! agent that sent no report for a tick is advanced with a zero command (straight flight).
+//!
+//! Missing agents: after [`WorldConfig::lost_after_missed`] consecutive ticks without a report
+//! (M, default [`LOST_AFTER_MISSED_DEFAULT`]) the agent's status becomes `lost`, with the
+//! detection time t_{k+1} of the tick whose deadline completed the count. The world stops
+//! waiting for it and the run goes on; a lost UAV is no longer refereed nor seen by the
+//! threats (nobody can say what its airframe does), but it is carried on a straight line and
+//! still receives radio, so that an agent that only stalled finds a state and fresh messages
+//! when it reports again — it is then re-admitted (status flying). Both events are recorded
+//! ([`World::events`]). The multi-process runtime may detect a dead process sooner (iceoryx2
+//! node state) and mark it lost through the same path ([`World::mark_lost`]).
 
 use crate::medium::{Medium, MessageCounts};
 use crate::referee::{closest_approach_at, Outcome, UavStatus};
 use hawk_model::dynamics;
 use hawk_model::frame::arr;
 use hawk_model::msg::{AgentReport, AgentTick, ObjectKind, Observation, Track, WorldRow};
+use hawk_model::scenario::Faults;
 use hawk_model::scenario::InitialState;
 use hawk_model::target::step_target;
 use hawk_model::threat::{step_threat, threat_accel};
 use hawk_model::{Params, TargetState, ThreatState, UavState, Vec3};
+use serde::Serialize;
 
 /// What the world needs from a scenario.
 #[derive(Debug, Clone)]
@@ -26,6 +38,39 @@ pub struct WorldConfig {
     pub outcome: Outcome,
     pub dt: f64,
     pub duration: f64,
+    /// Injected faults: the link faults act in the medium; the agent faults are executed by
+    /// the engine / launcher and only listed here for the summary.
+    pub faults: Faults,
+    /// Seed of the fault decisions (the run's seed).
+    pub seed: u64,
+    /// M: consecutive ticks without a report after which an agent is `lost`.
+    pub lost_after_missed: u32,
+}
+
+/// Default M of [`WorldConfig::lost_after_missed`]: 25 ticks (0.25 s at dt = 0.01). Well
+/// inside the peers' T_loss (2 s) and a 2 s stall, long against one late tick of a loaded
+/// machine in the multi-process runtime.
+pub const LOST_AFTER_MISSED_DEFAULT: u32 = 25;
+
+/// Kind of a world event.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum WorldEventKind {
+    /// The agent missed M reports in a row (or its process died): status `lost`.
+    Lost,
+    /// A lost agent reported again: status `flying`.
+    Readmitted,
+}
+
+/// Something the world noticed about an agent.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct WorldEvent {
+    pub tick: u64,
+    /// Time of the event (s): for `lost`, the end of the tick whose deadline completed the
+    /// count; for `readmitted`, the start of the tick it reported for.
+    pub t: f64,
+    pub agent: u32,
+    pub kind: WorldEventKind,
 }
 
 /// Ground truth and referee bookkeeping of one UAV.
@@ -45,6 +90,8 @@ pub struct UavTruth {
     pub collided_with: Option<u32>,
     pub min_threat_distance: f64,
     pub min_uav_distance: f64,
+    /// Consecutive ticks without a report.
+    pub missed: u32,
 }
 
 /// What one tick ended with.
@@ -67,6 +114,7 @@ pub struct World {
     medium: Medium,
     /// Agents that broadcast at the previous tick, with their position at send time.
     senders: Vec<(u32, Vec3)>,
+    events: Vec<WorldEvent>,
     done: bool,
 }
 
@@ -88,10 +136,11 @@ impl World {
                 collided_with: None,
                 min_threat_distance: f64::MAX,
                 min_uav_distance: f64::MAX,
+                missed: 0,
             })
             .collect();
         World {
-            medium: Medium::new(cfg.params.D_com),
+            medium: Medium::with_faults(cfg.params.D_com, &cfg.faults, cfg.seed),
             cfg,
             tick: 0,
             uavs,
@@ -99,6 +148,7 @@ impl World {
             threats: init.threats.clone(),
             threat_alive: vec![true; init.threats.len()],
             senders: Vec::new(),
+            events: Vec::new(),
             done: false,
         }
     }
@@ -136,7 +186,7 @@ impl World {
         self.medium.counts()
     }
 
-    /// Ids of the agents still flying (the ones ticked).
+    /// Ids of the agents still flying: the ones the world waits for.
     pub fn flying(&self) -> Vec<u32> {
         self.uavs
             .iter()
@@ -145,17 +195,45 @@ impl World {
             .collect()
     }
 
-    /// Tick k, step 1 of DESIGN.md §4: what every flying agent gets — its observation (all
-    /// targets; only the threats within D_det,uav) and the radio deliveries of tick k−1.
+    /// Ids of the agents on the air — flying or lost — : the ones that get a tick (a lost
+    /// agent may only have stalled) and receive radio.
+    pub fn on_air(&self) -> Vec<u32> {
+        self.uavs
+            .iter()
+            .filter(|u| on_air(u.status))
+            .map(|u| u.id)
+            .collect()
+    }
+
+    /// Every `lost` / `readmitted` event so far, in order.
+    pub fn events(&self) -> &[WorldEvent] {
+        &self.events
+    }
+
+    /// Declare a flying agent lost now (e.g. its process died, seen by the runtime before M
+    /// missed ticks). No effect on an agent that is not flying.
+    pub fn mark_lost(&mut self, agent: u32) {
+        let t = self.time();
+        let tick = self.tick;
+        if let Some(u) = self.uavs.get_mut(agent as usize) {
+            if u.status == UavStatus::Flying {
+                lose(u, &mut self.events, tick, t);
+            }
+        }
+    }
+
+    /// Tick k, step 1 of DESIGN.md §4: what every agent on the air gets — its observation
+    /// (all targets; only the threats within D_det,uav) and the radio deliveries: messages of
+    /// tick k−1 in `deliver_from`, delayed older ones in `late`.
     pub fn begin_tick(&mut self) -> Vec<AgentTick> {
         let t = self.time();
         let receivers: Vec<(u32, Vec3)> = self
             .uavs
             .iter()
-            .filter(|u| u.status == UavStatus::Flying)
+            .filter(|u| on_air(u.status))
             .map(|u| (u.id, u.state.pos))
             .collect();
-        let deliveries = self.medium.deliveries(&self.senders, &receivers);
+        let deliveries = self.medium.deliveries(self.tick, &self.senders, &receivers);
         let targets: Vec<Track> = self
             .targets
             .iter()
@@ -170,7 +248,7 @@ impl World {
         receivers
             .iter()
             .zip(deliveries)
-            .map(|(&(id, pos), deliver_from)| {
+            .map(|(&(id, pos), delivery)| {
                 let threats = self
                     .threats
                     .iter()
@@ -192,7 +270,8 @@ impl World {
                         targets: targets.clone(),
                         threats,
                     },
-                    deliver_from,
+                    deliver_from: delivery.from,
+                    late: delivery.late,
                     stop,
                 }
             })
@@ -233,26 +312,56 @@ impl World {
         let p = &self.cfg.params;
         let dt = self.cfg.dt;
         let t0 = self.time();
+        let tick = self.tick;
+        let m_lost = self.cfg.lost_after_missed.max(1);
+        let mut events = Vec::new();
+
+        // UAV states at t_k and t_{k+1}; missed reports, losses and re-admissions.
+        let before: Vec<UavState> = self.uavs.iter().map(|u| u.state).collect();
+        let mut after = before.clone();
+        let mut senders = Vec::new();
+        for i in 0..self.uavs.len() {
+            if !on_air(self.uavs[i].status) {
+                continue;
+            }
+            let report = reports
+                .iter()
+                .find(|r| r.agent as usize == i && state_is_finite(&r.next));
+            let u = &mut self.uavs[i];
+            match report {
+                Some(r) => {
+                    after[i] = UavState::from(&r.next);
+                    u.anchor = r.telemetry.anchor;
+                    u.target = r.telemetry.target;
+                    u.missed = 0;
+                    senders.push((i as u32, after[i].pos));
+                    if u.status == UavStatus::Lost {
+                        u.status = UavStatus::Flying;
+                        u.end_time = None;
+                        self.events.push(WorldEvent {
+                            tick,
+                            t: t0,
+                            agent: i as u32,
+                            kind: WorldEventKind::Readmitted,
+                        });
+                        events.push((i as u32, UavStatus::Flying));
+                    }
+                }
+                None => {
+                    after[i] = dynamics::step(&before[i], &Vec3::zeros(), dt, p);
+                    if u.status == UavStatus::Flying {
+                        u.missed = u.missed.saturating_add(1);
+                        if u.missed >= m_lost {
+                            lose(u, &mut self.events, tick, t0 + dt);
+                            events.push((i as u32, UavStatus::Lost));
+                        }
+                    }
+                }
+            }
+        }
         let flying: Vec<usize> = (0..self.uavs.len())
             .filter(|&i| self.uavs[i].status == UavStatus::Flying)
             .collect();
-
-        // UAV states at t_k and t_{k+1}.
-        let before: Vec<UavState> = self.uavs.iter().map(|u| u.state).collect();
-        let mut after = before.clone();
-        let mut senders = Vec::with_capacity(flying.len());
-        for &i in &flying {
-            let report = reports.iter().find(|r| r.agent as usize == i);
-            match report {
-                Some(r) if state_is_finite(&r.next) => {
-                    after[i] = UavState::from(&r.next);
-                    self.uavs[i].anchor = r.telemetry.anchor;
-                    self.uavs[i].target = r.telemetry.target;
-                    senders.push((i as u32, after[i].pos));
-                }
-                _ => after[i] = dynamics::step(&before[i], &Vec3::zeros(), dt, p),
-            }
-        }
 
         // Threats: attack law from the UAVs at t_k.
         let uav_pv: Vec<(Vec3, Vec3)> = flying
@@ -281,7 +390,6 @@ impl World {
 
         // Referee over [t_k, t_{k+1}].
         let oc = self.cfg.outcome;
-        let mut events = Vec::new();
         let mut new_status: Vec<Option<(UavStatus, f64)>> = vec![None; self.uavs.len()];
         for &i in &flying {
             let (a0, a1) = (before[i].pos, after[i].pos);
@@ -329,8 +437,12 @@ impl World {
                 }
             }
         }
+        for (i, u) in self.uavs.iter_mut().enumerate() {
+            if on_air(u.status) {
+                u.state = after[i];
+            }
+        }
         for &i in &flying {
-            self.uavs[i].state = after[i];
             if let Some((st, t)) = new_status[i] {
                 let u = &mut self.uavs[i];
                 u.status = st;
@@ -346,6 +458,7 @@ impl World {
             .filter(|(id, _)| self.uavs[*id as usize].status == UavStatus::Flying)
             .collect();
         self.tick += 1;
+        // A lost agent alone keeps nothing going: nobody waits for it.
         let all_stopped = self.uavs.iter().all(|u| u.status != UavStatus::Flying);
         self.done = all_stopped || self.time() >= self.cfg.duration - 1e-9;
         TickResult {
@@ -369,6 +482,21 @@ impl World {
     pub fn success(&self) -> bool {
         self.uavs.iter().all(|u| u.status == UavStatus::Arrived)
     }
+}
+
+fn on_air(s: UavStatus) -> bool {
+    matches!(s, UavStatus::Flying | UavStatus::Lost)
+}
+
+fn lose(u: &mut UavTruth, log: &mut Vec<WorldEvent>, tick: u64, t: f64) {
+    u.status = UavStatus::Lost;
+    u.end_time = Some(t);
+    log.push(WorldEvent {
+        tick,
+        t,
+        agent: u.id,
+        kind: WorldEventKind::Lost,
+    });
 }
 
 fn state_is_finite(s: &hawk_model::msg::StateMsg) -> bool {

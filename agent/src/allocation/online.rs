@@ -14,11 +14,23 @@
 //!   (see [`anchor_points`]) and follow the sphere's centre, so an anchor index keeps meaning
 //!   the same sector while the group translates; a drifting centre is not a material change.
 //!
+//! A round opened by a material change has as many anchors as agents this agent believes
+//! alive: itself, every agent with news within T_loss, and every agent never heard of at all
+//! (presumed alive: at the start nobody has been heard, and a peer that was never in range is
+//! no evidence of a loss). So when agent k dies, every survivor sees k's news age past T_loss
+//! at the same instant — the news times are the stamps, identical whether heard directly or
+//! relayed — and re-opens with N − 1 anchors on an (N − 1)-point sphere; when k comes back, the
+//! peers hear it again and re-open with N.
+//!
 //! Re-opening bumps [`CbbaTables::generation`]. A table from an older generation is ignored
 //! (its claims may name dead agents or stale scores); a newer one makes this agent reset its
 //! own tables to that generation, open a round with fresh scores, then process it. Two agents
 //! that re-open independently both land on "own generation + 1", so they rarely diverge, and
-//! the newest generation floods the graph in one diameter of rounds.
+//! the newest generation floods the graph in one diameter of rounds. An agent that adopts a
+//! newer generation takes its anchor count. Two agents that re-open into the same generation
+//! with different anchor counts (their views of who is alive differed at that instant) cannot
+//! read each other's tables; both then take the larger count, which is the same rule on both
+//! sides, so they agree again within the generation.
 //!
 //! Hysteresis: when a round opens, the anchor this agent held in the previous round scores
 //! (1 + [`OnlineConfig::hold_bonus`]) times its value, so a re-plan only moves a UAV when
@@ -136,10 +148,11 @@ impl Allocator {
         }
     }
 
-    /// Hook for re-planning over survivors: the number of anchors becomes the number of
-    /// distinct valid ids in `alive` (at least 1), and if that changed the auction re-opens
+    /// Explicit re-plan over a given set of agents: the number of anchors becomes the number
+    /// of distinct valid ids in `alive` (at least 1), and if that changed the auction re-opens
     /// with a new generation at the next step. Peers that have not been told adopt the anchor
-    /// count of the newer generation when they hear it.
+    /// count of the newer generation when they hear it. A later material change re-opens with
+    /// the count of agents believed alive again.
     pub fn set_agents(&mut self, alive: &[u32]) {
         let mut ids: Vec<u32> = alive
             .iter()
@@ -167,6 +180,22 @@ impl Allocator {
         self.cbba.generation()
     }
 
+    /// Number of anchors (tasks) of the current round.
+    pub fn n_anchors(&self) -> usize {
+        self.cbba.n_tasks()
+    }
+
+    /// How many agents this agent believes alive at `now`: itself, those with news within
+    /// T_loss, and those never heard of.
+    pub fn believed_alive(&self, now: f64) -> usize {
+        let me = self.id as usize;
+        self.last_news
+            .iter()
+            .enumerate()
+            .filter(|&(k, &s)| k == me || s == NEVER || now - s <= self.cfg.t_loss)
+            .count()
+    }
+
     /// How many rounds this agent has opened (its own re-opens and adoptions).
     pub fn reopens(&self) -> u64 {
         self.reopens
@@ -191,6 +220,9 @@ impl Allocator {
         if let Some((g, n)) = self.newest(inbox) {
             self.cbba.reset(g, n);
             opened = true;
+        } else if let Some(n) = self.wider_same_generation(inbox) {
+            self.cbba.reset(self.cbba.generation(), n);
+            opened = true;
         }
 
         self.cbba.consensus(now, inbox);
@@ -200,7 +232,9 @@ impl Allocator {
             && (self.pending.is_some() || self.material_change(&alive, targets.len(), &sphere))
         {
             let g = self.cbba.generation().saturating_add(1);
-            let n = self.pending.unwrap_or(self.cbba.n_tasks());
+            let n = self
+                .pending
+                .unwrap_or_else(|| self.believed_alive(now).max(1));
             self.cbba.reset(g, n);
             opened = true;
         }
@@ -279,6 +313,22 @@ impl Allocator {
             })
             .map(|(_, t)| (t.generation, t.winners.len()))
             .max_by_key(|&(g, _)| g)
+    }
+
+    /// A table of our own generation with more anchors than ours (see the module docs).
+    fn wider_same_generation(&self, inbox: &[(u32, &CbbaTables)]) -> Option<usize> {
+        let g = self.cbba.generation();
+        inbox
+            .iter()
+            .filter(|(k, t)| {
+                (*k as usize) < self.n_agents
+                    && *k != self.id
+                    && t.generation == g
+                    && t.winners.len() > self.cbba.n_tasks()
+                    && t.winners.len() <= self.n_agents
+            })
+            .map(|(_, t)| t.winners.len())
+            .max()
     }
 
     fn alive(&self, now: f64) -> Vec<bool> {

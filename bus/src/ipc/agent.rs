@@ -22,7 +22,8 @@ pub struct AgentStats {
     pub rejected: Rejections,
     /// Ticks skipped because a newer one was already waiting (the agent fell behind).
     pub skipped_ticks: u64,
-    /// Peer messages listed in `deliver_from` that had not arrived (sender late or dead).
+    /// Peer messages listed in `deliver_from` or `late` that had not arrived (sender late or
+    /// dead).
     pub missing_peers: u64,
 }
 
@@ -54,6 +55,9 @@ pub struct IpcAgent {
     world_gone: bool,
     frame: Vec<u8>,
     stats: AgentStats,
+    /// Largest delay (ticks) the world may give a message: how long a heard message may still
+    /// be delivered.
+    max_delay: u64,
 }
 
 /// Open (or create) agent `id`'s ports in run `run` of `n_agents` UAVs.
@@ -104,6 +108,7 @@ pub fn agent_port(run: &RunId, id: u32, n_agents: usize) -> Result<IpcAgent, Tra
         world_gone: false,
         frame: Vec::with_capacity(INITIAL_SLICE),
         stats: AgentStats::default(),
+        max_delay: 0,
         node,
         config,
     })
@@ -148,6 +153,12 @@ impl IpcAgent {
 
     pub fn node(&self) -> &Node<Ipc> {
         &self.node
+    }
+
+    /// Keep heard peer messages long enough to deliver them up to `ticks` late (the scenario's
+    /// `faults.delay_ticks` maximum). Default 0.
+    pub fn set_max_delay(&mut self, ticks: u64) {
+        self.max_delay = ticks;
     }
 
     /// The newest valid tick waiting, if any (older ones are counted as skipped).
@@ -213,24 +224,28 @@ impl IpcAgent {
         Ok(())
     }
 
-    /// The peer messages of tick k−1 from the senders `tick` lists, sorted by sender.
+    /// The peer messages `tick` lists — of tick k−1 from `deliver_from`, and the delayed ones
+    /// in `late` — sorted by sender, then tick.
     fn delivered(&mut self, tick: &AgentTick) -> Vec<PeerMessage> {
         let Some(sent) = tick.observation.tick.checked_sub(1) else {
             return Vec::new();
         };
-        let mut out = Vec::with_capacity(tick.deliver_from.len());
+        let oldest = sent.saturating_sub(self.max_delay);
         for peer in &mut self.peers {
-            // Older than k−1 can never be delivered again.
-            peer.heard.retain(|m| m.tick >= sent);
+            // Older than that can never be delivered again.
+            peer.heard.retain(|m| m.tick >= oldest);
         }
-        // deliver_from ascends (validated by the codec), and so do `peers`.
-        for &s in &tick.deliver_from {
-            let msg = self
-                .peers
-                .iter()
-                .find(|p| p.id == s)
-                .and_then(|p| p.heard.first())
-                .filter(|m| m.tick == sent);
+        let mut wanted: Vec<(u32, u64)> = tick.deliver_from.iter().map(|&s| (s, sent)).collect();
+        wanted.extend_from_slice(&tick.late);
+        wanted.sort_unstable();
+        let mut out = Vec::with_capacity(wanted.len());
+        for (s, t) in wanted {
+            let msg = self.peers.iter().find(|p| p.id == s).and_then(|p| {
+                p.heard
+                    .binary_search_by_key(&t, |h| h.tick)
+                    .ok()
+                    .map(|at| &p.heard[at])
+            });
             match msg {
                 Some(m) => out.push(m.clone()),
                 None => self.stats.missing_peers += 1,

@@ -3,8 +3,8 @@
 //! A scenario file has top-level keys (`name`, `seed`, `dt`, `duration`, `safety`, the counts
 //! `n_uavs` / `n_targets` / `n_threats`) and one table per concern: `[params]` (Table 1),
 //! `[outcome]` (the referee's radii) and `[init]` (where the vehicles start). Every table is its
-//! own struct with `deny_unknown_fields`, so a typo is an error, and a new table (e.g. the
-//! coming `[faults]`) is one more field here.
+//! own struct with `deny_unknown_fields`, so a typo is an error; `[faults]` (lossy and late
+//! links, killed and stalled agents) is [`Faults`].
 //!
 //! Units: metres, seconds, m/s; angles in degrees where the key ends in `_deg`. Positions are in
 //! the inertial **z-down** frame (altitude = −z), so a point 1 km up is `[x, y, -1000.0]`.
@@ -14,6 +14,7 @@
 //! and carries line and column when the key is in the file.
 
 mod error;
+mod faults;
 mod generate;
 mod load;
 mod locate;
@@ -21,6 +22,7 @@ mod schema;
 mod validate;
 
 pub use error::{ErrorKind, ScenarioError};
+pub use faults::{DelayTicks, Faults, GilbertElliott, Kill, Stall, MAX_DELAY_TICKS};
 pub use generate::{comm_connected, predicted_intercept, InitialState};
 pub use load::split_override;
 pub use schema::{

@@ -2,6 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::faults::Faults;
 use crate::{Params, SafetyMethod};
 
 /// A closed interval `[min, max]` (TOML: a two-element array). `min == max` pins the value;
@@ -50,10 +51,17 @@ pub struct Scenario {
     /// Initial states (`[init]`): generated regions and/or explicit lists.
     #[serde(default)]
     pub init: Init,
+    /// Injected faults (`[faults]`); none by default.
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub faults: Faults,
     /// Where the scenario came from (a file path, `<inline>`, ...). Not part of the file; every
     /// error names it.
     #[serde(skip)]
     pub origin: String,
+}
+
+fn is_default<T: Default + PartialEq>(v: &T) -> bool {
+    *v == T::default()
 }
 
 fn default_dt() -> f64 {

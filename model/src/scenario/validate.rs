@@ -1,6 +1,7 @@
 //! Validation: reject whatever would make the model undefined, and say why.
 
 use super::error::ScenarioError;
+use super::faults::MAX_DELAY_TICKS;
 use super::generate::try_generate_uavs;
 use super::schema::{Range, Scenario, MAX_TARGETS, MAX_THREATS, MAX_TICKS, MAX_UAVS};
 
@@ -29,6 +30,14 @@ impl Check<'_> {
             Ok(())
         } else {
             Err(self.err(key, format!("must be ≥ 0 (got {v}): {why}")))
+        }
+    }
+
+    fn probability(&self, key: &str, v: f64) -> Res {
+        if (0.0..=1.0).contains(&v) {
+            Ok(())
+        } else {
+            Err(self.err(key, format!("must be a probability in [0, 1] (got {v})")))
         }
     }
 
@@ -163,7 +172,72 @@ impl Scenario {
             ));
         }
 
+        self.validate_faults(&c)?;
         self.validate_init(&c)
+    }
+
+    fn validate_faults(&self, c: &Check<'_>) -> Res {
+        let f = &self.faults;
+        c.probability("faults.drop_probability", f.drop_probability)?;
+        if let Some(ge) = &f.gilbert_elliott {
+            let key = "faults.gilbert_elliott";
+            c.probability(&format!("{key}.p_good_to_bad"), ge.p_good_to_bad)?;
+            c.probability(&format!("{key}.p_bad_to_good"), ge.p_bad_to_good)?;
+            c.probability(&format!("{key}.loss_good"), ge.loss_good)?;
+            c.probability(&format!("{key}.loss_bad"), ge.loss_bad)?;
+            if ge.p_bad_to_good == 0.0 && ge.p_good_to_bad > 0.0 {
+                return Err(c.err(
+                    &format!("{key}.p_bad_to_good"),
+                    "must be > 0 when p_good_to_bad > 0: a chain with no way back from the bad state ends every link in it for good",
+                ));
+            }
+        }
+        let (lo, hi) = f.delay_ticks.bounds();
+        if lo > hi {
+            return Err(c.err(
+                "faults.delay_ticks",
+                format!("inverted range [{lo}, {hi}]: min must be ≤ max"),
+            ));
+        }
+        if hi > MAX_DELAY_TICKS {
+            return Err(c.err(
+                "faults.delay_ticks",
+                format!("{hi} ticks is too large (at most {MAX_DELAY_TICKS}): every transport keeps max_delay + 2 messages per sender"),
+            ));
+        }
+        let agent = |key: &str, a: u32| -> Res {
+            if (a as usize) < self.n_uavs {
+                Ok(())
+            } else {
+                Err(c.err(
+                    key,
+                    format!(
+                        "agent {a} does not exist (n_uavs = {}, ids 0..{})",
+                        self.n_uavs, self.n_uavs
+                    ),
+                ))
+            }
+        };
+        for (i, k) in f.kill.iter().enumerate() {
+            agent(&format!("faults.kill[{i}].agent"), k.agent)?;
+            c.non_negative(&format!("faults.kill[{i}].at_s"), k.at_s, "a sim time")?;
+            if f.kill[..i].iter().any(|e| e.agent == k.agent) {
+                return Err(c.err(
+                    &format!("faults.kill[{i}].agent"),
+                    format!("agent {} is killed twice", k.agent),
+                ));
+            }
+        }
+        for (i, s) in f.stall.iter().enumerate() {
+            agent(&format!("faults.stall[{i}].agent"), s.agent)?;
+            c.non_negative(&format!("faults.stall[{i}].from_s"), s.from_s, "a sim time")?;
+            c.positive(
+                &format!("faults.stall[{i}].duration_s"),
+                s.duration_s,
+                "a stall lasts some time",
+            )?;
+        }
+        Ok(())
     }
 
     fn validate_params(&self, c: &Check<'_>) -> Res {

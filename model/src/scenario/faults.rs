@@ -1,0 +1,152 @@
+//! `[faults]`: what goes wrong in a run — lossy and late radio links, killed and stalled agents.
+//!
+//! The table is data only: the world's medium turns the link faults into per-message decisions
+//! (pure functions of seed, tick, sender and receiver, `hawk_world::faults`), the engine or the
+//! launcher executes the agent faults. A sparse comm graph needs no fault: set `params.D_com`.
+
+use serde::{Deserialize, Serialize};
+
+/// Largest accepted message delay (ticks). Every transport keeps each sender's last
+/// `max_delay + 2` messages, so the bound is also a memory bound (10 s at dt = 0.01 s).
+pub const MAX_DELAY_TICKS: u64 = 1000;
+
+/// `[faults]`. Every field defaults to "no fault", so an absent table is a clean run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Faults {
+    /// Independent loss of each message on each link with this probability, in [0, 1].
+    pub drop_probability: f64,
+    /// Bursty loss: a Gilbert–Elliott two-state channel per directed link
+    /// (`[faults.gilbert_elliott]`). A message is lost when either model drops it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gilbert_elliott: Option<GilbertElliott>,
+    /// Extra delay (ticks) of each delivered message: `d` or `[min, max]` (uniform, inclusive).
+    /// A message sent at tick k then reaches its receiver at tick k + 1 + d.
+    pub delay_ticks: DelayTicks,
+    /// Agents that die (`[[faults.kill]]`): they stop answering for good at `at_s`.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub kill: Vec<Kill>,
+    /// Agents that stall (`[[faults.stall]]`): no ticks, no messages in
+    /// `[from_s, from_s + duration_s)`, then they resume with their own memory.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub stall: Vec<Stall>,
+}
+
+/// `[faults.gilbert_elliott]`: per tick, a link in state good moves to bad with
+/// `p_good_to_bad`, a bad link back with `p_bad_to_good`; a message is lost with `loss_good` /
+/// `loss_bad` in the state its link is in at its send tick.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GilbertElliott {
+    pub p_good_to_bad: f64,
+    pub p_bad_to_good: f64,
+    pub loss_good: f64,
+    pub loss_bad: f64,
+}
+
+impl Default for GilbertElliott {
+    /// Mean bursts of 10 ticks, 10 % of the time bad, everything lost while bad.
+    fn default() -> Self {
+        GilbertElliott {
+            p_good_to_bad: 0.0111,
+            p_bad_to_good: 0.1,
+            loss_good: 0.0,
+            loss_bad: 1.0,
+        }
+    }
+}
+
+impl GilbertElliott {
+    /// Stationary probability of the bad state, π_B = p_GB / (p_GB + p_BG); 0 for a chain
+    /// that never leaves good.
+    pub fn stationary_bad(&self) -> f64 {
+        let s = self.p_good_to_bad + self.p_bad_to_good;
+        if s > 0.0 {
+            self.p_good_to_bad / s
+        } else {
+            0.0
+        }
+    }
+
+    /// Long-run loss rate (1 − π_B)·loss_good + π_B·loss_bad.
+    pub fn stationary_loss(&self) -> f64 {
+        let b = self.stationary_bad();
+        (1.0 - b) * self.loss_good + b * self.loss_bad
+    }
+}
+
+/// `delay_ticks = d` or `delay_ticks = [min, max]`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum DelayTicks {
+    Fixed(u64),
+    Uniform([u64; 2]),
+}
+
+impl Default for DelayTicks {
+    fn default() -> Self {
+        DelayTicks::Fixed(0)
+    }
+}
+
+impl DelayTicks {
+    /// `(min, max)` of the delay in ticks.
+    pub fn bounds(&self) -> (u64, u64) {
+        match *self {
+            DelayTicks::Fixed(d) => (d, d),
+            DelayTicks::Uniform([a, b]) => (a, b),
+        }
+    }
+}
+
+/// `[[faults.kill]]`: agent `agent` stops answering for good at sim time `at_s`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Kill {
+    pub agent: u32,
+    pub at_s: f64,
+}
+
+/// `[[faults.stall]]`: agent `agent` is silent in `[from_s, from_s + duration_s)`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Stall {
+    pub agent: u32,
+    pub from_s: f64,
+    pub duration_s: f64,
+}
+
+/// Tolerance (s) when comparing a tick's time k·dt with a fault time, so that `at_s = 10` hits
+/// tick 1000 at dt = 0.01 although 1000·0.01 ≠ 10 in floating point.
+const TIME_EPS: f64 = 1e-9;
+
+impl Faults {
+    /// Whether any radio fault (loss or delay) is configured.
+    pub fn has_link_faults(&self) -> bool {
+        self.drop_probability > 0.0 || self.gilbert_elliott.is_some() || self.max_delay() > 0
+    }
+
+    /// Largest delay (ticks) a message can get.
+    pub fn max_delay(&self) -> u64 {
+        self.delay_ticks.bounds().1
+    }
+
+    /// Agent `agent` has been killed by sim time `t`.
+    pub fn killed(&self, agent: u32, t: f64) -> bool {
+        self.kill
+            .iter()
+            .any(|k| k.agent == agent && t + TIME_EPS >= k.at_s)
+    }
+
+    /// Agent `agent` is stalled at sim time `t`.
+    pub fn stalled(&self, agent: u32, t: f64) -> bool {
+        self.stall.iter().any(|s| {
+            s.agent == agent && t + TIME_EPS >= s.from_s && t + TIME_EPS < s.from_s + s.duration_s
+        })
+    }
+
+    /// Agent `agent` does not run at sim time `t` (killed or stalled).
+    pub fn silent(&self, agent: u32, t: f64) -> bool {
+        self.killed(agent, t) || self.stalled(agent, t)
+    }
+}
