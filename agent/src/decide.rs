@@ -33,6 +33,8 @@ pub struct Memory {
     allocator: Allocator,
     sync: TimeSync,
     target: Option<u32>,
+    /// (anchor index, anchor count) of the previous tick.
+    anchor: Option<(usize, usize)>,
     /// Own t_go of the previous tick (s); +∞ before the first.
     last_t_go: f64,
 }
@@ -50,6 +52,7 @@ impl Memory {
             state: initial,
             sync: TimeSync::new(),
             target: None,
+            anchor: None,
             last_t_go: f64::INFINITY,
         }
     }
@@ -76,6 +79,12 @@ pub fn decide(obs: &Observation, inbox: &[PeerMessage], mem: &mut Memory) -> Dec
     let target_pos: Vec<Vec3> = obs.targets.iter().map(|t| v3(t.pos)).collect();
     let tables: Vec<_> = inbox.iter().map(|m| (m.sender, &m.cbba)).collect();
     let alloc = mem.allocator.step(now, &pos, &target_pos, &tables, p);
+    // A new anchor (e.g. a re-plan over survivors) is a new situation: the selection's
+    // hysteresis, which compares targets from the UAV alone, would keep a target near the old
+    // anchor until a late switch; let the choice start afresh near the new one.
+    let anchor_now = alloc.anchor.map(|a| (a, mem.allocator.n_anchors()));
+    let anchor_changed = anchor_now != mem.anchor;
+    mem.anchor = anchor_now;
     let claims: Vec<Claim> = inbox
         .iter()
         .filter(|m| m.target >= 0)
@@ -101,7 +110,7 @@ pub fn decide(obs: &Observation, inbox: &[PeerMessage], mem: &mut Memory) -> Dec
                     d_env: sphere.d_env,
                     claims: &claims,
                     strength: alloc.bid,
-                    current: mem.target,
+                    current: if anchor_changed { None } else { mem.target },
                 },
                 p,
             )

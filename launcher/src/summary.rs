@@ -97,7 +97,7 @@ impl Summary {
             .collect();
         let success = world.success();
         let messages = world.counts();
-        let failure = (!success).then(|| failure_reason(&uavs, &messages));
+        let failure = (!success).then(|| failure_reason(&uavs, &messages, &world.shared_targets()));
         let faults = &world.config().faults;
         Summary {
             scenario: scenario.to_string(),
@@ -164,7 +164,7 @@ pub fn fault_records(f: &Faults, events: &[WorldEvent]) -> Vec<FaultRecord> {
     out
 }
 
-fn failure_reason(uavs: &[UavSummary], m: &MessageCounts) -> String {
+fn failure_reason(uavs: &[UavSummary], m: &MessageCounts, shared: &[(i32, Vec<u32>)]) -> String {
     let list = |status: &str| -> Vec<String> {
         uavs.iter()
             .filter(|u| u.status == status)
@@ -182,6 +182,13 @@ fn failure_reason(uavs: &[UavSummary], m: &MessageCounts) -> String {
         if !ids.is_empty() {
             parts.push(format!("UAV {} {what}", ids.join(", ")));
         }
+    }
+    for (target, ids) in shared {
+        let ids: Vec<String> = ids.iter().map(u32::to_string).collect();
+        parts.push(format!(
+            "UAV {} captured the same target {target}",
+            ids.join(", ")
+        ));
     }
     if m.sent > 0 && m.delivered == 0 {
         parts.push(format!(

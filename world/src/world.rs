@@ -478,9 +478,23 @@ impl World {
         Some(hi - lo)
     }
 
-    /// Mission success: every UAV arrived, none killed or collided.
+    /// Mission success: every UAV arrived (none killed, collided or lost), each at its own
+    /// target — an encirclement needs distinct targets (the paper's Table 2), and two UAVs on
+    /// one target meet there at one instant.
     pub fn success(&self) -> bool {
-        self.uavs.iter().all(|u| u.status == UavStatus::Arrived)
+        self.uavs.iter().all(|u| u.status == UavStatus::Arrived) && self.shared_targets().is_empty()
+    }
+
+    /// Targets captured by more than one UAV: (target, the UAVs that arrived at it).
+    pub fn shared_targets(&self) -> Vec<(i32, Vec<u32>)> {
+        let mut by_target: std::collections::BTreeMap<i32, Vec<u32>> = Default::default();
+        for u in self.uavs.iter().filter(|u| u.status == UavStatus::Arrived) {
+            by_target.entry(u.target).or_default().push(u.id);
+        }
+        by_target
+            .into_iter()
+            .filter(|(_, ids)| ids.len() > 1)
+            .collect()
     }
 }
 

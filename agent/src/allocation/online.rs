@@ -34,7 +34,9 @@
 //!
 //! Hysteresis: when a round opens, the anchor this agent held in the previous round scores
 //! (1 + [`OnlineConfig::hold_bonus`]) times its value, so a re-plan only moves a UAV when
-//! another anchor is clearly better.
+//! another anchor is clearly better. When the anchor count changed (a re-plan over survivors),
+//! indices mean other points, so the bonus goes to the new anchor nearest to the old one's
+//! point instead: a UAV keeps its sector of the sphere where it can.
 
 use hawk_model::msg::CbbaTables;
 use hawk_model::{Params, Vec3};
@@ -215,7 +217,7 @@ impl Allocator {
         let sphere = task_sphere(targets, p.D_bound);
         self.hear(now, inbox);
 
-        let held = self.cbba.assigned();
+        let held = self.cbba.assigned().map(|m| (m, self.cbba.n_tasks()));
         let mut opened = self.snapshot.is_none();
         if let Some((g, n)) = self.newest(inbox) {
             self.cbba.reset(g, n);
@@ -371,19 +373,33 @@ impl Allocator {
         own_pos: &Vec3,
         targets: &[Vec3],
         sphere: &Option<TaskSphere>,
-        held: Option<usize>,
+        held: Option<(usize, usize)>,
         p: &Params,
     ) -> Vec<f64> {
         let n = self.cbba.n_tasks();
         let Some(s) = sphere else {
             return vec![0.0; n];
         };
-        anchor_points(s, n)
+        let anchors = anchor_points(s, n);
+        // The held anchor's counterpart in this round: itself when the count is unchanged,
+        // else the nearest new anchor to its point on the current sphere.
+        let kept = held.and_then(|(m, n_old)| {
+            if n_old == n {
+                return Some(m);
+            }
+            let old = *anchor_points(s, n_old).get(m)?;
+            anchors
+                .iter()
+                .enumerate()
+                .min_by(|(_, a), (_, b)| (*a - old).norm().total_cmp(&(*b - old).norm()))
+                .map(|(j, _)| j)
+        });
+        anchors
             .iter()
             .enumerate()
             .map(|(m, a)| {
                 let b = anchor_score(own_pos, a, targets, s.d_env, p.K_bid);
-                if held == Some(m) {
+                if kept == Some(m) {
                     b * (1.0 + self.cfg.hold_bonus.max(0.0))
                 } else {
                     b
