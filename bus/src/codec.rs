@@ -301,7 +301,7 @@ fn cbba(c: &CbbaTables, n_agents: usize) -> Result<(), CodecError> {
             found: c.winners.len(),
         });
     }
-    if c.stamps.len() != 0 && c.stamps.len() != n_agents {
+    if !c.stamps.is_empty() && c.stamps.len() != n_agents {
         return Err(CodecError::Length {
             field: "cbba.stamps",
             expected: n_agents,
