@@ -39,6 +39,9 @@ fn snapshot(overrides: &[(&str, &str)], warm_ticks: u64) -> Snapshot {
             },
             dt: scn.dt,
             duration: scn.duration,
+            faults: scn.faults.clone(),
+            seed: scn.seed,
+            lost_after_missed: hawk_world::LOST_AFTER_MISSED_DEFAULT,
         },
         &init,
     );

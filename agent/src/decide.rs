@@ -33,6 +33,8 @@ pub struct Memory {
     allocator: Allocator,
     sync: TimeSync,
     target: Option<u32>,
+    /// (anchor index, anchor count) of the previous tick.
+    anchor: Option<(usize, usize)>,
     /// Own t_go of the previous tick (s); +∞ before the first.
     last_t_go: f64,
 }
@@ -50,6 +52,7 @@ impl Memory {
             state: initial,
             sync: TimeSync::new(),
             target: None,
+            anchor: None,
             last_t_go: f64::INFINITY,
         }
     }
@@ -111,6 +114,12 @@ pub fn decide_timed<S: Stopwatch + ?Sized>(
     let tables: Vec<_> = inbox.iter().map(|m| (m.sender, &m.cbba)).collect();
     let alloc = mem.allocator.step(now, &pos, &target_pos, &tables, p);
     sw.lap(Layer::Allocation);
+    // A new anchor (e.g. a re-plan over survivors) is a new situation: the selection's
+    // hysteresis, which compares targets from the UAV alone, would keep a target near the old
+    // anchor until a late switch; let the choice start afresh near the new one.
+    let anchor_now = alloc.anchor.map(|a| (a, mem.allocator.n_anchors()));
+    let anchor_changed = anchor_now != mem.anchor;
+    mem.anchor = anchor_now;
     let claims: Vec<Claim> = inbox
         .iter()
         .filter(|m| m.target >= 0)
@@ -136,7 +145,7 @@ pub fn decide_timed<S: Stopwatch + ?Sized>(
                     d_env: sphere.d_env,
                     claims: &claims,
                     strength: alloc.bid,
-                    current: mem.target,
+                    current: if anchor_changed { None } else { mem.target },
                 },
                 p,
             )
