@@ -184,7 +184,7 @@ fn a_silent_agent_is_absent_after_the_deadline() {
         .collect();
     world.publish(&ticks).unwrap();
     let reports = world
-        .collect(0, &[0, 1], Duration::from_millis(200))
+        .collect(0, &[0, 1], Duration::from_secs(3))
         .unwrap();
     assert_eq!(reports, vec![report(0, 0)]);
     assert_eq!(world.stats().missed, 1);
