@@ -19,6 +19,11 @@ pub struct Cli {
 pub enum Command {
     /// Play one scenario end to end and write a run folder (summary, telemetry, plots).
     Run(RunArgs),
+    /// The paper's method against its baselines over many seeds: a table with 95% intervals,
+    /// compare.csv / compare.json / compare.png.
+    Compare(crate::campaign::CompareArgs),
+    /// The same table for each value of one scenario key, and success against the value.
+    Sweep(crate::campaign::SweepArgs),
 }
 
 #[derive(Debug, Args)]

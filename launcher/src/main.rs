@@ -10,6 +10,8 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run(args) => run_command(&args),
+        Command::Compare(args) => return hawk::campaign::compare_main(&args),
+        Command::Sweep(args) => return hawk::campaign::sweep_main(&args),
     };
     match result {
         Ok(true) => ExitCode::from(0),

@@ -5,8 +5,8 @@
 
 mod data;
 mod fig6;
-mod legend;
-mod style;
+pub(crate) mod legend;
+pub(crate) mod style;
 mod timeseries;
 
 use std::path::{Path, PathBuf};
@@ -68,7 +68,7 @@ pub(crate) const FONT: &str = "sans-serif";
 
 /// plotters keeps its ab_glyph fonts in a process-wide table, so registration is global by
 /// necessity; doing it once keeps repeated calls cheap and idempotent.
-fn register_fonts() -> Result<(), PlotError> {
+pub(crate) fn register_fonts() -> Result<(), PlotError> {
     static DONE: OnceLock<bool> = OnceLock::new();
     let ok = *DONE.get_or_init(|| {
         register_font(FONT, FontStyle::Normal, dejavu::sans::regular()).is_ok()

@@ -9,25 +9,25 @@ use super::FONT;
 
 /// How an entry's sample is drawn.
 #[derive(Clone, Copy)]
-pub(super) enum Swatch {
+pub(crate) enum Swatch {
     Line(RGBColor),
     Dashed(RGBColor),
     Dot(RGBColor),
     Triangle(RGBColor),
 }
 
-pub(super) struct Entry {
+pub(crate) struct Entry {
     pub label: String,
     pub swatch: Swatch,
 }
 
 /// Width of the strip (px).
-pub(super) const STRIP_PX: u32 = 140;
+pub(crate) const STRIP_PX: u32 = 140;
 
 const ROW_PX: i32 = 26;
 
 /// Draws the entries top-down; those that do not fit are summarised as "+k more".
-pub(super) fn draw<DB: DrawingBackend>(
+pub(crate) fn draw<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     entries: &[Entry],
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {

@@ -2,10 +2,10 @@
 
 use plotters::style::{HSLColor, RGBColor};
 
-pub(super) const TITLE_PX: u32 = 26;
-pub(super) const CAPTION_PX: u32 = 20;
-pub(super) const LABEL_PX: u32 = 16;
-pub(super) const LEGEND_PX: u32 = 15;
+pub(crate) const TITLE_PX: u32 = 26;
+pub(crate) const CAPTION_PX: u32 = 20;
+pub(crate) const LABEL_PX: u32 = 16;
+pub(crate) const LEGEND_PX: u32 = 15;
 
 /// Ten well-separated colours (the "tab10" set) for the first UAVs.
 const UAV_COLOURS: [RGBColor; 10] = [
@@ -21,11 +21,11 @@ const UAV_COLOURS: [RGBColor; 10] = [
     RGBColor(31, 31, 120),
 ];
 
-pub(super) const THREAT: RGBColor = RGBColor(214, 39, 40);
-pub(super) const TARGET: RGBColor = RGBColor(90, 90, 90);
+pub(crate) const THREAT: RGBColor = RGBColor(214, 39, 40);
+pub(crate) const TARGET: RGBColor = RGBColor(90, 90, 90);
 
 /// Colour of the `i`-th UAV (by position in the run, not by id).
-pub(super) fn uav_colour(i: usize) -> RGBColor {
+pub(crate) fn uav_colour(i: usize) -> RGBColor {
     if let Some(c) = UAV_COLOURS.get(i) {
         return *c;
     }
@@ -42,7 +42,7 @@ fn hsl_to_rgb(c: HSLColor) -> (u8, u8, u8) {
 
 /// Tick-label counts that keep labels apart on an area of `w`×`h` px (one per ~110 px
 /// across, ~32 px up).
-pub(super) fn label_counts(w: u32, h: u32) -> (usize, usize) {
+pub(crate) fn label_counts(w: u32, h: u32) -> (usize, usize) {
     (
         (w as usize / 110).clamp(2, 12),
         (h as usize / 32).clamp(3, 10),

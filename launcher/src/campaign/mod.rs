@@ -1,0 +1,304 @@
+//! `hawk compare` and `hawk sweep`: many in-process runs, in parallel, aggregated into a table
+//! with confidence intervals, a CSV of every run, a JSON of the table and a plot.
+//!
+//! Decisions (the issue leaves them open):
+//! - Seeds: the scenario's `seed` (or `--first-seed`), seed+1, …, seed+K−1, the same for every
+//!   method and swept value, so methods are compared on identical initial states.
+//! - Reproducibility: each run is a pure function of (scenario, method, seed); results are put
+//!   in (value, method, seed) order before aggregating and the CSV is rewritten in that order
+//!   at the end, so the table and CSV (wall times aside) do not depend on `--jobs`.
+//! - Ctrl-C: no new run is started, the running ones finish (a run is well under a second),
+//!   then the table of what finished is written and the command exits 130. A second Ctrl-C
+//!   exits at once; the CSV, appended and flushed per run, still holds every finished run,
+//!   and `--resume` continues from it.
+//! - Exit codes: 0 the campaign ran to the end (whatever the success rates), 2 bad input,
+//!   3 a run failed, 130 interrupted.
+//! - Statistics: see [`report`].
+
+pub mod args;
+pub mod folder;
+pub mod plan;
+pub mod plot;
+pub mod progress;
+pub mod record;
+pub mod report;
+pub mod runner;
+pub mod stats;
+
+pub use args::{CampaignArgs, CompareArgs, SweepArgs};
+
+use plan::{Job, Kind, Plan};
+use record::RunRecord;
+use report::PointStats;
+use std::collections::HashSet;
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Once;
+use std::time::Instant;
+
+/// Failures, by exit code.
+#[derive(Debug, thiserror::Error)]
+pub enum CampaignError {
+    /// Exit 2: the config, a flag or the folder is wrong.
+    #[error("{0:#}")]
+    BadInput(anyhow::Error),
+    /// Exit 3: a run or writing the results failed.
+    #[error("{0:#}")]
+    Runtime(anyhow::Error),
+}
+
+/// How a campaign is carried out (none of it changes the results).
+#[derive(Debug, Clone)]
+pub struct Options {
+    pub out: PathBuf,
+    pub jobs: usize,
+    pub resume: bool,
+    pub force: bool,
+    pub plots: bool,
+    pub progress: bool,
+    /// Recorded in the JSON.
+    pub command_line: Vec<String>,
+}
+
+/// What a campaign ended with.
+#[derive(Debug, Clone)]
+pub struct Finished {
+    pub table: Vec<PointStats>,
+    /// The plan's finished runs, in canonical order.
+    pub records: Vec<RunRecord>,
+    /// Runs played by this call (not counting resumed ones).
+    pub executed: usize,
+    /// Runs found finished in the folder.
+    pub resumed: usize,
+    pub planned: usize,
+    /// Stopped before every run had finished.
+    pub interrupted: bool,
+    pub wall_s: f64,
+}
+
+fn key_of(plan: &Plan, r: &RunRecord) -> Option<Job> {
+    plan.job_of(r.value.as_deref(), r.method, r.seed)
+}
+
+/// Runs the plan into `opts.out`: resumes, plays what is missing on `opts.jobs` threads
+/// (stopping early once `stop` is set), writes `<kind>.csv`, `<kind>.json` and `<kind>.png`.
+pub fn run_campaign(plan: &Plan, opts: &Options, stop: &AtomicBool) -> Result<Finished, CampaignError> {
+    let started = Instant::now();
+    let dir = &opts.out;
+    let old = folder::prepare(dir, plan, opts.resume, opts.force).map_err(CampaignError::BadInput)?;
+
+    let all = plan.jobs();
+    let mut done: HashSet<Job> = HashSet::new();
+    let mut records: Vec<RunRecord> = Vec::new();
+    // Rows of the folder outside this plan (e.g. seeds beyond a smaller --seeds) are kept in
+    // the CSV, but not aggregated.
+    let mut foreign: Vec<RunRecord> = Vec::new();
+    for r in old {
+        match key_of(plan, &r) {
+            Some(j) if done.insert(j) => records.push(r),
+            Some(_) => {}
+            None => foreign.push(r),
+        }
+    }
+    let resumed = records.len();
+    let todo: Vec<Job> = all.iter().copied().filter(|j| !done.contains(j)).collect();
+
+    let mut bar = progress::Progress::new(all.len() as u64, &plan.methods, opts.progress);
+    for r in &records {
+        bar.record(r, false);
+    }
+    let mut out = folder::Appender::open(dir, plan).map_err(CampaignError::Runtime)?;
+    let pool = runner::execute(plan, &todo, opts.jobs, stop, |r| {
+        out.push(&r)?;
+        bar.record(&r, true);
+        records.push(r);
+        Ok(())
+    });
+    bar.finish();
+    let executed = records.len() - resumed;
+
+    records.sort_by_key(|r| key_of(plan, r));
+    let table = report::table(plan, &records);
+    let wall_s = started.elapsed().as_secs_f64();
+    let finished = Finished {
+        table,
+        executed,
+        resumed,
+        planned: all.len(),
+        interrupted: records.len() < all.len(),
+        records,
+        wall_s,
+    };
+    // Whatever happened to the pool, the finished runs are written.
+    let written = write_outputs(plan, opts, &finished, &foreign);
+    pool.map_err(CampaignError::Runtime)?;
+    written.map_err(CampaignError::Runtime)?;
+    Ok(finished)
+}
+
+fn write_outputs(plan: &Plan, opts: &Options, f: &Finished, foreign: &[RunRecord]) -> anyhow::Result<()> {
+    let sweep = plan.kind.is_sweep();
+    let dir = &opts.out;
+    let mut rows = f.records.clone();
+    rows.extend_from_slice(foreign);
+    folder::write_atomic(&folder::csv_path(dir, plan), &folder::csv_text(&rows, sweep))?;
+
+    let scenario = plan.points.first().map(|p| p.scenario.name.clone()).unwrap_or_default();
+    let methods: Vec<&str> = plan.methods.iter().map(|m| m.name()).collect();
+    let mut doc = serde_json::json!({
+        "kind": plan.kind.stem(),
+        "config": plan.config,
+        "scenario": scenario,
+        "fingerprint": plan.fingerprint(),
+        "methods": methods,
+        "seeds": {
+            "first": plan.seeds.first(),
+            "count": plan.seeds.len(),
+        },
+        "command_line": opts.command_line,
+        "runs_planned": f.planned,
+        "runs_finished": f.records.len(),
+        "complete": !f.interrupted,
+        "runs_resumed": f.resumed,
+        "runs_executed": f.executed,
+        "jobs": opts.jobs,
+        "wall_s": f.wall_s,
+    });
+    match &plan.kind {
+        Kind::Compare => {
+            doc["table"] = serde_json::to_value(f.table.first().map(|p| &p.methods))?;
+        }
+        Kind::Sweep { key } => {
+            doc["key"] = key.clone().into();
+            doc["values"] = plan.points.iter().map(|p| p.value.clone()).collect::<Vec<_>>().into();
+            doc["table"] = serde_json::to_value(&f.table)?;
+        }
+    }
+    folder::write_atomic(&folder::json_path(dir, plan), &(serde_json::to_string_pretty(&doc)? + "\n"))?;
+
+    if opts.plots {
+        let title = format!(
+            "{scenario}: {} seeds per {}{}",
+            plan.seeds.len(),
+            if plan.kind.is_sweep() { "method and value" } else { "method" },
+            if f.interrupted { " (interrupted)" } else { "" }
+        );
+        let png = folder::png_path(dir, plan);
+        match &plan.kind {
+            Kind::Compare => plot::compare_png(&png, &title, &f.table[0].methods)?,
+            Kind::Sweep { key } => plot::sweep_png(&png, &title, key, &f.table)?,
+        }
+    }
+    Ok(())
+}
+
+/// Set by Ctrl-C; the campaign commands pass it as `stop`.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+fn install_interrupt_handler() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        let installed = ctrlc::set_handler(|| {
+            if INTERRUPTED.swap(true, Ordering::SeqCst) {
+                eprintln!("hawk: interrupted again: abandoning the running runs (the CSV has every finished one)");
+                std::process::exit(130);
+            }
+            eprintln!("hawk: interrupted: finishing the running runs, then writing what finished (Ctrl-C again to abandon them)");
+        });
+        if let Err(e) = installed {
+            eprintln!("hawk: warning: cannot catch Ctrl-C ({e}); an interrupted campaign keeps only its CSV");
+        }
+    });
+}
+
+fn options(a: &CampaignArgs, plan: &Plan) -> anyhow::Result<Options> {
+    let jobs = match a.jobs {
+        Some(0) => anyhow::bail!("--jobs: must be at least 1"),
+        Some(j) => j,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    Ok(Options {
+        out: a.out.clone().unwrap_or_else(|| folder::default_dir(plan, a.resume)),
+        jobs,
+        resume: a.resume,
+        force: a.force,
+        plots: !a.no_plots,
+        progress: !a.quiet && std::io::stderr().is_terminal(),
+        command_line: std::env::args().collect(),
+    })
+}
+
+fn main_of(plan: anyhow::Result<Plan>, a: &CampaignArgs) -> ExitCode {
+    let bad = |e: anyhow::Error| {
+        eprintln!("hawk: error: {e:#}");
+        ExitCode::from(2)
+    };
+    let plan = match plan {
+        Ok(p) => p,
+        Err(e) => return bad(e),
+    };
+    let opts = match options(a, &plan) {
+        Ok(o) => o,
+        Err(e) => return bad(e),
+    };
+    INTERRUPTED.store(false, Ordering::SeqCst);
+    install_interrupt_handler();
+    match run_campaign(&plan, &opts, &INTERRUPTED) {
+        Ok(f) => {
+            if !a.quiet {
+                print_result(&plan, &opts, &f);
+            }
+            if f.interrupted {
+                eprintln!(
+                    "hawk: interrupted: {} of {} runs finished; `--resume --out {}` continues",
+                    f.records.len(),
+                    f.planned,
+                    opts.out.display()
+                );
+                ExitCode::from(130)
+            } else {
+                ExitCode::from(0)
+            }
+        }
+        Err(CampaignError::BadInput(e)) => bad(e),
+        Err(CampaignError::Runtime(e)) => {
+            eprintln!("hawk: runtime failure: {e:#}");
+            ExitCode::from(3)
+        }
+    }
+}
+
+fn print_result(plan: &Plan, opts: &Options, f: &Finished) {
+    let name = plan.points.first().map(|p| p.scenario.name.as_str()).unwrap_or("");
+    let seeds = match (plan.seeds.first(), plan.seeds.last()) {
+        (Some(a), Some(b)) => format!("seeds {a}..={b}"),
+        _ => "no seeds".into(),
+    };
+    println!("{name} · {} · {seeds}", plan.kind.stem());
+    let key = match &plan.kind {
+        Kind::Sweep { key } => Some(key.as_str()),
+        Kind::Compare => None,
+    };
+    print!("{}", report::render(key, &f.table));
+    println!(
+        "{} runs ({} played now on {} threads, {} resumed) in {:.1} s wall",
+        f.records.len(),
+        f.executed,
+        opts.jobs,
+        f.resumed,
+        f.wall_s
+    );
+    println!("campaign folder: {}", opts.out.display());
+}
+
+/// `hawk compare`; returns the process exit code.
+pub fn compare_main(args: &CompareArgs) -> ExitCode {
+    main_of(args::compare_plan(args), &args.campaign)
+}
+
+/// `hawk sweep`; returns the process exit code.
+pub fn sweep_main(args: &SweepArgs) -> ExitCode {
+    main_of(args::sweep_plan(args), &args.campaign)
+}

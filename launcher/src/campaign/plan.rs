@@ -1,0 +1,128 @@
+//! What a campaign runs: scenario points × methods × seeds, in a fixed order.
+
+use crate::engine::RunSpec;
+use hawk_model::scenario::Scenario;
+use hawk_model::SafetyMethod;
+use serde::Serialize;
+
+/// Compare (one scenario) or sweep (one scenario per value of a key).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Kind {
+    Compare,
+    Sweep { key: String },
+}
+
+impl Kind {
+    /// File stem of the outputs: `compare` or `sweep`.
+    pub fn stem(&self) -> &'static str {
+        match self {
+            Kind::Compare => "compare",
+            Kind::Sweep { .. } => "sweep",
+        }
+    }
+
+    pub fn is_sweep(&self) -> bool {
+        matches!(self, Kind::Sweep { .. })
+    }
+}
+
+/// One scenario of the campaign: the sweep value that made it (`None` in a compare).
+#[derive(Debug, Clone)]
+pub struct Point {
+    pub value: Option<String>,
+    pub scenario: Scenario,
+}
+
+/// Everything a campaign is defined by.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    pub kind: Kind,
+    /// The scenario file, as given.
+    pub config: String,
+    pub points: Vec<Point>,
+    pub methods: Vec<SafetyMethod>,
+    /// Seeds run for every (point, method): `first_seed, first_seed + 1, …`.
+    pub seeds: Vec<u64>,
+}
+
+/// One run of the plan, by position.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct Job {
+    pub point: usize,
+    pub method: usize,
+    pub seed: u64,
+}
+
+impl Plan {
+    /// Every run, in the campaign's canonical order (point, method, seed): the order rows are
+    /// aggregated and written in, whatever order they finished in.
+    pub fn jobs(&self) -> Vec<Job> {
+        let mut jobs = Vec::with_capacity(self.points.len() * self.methods.len() * self.seeds.len());
+        for point in 0..self.points.len() {
+            for method in 0..self.methods.len() {
+                for &seed in &self.seeds {
+                    jobs.push(Job {
+                        point,
+                        method,
+                        seed,
+                    });
+                }
+            }
+        }
+        jobs
+    }
+
+    pub fn spec(&self, job: Job) -> RunSpec {
+        let scenario = self.points[job.point].scenario.clone();
+        RunSpec {
+            seed: job.seed,
+            method: self.methods[job.method],
+            duration: scenario.duration,
+            scenario,
+        }
+    }
+
+    /// The job a (value, method, seed) row belongs to, if it is part of this plan.
+    pub fn job_of(&self, value: Option<&str>, method: SafetyMethod, seed: u64) -> Option<Job> {
+        let point = self
+            .points
+            .iter()
+            .position(|p| p.value.as_deref() == value)?;
+        let method = self.methods.iter().position(|&m| m == method)?;
+        self.seeds.contains(&seed).then_some(Job {
+            point,
+            method,
+            seed,
+        })
+    }
+
+    /// A fingerprint of what the runs are: the effective scenarios (after overrides, so
+    /// comments or key order in the file do not matter), the swept key and values, and the
+    /// methods. Seeds are left out on purpose: `--resume --seeds K'` may extend a campaign.
+    ///
+    /// FNV-1a (64 bit) over the JSON form: stable across Rust versions, unlike std's hasher.
+    pub fn fingerprint(&self) -> String {
+        let points: Vec<(&Option<String>, &Scenario)> = self
+            .points
+            .iter()
+            .map(|p| (&p.value, &p.scenario))
+            .collect();
+        let methods: Vec<&str> = self.methods.iter().map(|m| m.name()).collect();
+        let doc = serde_json::json!({
+            "kind": self.kind,
+            "points": points,
+            "methods": methods,
+        });
+        format!("{:016x}", fnv1a(doc.to_string().as_bytes()))
+    }
+}
+
+fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}

@@ -1,0 +1,98 @@
+//! The worker pool: whole runs on J threads, results back to the caller's thread.
+//!
+//! Each worker takes the next job from a shared counter and plays it start to finish with
+//! [`run_in_process`]; the in-memory bus of a run lives and dies in that worker, so nothing is
+//! shared between runs. The caller sees each result as soon as it is ready (to write it to disk
+//! at once) and can stop the pool through `stop`: no new job is started after it is set, the
+//! running ones finish.
+
+use super::plan::{Job, Plan};
+use super::record::RunRecord;
+use crate::engine::{run_in_process, NullRecorder};
+use anyhow::anyhow;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::mpsc;
+use std::time::Instant;
+
+/// How a pool run ended.
+#[derive(Debug, Default)]
+pub struct PoolOutcome {
+    /// Runs that finished and were handed to the callback.
+    pub executed: usize,
+    /// `stop` was set before every job had started.
+    pub stopped: bool,
+}
+
+/// Plays one job in this thread.
+pub fn play(plan: &Plan, job: Job) -> anyhow::Result<RunRecord> {
+    let spec = plan.spec(job);
+    let started = Instant::now();
+    let world = run_in_process(&spec, &mut NullRecorder).map_err(|e| {
+        anyhow!(
+            "{} seed {}: {e:#}",
+            plan.methods[job.method].name(),
+            job.seed
+        )
+    })?;
+    let wall = started.elapsed().as_secs_f64();
+    Ok(RunRecord::from_world(
+        plan.points[job.point].value.clone(),
+        spec.method,
+        job.seed,
+        &world,
+        wall,
+    ))
+}
+
+/// Runs `todo` on `workers` threads (at least one) and calls `on_done` for each finished run,
+/// on this thread, in completion order. A failed run or a failing `on_done` stops the pool
+/// (the running jobs still finish) and is returned.
+pub fn execute(
+    plan: &Plan,
+    todo: &[Job],
+    workers: usize,
+    stop: &AtomicBool,
+    mut on_done: impl FnMut(RunRecord) -> anyhow::Result<()>,
+) -> anyhow::Result<PoolOutcome> {
+    let next = AtomicUsize::new(0);
+    // Errors also raise this private flag, so a failure never sets the caller's `stop`.
+    let abort = AtomicBool::new(false);
+    let workers = workers.clamp(1, todo.len().max(1));
+    let (tx, rx) = mpsc::channel::<anyhow::Result<RunRecord>>();
+    let mut outcome = PoolOutcome::default();
+    let mut first_error: Option<anyhow::Error> = None;
+    std::thread::scope(|scope| {
+        for _ in 0..workers {
+            let tx = tx.clone();
+            let (next, abort) = (&next, &abort);
+            scope.spawn(move || loop {
+                if stop.load(Ordering::SeqCst) || abort.load(Ordering::SeqCst) {
+                    break;
+                }
+                let i = next.fetch_add(1, Ordering::SeqCst);
+                let Some(&job) = todo.get(i) else { break };
+                let result = play(plan, job);
+                let failed = result.is_err();
+                if tx.send(result).is_err() || failed {
+                    break;
+                }
+            });
+        }
+        drop(tx);
+        for result in rx {
+            let handled = result.and_then(|r| on_done(r).map(|()| 1));
+            match handled {
+                Ok(n) => outcome.executed += n,
+                Err(e) => {
+                    abort.store(true, Ordering::SeqCst);
+                    first_error.get_or_insert(e);
+                }
+            }
+        }
+    });
+    if let Some(e) = first_error {
+        return Err(e);
+    }
+    outcome.stopped = outcome.executed < todo.len();
+    Ok(outcome)
+}
