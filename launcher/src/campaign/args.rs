@@ -135,14 +135,22 @@ pub fn sweep_sets(sets: &[String]) -> anyhow::Result<(String, Vec<String>, Vec<S
         .iter()
         .map(|s| key_value(s).map(|(k, v)| (k, split_values(&v))))
         .collect::<anyhow::Result<Vec<_>>>()?;
-    let multi: Vec<usize> = (0..parsed.len()).filter(|&i| parsed[i].1.len() > 1).collect();
+    let multi: Vec<usize> = (0..parsed.len())
+        .filter(|&i| parsed[i].1.len() > 1)
+        .collect();
     let swept = match (multi.as_slice(), parsed.len()) {
         ([i], _) => *i,
         ([], 1) => 0,
-        ([], _) => bail!("--set: no key lists several values to sweep (e.g. --set params.D_com=2000,4000)"),
+        ([], _) => {
+            bail!("--set: no key lists several values to sweep (e.g. --set params.D_com=2000,4000)")
+        }
         (_, _) => bail!(
             "--set: sweep one key at a time; several list values: {}",
-            multi.iter().map(|&i| parsed[i].0.as_str()).collect::<Vec<_>>().join(", ")
+            multi
+                .iter()
+                .map(|&i| parsed[i].0.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
         ),
     };
     let (key, values) = parsed[swept].clone();

@@ -50,7 +50,11 @@ pub fn default_dir(plan: &Plan, resume: bool) -> PathBuf {
         super::plan::Kind::Sweep { key } => format!(
             "sweep-{}",
             key.chars()
-                .map(|c| if c.is_ascii_alphanumeric() || "._-".contains(c) { c } else { '_' })
+                .map(|c| if c.is_ascii_alphanumeric() || "._-".contains(c) {
+                    c
+                } else {
+                    '_'
+                })
                 .collect::<String>()
         ),
     };
@@ -67,11 +71,16 @@ pub fn default_dir(plan: &Plan, resume: bool) -> PathBuf {
 /// Reads the rows of an earlier (possibly interrupted) campaign. A last line cut short by
 /// a kill (no newline, not parseable) is dropped; any other bad line is an error.
 pub fn read_rows(path: &Path, sweep: bool) -> anyhow::Result<Vec<RunRecord>> {
-    let text = fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let text =
+        fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
     let mut lines = text.split('\n').enumerate().peekable();
     match lines.next() {
         Some((_, h)) if h.trim_end_matches('\r') == header(sweep) => {}
-        _ => bail!("{}: not a {} results file (unexpected header)", path.display(), if sweep { "sweep" } else { "compare" }),
+        _ => bail!(
+            "{}: not a {} results file (unexpected header)",
+            path.display(),
+            if sweep { "sweep" } else { "compare" }
+        ),
     }
     let mut rows = Vec::new();
     while let Some((i, line)) = lines.next() {
@@ -109,7 +118,12 @@ pub fn csv_text(rows: &[RunRecord], sweep: bool) -> String {
 
 /// Makes `dir` ready for `plan`; returns the rows already finished there (resume only).
 /// Input errors (wrong folder, other campaign) are `Err` with one line naming the folder.
-pub fn prepare(dir: &Path, plan: &Plan, resume: bool, force: bool) -> anyhow::Result<Vec<RunRecord>> {
+pub fn prepare(
+    dir: &Path,
+    plan: &Plan,
+    resume: bool,
+    force: bool,
+) -> anyhow::Result<Vec<RunRecord>> {
     let manifest_path = dir.join(MANIFEST);
     let sweep = plan.kind.is_sweep();
     let ours = manifest(plan);
@@ -125,10 +139,15 @@ pub fn prepare(dir: &Path, plan: &Plan, resume: bool, force: bool) -> anyhow::Re
             .map_err(|e| anyhow!("--resume: {}: unreadable: {e}", manifest_path.display()))?;
         if theirs.get("fingerprint") != ours.get("fingerprint") {
             let what = if theirs.get("kind") != ours.get("kind") {
-                format!("it holds a {}", theirs["kind"].as_str().unwrap_or("different campaign"))
+                format!(
+                    "it holds a {}",
+                    theirs["kind"].as_str().unwrap_or("different campaign")
+                )
             } else if theirs.get("methods") != ours.get("methods") {
                 format!("its methods are {}", theirs["methods"])
-            } else if theirs.get("key") != ours.get("key") || theirs.get("values") != ours.get("values") {
+            } else if theirs.get("key") != ours.get("key")
+                || theirs.get("values") != ours.get("values")
+            {
                 format!("it sweeps {} over {}", theirs["key"], theirs["values"])
             } else {
                 format!(
@@ -142,7 +161,11 @@ pub fn prepare(dir: &Path, plan: &Plan, resume: bool, force: bool) -> anyhow::Re
             );
         }
         let csv = csv_path(dir, plan);
-        let rows = if csv.exists() { read_rows(&csv, sweep)? } else { Vec::new() };
+        let rows = if csv.exists() {
+            read_rows(&csv, sweep)?
+        } else {
+            Vec::new()
+        };
         // Rewrite without a cut-off last line, so appending starts on a fresh line.
         write_atomic(&csv, &csv_text(&rows, sweep))?;
         return Ok(rows);
@@ -153,16 +176,31 @@ pub fn prepare(dir: &Path, plan: &Plan, resume: bool, force: bool) -> anyhow::Re
             dir.display()
         );
     }
-    if dir.exists() && !force && fs::read_dir(dir).map(|mut d| d.next().is_some()).unwrap_or(false) {
-        bail!("--out {}: folder exists and is not empty (use --force to write into it)", dir.display());
+    if dir.exists()
+        && !force
+        && fs::read_dir(dir)
+            .map(|mut d| d.next().is_some())
+            .unwrap_or(false)
+    {
+        bail!(
+            "--out {}: folder exists and is not empty (use --force to write into it)",
+            dir.display()
+        );
     }
     fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    for p in [csv_path(dir, plan), json_path(dir, plan), png_path(dir, plan)] {
+    for p in [
+        csv_path(dir, plan),
+        json_path(dir, plan),
+        png_path(dir, plan),
+    ] {
         if p.exists() {
             fs::remove_file(&p).with_context(|| format!("cannot replace {}", p.display()))?;
         }
     }
-    write_atomic(&manifest_path, &(serde_json::to_string_pretty(&ours)? + "\n"))?;
+    write_atomic(
+        &manifest_path,
+        &(serde_json::to_string_pretty(&ours)? + "\n"),
+    )?;
     write_atomic(&csv_path(dir, plan), &csv_text(&[], sweep))?;
     Ok(Vec::new())
 }

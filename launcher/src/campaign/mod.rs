@@ -84,10 +84,15 @@ fn key_of(plan: &Plan, r: &RunRecord) -> Option<Job> {
 
 /// Runs the plan into `opts.out`: resumes, plays what is missing on `opts.jobs` threads
 /// (stopping early once `stop` is set), writes `<kind>.csv`, `<kind>.json` and `<kind>.png`.
-pub fn run_campaign(plan: &Plan, opts: &Options, stop: &AtomicBool) -> Result<Finished, CampaignError> {
+pub fn run_campaign(
+    plan: &Plan,
+    opts: &Options,
+    stop: &AtomicBool,
+) -> Result<Finished, CampaignError> {
     let started = Instant::now();
     let dir = &opts.out;
-    let old = folder::prepare(dir, plan, opts.resume, opts.force).map_err(CampaignError::BadInput)?;
+    let old =
+        folder::prepare(dir, plan, opts.resume, opts.force).map_err(CampaignError::BadInput)?;
 
     let all = plan.jobs();
     let mut done: HashSet<Job> = HashSet::new();
@@ -138,14 +143,26 @@ pub fn run_campaign(plan: &Plan, opts: &Options, stop: &AtomicBool) -> Result<Fi
     Ok(finished)
 }
 
-fn write_outputs(plan: &Plan, opts: &Options, f: &Finished, foreign: &[RunRecord]) -> anyhow::Result<()> {
+fn write_outputs(
+    plan: &Plan,
+    opts: &Options,
+    f: &Finished,
+    foreign: &[RunRecord],
+) -> anyhow::Result<()> {
     let sweep = plan.kind.is_sweep();
     let dir = &opts.out;
     let mut rows = f.records.clone();
     rows.extend_from_slice(foreign);
-    folder::write_atomic(&folder::csv_path(dir, plan), &folder::csv_text(&rows, sweep))?;
+    folder::write_atomic(
+        &folder::csv_path(dir, plan),
+        &folder::csv_text(&rows, sweep),
+    )?;
 
-    let scenario = plan.points.first().map(|p| p.scenario.name.clone()).unwrap_or_default();
+    let scenario = plan
+        .points
+        .first()
+        .map(|p| p.scenario.name.clone())
+        .unwrap_or_default();
     let methods: Vec<&str> = plan.methods.iter().map(|m| m.name()).collect();
     let mut doc = serde_json::json!({
         "kind": plan.kind.stem(),
@@ -172,17 +189,29 @@ fn write_outputs(plan: &Plan, opts: &Options, f: &Finished, foreign: &[RunRecord
         }
         Kind::Sweep { key } => {
             doc["key"] = key.clone().into();
-            doc["values"] = plan.points.iter().map(|p| p.value.clone()).collect::<Vec<_>>().into();
+            doc["values"] = plan
+                .points
+                .iter()
+                .map(|p| p.value.clone())
+                .collect::<Vec<_>>()
+                .into();
             doc["table"] = serde_json::to_value(&f.table)?;
         }
     }
-    folder::write_atomic(&folder::json_path(dir, plan), &(serde_json::to_string_pretty(&doc)? + "\n"))?;
+    folder::write_atomic(
+        &folder::json_path(dir, plan),
+        &(serde_json::to_string_pretty(&doc)? + "\n"),
+    )?;
 
     if opts.plots {
         let title = format!(
             "{scenario}: {} seeds per {}{}",
             plan.seeds.len(),
-            if plan.kind.is_sweep() { "method and value" } else { "method" },
+            if plan.kind.is_sweep() {
+                "method and value"
+            } else {
+                "method"
+            },
             if f.interrupted { " (interrupted)" } else { "" }
         );
         let png = folder::png_path(dir, plan);
@@ -220,7 +249,10 @@ fn options(a: &CampaignArgs, plan: &Plan) -> anyhow::Result<Options> {
         None => std::thread::available_parallelism().map_or(1, |n| n.get()),
     };
     Ok(Options {
-        out: a.out.clone().unwrap_or_else(|| folder::default_dir(plan, a.resume)),
+        out: a
+            .out
+            .clone()
+            .unwrap_or_else(|| folder::default_dir(plan, a.resume)),
         jobs,
         resume: a.resume,
         force: a.force,
@@ -271,7 +303,11 @@ fn main_of(plan: anyhow::Result<Plan>, a: &CampaignArgs) -> ExitCode {
 }
 
 fn print_result(plan: &Plan, opts: &Options, f: &Finished) {
-    let name = plan.points.first().map(|p| p.scenario.name.as_str()).unwrap_or("");
+    let name = plan
+        .points
+        .first()
+        .map(|p| p.scenario.name.as_str())
+        .unwrap_or("");
     let seeds = match (plan.seeds.first(), plan.seeds.last()) {
         (Some(a), Some(b)) => format!("seeds {a}..={b}"),
         _ => "no seeds".into(),

@@ -58,7 +58,8 @@ impl Plan {
     /// Every run, in the campaign's canonical order (point, method, seed): the order rows are
     /// aggregated and written in, whatever order they finished in.
     pub fn jobs(&self) -> Vec<Job> {
-        let mut jobs = Vec::with_capacity(self.points.len() * self.methods.len() * self.seeds.len());
+        let mut jobs =
+            Vec::with_capacity(self.points.len() * self.methods.len() * self.seeds.len());
         for point in 0..self.points.len() {
             for method in 0..self.methods.len() {
                 for &seed in &self.seeds {

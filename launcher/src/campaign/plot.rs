@@ -97,9 +97,16 @@ fn bars<DB: DrawingBackend>(
         let x = i as f64;
         let c = colour(&m.method);
         if let Some(v) = value(m) {
-            chart.draw_series([Rectangle::new([(x - 0.3, 0.0), (x + 0.3, v)], c.mix(0.75).filled())])?;
+            chart.draw_series([Rectangle::new(
+                [(x - 0.3, 0.0), (x + 0.3, v)],
+                c.mix(0.75).filled(),
+            )])?;
             let font = (FONT, LABEL_PX).into_font();
-            chart.draw_series([Text::new(format!("{v:.2}"), (x - 0.28, (v + 0.04).min(1.04)), font)])?;
+            chart.draw_series([Text::new(
+                format!("{v:.2}"),
+                (x - 0.28, (v + 0.04).min(1.04)),
+                font,
+            )])?;
         }
         if let Some([lo, hi]) = ci(m) {
             chart.draw_series(interval(x, lo, hi, 0.08, RGBColor(30, 30, 30)))?;
@@ -167,21 +174,33 @@ fn draw_sweep<DB: DrawingBackend>(
     let area = titled(root, title)?;
     let (w, _) = area.dim_in_pixel();
     let (main, strip) = area.split_horizontally(w.saturating_sub(legend::STRIP_PX + 40));
-    let values: Vec<String> = points.iter().map(|p| p.value.clone().unwrap_or_default()).collect();
+    let values: Vec<String> = points
+        .iter()
+        .map(|p| p.value.clone().unwrap_or_default())
+        .collect();
     let (xs, numeric) = positions(&values);
     let (lo, hi) = xs
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
     let (x0, x1) = if !lo.is_finite() {
         (-0.5, 0.5)
     } else if numeric {
-        let pad = if hi > lo { 0.06 * (hi - lo) } else { lo.abs().max(1.0) * 0.1 };
+        let pad = if hi > lo {
+            0.06 * (hi - lo)
+        } else {
+            lo.abs().max(1.0) * 0.1
+        };
         (lo - pad, hi + pad)
     } else {
         (-0.5, hi + 0.5)
     };
     let mut chart = ChartBuilder::on(&main)
-        .caption("mission success against the swept value (95% Wilson interval)", (FONT, CAPTION_PX))
+        .caption(
+            "mission success against the swept value (95% Wilson interval)",
+            (FONT, CAPTION_PX),
+        )
         .margin(16)
         .x_label_area_size(56)
         .y_label_area_size(70)
@@ -216,7 +235,10 @@ fn draw_sweep<DB: DrawingBackend>(
                 Some((x + dx, m.success_rate?, m.success_ci95))
             })
             .collect();
-        chart.draw_series(LineSeries::new(pts.iter().map(|p| (p.0, p.1)), c.stroke_width(2)))?;
+        chart.draw_series(LineSeries::new(
+            pts.iter().map(|p| (p.0, p.1)),
+            c.stroke_width(2),
+        ))?;
         chart.draw_series(pts.iter().map(|p| Circle::new((p.0, p.1), 4, c.filled())))?;
         for p in &pts {
             chart.draw_series(interval(p.0, p.2[0], p.2[1], step * 0.8, c))?;

@@ -1,0 +1,395 @@
+//! `hawk compare` / `hawk sweep`: statistics, reproducibility across worker counts, resume,
+//! interruption, input errors and the output files.
+
+use clap::Parser;
+use hawk::campaign::args::{compare_plan, parse_methods, split_values, sweep_plan, sweep_sets};
+use hawk::campaign::plan::Plan;
+use hawk::campaign::record::{from_line, header, to_line, RunRecord};
+use hawk::campaign::stats::{median, quantile, wilson, Z95};
+use hawk::campaign::{run_campaign, runner, CampaignError, Finished, Options};
+use hawk::cli::{Cli, Command};
+use hawk_model::SafetyMethod;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+fn config(file: &str) -> String {
+    format!("{}/../configs/{file}", env!("CARGO_MANIFEST_DIR"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("hawk-campaign-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// The smoke scenario, long enough that runs end in every way (arrive, killed, time out).
+fn compare_args(extra: &[&str]) -> Vec<String> {
+    let mut v: Vec<String> = [
+        "hawk",
+        "compare",
+        &config("smoke.toml"),
+        "--set",
+        "duration=30",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    v.extend(extra.iter().map(|s| s.to_string()));
+    v
+}
+
+fn plan_of(argv: &[String]) -> Plan {
+    match Cli::try_parse_from(argv).expect("arguments parse").command {
+        Command::Compare(a) => compare_plan(&a).expect("plan"),
+        Command::Sweep(a) => sweep_plan(&a).expect("plan"),
+        _ => panic!("not a campaign command"),
+    }
+}
+
+fn opts(out: &Path, jobs: usize) -> Options {
+    Options {
+        out: out.to_path_buf(),
+        jobs,
+        resume: false,
+        force: false,
+        plots: false,
+        progress: false,
+        command_line: vec!["test".into()],
+    }
+}
+
+fn run(plan: &Plan, o: &Options) -> Finished {
+    run_campaign(plan, o, &AtomicBool::new(false)).expect("campaign runs")
+}
+
+fn without_wall(rs: &[RunRecord]) -> Vec<RunRecord> {
+    rs.iter()
+        .cloned()
+        .map(|mut r| {
+            r.wall_s = 0.0;
+            r
+        })
+        .collect()
+}
+
+fn csv_without_wall(path: &Path) -> String {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(|l| l.rsplit_once(',').map_or(l, |(a, _)| a).to_string())
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+#[test]
+fn wilson_matches_known_intervals() {
+    // 5/10: the textbook value (0.2366, 0.7634).
+    let (lo, hi) = wilson(5, 10, Z95);
+    assert!(
+        (lo - 0.236_593).abs() < 1e-5 && (hi - 0.763_407).abs() < 1e-5,
+        "{lo} {hi}"
+    );
+    // 0/n: closed form [0, z²/(n+z²)]; n/n: its mirror.
+    let z2 = Z95 * Z95;
+    let (lo, hi) = wilson(0, 10, Z95);
+    assert_eq!(lo, 0.0);
+    assert!((hi - z2 / (10.0 + z2)).abs() < 1e-12);
+    let (lo, hi) = wilson(10, 10, Z95);
+    assert!((lo - 10.0 / (10.0 + z2)).abs() < 1e-12 && (hi - 1.0).abs() < 1e-12);
+    // 84/100 (as R's prop.test(84, 100, correct = FALSE)): (0.7558, 0.8990).
+    let (lo, hi) = wilson(84, 100, Z95);
+    assert!(
+        (lo - 0.7558).abs() < 1e-4 && (hi - 0.8990).abs() < 1e-4,
+        "{lo} {hi}"
+    );
+    // Nothing known without trials; never outside [0, 1].
+    assert_eq!(wilson(0, 0, Z95), (0.0, 1.0));
+    assert_eq!(wilson(7, 3, Z95), wilson(3, 3, Z95));
+}
+
+#[test]
+fn quantiles_interpolate_between_order_statistics() {
+    let v = [4.0, 1.0, 3.0, 2.0, f64::NAN];
+    assert_eq!(median(&v), Some(2.5));
+    assert_eq!(quantile(&v, 0.9), Some(3.7));
+    assert_eq!(quantile(&v, 0.0), Some(1.0));
+    assert_eq!(quantile(&[], 0.5), None);
+    assert_eq!(quantile(&[7.0], 0.9), Some(7.0));
+}
+
+#[test]
+fn csv_lines_round_trip_exactly() {
+    let r = RunRecord {
+        value: Some("[1, \"a\"]".into()),
+        method: SafetyMethod::DistanceCbf,
+        seed: 17,
+        success: false,
+        n_arrived: 4,
+        n_killed: 1,
+        n_collided: 0,
+        n_flying: 1,
+        arrival_spread_s: Some(0.1 + 0.2),
+        min_threat_distance_m: None,
+        end_time_s: 150.0,
+        wall_s: 0.123,
+    };
+    assert_eq!(from_line(&to_line(&r, true), true).unwrap(), r);
+    let mut c = r.clone();
+    c.value = None;
+    assert_eq!(from_line(&to_line(&c, false), false).unwrap(), c);
+    assert!(header(true).starts_with("value,method,seed,success,"));
+    assert!(from_line("proposed,1,true", false).is_err());
+}
+
+#[test]
+fn the_table_does_not_depend_on_the_number_of_workers() {
+    let plan = plan_of(&compare_args(&[
+        "--seeds",
+        "6",
+        "--methods",
+        "proposed,none,apf",
+    ]));
+    let (d1, d2) = (tmp("j1"), tmp("j2"));
+    let one = run(&plan, &opts(&d1, 1));
+    let two = run(&plan, &opts(&d2, 2));
+    assert_eq!(one.executed, 18);
+    assert_eq!(one.table, two.table);
+    assert_eq!(without_wall(&one.records), without_wall(&two.records));
+    assert_eq!(
+        csv_without_wall(&d1.join("compare.csv")),
+        csv_without_wall(&d2.join("compare.csv"))
+    );
+    // The runs end in more than one way, so the equality is not between empty tables.
+    let rates: Vec<_> = one.table[0].methods.iter().map(|m| m.successes).collect();
+    assert!(
+        rates.iter().any(|&s| s > 0) && rates.iter().any(|&s| s < 6),
+        "{rates:?}"
+    );
+}
+
+#[test]
+fn resume_plays_only_the_missing_runs() {
+    let dir = tmp("resume");
+    let small = plan_of(&compare_args(&[
+        "--seeds",
+        "3",
+        "--methods",
+        "proposed,none",
+    ]));
+    assert_eq!(run(&small, &opts(&dir, 2)).executed, 6);
+
+    // Simulate a kill: keep two rows and half of a third.
+    let csv = dir.join("compare.csv");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let cut = format!(
+        "{}\n{}\n{}\n{}",
+        lines[0],
+        lines[1],
+        lines[2],
+        &lines[3][..10]
+    );
+    std::fs::write(&csv, cut).unwrap();
+
+    let big = plan_of(&compare_args(&[
+        "--seeds",
+        "5",
+        "--methods",
+        "proposed,none",
+    ]));
+    let mut o = opts(&dir, 2);
+    o.resume = true;
+    let resumed = run(&big, &o);
+    assert_eq!((resumed.resumed, resumed.executed), (2, 8));
+    let again = run(&big, &o);
+    assert_eq!((again.resumed, again.executed), (10, 0));
+
+    let fresh = run(&big, &opts(&tmp("resume-fresh"), 1));
+    assert_eq!(resumed.table, fresh.table);
+    assert_eq!(again.table, fresh.table);
+}
+
+#[test]
+fn resume_refuses_a_different_campaign() {
+    let dir = tmp("other");
+    let a = plan_of(&compare_args(&["--seeds", "1", "--methods", "proposed"]));
+    run(&a, &opts(&dir, 1));
+    let mut o = opts(&dir, 1);
+    o.resume = true;
+    for other in [
+        compare_args(&["--seeds", "1", "--methods", "proposed,apf"]),
+        compare_args(&[
+            "--seeds",
+            "1",
+            "--methods",
+            "proposed",
+            "--set",
+            "params.D_com=2000",
+        ]),
+    ] {
+        match run_campaign(&plan_of(&other), &o, &AtomicBool::new(false)) {
+            Err(CampaignError::BadInput(e)) => {
+                assert!(e.to_string().contains("different campaign"), "{e}")
+            }
+            r => panic!("expected a refusal, got {r:?}"),
+        }
+    }
+    // Without --resume an existing campaign is not overwritten either.
+    assert!(matches!(
+        run_campaign(&a, &opts(&dir, 1), &AtomicBool::new(false)),
+        Err(CampaignError::BadInput(_))
+    ));
+    // --resume into a folder without a campaign says so.
+    let mut o = opts(&tmp("empty"), 1);
+    o.resume = true;
+    assert!(matches!(
+        run_campaign(&a, &o, &AtomicBool::new(false)),
+        Err(CampaignError::BadInput(_))
+    ));
+}
+
+#[test]
+fn a_stopped_pool_starts_no_new_runs() {
+    let plan = plan_of(&compare_args(&["--seeds", "8", "--methods", "proposed"]));
+    let jobs = plan.jobs();
+    let stop = AtomicBool::new(false);
+    let mut seen = 0;
+    let out = runner::execute(&plan, &jobs, 1, &stop, |_| {
+        seen += 1;
+        stop.store(true, Ordering::SeqCst);
+        Ok(())
+    })
+    .unwrap();
+    // One worker: the run it had already taken may finish, nothing after it.
+    assert!((1..=2).contains(&out.executed), "{}", out.executed);
+    assert_eq!(out.executed, seen);
+    assert!(out.stopped);
+}
+
+#[test]
+fn an_interrupted_campaign_writes_what_finished() {
+    let dir = tmp("interrupted");
+    let plan = plan_of(&compare_args(&["--seeds", "2"]));
+    let f = run_campaign(&plan, &opts(&dir, 2), &AtomicBool::new(true)).unwrap();
+    assert!(f.interrupted);
+    assert_eq!((f.executed, f.planned), (0, 8));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("compare.json")).unwrap()).unwrap();
+    assert_eq!(json["complete"], false);
+    assert_eq!(json["runs_finished"], 0);
+}
+
+#[test]
+fn unknown_methods_and_bad_keys_are_rejected() {
+    let e = parse_methods(&["proposed".into(), "potential".into()]).unwrap_err();
+    assert!(
+        e.to_string().contains("unknown safety method `potential`"),
+        "{e}"
+    );
+    assert!(parse_methods(&["apf".into(), "apf".into()]).is_err());
+
+    let bin = env!("CARGO_BIN_EXE_hawk");
+    let run = |args: &[&str]| std::process::Command::new(bin).args(args).output().unwrap();
+    let cfg = config("smoke.toml");
+    let out = run(&[
+        "compare",
+        &cfg,
+        "--methods",
+        "proposed,bogus",
+        "--seeds",
+        "1",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("bogus"), "{err}");
+    let out = run(&["sweep", &cfg, "--set", "params.D_nope=1,2", "--seeds", "1"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("params.D_nope") && err.contains("smoke.toml"),
+        "{err}"
+    );
+}
+
+#[test]
+fn sweep_values_split_outside_brackets() {
+    assert_eq!(split_values("2000, 4000,1e4"), ["2000", "4000", "1e4"]);
+    assert_eq!(split_values("[1,2],[3, 4]"), ["[1,2]", "[3, 4]"]);
+    assert_eq!(split_values("\"a,b\",c"), ["\"a,b\"", "c"]);
+    let (key, values, fixed) =
+        sweep_sets(&["duration=30".into(), "params.D_com=1,2".into()]).unwrap();
+    assert_eq!(
+        (key.as_str(), values.len(), fixed),
+        ("params.D_com", 2, vec!["duration=30".to_string()])
+    );
+    assert!(sweep_sets(&["a=1,2".into(), "b=3,4".into()]).is_err());
+    assert!(sweep_sets(&["a=1,1".into()]).is_err());
+}
+
+#[test]
+fn a_sweep_has_rows_for_every_value_and_outputs_that_parse() {
+    let dir = tmp("sweep");
+    let argv: Vec<String> = [
+        "hawk",
+        "sweep",
+        &config("smoke.toml"),
+        "--set",
+        "duration=30",
+        "--set",
+        "params.D_com=2000,4000",
+        "--seeds",
+        "2",
+        "--methods",
+        "proposed,none",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let plan = plan_of(&argv);
+    let mut o = opts(&dir, 2);
+    o.plots = true;
+    let f = run(&plan, &o);
+    assert_eq!(f.executed, 8);
+
+    let csv = std::fs::read_to_string(dir.join("sweep.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some(header(true).as_str()));
+    let rows: Vec<RunRecord> = lines.map(|l| from_line(l, true).unwrap()).collect();
+    for v in ["2000", "4000"] {
+        assert_eq!(
+            rows.iter()
+                .filter(|r| r.value.as_deref() == Some(v))
+                .count(),
+            4
+        );
+    }
+
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("sweep.json")).unwrap()).unwrap();
+    assert_eq!(json["key"], "params.D_com");
+    assert_eq!(json["complete"], true);
+    let table = json["table"].as_array().unwrap();
+    assert_eq!(table.len(), 2);
+    assert_eq!(table[1]["value"], "4000");
+    assert_eq!(table[1]["methods"][0]["method"], "proposed");
+    assert_eq!(table[1]["methods"][0]["runs"], 2);
+    assert!(std::fs::metadata(dir.join("sweep.png")).unwrap().len() > 1000);
+
+    // A compare's JSON table is the list of methods.
+    let cdir = tmp("compare-json");
+    let mut o = opts(&cdir, 2);
+    o.plots = true;
+    run(&plan_of(&compare_args(&["--seeds", "2"])), &o);
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(cdir.join("compare.json")).unwrap()).unwrap();
+    let methods: Vec<_> = json["table"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["method"].clone())
+        .collect();
+    assert_eq!(methods, ["proposed", "none", "apf", "distance-cbf"]);
+    assert_eq!(json["seeds"]["first"], 3);
+    assert!(std::fs::metadata(cdir.join("compare.png")).unwrap().len() > 1000);
+}
