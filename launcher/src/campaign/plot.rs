@@ -213,8 +213,9 @@ fn draw_sweep<DB: DrawingBackend>(
         .axis_desc_style((FONT, LABEL_PX))
         .light_line_style(BLACK.mix(0.05))
         .bold_line_style(BLACK.mix(0.15));
+    let plain = |v: &f64| format!("{}", (v * 1e6).round() / 1e6);
     if numeric {
-        mesh.x_labels(10);
+        mesh.x_labels(10).x_label_formatter(&plain);
     } else {
         mesh.x_labels(0).disable_x_mesh();
     }
