@@ -25,6 +25,11 @@ pub enum Command {
     /// One UAV's process of a multi-process run (started by `hawk run`).
     #[command(hide = true)]
     Agent(crate::runtime::AgentArgs),
+    /// The paper's method against its baselines over many seeds: a table with 95% intervals,
+    /// compare.csv / compare.json / compare.png.
+    Compare(crate::campaign::CompareArgs),
+    /// The same table for each value of one scenario key, and success against the value.
+    Sweep(crate::campaign::SweepArgs),
 }
 
 #[derive(Debug, Args)]

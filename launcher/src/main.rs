@@ -12,6 +12,8 @@ fn main() -> ExitCode {
         Command::Run(args) => run_command(&args),
         Command::World(args) => hawk::runtime::world_main(&args),
         Command::Agent(args) => hawk::runtime::agent_main(&args).map(|()| true),
+        Command::Compare(args) => return hawk::campaign::compare_main(&args),
+        Command::Sweep(args) => return hawk::campaign::sweep_main(&args),
     };
     match result {
         Ok(true) => ExitCode::from(0),
