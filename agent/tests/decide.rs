@@ -3,28 +3,9 @@
 //! on the UAV, zero relative velocity, peers on top of the UAV, and empty neighbour sets.
 
 use hawk_agent::decide::{decide, tick, AgentConfig, Memory};
-use hawk_model::msg::{CbbaTables, Observation, PeerMessage, Telemetry, Track};
+use hawk_model::msg::{CbbaTables, Observation, PeerMessage, Track};
 use hawk_model::{Params, SafetyMethod, UavState, Vec3};
 use proptest::prelude::*;
-
-fn finite(t: &Telemetry) -> bool {
-    let v = [
-        t.pos,
-        t.vel,
-        t.target_pos,
-        t.target_vel,
-        t.u_pn,
-        t.u_pp,
-        t.u_t,
-        t.u_nom,
-        t.u_safe,
-        t.u,
-    ];
-    let s = [
-        t.speed, t.chi, t.gamma, t.n_x, t.n_f, t.mu, t.h, t.psi, t.t_go, t.t_go_hat,
-    ];
-    v.iter().flatten().chain(s.iter()).all(|x| x.is_finite())
-}
 
 /// Coordinates drawn from a coarse grid so that coincidences are frequent.
 fn coord() -> impl Strategy<Value = f64> {
@@ -121,10 +102,10 @@ proptest! {
                 threats: threats.clone(),
             };
             let d = decide(&obs, &inbox, &mut mem.clone());
-            prop_assert!(finite(&d.telemetry), "{:?}", d.telemetry);
+            prop_assert!(d.telemetry.all_finite(), "{:?}", d.telemetry);
             prop_assert!(d.u.norm() <= p.a_uav_max * (1.0 + 1e-9), "‖u‖ = {}", d.u.norm());
             let (r, msg) = tick(&obs, if k == 0 { &[] } else { &inbox }, &mut mem);
-            prop_assert!(finite(&r.telemetry));
+            prop_assert!(r.telemetry.all_finite());
             prop_assert!(msg.t_go.is_finite() && msg.target_claim.is_finite());
             prop_assert!(r.next.pos.iter().all(|x| x.is_finite()) && r.next.speed.is_finite());
             prop_assert!(r.next.speed >= p.V_uav_min - 1e-9 && r.next.speed <= p.V_uav_max + 1e-9);

@@ -32,28 +32,6 @@ fn csv_bytes(rec: &MemoryRecorder) -> (Vec<u8>, Vec<u8>) {
     (a, w)
 }
 
-fn all_finite_telemetry(t: &Telemetry) -> bool {
-    let vecs = [
-        t.pos,
-        t.vel,
-        t.target_pos,
-        t.target_vel,
-        t.u_pn,
-        t.u_pp,
-        t.u_t,
-        t.u_nom,
-        t.u_safe,
-        t.u,
-    ];
-    let scalars = [
-        t.t, t.speed, t.chi, t.gamma, t.n_x, t.n_f, t.mu, t.h, t.psi, t.t_go, t.t_go_hat,
-    ];
-    vecs.iter()
-        .flatten()
-        .chain(scalars.iter())
-        .all(|x| x.is_finite())
-}
-
 fn all_finite_world(r: &WorldRow) -> bool {
     r.pos.iter().chain(r.vel.iter()).all(|x| x.is_finite()) && r.t.is_finite()
 }
@@ -138,7 +116,7 @@ fn outputs_are_finite_for_every_method_and_scenario() {
             let mut rec = MemoryRecorder::default();
             run_in_process(&s, &mut rec).unwrap();
             assert!(
-                rec.agents.iter().all(all_finite_telemetry),
+                rec.agents.iter().all(Telemetry::all_finite),
                 "{file} {method}: non-finite telemetry"
             );
             assert!(

@@ -95,14 +95,6 @@ fn summary(world: &World, s: &RunSpec) -> Summary {
     )
 }
 
-fn finite(t: &Telemetry) -> bool {
-    [t.pos, t.vel, t.u, t.u_nom, t.u_safe]
-        .iter()
-        .flatten()
-        .chain([t.speed, t.chi, t.gamma, t.t_go, t.t_go_hat, t.h, t.psi].iter())
-        .all(|x| x.is_finite())
-}
-
 /// The last tick before the first arrival at which every agent in `ids` decided: the end of
 /// the allocation (once UAVs arrive they fall silent and the others re-plan around them).
 fn end_of_allocation(world: &World, rec: &Rec, ids: &[u32]) -> u64 {
@@ -297,7 +289,7 @@ fn total_loss_flies_on_and_says_why_the_mission_failed() {
     assert!(c.sent > 0);
     assert_eq!(c.delivered, 0);
     assert!(rec.inbox.values().all(Vec::is_empty));
-    assert!(rec.agents.iter().all(finite));
+    assert!(rec.agents.iter().all(Telemetry::all_finite));
     // Every UAV flies a defined course: a target from the first second on, every tick until
     // it stops.
     for u in world.uavs() {

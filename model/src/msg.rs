@@ -121,6 +121,42 @@ pub struct Telemetry {
     pub cbba_converged: bool,
 }
 
+impl Telemetry {
+    /// Every number of the row is finite (what the no-NaN guarantees of hawk promise).
+    pub fn all_finite(&self) -> bool {
+        let vectors = [
+            self.pos,
+            self.vel,
+            self.target_pos,
+            self.target_vel,
+            self.u_pn,
+            self.u_pp,
+            self.u_t,
+            self.u_nom,
+            self.u_safe,
+            self.u,
+        ];
+        let scalars = [
+            self.t,
+            self.speed,
+            self.chi,
+            self.gamma,
+            self.n_x,
+            self.n_f,
+            self.mu,
+            self.h,
+            self.psi,
+            self.t_go,
+            self.t_go_hat,
+        ];
+        vectors
+            .iter()
+            .flatten()
+            .chain(scalars.iter())
+            .all(|x| x.is_finite())
+    }
+}
+
 /// Kinematic state of a UAV as it goes on the wire.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct StateMsg {
