@@ -30,6 +30,12 @@ pub enum Command {
     Compare(crate::campaign::CompareArgs),
     /// The same table for each value of one scenario key, and success against the value.
     Sweep(crate::campaign::SweepArgs),
+    /// The iceoryx2 floor, the multi-process runtime and the in-process engine for each N,
+    /// side by side: bench.json, bench.md and a table.
+    Bench(crate::bench::BenchArgs),
+    /// One agent of `hawk bench`'s floor barrier (started by `hawk bench`).
+    #[command(hide = true)]
+    FloorAgent(crate::bench::FloorAgentArgs),
 }
 
 #[derive(Debug, Args)]

@@ -1,5 +1,6 @@
 //! The `hawk` launcher as a library: the CLI, the in-process engine, run folders and outputs.
 
+pub mod bench;
 pub mod campaign;
 pub mod cli;
 pub mod engine;

@@ -14,6 +14,8 @@ fn main() -> ExitCode {
         Command::Agent(args) => hawk::runtime::agent_main(&args).map(|()| true),
         Command::Compare(args) => return hawk::campaign::compare_main(&args),
         Command::Sweep(args) => return hawk::campaign::sweep_main(&args),
+        Command::Bench(args) => hawk::bench::bench_main(&args),
+        Command::FloorAgent(args) => hawk::bench::floor_agent_main(&args).map(|()| true),
     };
     match result {
         Ok(true) => ExitCode::from(0),

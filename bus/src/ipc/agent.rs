@@ -331,3 +331,62 @@ impl AgentPort for IpcAgent {
         Ok(())
     }
 }
+
+/// The agent side of `hawk bench`'s floor (see [`IpcWorld::publish_raw`](super::IpcWorld)):
+/// the same ports and wake-ups as [`AgentPort`], with opaque frames.
+impl IpcAgent {
+    /// Wait for a tick frame and drain every pending peer frame, all unread. Err(Closed) once
+    /// the world has left and no tick is waiting.
+    pub fn next_raw(&mut self, timeout: Duration) -> Result<(), TransportError> {
+        let start = Instant::now();
+        loop {
+            let mut got = false;
+            while self
+                .tick
+                .receive()
+                .map_err(|e| other("receiving tick", e))?
+                .is_some()
+            {
+                got = true;
+            }
+            if got {
+                break;
+            }
+            if self.world_gone {
+                return Err(TransportError::Closed);
+            }
+            let left = timeout.saturating_sub(start.elapsed());
+            if left.is_zero() {
+                return Err(TransportError::Timeout(timeout));
+            }
+            let mut gone = false;
+            self.wake_me
+                .timed_wait(
+                    |ev| gone |= ev.id == EV_NOTIFIER_GONE || ev.id == EV_NOTIFIER_DEAD,
+                    left,
+                )
+                .map_err(|e| other("waiting for a tick", e))?;
+            self.world_gone |= gone;
+        }
+        for peer in &mut self.peers {
+            while peer
+                .subscriber
+                .receive()
+                .map_err(|e| other("receiving peer message", e))?
+                .is_some()
+            {}
+        }
+        Ok(())
+    }
+
+    /// Send a radio frame, then a report frame, and wake the world — [`AgentPort::send`]'s
+    /// order, with the frames as given.
+    pub fn send_raw(&mut self, report: &[u8], radio: &[u8]) -> Result<(), TransportError> {
+        send_frame(&self.radio, radio)?;
+        send_frame(&self.report, report)?;
+        self.wake_world
+            .notify()
+            .map_err(|e| other("waking the world", e))?;
+        Ok(())
+    }
+}

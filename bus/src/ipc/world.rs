@@ -237,3 +237,56 @@ impl WorldPort for IpcWorld {
         Ok(got)
     }
 }
+
+/// The bare barrier of `hawk bench`'s floor: the same ports and wake-ups as
+/// [`WorldPort::publish`] / [`WorldPort::collect`], but opaque frames — no encoding,
+/// decoding or validation — so it costs what iceoryx2 and the lockstep cost and nothing else.
+impl IpcWorld {
+    /// Send `frames[i]` to agent i (as a tick would be) and wake the agents.
+    pub fn publish_raw(&mut self, frames: &[Vec<u8>]) -> Result<(), TransportError> {
+        if !self.ready {
+            self.wait_for_agents(self.ready_timeout)?;
+        }
+        for (publisher, frame) in self.ticks.iter().zip(frames) {
+            send_frame(publisher, frame)?;
+        }
+        self.wake_agents
+            .notify()
+            .map_err(|e| other("waking agents", e))?;
+        Ok(())
+    }
+
+    /// Wait until every agent has sent at least one report frame since the last call (their
+    /// bytes are dropped unread); false when `deadline` passed first.
+    pub fn collect_raw(&mut self, deadline: Duration) -> Result<bool, TransportError> {
+        let start = Instant::now();
+        let mut pending: Vec<usize> = (0..self.n_agents).collect();
+        loop {
+            let mut still = Vec::with_capacity(pending.len());
+            for &i in &pending {
+                let mut got = false;
+                while self.reports[i]
+                    .receive()
+                    .map_err(|e| other("receiving report", e))?
+                    .is_some()
+                {
+                    got = true;
+                }
+                if !got {
+                    still.push(i);
+                }
+            }
+            pending = still;
+            let left = deadline.saturating_sub(start.elapsed());
+            if pending.is_empty() {
+                return Ok(true);
+            }
+            if left.is_zero() {
+                return Ok(false);
+            }
+            self.wake_me
+                .timed_wait(|_| {}, left)
+                .map_err(|e| other("waiting for reports", e))?;
+        }
+    }
+}

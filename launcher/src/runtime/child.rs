@@ -37,7 +37,7 @@ pub fn start_child(args: &ChildArgs) -> Result<(), RunError> {
 /// Soft RLIMIT_NOFILE up to the hard limit: every iceoryx2 port maps shared-memory segments,
 /// and the world of a 64-UAV run holds a few hundred of them. Failing to raise is not fatal:
 /// small runs fit the default.
-fn raise_open_files() {
+pub fn raise_open_files() {
     if let Ok((soft, hard)) = getrlimit(Resource::RLIMIT_NOFILE) {
         if soft < hard {
             let _ = setrlimit(Resource::RLIMIT_NOFILE, hard, hard);

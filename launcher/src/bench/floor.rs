@@ -1,0 +1,139 @@
+//! The floor: a bare iceoryx2 lockstep barrier with the runtime's process count, services,
+//! wake-ups and frame sizes, but no codec and no guidance. The `hawk bench` process plays the
+//! world; each agent is a `hawk floor-agent` process.
+
+use super::probe::RssSampler;
+use crate::run::RunError;
+use anyhow::{anyhow, Context};
+use clap::Args;
+use hawk_bus::ipc::{self, RunId};
+use hawk_bus::transport::TransportError;
+use nix::sys::prctl::set_pdeathsig;
+use nix::sys::signal::Signal;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+const WAIT: Duration = Duration::from_secs(30);
+
+/// `hawk floor-agent`: one agent of the floor barrier.
+#[derive(Debug, Clone, Args)]
+pub struct FloorAgentArgs {
+    #[arg(long)]
+    pub run_id: String,
+    #[arg(long)]
+    pub id: u32,
+    #[arg(long)]
+    pub n: usize,
+    /// Bytes of each report frame (the runtime's encoded AgentReport).
+    #[arg(long)]
+    pub report_bytes: usize,
+    /// Bytes of each radio frame (the runtime's encoded PeerMessage).
+    #[arg(long)]
+    pub radio_bytes: usize,
+}
+
+/// Answers every tick with a report and a radio frame until the world leaves.
+pub fn floor_agent_main(args: &FloorAgentArgs) -> Result<(), RunError> {
+    set_pdeathsig(Signal::SIGKILL).map_err(|e| RunError::Runtime(anyhow!("pdeathsig: {e}")))?;
+    crate::runtime::child::raise_open_files();
+    let run = RunId::new(&args.run_id).map_err(|e| RunError::BadInput(e.into()))?;
+    let mut port = ipc::agent_port(&run, args.id, args.n)
+        .map_err(|e| RunError::Runtime(anyhow!("floor agent {}: {e}", args.id)))?;
+    let report = vec![0u8; args.report_bytes];
+    let radio = vec![0u8; args.radio_bytes];
+    loop {
+        match port.next_raw(WAIT) {
+            Ok(()) => port
+                .send_raw(&report, &radio)
+                .map_err(|e| RunError::Runtime(e.into()))?,
+            Err(TransportError::Closed) => return Ok(()),
+            Err(e) => return Err(RunError::Runtime(anyhow!("floor agent {}: {e}", args.id))),
+        }
+    }
+}
+
+/// Frame sizes the floor reproduces.
+#[derive(Debug, Clone)]
+pub struct Frames {
+    /// Agent i's tick frame.
+    pub ticks: Vec<Vec<u8>>,
+    pub report_bytes: usize,
+    pub radio_bytes: usize,
+}
+
+/// What one floor run measured.
+#[derive(Debug, Clone)]
+pub struct FloorRun {
+    pub ticks: u64,
+    pub wall_s: f64,
+    /// Critical path of each tick (publish → every reply in), µs.
+    pub tick_us: Vec<f64>,
+    pub agent_peak_rss_kib: Option<u64>,
+}
+
+struct Kids(Vec<Child>);
+
+impl Drop for Kids {
+    fn drop(&mut self) {
+        for c in &mut self.0 {
+            if c.try_wait().ok().flatten().is_none() {
+                let _ = c.kill();
+            }
+            let _ = c.wait();
+        }
+    }
+}
+
+/// Plays `ticks` lockstep ticks with `n` floor-agent processes.
+pub fn run_floor(n: usize, ticks: u64, frames: &Frames) -> anyhow::Result<FloorRun> {
+    let run = RunId::unique("floor");
+    let result = play(&run, n, ticks, frames);
+    let cleaned = ipc::remove_run(&run);
+    let r = result?;
+    cleaned.map_err(|e| anyhow!("cleaning the floor's shared memory: {e}"))?;
+    Ok(r)
+}
+
+fn play(run: &RunId, n: usize, ticks: u64, frames: &Frames) -> anyhow::Result<FloorRun> {
+    let exe = std::env::current_exe().context("locating the hawk executable")?;
+    let sampler = RssSampler::start(std::process::id());
+    let mut world = ipc::world_port(run, n).context("opening the floor world's ports")?;
+    let mut kids = Kids(Vec::with_capacity(n));
+    for id in 0..n {
+        let child = Command::new(&exe)
+            .args(["floor-agent", "--run-id", run.as_str()])
+            .args(["--id", &id.to_string(), "--n", &n.to_string()])
+            .args(["--report-bytes", &frames.report_bytes.to_string()])
+            .args(["--radio-bytes", &frames.radio_bytes.to_string()])
+            .stdin(Stdio::null())
+            .spawn()
+            .context("starting a floor agent")?;
+        kids.0.push(child);
+    }
+    world.wait_for_agents(WAIT).context("floor agents connecting")?;
+    let mut tick_us = Vec::with_capacity(ticks as usize);
+    let looped = Instant::now();
+    for k in 0..ticks {
+        let t0 = Instant::now();
+        world.publish_raw(&frames.ticks)?;
+        if !world.collect_raw(WAIT)? {
+            return Err(anyhow!("floor tick {k}: not every agent replied within {WAIT:?}"));
+        }
+        tick_us.push(t0.elapsed().as_secs_f64() * 1e6);
+    }
+    let wall_s = looped.elapsed().as_secs_f64();
+    drop(world);
+    for c in &mut kids.0 {
+        let s = c.wait().context("waiting for a floor agent")?;
+        if !s.success() {
+            return Err(anyhow!("a floor agent failed ({s})"));
+        }
+    }
+    let peaks = sampler.finish();
+    Ok(FloorRun {
+        ticks,
+        wall_s,
+        tick_us,
+        agent_peak_rss_kib: peaks.get("floor-agent").copied(),
+    })
+}

@@ -1,0 +1,194 @@
+//! The runtime and in-process legs of `hawk bench`, and what they report.
+
+use super::probe::RssSampler;
+use crate::engine::{run_in_process, NullRecorder, Recorder, RunSpec};
+use anyhow::{anyhow, Context};
+use hawk_bus::codec;
+use hawk_model::msg::{AgentReport, PeerMessage, StateMsg, Telemetry, WorldRow};
+use serde_json::Value;
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::Instant;
+
+/// Percentile `q` (0..=1) of `xs` by nearest rank; None when empty.
+pub fn percentile(xs: &[f64], q: f64) -> Option<f64> {
+    if xs.is_empty() {
+        return None;
+    }
+    let mut v = xs.to_vec();
+    v.sort_by(f64::total_cmp);
+    let rank = ((q * v.len() as f64).ceil() as usize).clamp(1, v.len());
+    Some(v[rank - 1])
+}
+
+pub fn median(xs: &[f64]) -> Option<f64> {
+    percentile(xs, 0.5)
+}
+
+/// Watches one in-process run for what the other legs need: the first tick at which every
+/// agent reported a conflict-free CBBA allocation, and the largest encoded report and peer
+/// message (sampled every [`SIZE_EVERY`] ticks, so encoding stays off the timed run's path).
+struct Capture {
+    n: usize,
+    converged_at: Option<u64>,
+    tick: u64,
+    all_converged: bool,
+    report_bytes: usize,
+    radio_bytes: usize,
+    deliver_from: Vec<usize>,
+}
+
+const SIZE_EVERY: u64 = 25;
+
+impl Recorder for Capture {
+    fn world_rows(&mut self, _rows: &[WorldRow]) {}
+    fn agent_row(&mut self, row: &Telemetry) {
+        if row.tick != self.tick {
+            self.close_tick();
+            self.tick = row.tick;
+            self.all_converged = true;
+        }
+        self.all_converged &= row.cbba_converged;
+        if row.tick % SIZE_EVERY == 0 {
+            let report = AgentReport {
+                agent: row.id,
+                tick: row.tick,
+                telemetry: row.clone(),
+                next: StateMsg {
+                    pos: row.pos,
+                    speed: row.speed,
+                    chi: row.chi,
+                    gamma: row.gamma,
+                },
+            };
+            if let Ok(f) = codec::encode(&report, self.n) {
+                self.report_bytes = self.report_bytes.max(f.len());
+            }
+        }
+    }
+    fn deliveries(&mut self, _tick: u64, receiver: u32, from: &[u32]) {
+        if let Some(d) = self.deliver_from.get_mut(receiver as usize) {
+            *d = (*d).max(from.len());
+        }
+    }
+    fn peer_message(&mut self, msg: &PeerMessage) {
+        if msg.tick % SIZE_EVERY == 0 {
+            if let Ok(f) = codec::encode(msg, self.n) {
+                self.radio_bytes = self.radio_bytes.max(f.len());
+            }
+        }
+    }
+}
+
+impl Capture {
+    fn close_tick(&mut self) {
+        if self.converged_at.is_none() && self.all_converged && self.tick > 0 {
+            self.converged_at = Some(self.tick);
+        }
+    }
+}
+
+/// What the in-process leg found.
+pub struct InProcess {
+    pub ticks: u64,
+    /// Wall time of each repeat (s), timed with no recorder.
+    pub wall_s: Vec<f64>,
+    pub cbba_converged_tick: Option<u64>,
+    pub frames: super::floor::Frames,
+}
+
+/// Plays `spec` once to capture sizes and convergence, then `repeat` times timed.
+pub fn in_process(spec: &RunSpec, repeat: usize) -> anyhow::Result<InProcess> {
+    let n = spec.scenario.n_uavs;
+    let mut cap = Capture {
+        n,
+        converged_at: None,
+        tick: 0,
+        all_converged: false,
+        report_bytes: 0,
+        radio_bytes: 0,
+        deliver_from: vec![0; n],
+    };
+    let world = run_in_process(spec, &mut cap)?;
+    cap.close_tick();
+    let ticks = world.tick();
+    let mut wall_s = Vec::with_capacity(repeat);
+    for _ in 0..repeat {
+        let t0 = Instant::now();
+        run_in_process(spec, &mut NullRecorder)?;
+        wall_s.push(t0.elapsed().as_secs_f64());
+    }
+    // Tick frames: the world's first tick, each listing as many peers as it ever delivered.
+    let init = spec.scenario.initial_state(spec.seed);
+    let mut w = hawk_world::World::new(spec.world_config(), &init);
+    let mut ticks_out = Vec::with_capacity(n);
+    for mut t in w.begin_tick() {
+        let i = t.observation.agent as usize;
+        t.deliver_from = (0..n as u32)
+            .filter(|&j| j as usize != i)
+            .take(cap.deliver_from[i])
+            .collect();
+        ticks_out.push(codec::encode(&t, n).map_err(|e| anyhow!("encoding a tick: {e}"))?);
+    }
+    Ok(InProcess {
+        ticks,
+        wall_s,
+        cbba_converged_tick: cap.converged_at,
+        frames: super::floor::Frames {
+            ticks: ticks_out,
+            report_bytes: cap.report_bytes,
+            radio_bytes: cap.radio_bytes,
+        },
+    })
+}
+
+/// What one multi-process run reported.
+pub struct Runtime {
+    pub ticks: u64,
+    pub wall_s: f64,
+    pub startup_s: Option<f64>,
+    /// The summary's `latency` section, when the build writes one.
+    pub latency: Option<Value>,
+    pub sampled_world_rss_kib: Option<u64>,
+    pub sampled_agent_rss_kib: Option<u64>,
+}
+
+/// `hawk run` of the scenario as a child (the real launcher, world and agents), into `out`.
+pub fn runtime(config: &Path, sets: &[String], duration: f64, out: &Path) -> anyhow::Result<Runtime> {
+    let exe = std::env::current_exe().context("locating the hawk executable")?;
+    let mut cmd = Command::new(exe);
+    cmd.arg("run").arg(config);
+    for s in sets {
+        cmd.args(["--set", s]);
+    }
+    cmd.args(["--duration", &duration.to_string(), "--force", "--no-plots", "--quiet"])
+        .arg("--out")
+        .arg(out)
+        .stdin(Stdio::null());
+    let mut child = cmd.spawn().context("starting hawk run")?;
+    let sampler = RssSampler::start(child.id());
+    let status = child.wait().context("waiting for hawk run")?;
+    let peaks = sampler.finish();
+    // Exit 1 only says the mission is not won within the few seconds benchmarked.
+    if !matches!(status.code(), Some(0 | 1)) {
+        return Err(anyhow!("hawk run failed ({status})"));
+    }
+    let path = out.join("summary.json");
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("reading {}", path.display()))?;
+    let summary: Value = serde_json::from_str(&text).context("parsing summary.json")?;
+    let ticks = summary["ticks"]
+        .as_u64()
+        .ok_or_else(|| anyhow!("summary.json has no ticks"))?;
+    let wall_s = summary["wall_time_s"]
+        .as_f64()
+        .ok_or_else(|| anyhow!("summary.json has no wall_time_s"))?;
+    Ok(Runtime {
+        ticks,
+        wall_s,
+        startup_s: summary["processes"]["startup_s"].as_f64(),
+        latency: summary.get("latency").filter(|v| v.is_object()).cloned(),
+        sampled_world_rss_kib: peaks.get("world").copied(),
+        sampled_agent_rss_kib: peaks.get("agent").copied(),
+    })
+}

@@ -1,0 +1,115 @@
+//! `hawk bench`: for each N, the iceoryx2 floor, the multi-process runtime and the
+//! in-process engine on the same generated scenario, measured side by side in one invocation
+//! so that every figure can be a ratio against a baseline of the same moment (BENCHMARKS.md).
+
+pub mod floor;
+pub mod measure;
+pub mod probe;
+pub mod report;
+
+use crate::engine::RunSpec;
+use crate::run::{load_scenario, RunError};
+use anyhow::{anyhow, Context};
+use clap::Args;
+use hawk_model::SafetyMethod;
+use std::path::{Path, PathBuf};
+
+pub use floor::{floor_agent_main, FloorAgentArgs};
+
+/// The scenario every leg plays: paper §4.1 scaled to N UAVs.
+const PAPER_41: &str = include_str!("../../../configs/paper-4.1.toml");
+
+#[derive(Debug, Clone, Args)]
+pub struct BenchArgs {
+    /// Fewer, shorter runs (for CI): 0.5 s of sim time, one repeat.
+    #[arg(long)]
+    pub quick: bool,
+    /// Swarm sizes to measure.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![6, 16, 32, 64])]
+    pub n: Vec<usize>,
+    /// Where bench.json, bench.md and the runs' folders go.
+    #[arg(long, default_value = "bench")]
+    pub out: PathBuf,
+    /// Sim time of each run, s (default 3, or 0.5 with --quick).
+    #[arg(long, value_name = "S")]
+    pub duration: Option<f64>,
+    /// Repeats of each leg; medians are reported (default 3, or 1 with --quick).
+    #[arg(long)]
+    pub repeat: Option<usize>,
+}
+
+/// The scenario overrides for N UAVs: targets and threats scale with N.
+pub fn scaled_sets(n: usize) -> Vec<String> {
+    let targets = if n == 6 { 16 } else { n + 4 };
+    vec![
+        format!("n_uavs={n}"),
+        format!("n_targets={targets}"),
+        format!("n_threats={n}"),
+    ]
+}
+
+pub fn bench_main(args: &BenchArgs) -> Result<bool, RunError> {
+    let bad = RunError::BadInput;
+    if args.n.is_empty() || args.n.iter().any(|&n| n == 0) {
+        return Err(bad(anyhow!("--n: every swarm size must be at least 1")));
+    }
+    let duration = args.duration.unwrap_or(if args.quick { 0.5 } else { 3.0 });
+    if !(duration.is_finite() && duration > 0.0) {
+        return Err(bad(anyhow!("--duration must be positive")));
+    }
+    let repeat = args.repeat.unwrap_or(if args.quick { 1 } else { 3 });
+    if repeat == 0 {
+        return Err(bad(anyhow!("--repeat must be at least 1")));
+    }
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))
+        .map_err(bad)?;
+    let config = args.out.join("paper-4.1.toml");
+    std::fs::write(&config, PAPER_41)
+        .with_context(|| format!("writing {}", config.display()))
+        .map_err(bad)?;
+    let mut machine = probe::Machine::probe();
+    let mut rows = Vec::with_capacity(args.n.len());
+    for &n in &args.n {
+        eprintln!("hawk bench: N = {n} …");
+        let row = bench_n(&config, &args.out, n, duration, repeat).map_err(RunError::Runtime)?;
+        rows.push(row);
+    }
+    machine.load_end = probe::load_average();
+    let bench = report::Bench {
+        machine,
+        duration_s: duration,
+        repeat,
+        rows,
+    };
+    print!("{}", report::table(&bench));
+    report::write(&bench, &args.out).map_err(RunError::Runtime)?;
+    Ok(true)
+}
+
+fn bench_n(
+    config: &Path,
+    out: &Path,
+    n: usize,
+    duration: f64,
+    repeat: usize,
+) -> anyhow::Result<report::Row> {
+    let sets = scaled_sets(n);
+    let scenario = load_scenario(config, &sets)?;
+    let spec = RunSpec {
+        seed: scenario.seed,
+        method: SafetyMethod::Proposed,
+        duration,
+        scenario,
+    };
+    let inproc = measure::in_process(&spec, repeat).context("in-process leg")?;
+    let mut floors = Vec::with_capacity(repeat);
+    let mut runtimes = Vec::with_capacity(repeat);
+    // Floor and runtime alternate, so each pair shares the machine's load of the moment.
+    for r in 0..repeat {
+        floors.push(floor::run_floor(n, inproc.ticks, &inproc.frames).context("floor leg")?);
+        let dir = out.join("runs").join(format!("n{n}-r{r}"));
+        runtimes.push(measure::runtime(config, &sets, duration, &dir).context("runtime leg")?);
+    }
+    Ok(report::Row::new(n, &inproc, &floors, &runtimes))
+}

@@ -1,0 +1,306 @@
+//! `hawk bench`'s results: one row per N, as bench.json, bench.md and a terminal table.
+//! Absent figures are `null` / "n/a", never guessed.
+
+use super::floor::FloorRun;
+use super::measure::{median, percentile, InProcess, Runtime};
+use super::probe::Machine;
+use anyhow::Context;
+use serde::Serialize;
+use serde_json::Value;
+use std::fmt::Write as _;
+use std::path::Path;
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Bench {
+    pub machine: Machine,
+    pub duration_s: f64,
+    pub repeat: usize,
+    pub rows: Vec<Row>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Frames {
+    pub tick_bytes: usize,
+    pub report_bytes: usize,
+    pub radio_bytes: usize,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct FloorFigures {
+    /// Median over repeats.
+    pub ticks_per_s: f64,
+    pub tick_p50_us: Option<f64>,
+    pub tick_p99_us: Option<f64>,
+    pub agent_peak_rss_kib: Option<u64>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct RuntimeFigures {
+    /// Median over repeats: ticks / the world loop's wall time.
+    pub ticks_per_s: f64,
+    pub startup_s: Option<f64>,
+    /// From summary.json `latency` (µs), median over repeats.
+    pub tick_p50_us: Option<f64>,
+    pub tick_p99_us: Option<f64>,
+    /// Median over agents of each agent's decide p50; worst agent's p99.
+    pub decide_p50_us: Option<f64>,
+    pub decide_p99_us: Option<f64>,
+    /// The summary's figure when present, else sampled from /proc (VmHWM).
+    pub world_peak_rss_kib: Option<u64>,
+    /// The largest agent's.
+    pub agent_peak_rss_kib: Option<u64>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct InProcessFigures {
+    pub ticks_per_s: f64,
+    pub us_per_agent_tick: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Row {
+    pub n: usize,
+    pub ticks: u64,
+    pub frames: Frames,
+    pub floor: FloorFigures,
+    pub runtime: RuntimeFigures,
+    pub in_process: InProcessFigures,
+    /// Median over repeats of (runtime mean tick time / floor mean tick time), each pair
+    /// measured back to back.
+    pub runtime_over_floor: f64,
+    /// The same with the p50 tick times, when the runtime reports them.
+    pub runtime_over_floor_p50: Option<f64>,
+    /// Multi-process mean tick time / in-process mean tick time.
+    pub multi_over_in_process: f64,
+    /// First tick at which every agent's CBBA allocation was conflict-free (one CBBA round
+    /// per tick); null when not reached within the run.
+    pub cbba_rounds: Option<u64>,
+}
+
+fn lat(l: &Option<Value>, path: &[&str]) -> Option<f64> {
+    let mut v = l.as_ref()?;
+    for p in path {
+        v = v.get(p)?;
+    }
+    v.as_f64()
+}
+
+/// Per-agent figure `field.key` of the latency section, one per agent.
+fn per_agent(l: &Option<Value>, field: &str, key: Option<&str>) -> Vec<f64> {
+    let Some(agents) = l.as_ref().and_then(|v| v.get("agents")).and_then(Value::as_array) else {
+        return Vec::new();
+    };
+    agents
+        .iter()
+        .filter_map(|a| {
+            let v = a.get(field)?;
+            match key {
+                Some(k) => v.get(k)?.as_f64(),
+                None => v.as_f64(),
+            }
+        })
+        .collect()
+}
+
+fn max(xs: &[f64]) -> Option<f64> {
+    xs.iter().copied().reduce(f64::max)
+}
+
+fn med_opt(xs: impl Iterator<Item = Option<f64>>) -> Option<f64> {
+    let v: Vec<f64> = xs.flatten().collect();
+    median(&v)
+}
+
+impl Row {
+    pub fn new(n: usize, ip: &InProcess, floors: &[FloorRun], rts: &[Runtime]) -> Row {
+        let ticks = ip.ticks;
+        let floor_tps: Vec<f64> = floors.iter().map(|f| f.ticks as f64 / f.wall_s).collect();
+        let rt_tps: Vec<f64> = rts.iter().map(|r| r.ticks as f64 / r.wall_s).collect();
+        let ip_tps: Vec<f64> = ip.wall_s.iter().map(|w| ticks as f64 / w).collect();
+        let floor_p50: Vec<Option<f64>> = floors.iter().map(|f| percentile(&f.tick_us, 0.5)).collect();
+        let rt_p50: Vec<Option<f64>> = rts.iter().map(|r| lat(&r.latency, &["world_tick", "p50"])).collect();
+        let pair_mean: Vec<f64> = floor_tps.iter().zip(&rt_tps).map(|(f, r)| f / r).collect();
+        let pair_p50: Vec<f64> = floor_p50
+            .iter()
+            .zip(&rt_p50)
+            .filter_map(|(f, r)| Some(r.as_ref()? / f.as_ref()?))
+            .collect();
+        let median_or_nan = |v: &[f64]| median(v).unwrap_or(f64::NAN);
+        let rt_med = median_or_nan(&rt_tps);
+        let ip_med = median_or_nan(&ip_tps);
+        let agent_rss = |r: &Runtime| {
+            max(&per_agent(&r.latency, "peak_rss_kib", None))
+                .map(|k| k as u64)
+                .or(r.sampled_agent_rss_kib)
+        };
+        let world_rss = |r: &Runtime| {
+            lat(&r.latency, &["world_peak_rss_kib"])
+                .map(|k| k as u64)
+                .or(r.sampled_world_rss_kib)
+        };
+        Row {
+            n,
+            ticks,
+            frames: Frames {
+                tick_bytes: ip.frames.ticks.iter().map(Vec::len).max().unwrap_or(0),
+                report_bytes: ip.frames.report_bytes,
+                radio_bytes: ip.frames.radio_bytes,
+            },
+            floor: FloorFigures {
+                ticks_per_s: median_or_nan(&floor_tps),
+                tick_p50_us: med_opt(floor_p50.iter().copied()),
+                tick_p99_us: med_opt(floors.iter().map(|f| percentile(&f.tick_us, 0.99))),
+                agent_peak_rss_kib: floors.iter().filter_map(|f| f.agent_peak_rss_kib).max(),
+            },
+            runtime: RuntimeFigures {
+                ticks_per_s: rt_med,
+                startup_s: med_opt(rts.iter().map(|r| r.startup_s)),
+                tick_p50_us: med_opt(rt_p50.iter().copied()),
+                tick_p99_us: med_opt(rts.iter().map(|r| lat(&r.latency, &["world_tick", "p99"]))),
+                decide_p50_us: med_opt(
+                    rts.iter().map(|r| median(&per_agent(&r.latency, "decide", Some("p50")))),
+                ),
+                decide_p99_us: med_opt(
+                    rts.iter().map(|r| max(&per_agent(&r.latency, "decide", Some("p99")))),
+                ),
+                world_peak_rss_kib: rts.iter().filter_map(world_rss).max(),
+                agent_peak_rss_kib: rts.iter().filter_map(agent_rss).max(),
+            },
+            in_process: InProcessFigures {
+                ticks_per_s: ip_med,
+                us_per_agent_tick: 1e6 / (ip_med * n as f64),
+            },
+            runtime_over_floor: median_or_nan(&pair_mean),
+            runtime_over_floor_p50: median(&pair_p50),
+            multi_over_in_process: ip_med / rt_med,
+            cbba_rounds: ip.cbba_converged_tick,
+        }
+    }
+}
+
+fn f(x: Option<f64>, digits: usize) -> String {
+    x.filter(|v| v.is_finite())
+        .map_or_else(|| "n/a".to_owned(), |v| format!("{v:.digits$}"))
+}
+
+fn mib(x: Option<u64>) -> String {
+    x.map_or_else(|| "n/a".to_owned(), |k| format!("{:.1}", k as f64 / 1024.0))
+}
+
+const HEADER: [&str; 14] = [
+    "N",
+    "floor ticks/s",
+    "runtime ticks/s",
+    "in-process ticks/s",
+    "runtime/floor (mean)",
+    "runtime/floor (p50)",
+    "multi/in-process",
+    "tick p50/p99 µs",
+    "floor tick p50/p99 µs",
+    "decide p50/p99 µs",
+    "world RSS MiB",
+    "agent RSS MiB (floor)",
+    "in-process µs/agent-tick",
+    "CBBA rounds",
+];
+
+fn cells(r: &Row) -> Vec<String> {
+    vec![
+        r.n.to_string(),
+        f(Some(r.floor.ticks_per_s), 0),
+        f(Some(r.runtime.ticks_per_s), 0),
+        f(Some(r.in_process.ticks_per_s), 0),
+        format!("{}×", f(Some(r.runtime_over_floor), 2)),
+        r.runtime_over_floor_p50
+            .map_or_else(|| "n/a".to_owned(), |x| format!("{x:.2}×")),
+        format!("{}×", f(Some(r.multi_over_in_process), 2)),
+        format!("{} / {}", f(r.runtime.tick_p50_us, 0), f(r.runtime.tick_p99_us, 0)),
+        format!("{} / {}", f(r.floor.tick_p50_us, 0), f(r.floor.tick_p99_us, 0)),
+        format!("{} / {}", f(r.runtime.decide_p50_us, 1), f(r.runtime.decide_p99_us, 1)),
+        mib(r.runtime.world_peak_rss_kib),
+        format!(
+            "{} ({})",
+            mib(r.runtime.agent_peak_rss_kib),
+            mib(r.floor.agent_peak_rss_kib)
+        ),
+        f(Some(r.in_process.us_per_agent_tick), 2),
+        r.cbba_rounds
+            .map_or_else(|| "not reached".to_owned(), |k| k.to_string()),
+    ]
+}
+
+/// The terminal table (plain columns).
+pub fn table(b: &Bench) -> String {
+    let rows: Vec<Vec<String>> = b.rows.iter().map(cells).collect();
+    let widths: Vec<usize> = (0..HEADER.len())
+        .map(|c| {
+            rows.iter()
+                .map(|r| r[c].chars().count())
+                .chain([HEADER[c].chars().count()])
+                .max()
+                .unwrap_or(0)
+        })
+        .collect();
+    let mut out = String::new();
+    let line = |cols: &[String], out: &mut String| {
+        let parts: Vec<String> = cols
+            .iter()
+            .zip(&widths)
+            .map(|(c, w)| format!("{c:>w$}"))
+            .collect();
+        let _ = writeln!(out, "{}", parts.join("  "));
+    };
+    let header: Vec<String> = HEADER.iter().map(|s| (*s).to_owned()).collect();
+    line(&header, &mut out);
+    for r in &rows {
+        line(r, &mut out);
+    }
+    let _ = writeln!(
+        out,
+        "{} s of sim time per run, median of {} repeat(s); load average {} → {}",
+        b.duration_s,
+        b.repeat,
+        f(b.machine.load_start, 2),
+        f(b.machine.load_end, 2)
+    );
+    out
+}
+
+/// The same table in Markdown.
+pub fn markdown(b: &Bench) -> String {
+    let mut out = String::new();
+    let m = &b.machine;
+    let _ = writeln!(
+        out,
+        "# hawk bench\n\n{} × {}, {} MiB, Linux {}; load average {} → {}; {} s of sim time per run, median of {} repeat(s).\n",
+        m.nproc,
+        m.cpu,
+        m.mem_total_kib.map_or(0, |k| k / 1024),
+        m.kernel,
+        f(m.load_start, 2),
+        f(m.load_end, 2),
+        b.duration_s,
+        b.repeat
+    );
+    let _ = writeln!(out, "| {} |", HEADER.join(" | "));
+    let _ = writeln!(out, "|{}", "---|".repeat(HEADER.len()));
+    for r in &b.rows {
+        let _ = writeln!(out, "| {} |", cells(r).join(" | "));
+    }
+    let _ = writeln!(out, "\nFrame sizes (bytes): ");
+    for r in &b.rows {
+        let _ = writeln!(
+            out,
+            "- N = {}: tick {}, report {}, radio {}",
+            r.n, r.frames.tick_bytes, r.frames.report_bytes, r.frames.radio_bytes
+        );
+    }
+    out
+}
+
+pub fn write(b: &Bench, dir: &Path) -> anyhow::Result<()> {
+    let json = serde_json::to_string_pretty(b).context("serialising bench.json")?;
+    std::fs::write(dir.join("bench.json"), json + "\n").context("writing bench.json")?;
+    std::fs::write(dir.join("bench.md"), markdown(b)).context("writing bench.md")?;
+    Ok(())
+}

@@ -1,0 +1,50 @@
+//! `hawk bench --quick` end to end: it runs, exits 0 and writes bench.json with every leg's
+//! figures (never a time asserted: only that they are finite and positive).
+
+use serde_json::Value;
+use std::process::Command;
+
+fn positive(row: &Value, leg: &str, key: &str) -> f64 {
+    let x = row[leg][key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{leg}.{key} missing in {row}"));
+    assert!(x.is_finite() && x > 0.0, "{leg}.{key} = {x}");
+    x
+}
+
+#[test]
+fn quick_bench_writes_every_figure() {
+    let out = std::env::temp_dir().join(format!("hawk-bench-test-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let status = Command::new(env!("CARGO_BIN_EXE_hawk"))
+        .args(["bench", "--quick", "--n", "6", "--out"])
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(status.success(), "hawk bench exited with {status}");
+    let text = std::fs::read_to_string(out.join("bench.json")).unwrap();
+    let bench: Value = serde_json::from_str(&text).unwrap();
+    assert!(bench["machine"]["nproc"].as_u64().unwrap() >= 1);
+    let rows = bench["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 1);
+    let row = &rows[0];
+    assert_eq!(row["n"], 6);
+    assert!(row["ticks"].as_u64().unwrap() > 0);
+    for leg in ["floor", "runtime", "in_process"] {
+        positive(row, leg, "ticks_per_s");
+    }
+    positive(row, "in_process", "us_per_agent_tick");
+    for key in ["runtime_over_floor", "multi_over_in_process"] {
+        let x = row[key].as_f64().unwrap();
+        assert!(x.is_finite() && x > 0.0, "{key} = {x}");
+    }
+    for key in ["tick_bytes", "report_bytes", "radio_bytes"] {
+        assert!(row["frames"][key].as_u64().unwrap() > 0, "frames.{key}");
+    }
+    // The agents' peak RSS is always known: from the summary or sampled from /proc.
+    assert!(row["runtime"]["agent_peak_rss_kib"].as_u64().unwrap() > 0);
+    assert!(row["floor"]["agent_peak_rss_kib"].as_u64().unwrap() > 0);
+    let md = std::fs::read_to_string(out.join("bench.md")).unwrap();
+    assert!(md.contains("| 6 |"), "bench.md has no N = 6 row:\n{md}");
+    let _ = std::fs::remove_dir_all(&out);
+}
