@@ -220,6 +220,23 @@ pub fn decode<M: Wire>(bytes: &[u8], n_agents: usize) -> Result<M, CodecError> {
     Ok(msg)
 }
 
+/// The sender and tick of a peer-message frame, read from the header and the first two
+/// payload fields only (bincode encodes fields in order), so a receiver can file a frame by
+/// tick and decode — allocate, validate — only the frames the radio actually delivers.
+/// The full frame is still checked by [`decode`] before anything uses it.
+pub fn peek_peer(bytes: &[u8]) -> Result<(u32, u64), CodecError> {
+    let (kind, payload) = split_frame(bytes)?;
+    if kind != MessageKind::PeerMessage {
+        return Err(CodecError::WrongKind {
+            expected: MessageKind::PeerMessage,
+            found: kind,
+        });
+    }
+    let ((sender, tick), _) = bincode::serde::decode_from_slice::<(u32, u64), _>(payload, config())
+        .map_err(|e| CodecError::Payload(e.to_string()))?;
+    Ok((sender, tick))
+}
+
 fn encode_serde<T: Serialize>(value: &T) -> Result<Vec<u8>, CodecError> {
     bincode::serde::encode_to_vec(value, config()).map_err(|e| CodecError::Encode(e.to_string()))
 }

@@ -34,10 +34,20 @@ struct Peer {
     subscriber: Subscriber<Ipc, [u8], ()>,
     /// The publisher on this service already proven to belong to node `hawk-agent-{id}`.
     trusted: Option<UniquePublisherId>,
-    /// Valid messages heard from this peer, ascending by tick. A fast peer may already have
-    /// sent its message of tick k while this agent still serves tick k (it gets tick k's
-    /// deliveries = messages of k−1), so more than one can be pending.
-    heard: Vec<PeerMessage>,
+    /// Authentic frames heard from this peer, ascending by tick, still encoded. A fast peer
+    /// may already have sent its message of tick k while this agent still serves tick k (it
+    /// gets tick k's deliveries = messages of k−1), so more than one can be pending.
+    ///
+    /// Kept as bytes and decoded only when delivered: with limited communication most of
+    /// the N − 1 frames an agent hears each tick are never delivered to it, and decoding
+    /// (allocating, validating) every one was the largest per-tick cost of an agent at N = 64.
+    heard: Vec<Heard>,
+}
+
+/// One encoded peer frame, filed by its tick.
+struct Heard {
+    tick: u64,
+    frame: Vec<u8>,
 }
 
 /// Agent `id`'s ports.
@@ -61,6 +71,8 @@ pub struct IpcAgent {
     /// Largest delay (ticks) the world may give a message: how long a heard message may still
     /// be delivered.
     max_delay: u64,
+    /// Frame buffers of delivered or expired messages, reused for the next ones heard.
+    spare: Vec<Vec<u8>>,
 }
 
 /// Open (or create) agent `id`'s ports in run `run` of `n_agents` UAVs.
@@ -113,6 +125,7 @@ pub fn agent_port(run: &RunId, id: u32, n_agents: usize) -> Result<IpcAgent, Tra
         stats: AgentStats::default(),
         node_names: HashMap::new(),
         max_delay: 0,
+        spare: Vec::new(),
         node,
         config,
     })
@@ -209,7 +222,7 @@ impl IpcAgent {
         Ok(newest)
     }
 
-    /// Take every pending peer message; keep each peer's newest authentic one.
+    /// Take every pending peer frame; file each authentic one by tick (undecoded).
     fn drain_radio(&mut self) -> Result<(), TransportError> {
         for peer in &mut self.peers {
             while let Some(sample) = peer
@@ -232,14 +245,28 @@ impl IpcAgent {
                         continue;
                     }
                 }
-                match codec::decode::<PeerMessage>(sample.payload(), self.n_agents) {
-                    Err(e) => count(&mut self.stats.rejected, e.label()),
-                    Ok(m) if m.sender != peer.id => count(&mut self.stats.rejected, "impostor"),
-                    Ok(m) => match peer.heard.binary_search_by_key(&m.tick, |h| h.tick) {
-                        // A repeated tick from the trusted publisher: the newer send wins.
-                        Ok(at) => peer.heard[at] = m,
-                        Err(at) => peer.heard.insert(at, m),
-                    },
+                let bytes = sample.payload();
+                let tick = match codec::peek_peer(bytes) {
+                    Err(e) => {
+                        count(&mut self.stats.rejected, e.label());
+                        continue;
+                    }
+                    Ok((sender, _)) if sender != peer.id => {
+                        count(&mut self.stats.rejected, "impostor");
+                        continue;
+                    }
+                    Ok((_, tick)) => tick,
+                };
+                let mut frame = self.spare.pop().unwrap_or_default();
+                frame.clear();
+                frame.extend_from_slice(bytes);
+                match peer.heard.binary_search_by_key(&tick, |h| h.tick) {
+                    // A repeated tick from the trusted publisher: the newer send wins.
+                    Ok(at) => {
+                        let old = std::mem::replace(&mut peer.heard[at].frame, frame);
+                        self.spare.push(old);
+                    }
+                    Err(at) => peer.heard.insert(at, Heard { tick, frame }),
                 }
             }
         }
@@ -247,7 +274,8 @@ impl IpcAgent {
     }
 
     /// The peer messages `tick` lists — of tick k−1 from `deliver_from`, and the delayed ones
-    /// in `late` — sorted by sender, then tick.
+    /// in `late` — sorted by sender, then tick. Each is decoded and validated here, and taken:
+    /// the radio delivers a message to a receiver at most once.
     fn delivered(&mut self, tick: &AgentTick) -> Vec<PeerMessage> {
         let Some(sent) = tick.observation.tick.checked_sub(1) else {
             return Vec::new();
@@ -255,23 +283,42 @@ impl IpcAgent {
         let oldest = sent.saturating_sub(self.max_delay);
         for peer in &mut self.peers {
             // Older than that can never be delivered again.
-            peer.heard.retain(|m| m.tick >= oldest);
+            let expired = peer.heard.iter().take_while(|h| h.tick < oldest).count();
+            self.spare
+                .extend(peer.heard.drain(..expired).map(|h| h.frame));
         }
-        let mut wanted: Vec<(u32, u64)> = tick.deliver_from.iter().map(|&s| (s, sent)).collect();
+        let mut wanted: Vec<(u32, u64)> = Vec::with_capacity(tick.deliver_from.len() + tick.late.len());
+        wanted.extend(tick.deliver_from.iter().map(|&s| (s, sent)));
         wanted.extend_from_slice(&tick.late);
         wanted.sort_unstable();
         let mut out = Vec::with_capacity(wanted.len());
         for (s, t) in wanted {
-            let msg = self.peers.iter().find(|p| p.id == s).and_then(|p| {
-                p.heard
-                    .binary_search_by_key(&t, |h| h.tick)
-                    .ok()
-                    .map(|at| &p.heard[at])
-            });
-            match msg {
-                Some(m) => out.push(m.clone()),
-                None => self.stats.missing_peers += 1,
+            // Peers are kept ascending by id, without this agent.
+            let slot = if s < self.id { s as usize } else { s as usize - 1 };
+            let heard = self
+                .peers
+                .get_mut(slot)
+                .filter(|p| p.id == s)
+                .and_then(|p| {
+                    let at = p.heard.binary_search_by_key(&t, |h| h.tick).ok()?;
+                    Some(p.heard.remove(at).frame)
+                });
+            let Some(frame) = heard else {
+                self.stats.missing_peers += 1;
+                continue;
+            };
+            match codec::decode::<PeerMessage>(&frame, self.n_agents) {
+                Ok(m) if m.sender == s && m.tick == t => out.push(m),
+                Ok(_) => {
+                    count(&mut self.stats.rejected, "impostor");
+                    self.stats.missing_peers += 1;
+                }
+                Err(e) => {
+                    count(&mut self.stats.rejected, e.label());
+                    self.stats.missing_peers += 1;
+                }
             }
+            self.spare.push(frame);
         }
         out
     }
