@@ -287,14 +287,19 @@ impl IpcAgent {
             self.spare
                 .extend(peer.heard.drain(..expired).map(|h| h.frame));
         }
-        let mut wanted: Vec<(u32, u64)> = Vec::with_capacity(tick.deliver_from.len() + tick.late.len());
+        let mut wanted: Vec<(u32, u64)> =
+            Vec::with_capacity(tick.deliver_from.len() + tick.late.len());
         wanted.extend(tick.deliver_from.iter().map(|&s| (s, sent)));
         wanted.extend_from_slice(&tick.late);
         wanted.sort_unstable();
         let mut out = Vec::with_capacity(wanted.len());
         for (s, t) in wanted {
             // Peers are kept ascending by id, without this agent.
-            let slot = if s < self.id { s as usize } else { s as usize - 1 };
+            let slot = if s < self.id {
+                s as usize
+            } else {
+                s as usize - 1
+            };
             let heard = self
                 .peers
                 .get_mut(slot)

@@ -110,14 +110,18 @@ fn play(run: &RunId, n: usize, ticks: u64, frames: &Frames) -> anyhow::Result<Fl
             .context("starting a floor agent")?;
         kids.0.push(child);
     }
-    world.wait_for_agents(WAIT).context("floor agents connecting")?;
+    world
+        .wait_for_agents(WAIT)
+        .context("floor agents connecting")?;
     let mut tick_us = Vec::with_capacity(ticks as usize);
     let looped = Instant::now();
     for k in 0..ticks {
         let t0 = Instant::now();
         world.publish_raw(&frames.ticks)?;
         if !world.collect_raw(WAIT)? {
-            return Err(anyhow!("floor tick {k}: not every agent replied within {WAIT:?}"));
+            return Err(anyhow!(
+                "floor tick {k}: not every agent replied within {WAIT:?}"
+            ));
         }
         tick_us.push(t0.elapsed().as_secs_f64() * 1e6);
     }

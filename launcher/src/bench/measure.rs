@@ -49,7 +49,7 @@ impl Recorder for Capture {
             self.all_converged = true;
         }
         self.all_converged &= row.cbba_converged;
-        if row.tick % SIZE_EVERY == 0 {
+        if row.tick.is_multiple_of(SIZE_EVERY) {
             let report = AgentReport {
                 agent: row.id,
                 tick: row.tick,
@@ -72,7 +72,7 @@ impl Recorder for Capture {
         }
     }
     fn peer_message(&mut self, msg: &PeerMessage) {
-        if msg.tick % SIZE_EVERY == 0 {
+        if msg.tick.is_multiple_of(SIZE_EVERY) {
             if let Ok(f) = codec::encode(msg, self.n) {
                 self.radio_bytes = self.radio_bytes.max(f.len());
             }
@@ -154,17 +154,28 @@ pub struct Runtime {
 }
 
 /// `hawk run` of the scenario as a child (the real launcher, world and agents), into `out`.
-pub fn runtime(config: &Path, sets: &[String], duration: f64, out: &Path) -> anyhow::Result<Runtime> {
+pub fn runtime(
+    config: &Path,
+    sets: &[String],
+    duration: f64,
+    out: &Path,
+) -> anyhow::Result<Runtime> {
     let exe = std::env::current_exe().context("locating the hawk executable")?;
     let mut cmd = Command::new(exe);
     cmd.arg("run").arg(config);
     for s in sets {
         cmd.args(["--set", s]);
     }
-    cmd.args(["--duration", &duration.to_string(), "--force", "--no-plots", "--quiet"])
-        .arg("--out")
-        .arg(out)
-        .stdin(Stdio::null());
+    cmd.args([
+        "--duration",
+        &duration.to_string(),
+        "--force",
+        "--no-plots",
+        "--quiet",
+    ])
+    .arg("--out")
+    .arg(out)
+    .stdin(Stdio::null());
     let mut child = cmd.spawn().context("starting hawk run")?;
     let sampler = RssSampler::start(child.id());
     let status = child.wait().context("waiting for hawk run")?;
@@ -174,8 +185,8 @@ pub fn runtime(config: &Path, sets: &[String], duration: f64, out: &Path) -> any
         return Err(anyhow!("hawk run failed ({status})"));
     }
     let path = out.join("summary.json");
-    let text = std::fs::read_to_string(&path)
-        .with_context(|| format!("reading {}", path.display()))?;
+    let text =
+        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
     let summary: Value = serde_json::from_str(&text).context("parsing summary.json")?;
     let ticks = summary["ticks"]
         .as_u64()

@@ -50,7 +50,7 @@ pub fn scaled_sets(n: usize) -> Vec<String> {
 
 pub fn bench_main(args: &BenchArgs) -> Result<bool, RunError> {
     let bad = RunError::BadInput;
-    if args.n.is_empty() || args.n.iter().any(|&n| n == 0) {
+    if args.n.is_empty() || args.n.contains(&0) {
         return Err(bad(anyhow!("--n: every swarm size must be at least 1")));
     }
     let duration = args.duration.unwrap_or(if args.quick { 0.5 } else { 3.0 });

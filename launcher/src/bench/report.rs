@@ -87,7 +87,11 @@ fn lat(l: &Option<Value>, path: &[&str]) -> Option<f64> {
 
 /// Per-agent figure `field.key` of the latency section, one per agent.
 fn per_agent(l: &Option<Value>, field: &str, key: Option<&str>) -> Vec<f64> {
-    let Some(agents) = l.as_ref().and_then(|v| v.get("agents")).and_then(Value::as_array) else {
+    let Some(agents) = l
+        .as_ref()
+        .and_then(|v| v.get("agents"))
+        .and_then(Value::as_array)
+    else {
         return Vec::new();
     };
     agents
@@ -117,8 +121,12 @@ impl Row {
         let floor_tps: Vec<f64> = floors.iter().map(|f| f.ticks as f64 / f.wall_s).collect();
         let rt_tps: Vec<f64> = rts.iter().map(|r| r.ticks as f64 / r.wall_s).collect();
         let ip_tps: Vec<f64> = ip.wall_s.iter().map(|w| ticks as f64 / w).collect();
-        let floor_p50: Vec<Option<f64>> = floors.iter().map(|f| percentile(&f.tick_us, 0.5)).collect();
-        let rt_p50: Vec<Option<f64>> = rts.iter().map(|r| lat(&r.latency, &["world_tick", "p50"])).collect();
+        let floor_p50: Vec<Option<f64>> =
+            floors.iter().map(|f| percentile(&f.tick_us, 0.5)).collect();
+        let rt_p50: Vec<Option<f64>> = rts
+            .iter()
+            .map(|r| lat(&r.latency, &["world_tick", "p50"]))
+            .collect();
         let pair_mean: Vec<f64> = floor_tps.iter().zip(&rt_tps).map(|(f, r)| f / r).collect();
         let pair_p50: Vec<f64> = floor_p50
             .iter()
@@ -158,10 +166,12 @@ impl Row {
                 tick_p50_us: med_opt(rt_p50.iter().copied()),
                 tick_p99_us: med_opt(rts.iter().map(|r| lat(&r.latency, &["world_tick", "p99"]))),
                 decide_p50_us: med_opt(
-                    rts.iter().map(|r| median(&per_agent(&r.latency, "decide", Some("p50")))),
+                    rts.iter()
+                        .map(|r| median(&per_agent(&r.latency, "decide", Some("p50")))),
                 ),
                 decide_p99_us: med_opt(
-                    rts.iter().map(|r| max(&per_agent(&r.latency, "decide", Some("p99")))),
+                    rts.iter()
+                        .map(|r| max(&per_agent(&r.latency, "decide", Some("p99")))),
                 ),
                 world_peak_rss_kib: rts.iter().filter_map(world_rss).max(),
                 agent_peak_rss_kib: rts.iter().filter_map(agent_rss).max(),
@@ -214,9 +224,21 @@ fn cells(r: &Row) -> Vec<String> {
         r.runtime_over_floor_p50
             .map_or_else(|| "n/a".to_owned(), |x| format!("{x:.2}×")),
         format!("{}×", f(Some(r.multi_over_in_process), 2)),
-        format!("{} / {}", f(r.runtime.tick_p50_us, 0), f(r.runtime.tick_p99_us, 0)),
-        format!("{} / {}", f(r.floor.tick_p50_us, 0), f(r.floor.tick_p99_us, 0)),
-        format!("{} / {}", f(r.runtime.decide_p50_us, 1), f(r.runtime.decide_p99_us, 1)),
+        format!(
+            "{} / {}",
+            f(r.runtime.tick_p50_us, 0),
+            f(r.runtime.tick_p99_us, 0)
+        ),
+        format!(
+            "{} / {}",
+            f(r.floor.tick_p50_us, 0),
+            f(r.floor.tick_p99_us, 0)
+        ),
+        format!(
+            "{} / {}",
+            f(r.runtime.decide_p50_us, 1),
+            f(r.runtime.decide_p99_us, 1)
+        ),
         mib(r.runtime.world_peak_rss_kib),
         format!(
             "{} ({})",
