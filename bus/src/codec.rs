@@ -19,7 +19,8 @@
 
 use crate::transport::AgentTick;
 use hawk_model::msg::{
-    AgentReport, CbbaTables, Observation, PeerMessage, StateMsg, Telemetry, Track, PROTOCOL_VERSION,
+    AgentFinal, AgentReport, CbbaTables, LatencyStats, Observation, PeerMessage, StateMsg,
+    Telemetry, Track, PROTOCOL_VERSION,
 };
 use serde::{Deserialize, Serialize};
 
@@ -44,6 +45,8 @@ pub enum MessageKind {
     PeerMessage = 2,
     AgentReport = 3,
     AgentTick = 4,
+    /// An agent's end-of-run account (protocol 2).
+    AgentFinal = 5,
 }
 
 impl MessageKind {
@@ -53,6 +56,7 @@ impl MessageKind {
             2 => Some(Self::PeerMessage),
             3 => Some(Self::AgentReport),
             4 => Some(Self::AgentTick),
+            5 => Some(Self::AgentFinal),
             _ => None,
         }
     }
@@ -488,6 +492,77 @@ impl Wire for AgentTick {
             late: t.late,
             stop: t.stop,
         })
+    }
+}
+
+/// Longest rejection-cause label and most causes an [`AgentFinal`] may carry.
+const MAX_CAUSE_LEN: usize = 32;
+const MAX_CAUSES: usize = 64;
+
+fn latency_stats(field: &'static str, h: &LatencyStats) -> Result<(), CodecError> {
+    for x in [h.p50, h.p90, h.p99, h.p999, h.max] {
+        finite(field, x)?;
+        if x < 0.0 {
+            return Err(CodecError::OutOfRange {
+                field,
+                value: x as i64,
+                min: 0,
+                max: i64::MAX,
+            });
+        }
+    }
+    // Percentiles of one distribution are ordered; anything else is not a histogram.
+    if !(h.p50 <= h.p90 && h.p90 <= h.p99 && h.p99 <= h.p999 && h.p999 <= h.max) {
+        return Err(CodecError::Inconsistent {
+            field,
+            other: "its own percentiles",
+        });
+    }
+    Ok(())
+}
+
+impl Wire for AgentFinal {
+    const KIND: MessageKind = MessageKind::AgentFinal;
+
+    fn validate(&self, n_agents: usize) -> Result<(), CodecError> {
+        agent_id("final.agent", self.agent, n_agents)?;
+        for (field, h) in [
+            ("final.allocation", &self.allocation),
+            ("final.selection", &self.selection),
+            ("final.guidance", &self.guidance),
+            ("final.safety", &self.safety),
+            ("final.decide", &self.decide),
+            ("final.observe_to_publish", &self.observe_to_publish),
+        ] {
+            latency_stats(field, h)?;
+        }
+        if self.rejected.len() > MAX_CAUSES {
+            return Err(CodecError::Length {
+                field: "final.rejected",
+                expected: MAX_CAUSES,
+                found: self.rejected.len(),
+            });
+        }
+        let label_ok = |s: &str| {
+            !s.is_empty()
+                && s.len() <= MAX_CAUSE_LEN
+                && s.bytes().all(|b| b.is_ascii_lowercase() || b == b'_')
+        };
+        if !self.rejected.iter().all(|(c, _)| label_ok(c)) {
+            return Err(CodecError::Inconsistent {
+                field: "final.rejected",
+                other: "the cause labels",
+            });
+        }
+        Ok(())
+    }
+
+    fn encode_payload(&self) -> Result<Vec<u8>, CodecError> {
+        encode_serde(self)
+    }
+
+    fn decode_payload(bytes: &[u8]) -> Result<Self, CodecError> {
+        decode_serde(bytes)
     }
 }
 

@@ -81,6 +81,14 @@ pub struct RunArgs {
     /// [[faults.stall]]; repeatable).
     #[arg(long, value_name = "ID@FROM+DURATION")]
     pub stall: Vec<String>,
+    /// Tick on the wall clock: one tick every dt / SPEED seconds (sleeping in between). An
+    /// agent whose report misses the tick is flown on its last command and the miss is
+    /// counted. Real-time runs do not replay byte for byte.
+    #[arg(long)]
+    pub realtime: bool,
+    /// With --realtime: simulated seconds per wall second (default 1).
+    #[arg(long, value_name = "X", requires = "realtime")]
+    pub speed: Option<f64>,
     /// Skip the PNG plots (faster; telemetry and summary are still written).
     #[arg(long)]
     pub no_plots: bool,

@@ -8,8 +8,11 @@
 //! (the airframe flew on straight while its guidance was stalled). The world notices both only
 //! through the missing reports, as it would a dead process.
 
+use crate::latency::{new_histogram, record, stats, AgentTimings};
+use crate::pace::Pacer;
+use crate::summary::{AgentLatency, LatencySection};
 use anyhow::{anyhow, Result};
-use hawk_agent::decide::{tick as agent_tick, AgentConfig, Memory};
+use hawk_agent::decide::{AgentConfig, Memory};
 use hawk_bus::memory::MemoryBus;
 use hawk_bus::transport::{AgentPort, WorldPort};
 use hawk_model::msg::{PeerMessage, Telemetry, WorldRow};
@@ -17,7 +20,8 @@ use hawk_model::scenario::Scenario;
 use hawk_model::SafetyMethod;
 use hawk_world::referee::Outcome;
 use hawk_world::{World, WorldConfig, LOST_AFTER_MISSED_DEFAULT};
-use std::time::Duration;
+use hdrhistogram::Histogram;
+use std::time::{Duration, Instant};
 
 /// Where the rows of a run go (files, memory, nowhere).
 pub trait Recorder {
@@ -96,8 +100,60 @@ impl RunSpec {
     }
 }
 
+/// What the engine timed (wall clock).
+#[derive(Debug, Clone)]
+pub struct EngineTimings {
+    /// Each tick's critical path: ticks built and published, every agent decided and
+    /// reported, the world stepped.
+    pub world_tick: Histogram<u64>,
+    /// Agent i's timings at index i.
+    pub agents: Vec<AgentTimings>,
+    /// With a pacer: ticks the engine started later than due.
+    pub late_ticks: u64,
+}
+
+impl EngineTimings {
+    /// The summary's `latency` section of an in-process run (no deadline misses: the agents
+    /// run in the world's own thread; no RSS: one process holds everything).
+    pub fn section(&self) -> LatencySection {
+        LatencySection {
+            unit: "us",
+            world_tick: stats(&self.world_tick),
+            agents: self
+                .agents
+                .iter()
+                .enumerate()
+                .map(|(i, t)| {
+                    let a = t.account(i as u32, None);
+                    AgentLatency {
+                        id: i as u32,
+                        allocation: a.allocation,
+                        selection: a.selection,
+                        guidance: a.guidance,
+                        safety: a.safety,
+                        decide: a.decide,
+                        observe_to_publish: a.observe_to_publish,
+                        deadline_misses: 0,
+                        peak_rss_kib: None,
+                    }
+                })
+                .collect(),
+            world_peak_rss_kib: None,
+        }
+    }
+}
+
 /// Runs one scenario in this process; returns the final world.
 pub fn run_in_process(spec: &RunSpec, rec: &mut dyn Recorder) -> Result<World> {
+    run_in_process_timed(spec, rec, None).map(|(world, _)| world)
+}
+
+/// [`run_in_process`], timing every tick; with `pacer`, on the wall clock (`--realtime`).
+pub fn run_in_process_timed(
+    spec: &RunSpec,
+    rec: &mut dyn Recorder,
+    mut pacer: Option<Pacer>,
+) -> Result<(World, EngineTimings)> {
     let init = spec.scenario.initial_state(spec.seed);
     let faults = &spec.scenario.faults;
     let n = init.uavs.len();
@@ -115,8 +171,17 @@ pub fn run_in_process(spec: &RunSpec, rec: &mut dyn Recorder) -> Result<World> {
         .collect();
     let mut was_silent = vec![false; n];
     let no_wait = Duration::ZERO;
+    let mut timings = EngineTimings {
+        world_tick: new_histogram(),
+        agents: vec![AgentTimings::default(); n],
+        late_ticks: 0,
+    };
     while !world.is_done() {
         rec.world_rows(&world.world_rows());
+        if let Some(p) = &mut pacer {
+            p.wait_for(world.tick());
+        }
+        let tick_start = Instant::now();
         let ticks = world.begin_tick();
         wport.publish(&ticks)?;
         let k = world.tick();
@@ -133,13 +198,16 @@ pub fn run_in_process(spec: &RunSpec, rec: &mut dyn Recorder) -> Result<World> {
                 mem.state = world.uavs()[i].state;
             }
             let (tick, inbox) = port.next(no_wait)?;
+            let observed = Instant::now();
+            let timed = &mut timings.agents[i];
+            let (report, peer) = timed.tick(&tick.observation, &inbox, mem);
+            port.send(&report, &peer)?;
+            record(&mut timed.observe_to_publish, observed.elapsed());
             rec.deliveries(k, id, &tick.deliver_from);
             rec.late_deliveries(k, id, &tick.late);
             rec.inbox(k, id, &inbox);
-            let (report, peer) = agent_tick(&tick.observation, &inbox, mem);
             rec.agent_row(&report.telemetry);
             rec.peer_message(&peer);
-            port.send(&report, &peer)?;
             ran.push(id);
         }
         let reports = wport.collect(k, &ran, no_wait)?;
@@ -151,6 +219,11 @@ pub fn run_in_process(spec: &RunSpec, rec: &mut dyn Recorder) -> Result<World> {
             ));
         }
         world.end_tick(&reports);
+        record(&mut timings.world_tick, tick_start.elapsed());
     }
-    Ok(world)
+    if let Some(p) = &mut pacer {
+        p.wait_for(world.tick());
+    }
+    timings.late_ticks = pacer.map_or(0, |p| p.late_ticks);
+    Ok((world, timings))
 }

@@ -3,7 +3,9 @@
 pub mod campaign;
 pub mod cli;
 pub mod engine;
+pub mod latency;
 pub mod output;
+pub mod pace;
 pub mod run;
 pub mod runtime;
 pub mod summary;

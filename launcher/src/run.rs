@@ -4,11 +4,12 @@
 //! complete, so a folder with the final name is always a finished run.
 
 use crate::cli::RunArgs;
-use crate::engine::{run_in_process, MemoryRecorder, Recorder, RunSpec};
+use crate::engine::{run_in_process_timed, MemoryRecorder, Recorder, RunSpec};
 use crate::output::csv::{write_agents_csv, write_world_csv};
-use crate::output::plots::{render_all, PlotOptions};
+use crate::output::plots::{render_all, render_latency, PlotOptions};
 use crate::output::table::{outcome_table, UavOutcomeRow};
-use crate::summary::Summary;
+use crate::pace::Pacer;
+use crate::summary::{Realtime, Summary};
 use anyhow::{anyhow, bail, Context};
 use hawk_model::msg::{Telemetry, WorldRow};
 use hawk_model::scenario::{Kill, Scenario, Stall};
@@ -228,6 +229,7 @@ pub fn prepare(args: &RunArgs) -> Result<(RunSpec, PathBuf), RunError> {
     let bad = RunError::BadInput;
     let scn = load_run_scenario(args).map_err(bad)?;
     let spec = spec_from_args(scn, args).map_err(RunError::BadInput)?;
+    realtime_speed(args).map_err(RunError::BadInput)?;
     let out = match &args.out {
         Some(o) if o.exists() && !args.force => {
             return Err(RunError::BadInput(anyhow!(
@@ -241,6 +243,28 @@ pub fn prepare(args: &RunArgs) -> Result<(RunSpec, PathBuf), RunError> {
     Ok((spec, out))
 }
 
+/// `--speed` of a `--realtime` run (1 unless given); `None` for a lockstep run.
+pub fn realtime_speed(args: &RunArgs) -> anyhow::Result<Option<f64>> {
+    if !args.realtime {
+        return Ok(None);
+    }
+    let speed = args.speed.unwrap_or(1.0);
+    if !(speed.is_finite() && speed > 0.0) {
+        bail!("--speed: must be a positive number, got {speed}");
+    }
+    Ok(Some(speed))
+}
+
+/// The `realtime` section of a summary.
+pub fn realtime_record(pacer: &Pacer, speed: f64, held_commands: u64) -> Realtime {
+    Realtime {
+        speed,
+        tick_period_s: pacer.period().as_secs_f64(),
+        late_ticks: pacer.late_ticks,
+        held_commands,
+    }
+}
+
 /// Runs `hawk run`; Ok(true) when the mission succeeded.
 pub fn run_command(args: &RunArgs) -> Result<bool, RunError> {
     let (spec, out) = prepare(args)?;
@@ -248,11 +272,20 @@ pub fn run_command(args: &RunArgs) -> Result<bool, RunError> {
     if !args.in_process {
         return crate::runtime::launch(args, &spec, &folder);
     }
+    let speed = realtime_speed(args).map_err(RunError::BadInput)?;
+    let pacer = match speed {
+        Some(x) => Some(
+            Pacer::new(spec.scenario.dt, x)
+                .ok_or_else(|| RunError::BadInput(anyhow!("--speed {x}: no usable tick period")))?,
+        ),
+        None => None,
+    };
     let started = Instant::now();
     let mut rec = FolderRecorder::new(args.log_deliveries);
-    let world = run_in_process(&spec, &mut rec).map_err(RunError::Runtime)?;
+    let (world, timings) =
+        run_in_process_timed(&spec, &mut rec, pacer.clone()).map_err(RunError::Runtime)?;
     let wall = started.elapsed().as_secs_f64();
-    let summary = Summary::from_world(
+    let mut summary = Summary::from_world(
         &spec.scenario.name,
         spec.seed,
         "in-process",
@@ -260,7 +293,14 @@ pub fn run_command(args: &RunArgs) -> Result<bool, RunError> {
         &world,
         wall,
     );
-    finish_run(&folder, &summary, &rec).map_err(RunError::Runtime)?;
+    summary.latency = Some(timings.section());
+    if let (Some(p), Some(x)) = (&pacer, speed) {
+        // In one thread nobody misses a deadline; only the world itself can be late.
+        let mut p = p.clone();
+        p.late_ticks = timings.late_ticks;
+        summary.realtime = Some(realtime_record(&p, x, 0));
+    }
+    finish_run(&folder, &summary, &rec, &spec.scenario).map_err(RunError::Runtime)?;
     Ok(summary.success)
 }
 
@@ -269,8 +309,16 @@ pub fn finish_run(
     folder: &FolderOptions,
     summary: &Summary,
     rec: &FolderRecorder,
+    scenario: &Scenario,
 ) -> anyhow::Result<()> {
-    write_run_folder(&folder.out, summary, rec, folder.plots, folder.force)?;
+    write_run_folder(
+        &folder.out,
+        summary,
+        rec,
+        scenario,
+        folder.plots,
+        folder.force,
+    )?;
     if !folder.quiet {
         print_report(summary, &folder.out);
     }
@@ -281,6 +329,7 @@ fn write_run_folder(
     out: &Path,
     summary: &Summary,
     rec: &FolderRecorder,
+    scenario: &Scenario,
     plots: bool,
     force: bool,
 ) -> anyhow::Result<()> {
@@ -307,11 +356,18 @@ fn write_run_folder(
     if let Some(log) = &rec.deliveries {
         write_deliveries_csv(file("deliveries.csv")?, log).context("writing deliveries.csv")?;
     }
+    fs::write(tmp.join("scenario.toml"), scenario_toml(scenario)?)
+        .context("writing scenario.toml")?;
     let json = serde_json::to_string_pretty(summary)?;
     fs::write(tmp.join("summary.json"), json + "\n").context("writing summary.json")?;
     if plots {
         render_all(&tmp, &rows.agents, &rows.world, &PlotOptions::default())
             .map_err(|e| anyhow!("plotting: {e}"))?;
+        if let Some(lat) = &summary.latency {
+            let o = PlotOptions::default();
+            render_latency(&tmp, lat, (o.width, o.height / 2 + 200))
+                .map_err(|e| anyhow!("plotting: {e}"))?;
+        }
     }
     if out.exists() && force {
         fs::remove_dir_all(out).with_context(|| format!("cannot replace {}", out.display()))?;
@@ -319,6 +375,12 @@ fn write_run_folder(
     fs::rename(&tmp, out)
         .with_context(|| format!("cannot rename {} to {}", tmp.display(), out.display()))?;
     Ok(())
+}
+
+/// The effective scenario (file, `--set`s and fault flags applied, validated) as TOML: what
+/// the run played, and what the processes of a multi-process run load.
+pub fn scenario_toml(scenario: &Scenario) -> anyhow::Result<String> {
+    toml::to_string(scenario).context("serialising the effective scenario")
 }
 
 /// `deliveries.csv`: one row per peer message the radio delivered, `tick` being the tick at
@@ -364,6 +426,19 @@ fn print_report(s: &Summary, out: &Path) {
             f.at_s,
             when(f.detected_s),
             when(f.readmitted_s)
+        );
+    }
+    if let Some(lat) = &s.latency {
+        println!("decide latency (µs): UAV  p50  p99   [observe→publish p99]  deadline misses");
+        for a in &lat.agents {
+            println!(
+                "  {:>3} {:>9.1} {:>9.1}   [{:>9.1}]  {}",
+                a.id, a.decide.p50, a.decide.p99, a.observe_to_publish.p99, a.deadline_misses
+            );
+        }
+        println!(
+            "  world tick p50 {:.1} µs, p99 {:.1} µs",
+            lat.world_tick.p50, lat.world_tick.p99
         );
     }
     println!("run folder: {}", out.display());

@@ -1,8 +1,15 @@
 //! `summary.json`: the outcome of one run.
+//!
+//! Everything in it replays exactly for the same scenario and seed — in either mode —
+//! except the wall-clock fields: `wall_time_s`, `latency`, `bus` (which frames raced which
+//! is timing), `processes` (pids, startup time, when a dead process was seen) and
+//! `realtime`. Compare summaries without those ([`WALL_CLOCK_FIELDS`]).
 
+use hawk_model::msg::LatencyStats;
 use hawk_model::scenario::{Faults, GilbertElliott};
 use hawk_world::{MessageCounts, World, WorldEvent, WorldEventKind};
 use serde::Serialize;
+use std::collections::BTreeMap;
 
 /// One injected agent fault and what the world made of it.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -65,9 +72,96 @@ pub struct Summary {
     /// Every `lost` / `readmitted` event of the world, in order.
     pub events: Vec<WorldEvent>,
     pub wall_time_s: f64,
+    /// Decision and tick latency (wall clock).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub latency: Option<LatencySection>,
+    /// What the transport saw (multi-process only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bus: Option<BusSection>,
+    /// How a `--realtime` run kept time; absent for a lockstep run.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub realtime: Option<Realtime>,
     /// The processes of a multi-process run; absent for an in-process run.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub processes: Option<Processes>,
+}
+
+/// The fields of `summary.json` that depend on the wall clock, not on the scenario and seed.
+pub const WALL_CLOCK_FIELDS: [&str; 5] = ["wall_time_s", "latency", "bus", "processes", "realtime"];
+
+/// `latency`: microseconds, per agent and for the world's tick.
+#[derive(Debug, Clone, Serialize)]
+pub struct LatencySection {
+    /// Always `"us"`.
+    pub unit: &'static str,
+    /// The world's critical path of each tick: observations built and published, every
+    /// report collected, the world stepped.
+    pub world_tick: LatencyStats,
+    /// One entry per agent whose timings reached the world (a killed process's are lost).
+    pub agents: Vec<AgentLatency>,
+    /// Peak RSS of the world process (KiB); `null` in-process.
+    pub world_peak_rss_kib: Option<u64>,
+}
+
+/// One agent's timings.
+#[derive(Debug, Clone, Serialize)]
+pub struct AgentLatency {
+    pub id: u32,
+    pub allocation: LatencyStats,
+    pub selection: LatencyStats,
+    pub guidance: LatencyStats,
+    pub safety: LatencyStats,
+    /// The whole decision (all layers and the integration of the own dynamics).
+    pub decide: LatencyStats,
+    /// From the observation in hand to the state published.
+    pub observe_to_publish: LatencyStats,
+    /// Ticks whose report missed the world's deadline (real time: the tick period; lockstep:
+    /// the `--deadline` of the world process).
+    pub deadline_misses: u64,
+    /// Peak RSS of the agent's process (KiB); `null` in-process.
+    pub peak_rss_kib: Option<u64>,
+}
+
+/// `bus`: the transport's counters, world side and each agent's side.
+#[derive(Debug, Clone, Serialize)]
+pub struct BusSection {
+    pub world: WorldBus,
+    pub agents: Vec<AgentBus>,
+}
+
+/// [`hawk_bus::ipc::WorldStats`] as JSON.
+#[derive(Debug, Clone, Serialize)]
+pub struct WorldBus {
+    /// Report frames rejected, by cause.
+    pub rejected: BTreeMap<String, u64>,
+    /// Valid reports of an older tick than the one collected.
+    pub stale_reports: u64,
+    /// Agents that missed a collect deadline (summed over collect calls).
+    pub missed: u64,
+}
+
+/// [`hawk_bus::ipc::AgentStats`] of one agent as JSON.
+#[derive(Debug, Clone, Serialize)]
+pub struct AgentBus {
+    pub id: u32,
+    /// Tick and peer frames rejected, by cause.
+    pub rejected: BTreeMap<String, u64>,
+    pub skipped_ticks: u64,
+    pub missing_peers: u64,
+}
+
+/// `realtime`: the world ticked on the wall clock.
+#[derive(Debug, Clone, Serialize)]
+pub struct Realtime {
+    /// Simulated seconds per wall second.
+    pub speed: f64,
+    /// Wall time of one tick, dt / speed (s): the agents' deadline.
+    pub tick_period_s: f64,
+    /// Ticks the world started later than scheduled (it was still busy with the previous).
+    pub late_ticks: u64,
+    /// Agent-ticks flown on the agent's last reported command because its report missed the
+    /// deadline (the per-agent counts are `latency.agents[].deadline_misses`).
+    pub held_commands: u64,
 }
 
 /// Who took part in a multi-process run.
@@ -81,6 +175,23 @@ pub struct Processes {
     pub agent_pids: Vec<u32>,
     /// From the world's start until every agent was connected (s).
     pub startup_s: f64,
+    /// Agent processes the world saw dead (iceoryx2 node state), in order.
+    pub deaths: Vec<ProcessDeath>,
+}
+
+/// An agent process that died during the run.
+#[derive(Debug, Clone, Serialize)]
+pub struct ProcessDeath {
+    pub agent: u32,
+    pub pid: u32,
+    /// The world killed it for a scheduled `[[faults.kill]]` (else it crashed).
+    pub scheduled: bool,
+    /// The tick being played when its node was found dead.
+    pub detected_tick: u64,
+    /// Wall time from the world's first tick to the detection (s).
+    pub detected_wall_s: f64,
+    /// Its stale iceoryx2 resources were removed.
+    pub cleaned: bool,
 }
 
 fn finite_min(d: f64) -> Option<f64> {
@@ -131,6 +242,9 @@ impl Summary {
             faults: fault_records(faults, world.events()),
             events: world.events().to_vec(),
             wall_time_s,
+            latency: None,
+            bus: None,
+            realtime: None,
             processes: None,
         }
     }

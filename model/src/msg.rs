@@ -8,7 +8,7 @@
 use serde::{Deserialize, Serialize};
 
 /// Protocol version every process of a run must agree on.
-pub const PROTOCOL_VERSION: u32 = 1;
+pub const PROTOCOL_VERSION: u32 = 2;
 
 /// One tracked object (target or threat) as an agent observes it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -179,4 +179,43 @@ pub struct WorldRow {
     pub pos: [f64; 3],
     pub vel: [f64; 3],
     pub alive: bool,
+}
+
+/// A latency distribution as the summary reports it: percentiles and maximum in
+/// microseconds, over `count` samples (all zero when there are none).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct LatencyStats {
+    pub count: u64,
+    pub p50: f64,
+    pub p90: f64,
+    pub p99: f64,
+    pub p999: f64,
+    pub max: f64,
+}
+
+/// What an agent process sends the world once, after its last tick (protocol 2): its own
+/// timings of every tick and what its transport saw.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AgentFinal {
+    pub agent: u32,
+    /// Upper layer, CBBA allocation.
+    pub allocation: LatencyStats,
+    /// Upper layer, target selection.
+    pub selection: LatencyStats,
+    /// Middle layer, pursuit + time synchronisation.
+    pub guidance: LatencyStats,
+    /// Lower layer, the safety filter.
+    pub safety: LatencyStats,
+    /// The whole decision with the integration of the own dynamics.
+    pub decide: LatencyStats,
+    /// From the observation in hand to the state published.
+    pub observe_to_publish: LatencyStats,
+    /// Frames rejected by cause (cause names are short ASCII labels).
+    pub rejected: Vec<(String, u64)>,
+    /// Ticks skipped because a newer one was waiting.
+    pub skipped_ticks: u64,
+    /// Peer messages listed for delivery that had not arrived.
+    pub missing_peers: u64,
+    /// Peak resident set size of the agent's process (KiB), if the OS told.
+    pub peak_rss_kib: Option<u64>,
 }

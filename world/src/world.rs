@@ -7,7 +7,8 @@
 //!
 //! Choices where the paper is silent: a threat that kills a UAV is expended (`alive = false`,
 //! no longer observed or stepped) — it is an interceptor; targets are never removed. A flying
-//! agent that sent no report for a tick is advanced with a zero command (straight flight).
+//! agent that sent no report for a tick is advanced with a zero command (straight flight), or
+//! in a real-time run with its last reported command ([`World::hold_missing_commands`]).
 //!
 //! Missing agents: after [`WorldConfig::lost_after_missed`] consecutive ticks without a report
 //! (M, default [`LOST_AFTER_MISSED_DEFAULT`]) the agent's status becomes `lost`, with the
@@ -92,6 +93,8 @@ pub struct UavTruth {
     pub min_uav_distance: f64,
     /// Consecutive ticks without a report.
     pub missed: u32,
+    /// The acceleration command of the last report (zero before the first).
+    pub last_u: Vec3,
 }
 
 /// What one tick ended with.
@@ -116,6 +119,9 @@ pub struct World {
     senders: Vec<(u32, Vec3)>,
     events: Vec<WorldEvent>,
     done: bool,
+    /// Fly an agent without a report on its last reported command instead of straight
+    /// ([`World::hold_missing_commands`]).
+    hold_missing: bool,
 }
 
 impl World {
@@ -137,6 +143,7 @@ impl World {
                 min_threat_distance: f64::MAX,
                 min_uav_distance: f64::MAX,
                 missed: 0,
+                last_u: Vec3::zeros(),
             })
             .collect();
         World {
@@ -150,6 +157,7 @@ impl World {
             senders: Vec::new(),
             events: Vec::new(),
             done: false,
+            hold_missing: false,
         }
     }
 
@@ -208,6 +216,13 @@ impl World {
     /// Every `lost` / `readmitted` event so far, in order.
     pub fn events(&self) -> &[WorldEvent] {
         &self.events
+    }
+
+    /// Real-time runs: an agent whose report missed the tick's deadline is flown with the
+    /// command of its last report (a flight controller holds its last set-point) rather than
+    /// straight. Off by default — lockstep runs fly a silent agent straight.
+    pub fn hold_missing_commands(&mut self, on: bool) {
+        self.hold_missing = on;
     }
 
     /// Declare a flying agent lost now (e.g. its process died, seen by the runtime before M
@@ -334,6 +349,7 @@ impl World {
                     u.anchor = r.telemetry.anchor;
                     u.target = r.telemetry.target;
                     u.missed = 0;
+                    u.last_u = Vec3::from(r.telemetry.u);
                     senders.push((i as u32, after[i].pos));
                     if u.status == UavStatus::Lost {
                         u.status = UavStatus::Flying;
@@ -348,7 +364,12 @@ impl World {
                     }
                 }
                 None => {
-                    after[i] = dynamics::step(&before[i], &Vec3::zeros(), dt, p);
+                    let held = if self.hold_missing {
+                        u.last_u
+                    } else {
+                        Vec3::zeros()
+                    };
+                    after[i] = dynamics::step(&before[i], &held, dt, p);
                     if u.status == UavStatus::Flying {
                         u.missed = u.missed.saturating_add(1);
                         if u.missed >= m_lost {

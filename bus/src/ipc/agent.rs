@@ -4,7 +4,7 @@ use super::config::other;
 use super::*;
 use crate::codec;
 use crate::transport::{AgentPort, AgentTick};
-use hawk_model::msg::{AgentReport, PeerMessage};
+use hawk_model::msg::{AgentFinal, AgentReport, PeerMessage};
 use iceoryx2::config::Config;
 use iceoryx2::identifiers::{UniqueNodeId, UniquePublisherId};
 use iceoryx2::node::NodeView;
@@ -180,6 +180,25 @@ impl IpcAgent {
     /// `faults.delay_ticks` maximum). Default 0.
     pub fn set_max_delay(&mut self, ticks: u64) {
         self.max_delay = ticks;
+    }
+
+    /// Send the world this agent's end-of-run account, on the report service (after the
+    /// last tick: the world collects it with [`super::IpcWorld::collect_finals`]).
+    pub fn send_final(&mut self, account: &AgentFinal) -> Result<(), TransportError> {
+        if account.agent != self.id {
+            return Err(TransportError::Other(format!(
+                "agent {} cannot send the account of {}",
+                self.id, account.agent
+            )));
+        }
+        self.frame.clear();
+        codec::encode_into(account, self.n_agents, &mut self.frame)
+            .map_err(|e| other("encoding final account", e))?;
+        send_frame(&self.report, &self.frame)?;
+        self.wake_world
+            .notify()
+            .map_err(|e| other("waking the world", e))?;
+        Ok(())
     }
 
     /// The newest valid tick waiting, if any (older ones are counted as skipped).

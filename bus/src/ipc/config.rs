@@ -140,6 +140,23 @@ pub fn clean_dead_nodes(run: &RunId) -> Result<CleanupReport, TransportError> {
     Ok(report)
 }
 
+/// The names of the run's dead nodes: their process is gone but their resources are still
+/// registered (remove them with [`clean_dead_nodes`]).
+pub fn dead_node_names(run: &RunId) -> Result<Vec<String>, TransportError> {
+    let config = run_config(run)?;
+    let mut names = Vec::new();
+    Node::<ipc::Service>::list(&config, |state| {
+        if let NodeState::Dead(view) = state {
+            if let Some(details) = view.details() {
+                names.push(details.name().as_str().to_owned());
+            }
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| other("listing nodes", e))?;
+    Ok(names)
+}
+
 /// The names of the live nodes of the run (for diagnostics and readiness checks).
 pub fn alive_node_names(run: &RunId) -> Result<Vec<String>, TransportError> {
     let config = run_config(run)?;

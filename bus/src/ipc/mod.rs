@@ -30,8 +30,8 @@ pub mod world;
 
 pub use agent::{agent_port, AgentStats, IpcAgent};
 pub use config::{
-    alive_node_names, clean_dead_nodes, leftover_files, remove_run, run_config, CleanupReport,
-    RunId,
+    alive_node_names, clean_dead_nodes, dead_node_names, leftover_files, remove_run, run_config,
+    CleanupReport, RunId,
 };
 pub use world::{world_port, IpcWorld, WorldStats};
 

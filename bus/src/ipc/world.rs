@@ -4,7 +4,7 @@ use super::config::other;
 use super::*;
 use crate::codec;
 use crate::transport::{AgentTick, WorldPort};
-use hawk_model::msg::AgentReport;
+use hawk_model::msg::{AgentFinal, AgentReport};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -33,7 +33,8 @@ pub struct IpcWorld {
     wake_agents_service: EventService,
     ticks: Vec<Publisher<Ipc, [u8], ()>>,
     reports: Vec<Subscriber<Ipc, [u8], ()>>,
-    wake_agents: Notifier<Ipc>,
+    /// `None` once [`IpcWorld::end_ticks`] dropped it: the agents see the run's end.
+    wake_agents: Option<Notifier<Ipc>>,
     wake_me: Listener<Ipc>,
     ready: bool,
     ready_timeout: Duration,
@@ -86,7 +87,7 @@ pub fn world_port(run: &RunId, n_agents: usize) -> Result<IpcWorld, TransportErr
         wake_agents_service,
         ticks,
         reports,
-        wake_agents,
+        wake_agents: Some(wake_agents),
         wake_me,
         ready: false,
         ready_timeout: Duration::from_secs(10),
@@ -155,6 +156,71 @@ impl IpcWorld {
         Ok(())
     }
 
+    /// The run's last tick is over: drop the agents' wake notifier, which every agent sees
+    /// as [`TransportError::Closed`], while the report subscribers stay open for the agents'
+    /// [`AgentFinal`]s ([`Self::collect_finals`]).
+    pub fn end_ticks(&mut self) {
+        self.wake_agents = None;
+    }
+
+    /// After [`Self::end_ticks`]: the end-of-run account of each agent in `expected`, waiting
+    /// at most `deadline` in all. Late reports still queued are counted stale; any other
+    /// frame is rejected by cause. Sorted by agent; an agent that sent none is absent.
+    pub fn collect_finals(
+        &mut self,
+        expected: &[u32],
+        deadline: Duration,
+    ) -> Result<Vec<AgentFinal>, TransportError> {
+        let start = Instant::now();
+        let mut pending: Vec<u32> = expected
+            .iter()
+            .copied()
+            .filter(|&i| (i as usize) < self.n_agents)
+            .collect();
+        pending.sort_unstable();
+        pending.dedup();
+        let mut got = Vec::with_capacity(pending.len());
+        loop {
+            let mut still = Vec::with_capacity(pending.len());
+            for &i in &pending {
+                match self.drain_final(i as usize)? {
+                    Some(f) => got.push(f),
+                    None => still.push(i),
+                }
+            }
+            pending = still;
+            let left = deadline.saturating_sub(start.elapsed());
+            if pending.is_empty() || left.is_zero() {
+                break;
+            }
+            self.wake_me
+                .timed_wait(|_| {}, left)
+                .map_err(|e| other("waiting for final accounts", e))?;
+        }
+        got.sort_by_key(|f: &AgentFinal| f.agent);
+        Ok(got)
+    }
+
+    fn drain_final(&mut self, i: usize) -> Result<Option<AgentFinal>, TransportError> {
+        let mut found = None;
+        while let Some(sample) = self.reports[i]
+            .receive()
+            .map_err(|e| other("receiving final account", e))?
+        {
+            let bytes = sample.payload();
+            if let Ok((codec::MessageKind::AgentReport, _)) = codec::split_frame(bytes) {
+                self.stats.stale_reports += 1;
+                continue;
+            }
+            match codec::decode::<AgentFinal>(bytes, self.n_agents) {
+                Err(e) => count(&mut self.stats.rejected, e.label()),
+                Ok(f) if f.agent as usize != i => count(&mut self.stats.rejected, "impostor"),
+                Ok(f) => found = Some(f),
+            }
+        }
+        Ok(found)
+    }
+
     /// Take every pending report of agent `i`; keep the one of `tick`.
     fn drain(&mut self, i: usize, tick: u64) -> Result<Option<AgentReport>, TransportError> {
         let mut found = None;
@@ -193,9 +259,12 @@ impl WorldPort for IpcWorld {
                 .map_err(|e| other("encoding tick", e))?;
             send_frame(&self.ticks[i], &self.frame)?;
         }
-        self.wake_agents
-            .notify()
-            .map_err(|e| other("waking agents", e))?;
+        let Some(wake) = &self.wake_agents else {
+            return Err(TransportError::Other(
+                "publish after end_ticks: the run's ticks are over".into(),
+            ));
+        };
+        wake.notify().map_err(|e| other("waking agents", e))?;
         Ok(())
     }
 

@@ -5,6 +5,7 @@
 
 mod data;
 mod fig6;
+mod latency;
 pub(crate) mod legend;
 pub(crate) mod style;
 mod timeseries;
@@ -17,6 +18,7 @@ use plotters::prelude::*;
 use plotters::style::register_font;
 
 use data::RunData;
+pub use latency::{render_latency, LATENCY_FILE};
 
 /// File names [`render_all`] writes, in order.
 pub const FIGURE_FILES: [&str; 4] = [

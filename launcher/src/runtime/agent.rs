@@ -1,14 +1,26 @@
 //! `hawk agent --id i`: one UAV in its own process. It builds its initial state from the
 //! seed with the same pure code as the world, then answers ticks until the world says stop
-//! or leaves. It only ever blocks in the transport's timed event wait.
+//! or leaves, timing each; then it sends the world its account ([`AgentFinal`]: latency
+//! and transport counters). It only ever blocks in the transport's timed event wait.
+//!
+//! A tick that is not the successor of the last one served means the world played ticks
+//! without this agent (a stall, or real-time ticks it fell behind on). The world flew the
+//! airframe on meanwhile — straight in lockstep, on the last command in real time — so the
+//! agent integrates its own state over the gap the same way, from the same state: its state
+//! equals the world's truth again, bit for bit, as the in-process engine's re-synchronised
+//! agent does.
 
 use super::args::{seconds, AgentArgs};
 use super::child::start_child;
+use crate::latency::{peak_rss_kib, record, AgentTimings};
 use crate::run::RunError;
 use anyhow::{anyhow, bail, Context};
-use hawk_agent::decide::{tick as agent_tick, Memory};
+use hawk_agent::decide::Memory;
 use hawk_bus::ipc::{self, IpcAgent, RunId};
 use hawk_bus::transport::{AgentPort, TransportError};
+use hawk_model::dynamics;
+use hawk_model::msg::AgentFinal;
+use hawk_model::Vec3;
 use std::time::{Duration, Instant};
 
 /// How long one wait for a tick lasts before the agent checks that the world still exists.
@@ -38,30 +50,72 @@ pub fn agent_main(args: &AgentArgs) -> Result<(), RunError> {
     let mut port = ipc::agent_port(&run, id, n)
         .with_context(|| format!("agent {id}: opening ports"))
         .map_err(RunError::Runtime)?;
-    serve(&mut port, &mut mem, &run, seconds(args.startup_timeout))
-        .with_context(|| format!("agent {id}"))
-        .map_err(RunError::Runtime)?;
+    port.set_max_delay(spec.scenario.faults.max_delay());
+    let hold = args.child.realtime_speed.is_some();
+    let mut timings = AgentTimings::default();
+    serve(
+        &mut port,
+        &mut mem,
+        &mut timings,
+        hold,
+        &run,
+        seconds(args.startup_timeout),
+    )
+    .with_context(|| format!("agent {id}"))
+    .map_err(RunError::Runtime)?;
+    // The world may have gone already; an account nobody reads is no failure.
+    let _ = port.send_final(&final_account(&port, &timings));
     Ok(())
+}
+
+/// This agent's end-of-run account.
+pub fn final_account(port: &IpcAgent, timings: &AgentTimings) -> AgentFinal {
+    let stats = port.stats();
+    let mut account = timings.account(port.id(), peak_rss_kib());
+    account.rejected = stats
+        .rejected
+        .iter()
+        .map(|(cause, n)| ((*cause).to_owned(), *n))
+        .collect();
+    account.skipped_ticks = stats.skipped_ticks;
+    account.missing_peers = stats.missing_peers;
+    account
 }
 
 fn world_alive(run: &RunId) -> bool {
     ipc::alive_node_names(run).is_ok_and(|names| names.iter().any(|n| n == "hawk-world"))
 }
 
-/// Answers ticks: decide, integrate the own dynamics, send report and peer message.
+/// Answers ticks: decide, integrate the own dynamics, send report and peer message. `hold`:
+/// the world flies missed ticks on the last command (real time), else straight.
 pub fn serve(
     port: &mut IpcAgent,
     mem: &mut Memory,
+    timings: &mut AgentTimings,
+    hold: bool,
     run: &RunId,
     startup_timeout: Duration,
 ) -> anyhow::Result<AgentEnd> {
     let started = Instant::now();
     let mut served = 0u64;
+    let mut last: Option<(u64, Vec3)> = None;
     loop {
         match port.next(POLL) {
             Ok((tick, inbox)) => {
-                let (report, peer) = agent_tick(&tick.observation, &inbox, mem);
+                let observed = Instant::now();
+                let k = tick.observation.tick;
+                let expected = last.map_or(0, |(prev, _)| prev.saturating_add(1));
+                let u = match last {
+                    Some((_, u)) if hold => u,
+                    _ => Vec3::zeros(),
+                };
+                for _ in expected..k {
+                    mem.state = dynamics::step(&mem.state, &u, mem.cfg.dt, &mem.cfg.params);
+                }
+                let (report, peer) = timings.tick(&tick.observation, &inbox, mem);
                 port.send(&report, &peer)?;
+                record(&mut timings.observe_to_publish, observed.elapsed());
+                last = Some((k, Vec3::from(report.telemetry.u)));
                 served += 1;
                 if tick.stop {
                     return Ok(AgentEnd::Stopped);

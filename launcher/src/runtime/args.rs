@@ -1,6 +1,8 @@
 //! The hidden command lines of the world and agent processes, and how the launcher builds
-//! them. Every process of a run gets the same scenario file, overrides, seed, method and
-//! duration, so each builds the same [`RunSpec`] — and the same seeded initial state — itself.
+//! them. Every process of a run gets the same scenario file — the launcher's effective
+//! scenario (file, `--set`s, fault flags), written out as TOML — and the same seed, method
+//! and duration, so each builds the same [`RunSpec`] — and the same seeded initial state —
+//! itself.
 
 use crate::engine::RunSpec;
 use crate::run::load_scenario;
@@ -13,9 +15,9 @@ use std::time::Duration;
 /// What every process of a run is started with.
 #[derive(Debug, Clone, Args)]
 pub struct ChildArgs {
-    /// Scenario file (TOML), the same the launcher read.
+    /// Scenario file (TOML): the launcher's effective scenario.
     pub config: PathBuf,
-    /// The launcher's scenario overrides, in order.
+    /// Scenario overrides, in order (the launcher passes none: its file is already final).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
     #[arg(long)]
@@ -34,6 +36,9 @@ pub struct ChildArgs {
     /// The launcher's process id: the child exits if it is not (or no longer) its parent.
     #[arg(long)]
     pub parent: u32,
+    /// `--realtime --speed X` of the launcher: the world ticks on the wall clock.
+    #[arg(long, value_name = "X")]
+    pub realtime_speed: Option<f64>,
 }
 
 /// `hawk world`: the world process of a multi-process run.
@@ -76,23 +81,25 @@ pub struct AgentArgs {
 }
 
 impl ChildArgs {
-    /// The launcher's view of a run, to hand to its children.
+    /// The launcher's view of a run, to hand to its children; `config` is the effective
+    /// scenario's file ([`crate::run::scenario_toml`]).
     pub fn for_run(
         config: &Path,
-        set: &[String],
         spec: &RunSpec,
         run_id: &str,
         protocol: u32,
+        realtime_speed: Option<f64>,
     ) -> ChildArgs {
         ChildArgs {
             config: config.to_path_buf(),
-            set: set.to_vec(),
+            set: Vec::new(),
             seed: spec.seed,
             safety: spec.method.name().to_owned(),
             duration: spec.duration,
             run_id: run_id.to_owned(),
             protocol,
             parent: std::process::id(),
+            realtime_speed,
         }
     }
 
@@ -114,6 +121,10 @@ impl ChildArgs {
         ] {
             out.push(flag.into());
             out.push(value.into());
+        }
+        if let Some(x) = self.realtime_speed {
+            out.push("--realtime-speed".into());
+            out.push(x.to_string().into());
         }
         out.push("--".into());
         out.push(self.config.clone().into_os_string());

@@ -6,7 +6,7 @@ use super::args::ChildArgs;
 use super::stale::{clean_stale_runs, RUN_LABEL};
 use crate::cli::RunArgs;
 use crate::engine::RunSpec;
-use crate::run::{partial_name, FolderOptions, RunError};
+use crate::run::{partial_name, realtime_speed, scenario_toml, FolderOptions, RunError};
 use anyhow::{anyhow, Context};
 use hawk_bus::ipc::{self, RunId};
 use hawk_model::msg::PROTOCOL_VERSION;
@@ -119,7 +119,17 @@ pub fn launch(args: &RunArgs, spec: &RunSpec, folder: &FolderOptions) -> Result<
             .map_err(runtime)?;
     }
     let run = RunId::unique(RUN_LABEL);
-    let result = supervise(args, spec, folder, &run, &stop);
+    // The children load exactly the scenario the launcher validated, fault flags included.
+    let scenario_file = std::env::temp_dir().join(format!("hawk-{run}.scenario.toml"));
+    let written = scenario_toml(&spec.scenario).and_then(|text| {
+        std::fs::write(&scenario_file, text)
+            .with_context(|| format!("writing {}", scenario_file.display()))
+    });
+    let result = match written {
+        Ok(()) => supervise(args, spec, folder, &run, &scenario_file, &stop),
+        Err(e) => Err(RunError::Runtime(e)),
+    };
+    let _ = std::fs::remove_file(&scenario_file);
     // Every child has been reaped by now (Family's drop), so no node of the run is alive.
     let cleaned =
         ipc::remove_run(&run).map_err(|e| anyhow!("cleaning the run's shared memory: {e}"));
@@ -135,17 +145,13 @@ fn supervise(
     spec: &RunSpec,
     folder: &FolderOptions,
     run: &RunId,
+    scenario_file: &std::path::Path,
     stop: &AtomicBool,
 ) -> Result<bool, RunError> {
     let runtime = RunError::Runtime;
     let n = spec.scenario.n_uavs;
-    let child = ChildArgs::for_run(
-        &args.config,
-        &args.set,
-        spec,
-        run.as_str(),
-        PROTOCOL_VERSION,
-    );
+    let speed = realtime_speed(args).map_err(RunError::BadInput)?;
+    let child = ChildArgs::for_run(scenario_file, spec, run.as_str(), PROTOCOL_VERSION, speed);
     let common = child.to_args();
     let mut family = Family {
         procs: Vec::with_capacity(n + 1),
@@ -191,10 +197,13 @@ fn supervise(
     outcome
 }
 
-/// Waits for the world to finish and the agents to follow; any child failing first, or a
-/// signal to the launcher, fails the run.
+/// Waits for the world to finish and the agents to follow. An agent that ends while the
+/// world plays is the world's business — a scheduled kill, or a crash it records as a lost
+/// UAV — and is only reported here; the world failing, an agent failing after the world
+/// ended, or a signal to the launcher fails the run.
 fn watch(family: &mut Family, world: usize, stop: &AtomicBool) -> Result<bool, RunError> {
     let err = |e: std::io::Error| RunError::Runtime(anyhow!("watching the children: {e}"));
+    let mut ended_early = vec![false; world];
     let world_status = loop {
         if stop.load(Ordering::SeqCst) {
             return Err(RunError::Runtime(anyhow!(
@@ -204,14 +213,10 @@ fn watch(family: &mut Family, world: usize, stop: &AtomicBool) -> Result<bool, R
         if let Some(s) = family.procs[world].poll().map_err(err)? {
             break s;
         }
-        for p in family.procs.iter_mut().take(world) {
+        for (i, p) in family.procs.iter_mut().take(world).enumerate() {
             if let Some(s) = p.poll().map_err(err)? {
-                if !s.success() {
-                    return Err(RunError::Runtime(anyhow!(
-                        "{} failed ({})",
-                        p.name,
-                        describe(s)
-                    )));
+                if !std::mem::replace(&mut ended_early[i], true) && !s.success() {
+                    tracing::info!("{} ended during the run ({})", p.name, describe(s));
                 }
             }
         }
@@ -236,10 +241,10 @@ fn watch(family: &mut Family, world: usize, stop: &AtomicBool) -> Result<bool, R
             )));
         }
         let mut running = 0;
-        for p in family.procs.iter_mut().take(world) {
+        for (i, p) in family.procs.iter_mut().take(world).enumerate() {
             match p.poll().map_err(err)? {
                 None => running += 1,
-                Some(s) if !s.success() && verdict.is_ok() => {
+                Some(s) if !s.success() && verdict.is_ok() && !ended_early[i] => {
                     return Err(RunError::Runtime(anyhow!(
                         "{} failed ({})",
                         p.name,

@@ -1,18 +1,42 @@
 //! `hawk world`: the world process. It owns the ground truth and plays exactly the
 //! in-process engine's tick (begin_tick → publish → collect → end_tick), only with the
-//! agents in other processes behind [`hawk_bus::ipc`]; then it writes the run folder the
-//! same way the in-process run does.
+//! agents in other processes behind [`hawk_bus::ipc`]; then it collects the agents'
+//! accounts (latency, transport counters) and writes the run folder the same way the
+//! in-process run does.
+//!
+//! Agent faults, executed here so that the run replays like the in-process engine's:
+//! - kill: from the kill tick on the agent gets no tick and is not waited for; its process
+//!   gets SIGKILL. The world sees the process dead in the iceoryx2 node registry, records
+//!   that ([`ProcessDeath`]) and removes the dead node's resources; the UAV's status follows
+//!   the missed-ticks rule of [`hawk_world::World`], as in-process, whatever the timing.
+//! - stall: during the stall the agent gets no tick and is not waited for; its process is
+//!   SIGSTOPped and SIGCONTinued at the end (it truly does not run), then it resumes.
+//! - crash (unscheduled): a flying agent whose report is missing while its node is dead is
+//!   dropped from the wait like a killed one and recorded, and the run goes on.
 
 use super::args::{seconds, WorldArgs};
 use super::child::start_child;
 use crate::engine::{Recorder, RunSpec};
-use crate::run::{finish_run, FolderOptions, FolderRecorder, RunError};
-use crate::summary::{Processes, Summary};
+use crate::latency::{new_histogram, peak_rss_kib, record, stats};
+use crate::pace::Pacer;
+use crate::run::{finish_run, realtime_record, FolderOptions, FolderRecorder, RunError};
+use crate::summary::{
+    AgentBus, AgentLatency, BusSection, LatencySection, ProcessDeath, Processes, Summary, WorldBus,
+};
 use anyhow::{anyhow, Context};
 use hawk_bus::ipc::{self, IpcWorld, RunId};
-use hawk_bus::transport::WorldPort;
+use hawk_bus::transport::{AgentTick, WorldPort};
+use hawk_model::msg::{AgentFinal, AgentReport};
 use hawk_world::World;
+use hdrhistogram::Histogram;
+use nix::sys::signal::{kill, Signal};
+use nix::unistd::Pid;
 use std::time::{Duration, Instant};
+
+/// While reports are missing, how often the world looks for dead agent processes.
+const DEATH_CHECK: Duration = Duration::from_millis(100);
+/// How long the agents may take to send their accounts after the last tick.
+const FINALS_DEADLINE: Duration = Duration::from_secs(5);
 
 /// Runs the world process; Ok(true) when the mission succeeded.
 pub fn world_main(args: &WorldArgs) -> Result<bool, RunError> {
@@ -26,6 +50,13 @@ pub fn world_main(args: &WorldArgs) -> Result<bool, RunError> {
             args.agent_pids.len()
         )));
     }
+    let pacer = match args.child.realtime_speed {
+        Some(x) => Some(
+            Pacer::new(spec.scenario.dt, x)
+                .ok_or_else(|| RunError::BadInput(anyhow!("--realtime-speed {x}: no period")))?,
+        ),
+        None => None,
+    };
     let runtime = |e: anyhow::Error| RunError::Runtime(e);
     let started = Instant::now();
     let mut port = ipc::world_port(&run, n)
@@ -37,10 +68,23 @@ pub fn world_main(args: &WorldArgs) -> Result<bool, RunError> {
     let startup = started.elapsed().as_secs_f64();
     let mut rec = FolderRecorder::new(args.log_deliveries);
     let looped = Instant::now();
-    let world = world_loop(&spec, &mut port, &mut rec, seconds(args.deadline)).map_err(runtime)?;
+    let mut play = Play::new(&spec, &run, &args.agent_pids, seconds(args.deadline), pacer);
+    let result = play.run(&mut port, &mut rec);
+    // Whatever happened, no agent stays stopped.
+    play.continue_all();
+    let world = result.map_err(runtime)?;
     let wall = looped.elapsed().as_secs_f64();
-    // Leaving now tells the agents still waiting (landed or lost UAVs) that the run is over,
-    // before the slow part (plots).
+    // The end of the ticks tells every agent still waiting (landed or lost UAVs) that the run
+    // is over; their accounts come back on the report services.
+    port.end_ticks();
+    let alive: Vec<u32> = (0..n as u32)
+        .filter(|&i| !play.dead[i as usize] && !play.kill_sent[i as usize])
+        .collect();
+    let finals = port
+        .collect_finals(&alive, FINALS_DEADLINE)
+        .context("collecting the agents' accounts")
+        .map_err(runtime)?;
+    let world_stats = port.stats().clone();
     drop(port);
     let mut summary = Summary::from_world(
         &spec.scenario.name,
@@ -50,12 +94,38 @@ pub fn world_main(args: &WorldArgs) -> Result<bool, RunError> {
         &world,
         wall,
     );
+    summary.latency = Some(LatencySection {
+        unit: "us",
+        world_tick: stats(&play.world_tick),
+        agents: finals.iter().map(|f| agent_latency(f, &play)).collect(),
+        world_peak_rss_kib: peak_rss_kib(),
+    });
+    summary.bus = Some(BusSection {
+        world: WorldBus {
+            rejected: owned(world_stats.rejected.iter().map(|(k, v)| (*k, *v))),
+            stale_reports: world_stats.stale_reports,
+            missed: world_stats.missed,
+        },
+        agents: finals
+            .iter()
+            .map(|f| AgentBus {
+                id: f.agent,
+                rejected: owned(f.rejected.iter().map(|(k, v)| (k.as_str(), *v))),
+                skipped_ticks: f.skipped_ticks,
+                missing_peers: f.missing_peers,
+            })
+            .collect(),
+    });
+    if let (Some(p), Some(x)) = (&play.pacer, args.child.realtime_speed) {
+        summary.realtime = Some(realtime_record(p, x, play.misses.iter().sum()));
+    }
     summary.processes = Some(Processes {
         run_id: run.to_string(),
         launcher_pid: args.child.parent,
         world_pid: std::process::id(),
         agent_pids: args.agent_pids.clone(),
         startup_s: startup,
+        deaths: play.deaths.clone(),
     });
     let folder = FolderOptions {
         out: args.out.clone(),
@@ -63,54 +133,244 @@ pub fn world_main(args: &WorldArgs) -> Result<bool, RunError> {
         force: args.force,
         quiet: args.quiet,
     };
-    finish_run(&folder, &summary, &rec).map_err(runtime)?;
+    finish_run(&folder, &summary, &rec, &spec.scenario).map_err(runtime)?;
     Ok(summary.success)
 }
 
-/// The in-process engine's loop with the agents on the other side of `port`: the same
-/// world calls in the same order, the same rows recorded in the same order (deliveries per
-/// receiver ascending, then the reports sorted by agent), so the recordings are identical.
-///
-/// Every flying agent must report every tick: a missing report means its process died or
-/// hung, and the run fails rather than go on with a different history.
-pub fn world_loop(
-    spec: &RunSpec,
-    port: &mut IpcWorld,
-    rec: &mut dyn Recorder,
+fn owned<'a>(it: impl Iterator<Item = (&'a str, u64)>) -> std::collections::BTreeMap<String, u64> {
+    it.map(|(k, v)| (k.to_owned(), v)).collect()
+}
+
+fn agent_latency(f: &AgentFinal, play: &Play) -> AgentLatency {
+    AgentLatency {
+        id: f.agent,
+        allocation: f.allocation,
+        selection: f.selection,
+        guidance: f.guidance,
+        safety: f.safety,
+        decide: f.decide,
+        observe_to_publish: f.observe_to_publish,
+        deadline_misses: play.misses.get(f.agent as usize).copied().unwrap_or(0),
+        peak_rss_kib: f.peak_rss_kib,
+    }
+}
+
+/// One run of the world loop and what it keeps about the agents' processes.
+pub struct Play<'a> {
+    spec: &'a RunSpec,
+    run: &'a RunId,
+    pids: &'a [u32],
+    /// Lockstep: how long to wait for the reports of one tick.
     deadline: Duration,
-) -> anyhow::Result<World> {
-    let init = spec.scenario.initial_state(spec.seed);
-    let mut world = World::new(spec.world_config(), &init);
-    while !world.is_done() {
-        rec.world_rows(&world.world_rows());
-        let ticks = world.begin_tick();
-        port.publish(&ticks)?;
-        let k = world.tick();
-        let flying = world.flying();
-        for t in &ticks {
-            rec.deliveries(k, t.observation.agent, &t.deliver_from);
+    pacer: Option<Pacer>,
+    started: Instant,
+    /// The world's critical path of each tick.
+    pub world_tick: Histogram<u64>,
+    /// Per agent: reports that missed the tick's deadline (alive agents only).
+    pub misses: Vec<u64>,
+    /// Agent processes seen dead, in order.
+    pub deaths: Vec<ProcessDeath>,
+    dead: Vec<bool>,
+    kill_sent: Vec<bool>,
+    stopped: Vec<bool>,
+    /// Last registry lookup for killed processes not yet seen dead.
+    last_kill_check: Option<Instant>,
+}
+
+impl<'a> Play<'a> {
+    pub fn new(
+        spec: &'a RunSpec,
+        run: &'a RunId,
+        pids: &'a [u32],
+        deadline: Duration,
+        pacer: Option<Pacer>,
+    ) -> Play<'a> {
+        let n = pids.len();
+        Play {
+            spec,
+            run,
+            pids,
+            deadline,
+            pacer,
+            started: Instant::now(),
+            world_tick: new_histogram(),
+            misses: vec![0; n],
+            deaths: Vec::new(),
+            dead: vec![false; n],
+            kill_sent: vec![false; n],
+            stopped: vec![false; n],
+            last_kill_check: None,
         }
-        let reports = port.collect(k, &flying, deadline)?;
-        if reports.len() != flying.len() {
-            let missing: Vec<u32> = flying
-                .iter()
-                .copied()
-                .filter(|id| !reports.iter().any(|r| r.agent == *id))
-                .collect();
+    }
+
+    fn signal(&self, agent: usize, sig: Signal) {
+        if let Some(pid) = self.pids.get(agent).and_then(|&p| i32::try_from(p).ok()) {
+            let _ = kill(Pid::from_raw(pid), sig);
+        }
+    }
+
+    /// SIGCONT to every agent this world stopped.
+    pub fn continue_all(&mut self) {
+        for i in 0..self.stopped.len() {
+            if std::mem::take(&mut self.stopped[i]) {
+                self.signal(i, Signal::SIGCONT);
+            }
+        }
+    }
+
+    /// The agent faults due at sim time `t`: SIGKILL at a kill, SIGSTOP / SIGCONT around a
+    /// stall.
+    fn inject(&mut self, t: f64) {
+        let faults = &self.spec.scenario.faults;
+        for i in 0..self.pids.len() {
+            let id = i as u32;
+            if faults.killed(id, t) {
+                if !std::mem::replace(&mut self.kill_sent[i], true) {
+                    self.signal(i, Signal::SIGKILL);
+                }
+                continue;
+            }
+            let stall = faults.stalled(id, t);
+            if stall && !self.stopped[i] && !self.dead[i] {
+                self.signal(i, Signal::SIGSTOP);
+                self.stopped[i] = true;
+            } else if !stall && self.stopped[i] {
+                self.signal(i, Signal::SIGCONT);
+                self.stopped[i] = false;
+            }
+        }
+    }
+
+    /// Looks up the run's dead nodes; records and cleans every agent among `candidates`
+    /// found dead. Returns whether any was.
+    fn find_dead(&mut self, tick: u64, candidates: &[u32]) -> bool {
+        let Ok(names) = ipc::dead_node_names(self.run) else {
+            return false;
+        };
+        let mut found = false;
+        for &id in candidates {
+            let i = id as usize;
+            if self.dead[i] || !names.iter().any(|n| *n == format!("hawk-agent-{id}")) {
+                continue;
+            }
+            self.dead[i] = true;
+            found = true;
+            let cleaned = ipc::clean_dead_nodes(self.run).is_ok_and(|r| r.dead_failed == 0);
+            self.deaths.push(ProcessDeath {
+                agent: id,
+                pid: self.pids[i],
+                scheduled: self.kill_sent[i],
+                detected_tick: tick,
+                detected_wall_s: self.started.elapsed().as_secs_f64(),
+                cleaned,
+            });
+        }
+        found
+    }
+
+    /// The reports of tick `k` from `expected`: until all are in or the deadline (lockstep:
+    /// `--deadline`; real time: the next tick's due time) passes. While some are missing the
+    /// world checks for dead processes every [`DEATH_CHECK`] and stops waiting for those.
+    fn collect(
+        &mut self,
+        port: &mut IpcWorld,
+        k: u64,
+        expected: &[u32],
+    ) -> anyhow::Result<Vec<AgentReport>> {
+        let deadline = match &self.pacer {
+            Some(p) => p.deadline_of(k),
+            None => self.deadline,
+        };
+        let until = Instant::now() + deadline;
+        let mut pending = expected.to_vec();
+        let mut got = Vec::with_capacity(pending.len());
+        loop {
+            let left = until.saturating_duration_since(Instant::now());
+            let got_now = port.collect(k, &pending, left.min(DEATH_CHECK))?;
+            pending.retain(|id| !got_now.iter().any(|r| r.agent == *id));
+            got.extend(got_now);
+            if pending.is_empty() {
+                break;
+            }
             let rejected = &port.stats().rejected;
             if rejected.contains_key("version") {
                 return Err(anyhow!(
                     "tick {k}: protocol version mismatch: agent reports were rejected ({rejected:?})"
                 ));
             }
-            return Err(anyhow!(
-                "tick {k}: no report from agent(s) {missing:?} within {deadline:?} (rejected frames: {rejected:?})"
-            ));
+            if self.find_dead(k, &pending.clone()) {
+                pending.retain(|&id| !self.dead[id as usize]);
+            }
+            if pending.is_empty() || Instant::now() >= until {
+                break;
+            }
         }
-        for r in &reports {
-            rec.agent_row(&r.telemetry);
+        for &id in &pending {
+            self.misses[id as usize] += 1;
         }
-        world.end_tick(&reports);
+        if !pending.is_empty() && self.pacer.is_none() {
+            tracing::warn!("tick {k}: no report from agent(s) {pending:?} within {deadline:?}");
+        }
+        got.sort_by_key(|r| r.agent);
+        Ok(got)
     }
-    Ok(world)
+
+    /// The in-process engine's loop with the agents on the other side of `port`: the same
+    /// world calls in the same order, the same rows recorded in the same order (deliveries
+    /// per receiver ascending, then the reports sorted by agent), so the recordings are
+    /// identical.
+    pub fn run(&mut self, port: &mut IpcWorld, rec: &mut dyn Recorder) -> anyhow::Result<World> {
+        let spec = self.spec;
+        let faults = &spec.scenario.faults;
+        let init = spec.scenario.initial_state(spec.seed);
+        let mut world = World::new(spec.world_config(), &init);
+        if self.pacer.is_some() {
+            world.hold_missing_commands(true);
+        }
+        while !world.is_done() {
+            rec.world_rows(&world.world_rows());
+            if let Some(p) = &mut self.pacer {
+                p.wait_for(world.tick());
+            }
+            let tick_start = Instant::now();
+            let t = world.time();
+            self.inject(t);
+            let k = world.tick();
+            let ticks: Vec<AgentTick> = world
+                .begin_tick()
+                .into_iter()
+                .filter(|tk| {
+                    let id = tk.observation.agent;
+                    !faults.silent(id, t) && !self.dead[id as usize]
+                })
+                .collect();
+            port.publish(&ticks)?;
+            let expected: Vec<u32> = ticks.iter().map(|tk| tk.observation.agent).collect();
+            for tk in &ticks {
+                rec.deliveries(k, tk.observation.agent, &tk.deliver_from);
+            }
+            // A killed process dies at once; see it in the registry before it is forgotten.
+            let unseen: Vec<u32> = (0..self.pids.len() as u32)
+                .filter(|&i| self.kill_sent[i as usize] && !self.dead[i as usize])
+                .collect();
+            // Listing the registry parses every node's file: at most every 10 ms.
+            let due = self
+                .last_kill_check
+                .is_none_or(|at| at.elapsed() >= Duration::from_millis(10));
+            if !unseen.is_empty() && due {
+                self.last_kill_check = Some(Instant::now());
+                self.find_dead(k, &unseen);
+            }
+            let reports = self.collect(port, k, &expected)?;
+            for r in &reports {
+                rec.agent_row(&r.telemetry);
+            }
+            world.end_tick(&reports);
+            record(&mut self.world_tick, tick_start.elapsed());
+        }
+        if let Some(p) = &mut self.pacer {
+            p.wait_for(world.tick());
+        }
+        Ok(world)
+    }
 }
