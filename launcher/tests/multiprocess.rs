@@ -380,7 +380,7 @@ fn sigterm_stops_every_child_and_cleans_the_run() {
 }
 
 #[test]
-fn a_crashed_agent_is_a_runtime_failure() {
+fn a_crashed_agent_is_recorded_lost_and_the_run_goes_on() {
     let out = out_dir("crash");
     let g = Group::start(&[
         "run",
@@ -391,22 +391,47 @@ fn a_crashed_agent_is_a_runtime_failure() {
         out.to_str().unwrap(),
     ]);
     let run_id = wait_for_children(&g, 7);
-    std::thread::sleep(Duration::from_millis(300));
+    // Crash an agent once the run plays (every node up), long before anyone arrives.
+    let start = Instant::now();
+    while ipc::alive_node_names(&run_id).map_or(0, |n| n.len()) < 7 {
+        assert!(start.elapsed() < WATCHDOG, "the run never connected");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    std::thread::sleep(Duration::from_millis(200));
     let agent = group_members(g.pgid())
         .into_iter()
-        .find(|(_, cmd)| cmd.contains(" agent "))
-        .expect("an agent process");
+        .find(|(_, cmd)| cmd.contains(" agent --id 1 "))
+        .expect("agent 1's process");
     kill(Pid::from_raw(agent.0), Signal::SIGKILL).unwrap();
     let pgid = g.pgid();
     let o = g.finish();
-    assert_eq!(code(o.status), Some(3), "{o:?}");
-    assert!(
-        String::from_utf8_lossy(&o.stderr).contains("agent"),
-        "{o:?}"
+    assert_eq!(
+        code(o.status),
+        Some(1),
+        "mission failed, run finished: {o:?}"
     );
     wait_until_gone(pgid);
     assert_eq!(ipc::leftover_files(&run_id).unwrap(), Vec::<PathBuf>::new());
-    assert!(!out.exists());
+    let s = summary(&out);
+    assert_eq!(s["uavs"][1]["status"], "lost", "{s}");
+    let deaths = s["processes"]["deaths"].as_array().unwrap();
+    assert_eq!(deaths.len(), 1, "{deaths:?}");
+    assert_eq!(deaths[0]["agent"], 1);
+    assert_eq!(deaths[0]["scheduled"], false);
+    assert_eq!(deaths[0]["pid"].as_i64(), Some(i64::from(agent.0)));
+    let lost = s["events"].as_array().unwrap();
+    assert!(
+        lost.iter().any(|e| e["agent"] == 1 && e["kind"] == "lost"),
+        "{lost:?}"
+    );
+    for u in s["uavs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|u| u["id"] != 1)
+    {
+        assert_eq!(u["status"], "arrived", "{u}");
+    }
 }
 
 #[test]
