@@ -8,7 +8,7 @@ use hawk_model::msg::{AgentFinal, AgentReport, PeerMessage};
 use iceoryx2::config::Config;
 use iceoryx2::identifiers::{UniqueNodeId, UniquePublisherId};
 use iceoryx2::node::NodeView;
-use iceoryx2::port::listener::Listener;
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
@@ -311,12 +311,16 @@ impl AgentPort for IpcAgent {
                 return Err(TransportError::Timeout(timeout));
             }
             let mut gone = false;
-            self.wake_me
-                .timed_wait(
-                    |ev| gone |= ev.id == EV_NOTIFIER_GONE || ev.id == EV_NOTIFIER_DEAD,
-                    left,
-                )
-                .map_err(|e| other("waiting for a tick", e))?;
+            let waited = self.wake_me.timed_wait(
+                |ev| gone |= ev.id == EV_NOTIFIER_GONE || ev.id == EV_NOTIFIER_DEAD,
+                left,
+            );
+            match waited {
+                // A signal (SIGCONT after a stop, a profiler's) ends the wait early; the loop
+                // simply looks again.
+                Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+                Err(e) => return Err(other("waiting for a tick", e)),
+            }
             // A final tick may have been published just before the world left: drain first.
             self.world_gone |= gone;
         };

@@ -5,7 +5,7 @@ use super::*;
 use crate::codec;
 use crate::transport::{AgentTick, WorldPort};
 use hawk_model::msg::{AgentFinal, AgentReport};
-use iceoryx2::port::listener::Listener;
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
@@ -193,9 +193,11 @@ impl IpcWorld {
             if pending.is_empty() || left.is_zero() {
                 break;
             }
-            self.wake_me
-                .timed_wait(|_| {}, left)
-                .map_err(|e| other("waiting for final accounts", e))?;
+            match self.wake_me.timed_wait(|_| {}, left) {
+                // Interrupted by a signal: look again.
+                Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+                Err(e) => return Err(other("waiting for final accounts", e)),
+            }
         }
         got.sort_by_key(|f: &AgentFinal| f.agent);
         Ok(got)
@@ -297,9 +299,11 @@ impl WorldPort for IpcWorld {
                 break;
             }
             // Collapsed wakes: whatever woke us, the loop drains every pending agent again.
-            self.wake_me
-                .timed_wait(|_| {}, left)
-                .map_err(|e| other("waiting for reports", e))?;
+            match self.wake_me.timed_wait(|_| {}, left) {
+                // Interrupted by a signal: look again.
+                Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+                Err(e) => return Err(other("waiting for reports", e)),
+            }
         }
         self.stats.missed += pending.len() as u64;
         got.sort_by_key(|r| r.agent);

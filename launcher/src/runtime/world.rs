@@ -9,8 +9,10 @@
 //!   gets SIGKILL. The world sees the process dead in the iceoryx2 node registry, records
 //!   that ([`ProcessDeath`]) and removes the dead node's resources; the UAV's status follows
 //!   the missed-ticks rule of [`hawk_world::World`], as in-process, whatever the timing.
-//! - stall: during the stall the agent gets no tick and is not waited for; its process is
-//!   SIGSTOPped and SIGCONTinued at the end (it truly does not run), then it resumes.
+//! - stall: during the stall the agent gets no tick and is not waited for, then it resumes.
+//!   Its process is not SIGSTOPped: a stopped process can be stopped inside an iceoryx2
+//!   call (holding a shared-memory lock, or no longer draining its event listener), which
+//!   would stall the other processes too — under load a stall run hung that way.
 //! - crash (unscheduled): a flying agent whose report is missing while its node is dead is
 //!   dropped from the wait like a killed one and recorded, and the run goes on.
 
@@ -35,6 +37,9 @@ use std::time::{Duration, Instant};
 
 /// While reports are missing, how often the world looks for dead agent processes.
 const DEATH_CHECK: Duration = Duration::from_millis(100);
+/// How long the world waits each tick for an agent that once let a whole deadline pass: long
+/// enough for an idle agent to answer, short enough that a hung one barely slows the run.
+const HUNG_WAIT: Duration = Duration::from_millis(2);
 /// How long the agents may take to send their accounts after the last tick.
 const FINALS_DEADLINE: Duration = Duration::from_secs(5);
 
@@ -69,10 +74,7 @@ pub fn world_main(args: &WorldArgs) -> Result<bool, RunError> {
     let mut rec = FolderRecorder::new(args.log_deliveries);
     let looped = Instant::now();
     let mut play = Play::new(&spec, &run, &args.agent_pids, seconds(args.deadline), pacer);
-    let result = play.run(&mut port, &mut rec);
-    // Whatever happened, no agent stays stopped.
-    play.continue_all();
-    let world = result.map_err(runtime)?;
+    let world = play.run(&mut port, &mut rec).map_err(runtime)?;
     let wall = looped.elapsed().as_secs_f64();
     // The end of the ticks tells every agent still waiting (landed or lost UAVs) that the run
     // is over; their accounts come back on the report services.
@@ -172,7 +174,9 @@ pub struct Play<'a> {
     pub deaths: Vec<ProcessDeath>,
     dead: Vec<bool>,
     kill_sent: Vec<bool>,
-    stopped: Vec<bool>,
+    /// Agents alive but silent past a whole deadline: still ticked, no longer waited for
+    /// (their report is taken if it is there) until they answer in time again.
+    unresponsive: Vec<bool>,
     /// Last registry lookup for killed processes not yet seen dead.
     last_kill_check: Option<Instant>,
 }
@@ -198,7 +202,7 @@ impl<'a> Play<'a> {
             deaths: Vec::new(),
             dead: vec![false; n],
             kill_sent: vec![false; n],
-            stopped: vec![false; n],
+            unresponsive: vec![false; n],
             last_kill_check: None,
         }
     }
@@ -209,34 +213,12 @@ impl<'a> Play<'a> {
         }
     }
 
-    /// SIGCONT to every agent this world stopped.
-    pub fn continue_all(&mut self) {
-        for i in 0..self.stopped.len() {
-            if std::mem::take(&mut self.stopped[i]) {
-                self.signal(i, Signal::SIGCONT);
-            }
-        }
-    }
-
-    /// The agent faults due at sim time `t`: SIGKILL at a kill, SIGSTOP / SIGCONT around a
-    /// stall.
+    /// The kills due at sim time `t`: SIGKILL, once.
     fn inject(&mut self, t: f64) {
         let faults = &self.spec.scenario.faults;
         for i in 0..self.pids.len() {
-            let id = i as u32;
-            if faults.killed(id, t) {
-                if !std::mem::replace(&mut self.kill_sent[i], true) {
-                    self.signal(i, Signal::SIGKILL);
-                }
-                continue;
-            }
-            let stall = faults.stalled(id, t);
-            if stall && !self.stopped[i] && !self.dead[i] {
-                self.signal(i, Signal::SIGSTOP);
-                self.stopped[i] = true;
-            } else if !stall && self.stopped[i] {
-                self.signal(i, Signal::SIGCONT);
-                self.stopped[i] = false;
+            if faults.killed(i as u32, t) && !std::mem::replace(&mut self.kill_sent[i], true) {
+                self.signal(i, Signal::SIGKILL);
             }
         }
     }
@@ -282,8 +264,10 @@ impl<'a> Play<'a> {
             None => self.deadline,
         };
         let until = Instant::now() + deadline;
-        let mut pending = expected.to_vec();
-        let mut got = Vec::with_capacity(pending.len());
+        let (mut pending, hung): (Vec<u32>, Vec<u32>) = expected
+            .iter()
+            .partition(|&&id| !self.unresponsive[id as usize]);
+        let mut got = Vec::with_capacity(expected.len());
         loop {
             let left = until.saturating_duration_since(Instant::now());
             let got_now = port.collect(k, &pending, left.min(DEATH_CHECK))?;
@@ -305,8 +289,25 @@ impl<'a> Play<'a> {
                 break;
             }
         }
+        if !hung.is_empty() {
+            // A short wait lets one that woke up again catch up with the lockstep.
+            let left = until.saturating_duration_since(Instant::now());
+            let late = port.collect(k, &hung, left.min(HUNG_WAIT))?;
+            for &id in &hung {
+                if late.iter().any(|r| r.agent == id) {
+                    self.unresponsive[id as usize] = false;
+                } else {
+                    self.misses[id as usize] += 1;
+                }
+            }
+            got.extend(late);
+        }
         for &id in &pending {
             self.misses[id as usize] += 1;
+            // In real time a miss is one late tick; in lockstep a whole deadline of silence.
+            if self.pacer.is_none() {
+                self.unresponsive[id as usize] = true;
+            }
         }
         if !pending.is_empty() && self.pacer.is_none() {
             tracing::warn!("tick {k}: no report from agent(s) {pending:?} within {deadline:?}");
