@@ -4,11 +4,11 @@ use super::config::other;
 use super::*;
 use crate::codec;
 use crate::transport::{AgentPort, AgentTick};
-use hawk_model::msg::{AgentReport, PeerMessage};
+use hawk_model::msg::{AgentFinal, AgentReport, PeerMessage};
 use iceoryx2::config::Config;
 use iceoryx2::identifiers::{UniqueNodeId, UniquePublisherId};
 use iceoryx2::node::NodeView;
-use iceoryx2::port::listener::Listener;
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
@@ -195,6 +195,25 @@ impl IpcAgent {
         self.max_delay = ticks;
     }
 
+    /// Send the world this agent's end-of-run account, on the report service (after the
+    /// last tick: the world collects it with [`super::IpcWorld::collect_finals`]).
+    pub fn send_final(&mut self, account: &AgentFinal) -> Result<(), TransportError> {
+        if account.agent != self.id {
+            return Err(TransportError::Other(format!(
+                "agent {} cannot send the account of {}",
+                self.id, account.agent
+            )));
+        }
+        self.frame.clear();
+        codec::encode_into(account, self.n_agents, &mut self.frame)
+            .map_err(|e| other("encoding final account", e))?;
+        send_frame(&self.report, &self.frame)?;
+        self.wake_world
+            .notify()
+            .map_err(|e| other("waking the world", e))?;
+        Ok(())
+    }
+
     /// The newest valid tick waiting, if any (older ones are counted as skipped).
     fn drain_ticks(&mut self) -> Result<Option<AgentTick>, TransportError> {
         let mut newest: Option<AgentTick> = None;
@@ -344,12 +363,16 @@ impl AgentPort for IpcAgent {
                 return Err(TransportError::Timeout(timeout));
             }
             let mut gone = false;
-            self.wake_me
-                .timed_wait(
-                    |ev| gone |= ev.id == EV_NOTIFIER_GONE || ev.id == EV_NOTIFIER_DEAD,
-                    left,
-                )
-                .map_err(|e| other("waiting for a tick", e))?;
+            let waited = self.wake_me.timed_wait(
+                |ev| gone |= ev.id == EV_NOTIFIER_GONE || ev.id == EV_NOTIFIER_DEAD,
+                left,
+            );
+            match waited {
+                // A signal (SIGCONT after a stop, a profiler's) ends the wait early; the loop
+                // simply looks again.
+                Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+                Err(e) => return Err(other("waiting for a tick", e)),
+            }
             // A final tick may have been published just before the world left: drain first.
             self.world_gone |= gone;
         };
