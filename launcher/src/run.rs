@@ -1,7 +1,12 @@
 //! `hawk run`: load a scenario, play it, write the run folder.
 //!
-//! The folder is written under a temporary name (`.<name>.partial`) and renamed when
-//! complete, so a folder with the final name is always a finished run.
+//! The folder is written under a temporary name (`.<name>.partial-<pid>`) and renamed when
+//! complete, so a folder with the final name is always a finished run. What an interrupted
+//! run leaves: nothing when the run is stopped before it writes, when writing fails, or when
+//! a multi-process launcher is signalled (it removes its world's folder); a hard kill during
+//! the writing itself can leave the hidden temporary folder, whose `summary.json` then says
+//! `"interrupted": true` (see `fill_partial`). The next run writing the same folder removes
+//! temporary folders whose writer is dead.
 
 use crate::cli::RunArgs;
 use crate::engine::{run_in_process, MemoryRecorder, Recorder, RunSpec};
@@ -140,7 +145,10 @@ pub fn spec_from_args(scn: Scenario, args: &RunArgs) -> anyhow::Result<RunSpec> 
         Some(d) if !(d.is_finite() && d > 0.0) => {
             bail!("--duration: must be a positive number of seconds, got {d}")
         }
-        Some(d) => d,
+        Some(d) => {
+            scn.check_memory_budget(d, " (set by --duration)")?;
+            d
+        }
         None => scn.duration,
     };
     Ok(RunSpec {
@@ -290,11 +298,47 @@ fn write_run_folder(
                 .with_context(|| format!("cannot create {}", parent.display()))?;
         }
     }
+    remove_dead_partials(out);
     let tmp = partial_name(out, std::process::id());
     if tmp.exists() {
         fs::remove_dir_all(&tmp).ok();
     }
     fs::create_dir_all(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+    let written = fill_partial(&tmp, summary, rec, plots).and_then(|()| {
+        if out.exists() && force {
+            fs::remove_dir_all(out).with_context(|| format!("cannot replace {}", out.display()))?;
+        }
+        fs::rename(&tmp, out)
+            .with_context(|| format!("cannot rename {} to {}", tmp.display(), out.display()))
+    });
+    if written.is_err() {
+        // A failed write leaves nothing: no half folder under either name.
+        let _ = fs::remove_dir_all(&tmp);
+    }
+    written
+}
+
+/// `summary.json` text; `interrupted` marks a folder whose writing has not completed.
+fn summary_text(summary: &Summary, interrupted: bool) -> anyhow::Result<String> {
+    let mut v = serde_json::to_value(summary)?;
+    if let Some(map) = v.as_object_mut() {
+        map.insert("interrupted".into(), interrupted.into());
+    }
+    Ok(serde_json::to_string_pretty(&v)? + "\n")
+}
+
+/// Fills the temporary folder. Its `summary.json` says `"interrupted": true` until every
+/// other file is written, so a folder left by a kill mid-write (SIGKILL, or SIGINT to an
+/// in-process run, which has no handler) is marked as such; the final summary replaces it
+/// atomically just before the folder takes its final name.
+fn fill_partial(
+    tmp: &Path,
+    summary: &Summary,
+    rec: &FolderRecorder,
+    plots: bool,
+) -> anyhow::Result<()> {
+    fs::write(tmp.join("summary.json"), summary_text(summary, true)?)
+        .context("writing summary.json")?;
     let file = |name: &str| -> anyhow::Result<BufWriter<fs::File>> {
         let p = tmp.join(name);
         Ok(BufWriter::new(fs::File::create(&p).with_context(|| {
@@ -307,18 +351,45 @@ fn write_run_folder(
     if let Some(log) = &rec.deliveries {
         write_deliveries_csv(file("deliveries.csv")?, log).context("writing deliveries.csv")?;
     }
-    let json = serde_json::to_string_pretty(summary)?;
-    fs::write(tmp.join("summary.json"), json + "\n").context("writing summary.json")?;
     if plots {
-        render_all(&tmp, &rows.agents, &rows.world, &PlotOptions::default())
+        render_all(tmp, &rows.agents, &rows.world, &PlotOptions::default())
             .map_err(|e| anyhow!("plotting: {e}"))?;
     }
-    if out.exists() && force {
-        fs::remove_dir_all(out).with_context(|| format!("cannot replace {}", out.display()))?;
+    let done = tmp.join("summary.json.tmp");
+    fs::write(&done, summary_text(summary, false)?).context("writing summary.json")?;
+    fs::rename(&done, tmp.join("summary.json")).context("writing summary.json")
+}
+
+/// Removes the temporary folders of `out` left by writers that died (their pid is gone), so
+/// killed runs do not pile up next to finished ones.
+fn remove_dead_partials(out: &Path) {
+    let Some(name) = out.file_name().map(|n| n.to_string_lossy().into_owned()) else {
+        return;
+    };
+    let parent = match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let prefix = format!(".{name}.partial-");
+    let Ok(entries) = fs::read_dir(&parent) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let file = entry.file_name().to_string_lossy().into_owned();
+        let Some(pid) = file
+            .strip_prefix(&prefix)
+            .and_then(|p| p.parse::<i32>().ok())
+        else {
+            continue;
+        };
+        let gone = matches!(
+            nix::sys::signal::kill(nix::unistd::Pid::from_raw(pid), None),
+            Err(nix::errno::Errno::ESRCH)
+        );
+        if gone && pid > 0 {
+            let _ = fs::remove_dir_all(entry.path());
+        }
     }
-    fs::rename(&tmp, out)
-        .with_context(|| format!("cannot rename {} to {}", tmp.display(), out.display()))?;
-    Ok(())
 }
 
 /// `deliveries.csv`: one row per peer message the radio delivered, `tick` being the tick at

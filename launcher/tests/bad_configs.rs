@@ -164,6 +164,101 @@ fn cases() -> Vec<(&'static str, String, &'static str, &'static str, bool)> {
             "",
             true,
         ),
+        (
+            "kill of an agent that does not exist",
+            add("[[faults.kill]]\nagent = 7\nat_s = 1.0"),
+            "faults.kill[0].agent",
+            "does not exist",
+            true,
+        ),
+        (
+            "kill of a negative agent id",
+            add("[[faults.kill]]\nagent = -1\nat_s = 1.0"),
+            "faults.kill[0].agent",
+            "",
+            true,
+        ),
+        (
+            "stall of an agent that does not exist",
+            add("[[faults.stall]]\nagent = 2\nfrom_s = 1.0\nduration_s = 1.0"),
+            "faults.stall[0].agent",
+            "does not exist",
+            true,
+        ),
+        (
+            "kill before the start",
+            add("[[faults.kill]]\nagent = 0\nat_s = -1.0"),
+            "faults.kill[0].at_s",
+            "",
+            true,
+        ),
+        (
+            "drop probability above 1",
+            add("[faults]\ndrop_probability = 1.5"),
+            "faults.drop_probability",
+            "probability",
+            true,
+        ),
+        (
+            "negative loss probability",
+            add("[faults.gilbert_elliott]\nloss_bad = -0.5"),
+            "faults.gilbert_elliott.loss_bad",
+            "probability",
+            true,
+        ),
+        (
+            "Gilbert-Elliott chain with no way back",
+            add("[faults.gilbert_elliott]\np_good_to_bad = 0.1\np_bad_to_good = 0.0"),
+            "faults.gilbert_elliott.p_bad_to_good",
+            "no way back",
+            true,
+        ),
+        (
+            "negative delay",
+            add("[faults]\ndelay_ticks = -1"),
+            "faults.delay_ticks",
+            "negative",
+            true,
+        ),
+        (
+            "negative delay bound",
+            add("[faults]\ndelay_ticks = [2, -3]"),
+            "faults.delay_ticks",
+            "negative",
+            true,
+        ),
+        (
+            "fractional delay",
+            add("[faults]\ndelay_ticks = 1.5"),
+            "faults.delay_ticks",
+            "whole number",
+            true,
+        ),
+        (
+            "inverted delay range",
+            add("[faults]\ndelay_ticks = [5, 2]"),
+            "faults.delay_ticks",
+            "inverted",
+            true,
+        ),
+        (
+            "UAVs × ticks over the memory budget",
+            sub("n_uavs = 2", "n_uavs = 1000").replacen("duration = 5.0", "duration = 3600.0", 1),
+            "n_uavs",
+            "memory",
+            true,
+        ),
+        (
+            "targets × ticks over the memory budget",
+            sub("n_targets = 3", "n_targets = 100000").replacen(
+                "duration = 5.0",
+                "duration = 3600.0",
+                1,
+            ),
+            "n_targets",
+            "memory",
+            true,
+        ),
     ]
 }
 
@@ -254,8 +349,17 @@ fn a_missing_file_and_bad_flags_are_bad_input() {
         vec!["run", "--in-process", "--duration=-1", g],
         vec!["run", "--in-process", "--set", "params.D_cm=3", g],
         vec!["run", "--in-process", "--set", "noequals", g],
+        vec!["run", "--in-process", "--duration", "1e9", g],
+        vec!["run", "--in-process", "--kill", "5@1", g],
+        vec!["run", "--in-process", "--drop", "2", g],
+        vec!["run", "--in-process", "--delay", "3..1", g],
+        vec!["run", "--set", "faults.delay_ticks=-4", g],
     ] {
         let o = run(&bad);
+        assert!(
+            !String::from_utf8_lossy(&o.stderr).contains("panicked"),
+            "{bad:?}"
+        );
         assert_eq!(
             o.status.code(),
             Some(2),

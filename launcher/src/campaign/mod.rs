@@ -109,6 +109,11 @@ pub fn run_campaign(
     }
     let resumed = records.len();
     let todo: Vec<Job> = all.iter().copied().filter(|j| !done.contains(j)).collect();
+    if !todo.is_empty() {
+        // The JSON of an earlier, complete campaign (resumed with more seeds) would say
+        // "complete" until the end rewrites it; a kill in between must not leave it behind.
+        let _ = std::fs::remove_file(folder::json_path(dir, plan));
+    }
 
     let mut bar = progress::Progress::new(all.len() as u64, &plan.methods, opts.progress);
     for r in &records {

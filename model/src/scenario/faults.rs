@@ -4,7 +4,9 @@
 //! (pure functions of seed, tick, sender and receiver, `hawk_world::faults`), the engine or the
 //! launcher executes the agent faults. A sparse comm graph needs no fault: set `params.D_com`.
 
+use serde::de::{self, Deserializer, SeqAccess, Visitor};
 use serde::{Deserialize, Serialize};
+use std::fmt;
 
 /// Largest accepted message delay (ticks). Every transport keeps each sender's last
 /// `max_delay + 2` messages, so the bound is also a memory bound (10 s at dt = 0.01 s).
@@ -76,7 +78,10 @@ impl GilbertElliott {
 }
 
 /// `delay_ticks = d` or `delay_ticks = [min, max]`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+///
+/// Deserialised by hand rather than as an untagged enum: serde's untagged error ("data did not
+/// match any variant") would not say that a delay cannot be negative or must be whole.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(untagged)]
 pub enum DelayTicks {
     Fixed(u64),
@@ -86,6 +91,55 @@ pub enum DelayTicks {
 impl Default for DelayTicks {
     fn default() -> Self {
         DelayTicks::Fixed(0)
+    }
+}
+
+struct DelayVisitor;
+
+const DELAY_EXPECTED: &str = "a whole number of ticks ≥ 0, or [min, max] of them";
+
+fn non_negative_ticks<E: de::Error>(v: i64) -> Result<u64, E> {
+    u64::try_from(v).map_err(|_| {
+        E::custom(format!(
+            "a delay cannot be negative (got {v} ticks): expected {DELAY_EXPECTED}"
+        ))
+    })
+}
+
+impl<'de> Visitor<'de> for DelayVisitor {
+    type Value = DelayTicks;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str(DELAY_EXPECTED)
+    }
+
+    fn visit_u64<E: de::Error>(self, v: u64) -> Result<DelayTicks, E> {
+        Ok(DelayTicks::Fixed(v))
+    }
+
+    fn visit_i64<E: de::Error>(self, v: i64) -> Result<DelayTicks, E> {
+        non_negative_ticks(v).map(DelayTicks::Fixed)
+    }
+
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<DelayTicks, A::Error> {
+        let mut next = || -> Result<Option<u64>, A::Error> {
+            match seq.next_element::<i64>()? {
+                Some(v) => non_negative_ticks(v).map(Some),
+                None => Ok(None),
+            }
+        };
+        let (Some(a), Some(b), None) = (next()?, next()?, next()?) else {
+            return Err(de::Error::custom(format!(
+                "a delay range has exactly two entries: expected {DELAY_EXPECTED}"
+            )));
+        };
+        Ok(DelayTicks::Uniform([a, b]))
+    }
+}
+
+impl<'de> Deserialize<'de> for DelayTicks {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_any(DelayVisitor)
     }
 }
 

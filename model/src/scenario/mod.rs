@@ -27,5 +27,5 @@ pub use generate::{comm_connected, predicted_intercept, InitialState};
 pub use load::split_override;
 pub use schema::{
     Init, Outcome, Range, Scenario, TargetInit, TargetRegion, ThreatInit, ThreatRegion, UavInit,
-    UavRegion, MAX_TARGETS, MAX_THREATS, MAX_TICKS, MAX_UAVS,
+    UavRegion, MAX_RECORDING_BYTES, MAX_TARGETS, MAX_THREATS, MAX_TICKS, MAX_UAVS,
 };

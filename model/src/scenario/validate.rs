@@ -3,7 +3,9 @@
 use super::error::ScenarioError;
 use super::faults::MAX_DELAY_TICKS;
 use super::generate::try_generate_uavs;
-use super::schema::{Range, Scenario, MAX_TARGETS, MAX_THREATS, MAX_TICKS, MAX_UAVS};
+use super::schema::{
+    Range, Scenario, MAX_RECORDING_BYTES, MAX_TARGETS, MAX_THREATS, MAX_TICKS, MAX_UAVS,
+};
 
 type Res = Result<(), ScenarioError>;
 
@@ -110,6 +112,45 @@ fn first_non_finite(v: &toml::Value, path: &mut String) -> bool {
 }
 
 impl Scenario {
+    /// Bytes the run's recording takes in memory over `duration` seconds (see
+    /// [`MAX_RECORDING_BYTES`]); f64 so that absurd counts cannot overflow.
+    pub fn recording_bytes(&self, duration: f64) -> f64 {
+        let ticks = (duration / self.dt).ceil() + 1.0;
+        let agent = std::mem::size_of::<crate::msg::Telemetry>() as f64;
+        let object = std::mem::size_of::<crate::msg::WorldRow>() as f64;
+        ticks * (self.n_uavs as f64 * agent + (self.n_targets + self.n_threats) as f64 * object)
+    }
+
+    /// Rejects a run over `duration` seconds whose recording exceeds [`MAX_RECORDING_BYTES`];
+    /// `via` says where the duration came from when it is not the file's (e.g. a flag).
+    pub fn check_memory_budget(&self, duration: f64, via: &str) -> Result<(), ScenarioError> {
+        let c = Check {
+            origin: &self.origin,
+        };
+        self.check_memory(&c, duration, via)
+    }
+
+    fn check_memory(&self, c: &Check<'_>, duration: f64, via: &str) -> Res {
+        let bytes = self.recording_bytes(duration);
+        if bytes <= MAX_RECORDING_BYTES {
+            return Ok(());
+        }
+        let gib = |b: f64| b / (1024.0 * 1024.0 * 1024.0);
+        Err(c.err(
+            "n_uavs",
+            format!(
+                "the run cannot fit in memory: n_uavs = {}, n_targets = {} and n_threats = {} over duration = {duration} s{via} at dt = {} s ({:.0} ticks) record {:.1} GiB, over the {:.0} GiB budget: lower the counts or the duration, or raise dt",
+                self.n_uavs,
+                self.n_targets,
+                self.n_threats,
+                self.dt,
+                (duration / self.dt).ceil(),
+                gib(bytes),
+                gib(MAX_RECORDING_BYTES)
+            ),
+        ))
+    }
+
     /// Rejects what would make the model undefined: non-finite numbers anywhere, non-positive
     /// dt / duration / ranges / radii / gains that divide, empty swarms, inverted `[min, max]`
     /// regions, regions outside the vehicles' performance limits, counts too large to fit, and
@@ -141,6 +182,7 @@ impl Scenario {
         c.count("n_uavs", self.n_uavs, 1, MAX_UAVS)?;
         c.count("n_targets", self.n_targets, 1, MAX_TARGETS)?;
         c.count("n_threats", self.n_threats, 0, MAX_THREATS)?;
+        self.check_memory(&c, self.duration, "")?;
 
         self.validate_params(&c)?;
 

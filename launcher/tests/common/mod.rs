@@ -1,0 +1,191 @@
+//! Process plumbing shared by the hardening tests: every launcher in its own process group
+//! under a watchdog, killed and reaped whatever happens, and unique output folders.
+#![allow(dead_code)]
+
+use hawk_bus::ipc::RunId;
+use nix::sys::signal::{killpg, Signal};
+use nix::unistd::Pid;
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+pub const WATCHDOG: Duration = Duration::from_secs(180);
+
+/// A run long enough to be hit mid-flight (~15 000 ticks, a few seconds multi-process): the
+/// paper-4.1 swarm starting 50–60 km out. Its outcome does not matter to these tests.
+pub const LONG: [&str; 4] = [
+    "--set",
+    "init.uav_region.distance=[50000.0, 60000.0]",
+    "--set",
+    "params.D_com=60000",
+];
+
+pub fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// A fresh path under the temp dir, unique to this test process and `name`.
+pub fn out_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("hawk-harden-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+pub fn hawk(args: &[&str]) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_hawk"));
+    c.current_dir(repo())
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .process_group(0);
+    c
+}
+
+/// A launcher and its process group, killed (SIGKILL to the group) and reaped on drop.
+pub struct Group(pub Child);
+
+impl Group {
+    pub fn start(args: &[&str]) -> Group {
+        Group(hawk(args).spawn().expect("start hawk"))
+    }
+
+    pub fn pid(&self) -> Pid {
+        Pid::from_raw(self.0.id() as i32)
+    }
+
+    /// The launcher's exit, under the watchdog; on timeout the whole group is killed.
+    pub fn finish(mut self) -> Output {
+        let start = Instant::now();
+        while self.0.try_wait().expect("try_wait").is_none() {
+            if start.elapsed() > WATCHDOG {
+                let _ = killpg(self.pid(), Signal::SIGKILL);
+                panic!("watchdog: hawk did not finish in {WATCHDOG:?}");
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let child = std::mem::replace(&mut self.0, Command::new("true").spawn().unwrap());
+        child.wait_with_output().expect("output")
+    }
+}
+
+impl Drop for Group {
+    fn drop(&mut self) {
+        let _ = killpg(self.pid(), Signal::SIGKILL);
+        let _ = self.0.wait();
+    }
+}
+
+pub fn run(args: &[&str]) -> Output {
+    Group::start(args).finish()
+}
+
+pub fn summary(out: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(out.join("summary.json")).expect("summary.json");
+    serde_json::from_str(&text).expect("summary json")
+}
+
+/// Live (non-zombie) processes of process group `pgid`, with their command lines.
+pub fn group_members(pgid: Pid) -> Vec<(i32, String)> {
+    let mut out = Vec::new();
+    for entry in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = entry.file_name().to_string_lossy().parse::<i32>() else {
+            continue;
+        };
+        let Ok(stat) = std::fs::read_to_string(format!("/proc/{pid}/stat")) else {
+            continue;
+        };
+        let Some(rest) = stat.rsplit_once(')').map(|(_, r)| r) else {
+            continue;
+        };
+        let fields: Vec<&str> = rest.split_whitespace().collect();
+        if fields.len() < 3 || fields[0] == "Z" || fields[2] != pgid.as_raw().to_string() {
+            continue;
+        }
+        let cmd = std::fs::read(format!("/proc/{pid}/cmdline"))
+            .map(|b| String::from_utf8_lossy(&b).replace('\0', " "))
+            .unwrap_or_default();
+        out.push((pid, cmd));
+    }
+    out
+}
+
+/// The group's children whose command line has ` <role> ` (`world` or `agent`).
+pub fn children(g: &Group, role: &str) -> Vec<(i32, String)> {
+    let needle = format!(" {role} ");
+    group_members(g.pid())
+        .into_iter()
+        .filter(|(pid, cmd)| *pid != g.pid().as_raw() && cmd.contains(&needle))
+        .collect()
+}
+
+/// Waits until the world and `n` agents run; the run id from their command lines.
+pub fn wait_for_children(g: &Group, n: usize) -> RunId {
+    let start = Instant::now();
+    loop {
+        let agents = children(g, "agent");
+        let world = children(g, "world");
+        if agents.len() >= n && !world.is_empty() {
+            let id = world[0]
+                .1
+                .split_whitespace()
+                .skip_while(|a| *a != "--run-id")
+                .nth(1)
+                .expect("--run-id on the world's command line");
+            return RunId::new(id).unwrap();
+        }
+        assert!(start.elapsed() < WATCHDOG, "children never started");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// Waits (up to 10 s) until no process of group `pgid` is left.
+pub fn wait_until_gone(pgid: Pid) {
+    let start = Instant::now();
+    while !group_members(pgid).is_empty() {
+        assert!(
+            start.elapsed() < Duration::from_secs(10),
+            "processes left: {:?}",
+            group_members(pgid)
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// Entries next to `out` that are temporary folders of it (`.<name>.partial-<pid>`).
+pub fn partials_of(out: &Path) -> Vec<PathBuf> {
+    let name = out.file_name().unwrap().to_string_lossy().into_owned();
+    let prefix = format!(".{name}.partial-");
+    std::fs::read_dir(out.parent().unwrap())
+        .map(|d| {
+            d.flatten()
+                .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
+                .map(|e| e.path())
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// splitmix64: the tests' own seeded stream (no dependency for a few random numbers).
+pub struct Rng(pub u64);
+
+impl Rng {
+    pub fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in `lo..hi`.
+    pub fn below(&mut self, lo: u64, hi: u64) -> u64 {
+        lo + self.next() % (hi - lo).max(1)
+    }
+
+    /// Uniform in `[lo, hi)`.
+    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * (self.next() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
