@@ -40,6 +40,14 @@ struct Peer {
     heard: Vec<PeerMessage>,
 }
 
+/// One of an agent's own publishing services (see [`IpcAgent::send_raw`]).
+#[doc(hidden)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OwnService {
+    Radio,
+    Report,
+}
+
 /// Agent `id`'s ports.
 pub struct IpcAgent {
     node: Node<Ipc>,
@@ -180,6 +188,24 @@ impl IpcAgent {
     /// `faults.delay_ticks` maximum). Default 0.
     pub fn set_max_delay(&mut self, ticks: u64) {
         self.max_delay = ticks;
+    }
+
+    /// Publishes `frame` as it is — no encoding, no validation — on one of this agent's own
+    /// services (and wakes the world after a report): the bytes a broken or hostile agent
+    /// process could send. The runtime never calls it; it exists for tests of the receivers'
+    /// checks. A frame larger than the service's samples is refused here, as iceoryx2 would.
+    #[doc(hidden)]
+    pub fn send_raw(&mut self, to: OwnService, frame: &[u8]) -> Result<(), TransportError> {
+        match to {
+            OwnService::Radio => send_frame(&self.radio, frame),
+            OwnService::Report => {
+                send_frame(&self.report, frame)?;
+                self.wake_world
+                    .notify()
+                    .map(|_| ())
+                    .map_err(|e| other("waking the world", e))
+            }
+        }
     }
 
     /// The newest valid tick waiting, if any (older ones are counted as skipped).

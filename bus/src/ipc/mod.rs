@@ -28,7 +28,7 @@ pub mod agent;
 pub mod config;
 pub mod world;
 
-pub use agent::{agent_port, AgentStats, IpcAgent};
+pub use agent::{agent_port, AgentStats, IpcAgent, OwnService};
 pub use config::{
     alive_node_names, clean_dead_nodes, leftover_files, remove_run, run_config, CleanupReport,
     RunId,
