@@ -28,7 +28,9 @@ const PAUSE: Duration = Duration::from_millis(300);
 
 fn deliver_from(tick: u64, receiver: u32) -> Vec<u32> {
     (0..N as u32)
-        .filter(|&s| s != receiver && tick > 0 && (tick + u64::from(s + receiver)) % 3 != 0)
+        .filter(|&s| {
+            s != receiver && tick > 0 && !(tick + u64::from(s + receiver)).is_multiple_of(3)
+        })
         .collect()
 }
 

@@ -347,3 +347,47 @@ fn an_interrupted_compare_never_claims_to_be_complete() {
         let _ = std::fs::remove_dir_all(d);
     }
 }
+
+#[test]
+fn rogue_ports_cannot_join_a_live_run_and_the_run_is_unchanged() {
+    let mp = out_dir("rogue-mp");
+    let ip = out_dir("rogue-ip");
+    let g = long_run(&mp);
+    let run_id = wait_for_children(&g, 6);
+    // Only once every process of the run has its node (and then its ports) may a rogue try:
+    // earlier, it would simply take a slot that is still free.
+    let start = Instant::now();
+    while ipc::alive_node_names(&run_id).map_or(0, |n| n.len()) < 7 {
+        assert!(start.elapsed() < WATCHDOG, "the run's nodes never appeared");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    // A second agent 0 / 5 (its tick, report and radio services each admit one publisher and
+    // their subscribers are all taken) and a second world are refused by the service limits.
+    assert!(ipc::agent_port(&run_id, 0, 6).is_err());
+    assert!(ipc::agent_port(&run_id, 5, 6).is_err());
+    assert!(ipc::world_port(&run_id, 6).is_err());
+    let o = g.finish();
+    let mut a = vec![
+        "run",
+        "configs/paper-4.1.toml",
+        "--no-plots",
+        "--quiet",
+        "--in-process",
+    ];
+    a.extend(LONG);
+    a.extend(["--out", ip.to_str().unwrap()]);
+    let oi = run(&a);
+    assert!(matches!(o.status.code(), Some(0 | 1)), "{o:?}");
+    assert_eq!(o.status.code(), oi.status.code(), "{oi:?}");
+    for f in ["agents.csv", "world.csv"] {
+        assert!(
+            std::fs::read(mp.join(f)).unwrap() == std::fs::read(ip.join(f)).unwrap(),
+            "{f} differs from the clean in-process run"
+        );
+    }
+    assert!(ipc::leftover_files(&run_id).unwrap().is_empty());
+    for d in [mp, ip] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
