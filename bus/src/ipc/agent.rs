@@ -50,6 +50,14 @@ struct Heard {
     frame: Vec<u8>,
 }
 
+/// One of an agent's own publishing services (see [`IpcAgent::send_raw`]).
+#[doc(hidden)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OwnService {
+    Radio,
+    Report,
+}
+
 /// Agent `id`'s ports.
 pub struct IpcAgent {
     node: Node<Ipc>,
@@ -214,6 +222,24 @@ impl IpcAgent {
         Ok(())
     }
 
+    /// Publishes `frame` as it is — no encoding, no validation — on one of this agent's own
+    /// services (and wakes the world after a report): the bytes a broken or hostile agent
+    /// process could send, and what `hawk bench`'s floor sends. The runtime never calls it.
+    /// A frame larger than the service's samples is refused here, as iceoryx2 would.
+    #[doc(hidden)]
+    pub fn send_raw(&mut self, to: OwnService, frame: &[u8]) -> Result<(), TransportError> {
+        match to {
+            OwnService::Radio => send_frame(&self.radio, frame),
+            OwnService::Report => {
+                send_frame(&self.report, frame)?;
+                self.wake_world
+                    .notify()
+                    .map(|_| ())
+                    .map_err(|e| other("waking the world", e))
+            }
+        }
+    }
+
     /// The newest valid tick waiting, if any (older ones are counted as skipped).
     fn drain_ticks(&mut self) -> Result<Option<AgentTick>, TransportError> {
         let mut newest: Option<AgentTick> = None;
@@ -280,10 +306,13 @@ impl IpcAgent {
                 frame.clear();
                 frame.extend_from_slice(bytes);
                 match peer.heard.binary_search_by_key(&tick, |h| h.tick) {
-                    // A repeated tick from the trusted publisher: the newer send wins.
+                    // A repeated tick from the trusted publisher: the newer send wins, and the
+                    // superseded frame is counted (an honest agent sends one frame a tick; the
+                    // dropped one is never decoded, so its contents are never trusted).
                     Ok(at) => {
                         let old = std::mem::replace(&mut peer.heard[at].frame, frame);
                         self.spare.push(old);
+                        count(&mut self.stats.rejected, "duplicate");
                     }
                     Err(at) => peer.heard.insert(at, Heard { tick, frame }),
                 }
@@ -451,17 +480,6 @@ impl IpcAgent {
                 .is_some()
             {}
         }
-        Ok(())
-    }
-
-    /// Send a radio frame, then a report frame, and wake the world — [`AgentPort::send`]'s
-    /// order, with the frames as given.
-    pub fn send_raw(&mut self, report: &[u8], radio: &[u8]) -> Result<(), TransportError> {
-        send_frame(&self.radio, radio)?;
-        send_frame(&self.report, report)?;
-        self.wake_world
-            .notify()
-            .map_err(|e| other("waking the world", e))?;
         Ok(())
     }
 }

@@ -6,7 +6,7 @@ use super::probe::RssSampler;
 use crate::run::RunError;
 use anyhow::{anyhow, Context};
 use clap::Args;
-use hawk_bus::ipc::{self, RunId};
+use hawk_bus::ipc::{self, OwnService, RunId};
 use hawk_bus::transport::TransportError;
 use nix::sys::prctl::set_pdeathsig;
 use nix::sys::signal::Signal;
@@ -43,8 +43,10 @@ pub fn floor_agent_main(args: &FloorAgentArgs) -> Result<(), RunError> {
     let radio = vec![0u8; args.radio_bytes];
     loop {
         match port.next_raw(WAIT) {
+            // The runtime's order: the peer message, then the report (which wakes the world).
             Ok(()) => port
-                .send_raw(&report, &radio)
+                .send_raw(OwnService::Radio, &radio)
+                .and_then(|()| port.send_raw(OwnService::Report, &report))
                 .map_err(|e| RunError::Runtime(e.into()))?,
             Err(TransportError::Closed) => return Ok(()),
             Err(e) => return Err(RunError::Runtime(anyhow!("floor agent {}: {e}", args.id))),
