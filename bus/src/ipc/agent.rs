@@ -212,14 +212,8 @@ impl IpcAgent {
                 self.id, account.agent
             )));
         }
-        self.frame.clear();
-        codec::encode_into(account, self.n_agents, &mut self.frame)
-            .map_err(|e| other("encoding final account", e))?;
-        send_frame(&self.report, &self.frame)?;
-        self.wake_world
-            .notify()
-            .map_err(|e| other("waking the world", e))?;
-        Ok(())
+        self.encode_and_send(OwnService::Report, account, "encoding final account")?;
+        self.wake_world()
     }
 
     /// Publishes `frame` as it is — no encoding, no validation — on one of this agent's own
@@ -232,12 +226,32 @@ impl IpcAgent {
             OwnService::Radio => send_frame(&self.radio, frame),
             OwnService::Report => {
                 send_frame(&self.report, frame)?;
-                self.wake_world
-                    .notify()
-                    .map(|_| ())
-                    .map_err(|e| other("waking the world", e))
+                self.wake_world()
             }
         }
+    }
+
+    /// Encodes `msg` into the reused frame buffer and publishes it on `to`.
+    fn encode_and_send<M: codec::Wire>(
+        &mut self,
+        to: OwnService,
+        msg: &M,
+        what: &str,
+    ) -> Result<(), TransportError> {
+        self.frame.clear();
+        codec::encode_into(msg, self.n_agents, &mut self.frame).map_err(|e| other(what, e))?;
+        let service = match to {
+            OwnService::Radio => &self.radio,
+            OwnService::Report => &self.report,
+        };
+        send_frame(service, &self.frame)
+    }
+
+    fn wake_world(&mut self) -> Result<(), TransportError> {
+        self.wake_world
+            .notify()
+            .map(|_| ())
+            .map_err(|e| other("waking the world", e))
     }
 
     /// The newest valid tick waiting, if any (older ones are counted as skipped).
@@ -421,18 +435,9 @@ impl AgentPort for IpcAgent {
         // The peer message goes first: once the world holds every report of tick k, every
         // peer message of tick k is already in its receivers' queues, so tick k+1's
         // deliveries never race the radio.
-        self.frame.clear();
-        codec::encode_into(peer, self.n_agents, &mut self.frame)
-            .map_err(|e| other("encoding peer message", e))?;
-        send_frame(&self.radio, &self.frame)?;
-        self.frame.clear();
-        codec::encode_into(report, self.n_agents, &mut self.frame)
-            .map_err(|e| other("encoding report", e))?;
-        send_frame(&self.report, &self.frame)?;
-        self.wake_world
-            .notify()
-            .map_err(|e| other("waking the world", e))?;
-        Ok(())
+        self.encode_and_send(OwnService::Radio, peer, "encoding peer message")?;
+        self.encode_and_send(OwnService::Report, report, "encoding report")?;
+        self.wake_world()
     }
 }
 

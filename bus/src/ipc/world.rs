@@ -171,6 +171,25 @@ impl IpcWorld {
         expected: &[u32],
         deadline: Duration,
     ) -> Result<Vec<AgentFinal>, TransportError> {
+        let (mut got, _missing) =
+            self.gather(expected, deadline, "waiting for final accounts", |w, i| {
+                w.drain_final(i)
+            })?;
+        got.sort_by_key(|f: &AgentFinal| f.agent);
+        Ok(got)
+    }
+
+    /// Drains the agents in `expected` (deduplicated, in range) with `drain` until each gave
+    /// one item or `deadline` passed, sleeping on the world's wake-up event in between (wakes
+    /// collapse: after any wake every pending agent is drained again). Returns the items and
+    /// the agents that gave none.
+    fn gather<T>(
+        &mut self,
+        expected: &[u32],
+        deadline: Duration,
+        waiting_for: &str,
+        mut drain: impl FnMut(&mut Self, usize) -> Result<Option<T>, TransportError>,
+    ) -> Result<(Vec<T>, Vec<u32>), TransportError> {
         let start = Instant::now();
         let mut pending: Vec<u32> = expected
             .iter()
@@ -183,8 +202,8 @@ impl IpcWorld {
         loop {
             let mut still = Vec::with_capacity(pending.len());
             for &i in &pending {
-                match self.drain_final(i as usize)? {
-                    Some(f) => got.push(f),
+                match drain(self, i as usize)? {
+                    Some(x) => got.push(x),
                     None => still.push(i),
                 }
             }
@@ -196,11 +215,10 @@ impl IpcWorld {
             match self.wake_me.timed_wait(|_| {}, left) {
                 // Interrupted by a signal: look again.
                 Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
-                Err(e) => return Err(other("waiting for final accounts", e)),
+                Err(e) => return Err(other(waiting_for, e)),
             }
         }
-        got.sort_by_key(|f: &AgentFinal| f.agent);
-        Ok(got)
+        Ok((got, pending))
     }
 
     fn drain_final(&mut self, i: usize) -> Result<Option<AgentFinal>, TransportError> {
@@ -276,36 +294,11 @@ impl WorldPort for IpcWorld {
         expected: &[u32],
         deadline: Duration,
     ) -> Result<Vec<AgentReport>, TransportError> {
-        let start = Instant::now();
-        let mut pending: Vec<u32> = expected
-            .iter()
-            .copied()
-            .filter(|&i| (i as usize) < self.n_agents)
-            .collect();
-        pending.sort_unstable();
-        pending.dedup();
-        let mut got = Vec::with_capacity(pending.len());
-        loop {
-            let mut still = Vec::with_capacity(pending.len());
-            for &i in &pending {
-                match self.drain(i as usize, tick)? {
-                    Some(r) => got.push(r),
-                    None => still.push(i),
-                }
-            }
-            pending = still;
-            let left = deadline.saturating_sub(start.elapsed());
-            if pending.is_empty() || left.is_zero() {
-                break;
-            }
-            // Collapsed wakes: whatever woke us, the loop drains every pending agent again.
-            match self.wake_me.timed_wait(|_| {}, left) {
-                // Interrupted by a signal: look again.
-                Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
-                Err(e) => return Err(other("waiting for reports", e)),
-            }
-        }
-        self.stats.missed += pending.len() as u64;
+        let (mut got, missing) =
+            self.gather(expected, deadline, "waiting for reports", |w, i| {
+                w.drain(i, tick)
+            })?;
+        self.stats.missed += missing.len() as u64;
         got.sort_by_key(|r| r.agent);
         Ok(got)
     }
