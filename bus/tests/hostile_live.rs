@@ -13,10 +13,14 @@
 //! sending at k (its peers take its message of k−1 first) and at k+1 (they take the junk and
 //! its message of k) — otherwise the junk could push one of its own messages out of a queue.
 
+mod common;
+
+use common::{peer_message, report};
+
 use hawk_bus::codec::{self, CodecError, HEADER_LEN, MAGIC};
 use hawk_bus::ipc::{self, AgentStats, OwnService, RunId, MAX_REPORT_FRAME};
 use hawk_bus::transport::{AgentPort, AgentTick, WorldPort};
-use hawk_model::msg::{AgentReport, Observation, PeerMessage, StateMsg, Telemetry, Track};
+use hawk_model::msg::{AgentReport, Observation, PeerMessage, Track};
 use std::collections::BTreeMap;
 use std::time::Duration;
 
@@ -45,41 +49,6 @@ fn observation(tick: u64, agent: u32) -> Observation {
             vel: [10.0, 0.0, 0.0],
         }],
         threats: vec![],
-    }
-}
-
-fn peer_message(tick: u64, sender: u32) -> PeerMessage {
-    PeerMessage {
-        sender,
-        tick,
-        pos: [f64::from(sender), tick as f64, -50.0],
-        vel: [20.0, 0.0, 0.0],
-        t_go: 30.0,
-        target: -1,
-        target_claim: 0.0,
-        cbba: Default::default(),
-    }
-}
-
-fn report(tick: u64, agent: u32) -> AgentReport {
-    AgentReport {
-        agent,
-        tick,
-        telemetry: Telemetry {
-            tick,
-            id: agent,
-            t: tick as f64 * 0.1,
-            anchor: -1,
-            target: -1,
-            threat: -1,
-            ..Default::default()
-        },
-        next: StateMsg {
-            pos: [f64::from(agent) + tick as f64, 0.0, -50.0],
-            speed: 20.0,
-            chi: 0.0,
-            gamma: 0.0,
-        },
     }
 }
 

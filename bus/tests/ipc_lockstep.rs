@@ -3,9 +3,13 @@
 //! uses its own run id, so they run in parallel, and checks that the run leaves nothing in
 //! shared memory.
 
+mod common;
+
+use common::{peer_message, report};
+
 use hawk_bus::ipc::{self, RunId};
 use hawk_bus::transport::{AgentPort, AgentTick, TransportError, WorldPort};
-use hawk_model::msg::{AgentReport, Observation, PeerMessage, StateMsg, Telemetry, Track};
+use hawk_model::msg::{AgentReport, Observation, PeerMessage, Track};
 use std::time::Duration;
 
 const WAIT: Duration = Duration::from_secs(10);
@@ -37,41 +41,6 @@ fn observation(tick: u64, agent: u32) -> Observation {
             })
             .collect(),
         threats: vec![],
-    }
-}
-
-fn peer_message(tick: u64, sender: u32) -> PeerMessage {
-    PeerMessage {
-        sender,
-        tick,
-        pos: [f64::from(sender), tick as f64, -50.0],
-        vel: [20.0, 0.0, 0.0],
-        t_go: 30.0,
-        target: -1,
-        target_claim: 0.0,
-        cbba: Default::default(),
-    }
-}
-
-fn report(tick: u64, agent: u32) -> AgentReport {
-    AgentReport {
-        agent,
-        tick,
-        telemetry: Telemetry {
-            tick,
-            id: agent,
-            t: tick as f64 * 0.1,
-            anchor: -1,
-            target: -1,
-            threat: -1,
-            ..Default::default()
-        },
-        next: StateMsg {
-            pos: [f64::from(agent) + tick as f64, 0.0, -50.0],
-            speed: 20.0,
-            chi: 0.0,
-            gamma: 0.0,
-        },
     }
 }
 
