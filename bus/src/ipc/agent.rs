@@ -231,6 +231,33 @@ impl IpcAgent {
         }
     }
 
+    /// One wait for the world's wake-up, after the caller found no tick: Err(Closed) once the
+    /// world has left, Err(Timeout) when `timeout` since `start` has passed. A final tick may
+    /// have been published just before the world left, so leaving is only recorded here and
+    /// acted on at the next call, after the caller drained again.
+    fn wait_for_world(&mut self, start: Instant, timeout: Duration) -> Result<(), TransportError> {
+        if self.world_gone {
+            return Err(TransportError::Closed);
+        }
+        let left = timeout.saturating_sub(start.elapsed());
+        if left.is_zero() {
+            return Err(TransportError::Timeout(timeout));
+        }
+        let mut gone = false;
+        let waited = self.wake_me.timed_wait(
+            |ev| gone |= ev.id == EV_NOTIFIER_GONE || ev.id == EV_NOTIFIER_DEAD,
+            left,
+        );
+        match waited {
+            // A signal (SIGCONT after a stop, a profiler's) ends the wait early; the caller
+            // simply looks again.
+            Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+            Err(e) => return Err(other("waiting for a tick", e)),
+        }
+        self.world_gone |= gone;
+        Ok(())
+    }
+
     /// Encodes `msg` into the reused frame buffer and publishes it on `to`.
     fn encode_and_send<M: codec::Wire>(
         &mut self,
@@ -398,26 +425,7 @@ impl AgentPort for IpcAgent {
             if let Some(t) = self.drain_ticks()? {
                 break t;
             }
-            if self.world_gone {
-                return Err(TransportError::Closed);
-            }
-            let left = timeout.saturating_sub(start.elapsed());
-            if left.is_zero() {
-                return Err(TransportError::Timeout(timeout));
-            }
-            let mut gone = false;
-            let waited = self.wake_me.timed_wait(
-                |ev| gone |= ev.id == EV_NOTIFIER_GONE || ev.id == EV_NOTIFIER_DEAD,
-                left,
-            );
-            match waited {
-                // A signal (SIGCONT after a stop, a profiler's) ends the wait early; the loop
-                // simply looks again.
-                Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
-                Err(e) => return Err(other("waiting for a tick", e)),
-            }
-            // A final tick may have been published just before the world left: drain first.
-            self.world_gone |= gone;
+            self.wait_for_world(start, timeout)?;
         };
         self.last_tick = Some(tick.observation.tick);
         self.drain_radio()?;
@@ -461,21 +469,7 @@ impl IpcAgent {
             if got {
                 break;
             }
-            if self.world_gone {
-                return Err(TransportError::Closed);
-            }
-            let left = timeout.saturating_sub(start.elapsed());
-            if left.is_zero() {
-                return Err(TransportError::Timeout(timeout));
-            }
-            let mut gone = false;
-            self.wake_me
-                .timed_wait(
-                    |ev| gone |= ev.id == EV_NOTIFIER_GONE || ev.id == EV_NOTIFIER_DEAD,
-                    left,
-                )
-                .map_err(|e| other("waiting for a tick", e))?;
-            self.world_gone |= gone;
+            self.wait_for_world(start, timeout)?;
         }
         for peer in &mut self.peers {
             while peer
