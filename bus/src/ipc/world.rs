@@ -9,6 +9,7 @@ use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
 use std::time::{Duration, Instant};
 
 /// What the world side saw, for the run's latency / health report.
@@ -151,6 +152,16 @@ impl IpcWorld {
                 return Err(TransportError::Timeout(timeout));
             }
             std::thread::sleep(Duration::from_millis(1));
+        }
+        // Connect to every agent's report publisher now. A subscriber connects to a publisher
+        // only when it next looks (iceoryx2 0.10), and one that has left by then is never
+        // connected: an agent that answers tick 0 and exits before the world first drains
+        // its reports (a one-tick run, a crash right after answering) would lose its report
+        // and its final account.
+        for (i, reports) in self.reports.iter().enumerate() {
+            reports
+                .update_connections()
+                .map_err(|e| other(&format!("connecting to agent {i}'s reports"), e))?;
         }
         self.ready = true;
         Ok(())
