@@ -9,7 +9,7 @@ use common::{peer_message, report};
 
 use hawk_bus::ipc::{self, RunId};
 use hawk_bus::transport::{AgentPort, AgentTick, TransportError, WorldPort};
-use hawk_model::msg::{AgentReport, Observation, PeerMessage, Track};
+use hawk_model::msg::{AgentFinal, AgentReport, LatencyStats, Observation, PeerMessage, Track};
 use std::time::Duration;
 
 const WAIT: Duration = Duration::from_secs(10);
@@ -157,6 +157,73 @@ fn a_silent_agent_is_absent_after_the_deadline() {
     assert_eq!(world.stats().missed, 1);
     handle.join().unwrap();
     drop(a1);
+    drop(world);
+    assert_clean(&run);
+}
+
+/// Agent `agent`'s end-of-run account in these tests.
+fn account(agent: u32) -> AgentFinal {
+    let h = LatencyStats {
+        count: 1,
+        p50: 3.0,
+        p90: 3.0,
+        p99: 3.0,
+        p999: 3.0,
+        max: 3.0,
+    };
+    AgentFinal {
+        agent,
+        allocation: h,
+        selection: h,
+        guidance: h,
+        safety: h,
+        decide: h,
+        observe_to_publish: h,
+        rejected: vec![],
+        skipped_ticks: 0,
+        missing_peers: 0,
+        peak_rss_kib: Some(1000 + u64::from(agent)),
+    }
+}
+
+/// An agent sends its account right after its stop tick's report, so the world can find both
+/// queued when it drains that tick's reports: the account must be kept for `collect_finals`,
+/// not rejected as a malformed report (it was, and `hawk run --realtime` lost every account).
+#[test]
+fn an_account_queued_behind_the_last_report_is_kept() {
+    let run = RunId::unique("final");
+    let mut world = ipc::world_port(&run, 1).expect("world port");
+    let (sent, both_sent) = std::sync::mpsc::channel();
+    let (done, world_done) = std::sync::mpsc::channel::<()>();
+    let run0 = run.clone();
+    let handle = std::thread::spawn(move || {
+        let mut a0 = ipc::agent_port(&run0, 0, 1).expect("agent 0");
+        let (tick, _) = a0.next(WAIT).expect("tick");
+        assert!(tick.stop);
+        a0.send(&report(0, 0), &peer_message(0, 0)).unwrap();
+        a0.send_final(&account(0)).unwrap();
+        sent.send(()).unwrap();
+        // Stay connected until the world has read everything.
+        world_done.recv().unwrap();
+    });
+    world
+        .publish(&[AgentTick {
+            observation: observation(0, 0),
+            deliver_from: vec![],
+            late: vec![],
+            stop: true,
+        }])
+        .unwrap();
+    both_sent.recv_timeout(WAIT).expect("agent sent both");
+    assert_eq!(world.collect(0, &[0], WAIT).unwrap(), vec![report(0, 0)]);
+    world.end_ticks();
+    assert_eq!(
+        world.collect_finals(&[0], Duration::from_secs(3)).unwrap(),
+        vec![account(0)]
+    );
+    assert!(world.stats().rejected.is_empty(), "{:?}", world.stats());
+    done.send(()).unwrap();
+    handle.join().unwrap();
     drop(world);
     assert_clean(&run);
 }

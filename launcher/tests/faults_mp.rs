@@ -291,9 +291,9 @@ fn a_realtime_run_takes_its_simulated_duration_and_completes() {
     let rt = &s["realtime"];
     assert_eq!(rt["speed"], 1.0);
     assert!((rt["tick_period_s"].as_f64().unwrap() - 0.01).abs() < 1e-12);
-    let misses: u64 = s["latency"]["agents"]
-        .as_array()
-        .unwrap()
+    let agents = s["latency"]["agents"].as_array().unwrap();
+    assert_eq!(agents.len(), 2, "every agent's account arrived: {s}");
+    let misses: u64 = agents
         .iter()
         .map(|a| a["deadline_misses"].as_u64().unwrap())
         .sum();

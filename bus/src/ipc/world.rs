@@ -37,6 +37,10 @@ pub struct IpcWorld {
     /// `None` once [`IpcWorld::end_ticks`] dropped it: the agents see the run's end.
     wake_agents: Option<Notifier<Ipc>>,
     wake_me: Listener<Ipc>,
+    /// Per agent: an end-of-run account that arrived while the world was still collecting the
+    /// last tick's reports (an agent sends it right after its stop tick's report, so both can
+    /// be queued in one drain), kept for [`IpcWorld::collect_finals`].
+    early_finals: Vec<Option<AgentFinal>>,
     ready: bool,
     ready_timeout: Duration,
     frame: Vec<u8>,
@@ -90,6 +94,7 @@ pub fn world_port(run: &RunId, n_agents: usize) -> Result<IpcWorld, TransportErr
         reports,
         wake_agents: Some(wake_agents),
         wake_me,
+        early_finals: vec![None; n_agents],
         ready: false,
         ready_timeout: Duration::from_secs(10),
         frame: Vec::with_capacity(INITIAL_SLICE),
@@ -233,7 +238,7 @@ impl IpcWorld {
     }
 
     fn drain_final(&mut self, i: usize) -> Result<Option<AgentFinal>, TransportError> {
-        let mut found = None;
+        let mut found = self.early_finals[i].take();
         while let Some(sample) = self.reports[i]
             .receive()
             .map_err(|e| other("receiving final account", e))?
@@ -243,13 +248,21 @@ impl IpcWorld {
                 self.stats.stale_reports += 1;
                 continue;
             }
-            match codec::decode::<AgentFinal>(bytes, self.n_agents) {
-                Err(e) => count(&mut self.stats.rejected, e.label()),
-                Ok(f) if f.agent as usize != i => count(&mut self.stats.rejected, "impostor"),
-                Ok(f) => found = Some(f),
+            if let Some(f) = self.check_final(i, bytes) {
+                found = Some(f);
             }
         }
         Ok(found)
+    }
+
+    /// Agent `i`'s account in `bytes`, or None (rejected and counted by cause).
+    fn check_final(&mut self, i: usize, bytes: &[u8]) -> Option<AgentFinal> {
+        match codec::decode::<AgentFinal>(bytes, self.n_agents) {
+            Err(e) => count(&mut self.stats.rejected, e.label()),
+            Ok(f) if f.agent as usize != i => count(&mut self.stats.rejected, "impostor"),
+            Ok(f) => return Some(f),
+        }
+        None
     }
 
     /// Take every pending report of agent `i`; keep the one of `tick`.
@@ -259,7 +272,14 @@ impl IpcWorld {
             .receive()
             .map_err(|e| other("receiving report", e))?
         {
-            match codec::decode::<AgentReport>(sample.payload(), self.n_agents) {
+            let bytes = sample.payload();
+            if let Ok((codec::MessageKind::AgentFinal, _)) = codec::split_frame(bytes) {
+                if let Some(f) = self.check_final(i, bytes) {
+                    self.early_finals[i] = Some(f);
+                }
+                continue;
+            }
+            match codec::decode::<AgentReport>(bytes, self.n_agents) {
                 Err(e) => count(&mut self.stats.rejected, e.label()),
                 // The service is agent i's; a report naming another agent is forged or broken.
                 Ok(r) if r.agent as usize != i => count(&mut self.stats.rejected, "impostor"),
