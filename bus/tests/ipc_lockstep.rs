@@ -267,3 +267,21 @@ fn remove_run_refuses_while_nodes_live() {
     drop(world);
     assert_clean(&run);
 }
+
+#[test]
+fn connected_counts_only_processes_with_all_their_ports() {
+    let run = RunId::unique("connected");
+    assert_eq!(ipc::connected(&run).unwrap(), ipc::Connected::default());
+    let world = ipc::world_port(&run, 2).expect("world port");
+    let expect = |agents| ipc::Connected {
+        world: true,
+        agents,
+    };
+    assert_eq!(ipc::connected(&run).unwrap(), expect(0));
+    let a0 = ipc::agent_port(&run, 0, 2).expect("agent 0");
+    assert_eq!(ipc::connected(&run).unwrap(), expect(1));
+    drop(a0);
+    assert_eq!(ipc::connected(&run).unwrap(), expect(0));
+    drop(world);
+    assert_clean(&run);
+}

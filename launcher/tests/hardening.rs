@@ -354,14 +354,21 @@ fn rogue_ports_cannot_join_a_live_run_and_the_run_is_unchanged() {
     let ip = out_dir("rogue-ip");
     let g = long_run(&mp);
     let run_id = wait_for_children(&g, 6);
-    // Only once every process of the run has its node (and then its ports) may a rogue try:
-    // earlier, it would simply take a slot that is still free.
+    // Only once every agent has all its ports may a rogue try: earlier, it would simply take
+    // a slot that is still free.
     let start = Instant::now();
-    while ipc::alive_node_names(&run_id).map_or(0, |n| n.len()) < 7 {
-        assert!(start.elapsed() < WATCHDOG, "the run's nodes never appeared");
+    while ipc::connected(&run_id).unwrap_or_default()
+        != (ipc::Connected {
+            world: true,
+            agents: 6,
+        })
+    {
+        assert!(
+            start.elapsed() < WATCHDOG,
+            "the run's agents never connected"
+        );
         std::thread::sleep(Duration::from_millis(10));
     }
-    std::thread::sleep(Duration::from_millis(500));
     // A second agent 0 / 5 (its tick, report and radio services each admit one publisher and
     // their subscribers are all taken) and a second world are refused by the service limits.
     assert!(ipc::agent_port(&run_id, 0, 6).is_err());

@@ -391,9 +391,16 @@ fn a_crashed_agent_is_recorded_lost_and_the_run_goes_on() {
         out.to_str().unwrap(),
     ]);
     let run_id = wait_for_children(&g, 7);
-    // Crash an agent once the run plays (every node up), long before anyone arrives.
+    // Crash an agent once the run plays (every agent connected: a node being up is not
+    // enough — an agent killed before its last port exists leaves the world waiting for it),
+    // long before anyone arrives.
     let start = Instant::now();
-    while ipc::alive_node_names(&run_id).map_or(0, |n| n.len()) < 7 {
+    while ipc::connected(&run_id).unwrap_or_default()
+        != (ipc::Connected {
+            world: true,
+            agents: 6,
+        })
+    {
         assert!(start.elapsed() < WATCHDOG, "the run never connected");
         std::thread::sleep(Duration::from_millis(10));
     }

@@ -116,6 +116,31 @@ pub(crate) fn slice_service(
         .map_err(|e| other(&format!("opening service {name}"), e))
 }
 
+/// Who of a run has all its ports: the world, and how many agents.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Connected {
+    pub world: bool,
+    pub agents: usize,
+}
+
+/// Who of `run` is fully connected. A wake listener is the last port [`world_port`] and
+/// [`agent_port`] create, so the world's listener means the world is ready and each listener
+/// on the agents' wake service is one agent ready for tick 0. For monitors and tests that
+/// must act only once a run plays (a node being alive says nothing about its ports); it
+/// opens a short-lived node of its own, one of the services' spare node slots.
+pub fn connected(run: &RunId) -> Result<Connected, TransportError> {
+    let node = create_node(run, "hawk-monitor")?;
+    let listeners = |name: &str| match node.service_builder(&service_name(name)?).event().open() {
+        Ok(service) => Ok(service.dynamic_config().number_of_listeners()),
+        Err(iceoryx2::service::builder::event::EventOpenError::DoesNotExist) => Ok(0),
+        Err(e) => Err(other(&format!("opening event service {name}"), e)),
+    };
+    Ok(Connected {
+        world: listeners(WAKE_WORLD)? > 0,
+        agents: listeners(WAKE_AGENTS)?,
+    })
+}
+
 pub(crate) fn event_service(
     node: &Node<Ipc>,
     name: &str,
