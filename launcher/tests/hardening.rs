@@ -43,7 +43,8 @@ fn sigkill_of_the_world_ends_every_agent_and_is_a_runtime_failure() {
     let out = out_dir("world-killed");
     let g = long_run(&out);
     let run_id = wait_for_children(&g, 6);
-    std::thread::sleep(Duration::from_millis(800));
+    wait_until_connected(&run_id, 6);
+    std::thread::sleep(Duration::from_millis(100));
     let world = children(&g, "world");
     assert_eq!(world.len(), 1, "{world:?}");
     kill(Pid::from_raw(world[0].0), Signal::SIGKILL).unwrap();
@@ -187,7 +188,8 @@ fn sigint_to_a_multi_process_launcher_leaves_no_folder_and_no_process() {
         let out = out_dir(&format!("mp-{name}"));
         let g = long_run(&out);
         let run_id = wait_for_children(&g, 6);
-        std::thread::sleep(Duration::from_millis(700));
+        wait_until_connected(&run_id, 6);
+        std::thread::sleep(Duration::from_millis(100));
         // The launcher alone, as a terminal's Ctrl-C would not be: it must stop its children.
         kill(g.pid(), sig).unwrap();
         let pgid = g.pid();
@@ -356,19 +358,7 @@ fn rogue_ports_cannot_join_a_live_run_and_the_run_is_unchanged() {
     let run_id = wait_for_children(&g, 6);
     // Only once every agent has all its ports may a rogue try: earlier, it would simply take
     // a slot that is still free.
-    let start = Instant::now();
-    while ipc::connected(&run_id).unwrap_or_default()
-        != (ipc::Connected {
-            world: true,
-            agents: 6,
-        })
-    {
-        assert!(
-            start.elapsed() < WATCHDOG,
-            "the run's agents never connected"
-        );
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    wait_until_connected(&run_id, 6);
     // A second agent 0 / 5 (its tick, report and radio services each admit one publisher and
     // their subscribers are all taken) and a second world are refused by the service limits.
     assert!(ipc::agent_port(&run_id, 0, 6).is_err());

@@ -3,6 +3,8 @@
 //! whole run (launcher and children) if it hangs, and the test can see which processes of
 //! the run are still there.
 
+mod common;
+
 use hawk_bus::ipc::{self, RunId};
 use nix::sys::signal::{kill, killpg, Signal};
 use nix::unistd::Pid;
@@ -327,7 +329,8 @@ fn sigkill_of_the_launcher_leaves_no_process_and_the_next_run_cleans_up() {
     ]);
     let run_id = wait_for_children(&g, 7);
     // Let the run get going, then kill only the launcher.
-    std::thread::sleep(Duration::from_millis(300));
+    common::wait_until_connected(&run_id, 6);
+    std::thread::sleep(Duration::from_millis(100));
     kill(g.pgid(), Signal::SIGKILL).unwrap();
     wait_until_gone(g.pgid());
     drop(g);
@@ -365,7 +368,8 @@ fn sigterm_stops_every_child_and_cleans_the_run() {
         out.to_str().unwrap(),
     ]);
     let run_id = wait_for_children(&g, 7);
-    std::thread::sleep(Duration::from_millis(300));
+    common::wait_until_connected(&run_id, 6);
+    std::thread::sleep(Duration::from_millis(100));
     kill(g.pgid(), Signal::SIGTERM).unwrap();
     let pgid = g.pgid();
     let o = g.finish();
@@ -391,19 +395,9 @@ fn a_crashed_agent_is_recorded_lost_and_the_run_goes_on() {
         out.to_str().unwrap(),
     ]);
     let run_id = wait_for_children(&g, 7);
-    // Crash an agent once the run plays (every agent connected: a node being up is not
-    // enough — an agent killed before its last port exists leaves the world waiting for it),
-    // long before anyone arrives.
-    let start = Instant::now();
-    while ipc::connected(&run_id).unwrap_or_default()
-        != (ipc::Connected {
-            world: true,
-            agents: 6,
-        })
-    {
-        assert!(start.elapsed() < WATCHDOG, "the run never connected");
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    // Crash an agent once the run plays (every agent connected: an agent killed before its
+    // last port exists leaves the world waiting for it), long before anyone arrives.
+    common::wait_until_connected(&run_id, 6);
     std::thread::sleep(Duration::from_millis(200));
     let agent = group_members(g.pgid())
         .into_iter()

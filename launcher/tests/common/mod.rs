@@ -140,6 +140,21 @@ pub fn wait_for_children(g: &Group, n: usize) -> RunId {
     }
 }
 
+/// Waits until the world and `agents` agents of `run` have all their ports, i.e. the run
+/// plays or is about to: a process (or its node) existing says nothing about its ports, and
+/// a test that kills or intrudes earlier tests startup instead.
+pub fn wait_until_connected(run: &RunId, agents: usize) {
+    let start = Instant::now();
+    let want = hawk_bus::ipc::Connected {
+        world: true,
+        agents,
+    };
+    while hawk_bus::ipc::connected(run).unwrap_or_default() != want {
+        assert!(start.elapsed() < WATCHDOG, "the run never connected");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
 /// Waits (up to 10 s) until no process of group `pgid` is left.
 pub fn wait_until_gone(pgid: Pid) {
     let start = Instant::now();
