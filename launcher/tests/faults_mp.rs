@@ -5,76 +5,16 @@
 //! Each launcher runs in its own process group under a watchdog that kills the whole group,
 //! and is always reaped.
 
+mod common;
+
+use common::{out_dir, repo, summary, Group};
 use hawk::summary::WALL_CLOCK_FIELDS;
 use hawk_model::scenario::Scenario;
-use nix::sys::signal::{killpg, Signal};
-use nix::unistd::Pid;
 use serde_json::Value;
 use std::collections::{BTreeMap, BTreeSet};
-use std::os::unix::process::CommandExt;
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
-use std::time::{Duration, Instant};
-
-const WATCHDOG: Duration = Duration::from_secs(180);
-
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
-}
-
-fn out_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("hawk-fmp-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
-
-/// A launcher in its own process group, killed with its children and reaped on drop.
-struct Group(Option<Child>);
-
-impl Group {
-    fn start(args: &[&str]) -> Group {
-        let child = Command::new(env!("CARGO_BIN_EXE_hawk"))
-            .current_dir(repo())
-            .args(args)
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .process_group(0)
-            .spawn()
-            .expect("start hawk");
-        Group(Some(child))
-    }
-
-    fn pgid(&self) -> Pid {
-        Pid::from_raw(self.0.as_ref().expect("running").id() as i32)
-    }
-
-    fn finish(mut self) -> Output {
-        let start = Instant::now();
-        loop {
-            let child = self.0.as_mut().expect("running");
-            if child.try_wait().expect("try_wait").is_some() {
-                break;
-            }
-            if start.elapsed() > WATCHDOG {
-                let _ = killpg(self.pgid(), Signal::SIGKILL);
-                panic!("watchdog: hawk did not finish in {WATCHDOG:?}");
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        let child = self.0.take().expect("running");
-        child.wait_with_output().expect("output")
-    }
-}
-
-impl Drop for Group {
-    fn drop(&mut self) {
-        if let Some(mut c) = self.0.take() {
-            let _ = killpg(Pid::from_raw(c.id() as i32), Signal::SIGKILL);
-            let _ = c.wait();
-        }
-    }
-}
+use std::path::Path;
+use std::process::Output;
+use std::time::Instant;
 
 /// `hawk run <config> <extra> --out <out>`; panics unless the run finished (exit 0 or 1).
 fn run(config: &str, extra: &[&str], out: &Path) -> Output {
@@ -84,11 +24,6 @@ fn run(config: &str, extra: &[&str], out: &Path) -> Output {
     let o = Group::start(&args).finish();
     assert!(matches!(o.status.code(), Some(0 | 1)), "{args:?}: {o:?}");
     o
-}
-
-fn summary(out: &Path) -> Value {
-    let text = std::fs::read_to_string(out.join("summary.json")).expect("summary.json");
-    serde_json::from_str(&text).expect("summary json")
 }
 
 /// The summary without its wall-clock fields and the mode: what must replay exactly.

@@ -5,148 +5,16 @@
 
 mod common;
 
+use common::*;
 use hawk_bus::ipc::{self, RunId};
-use nix::sys::signal::{kill, killpg, Signal};
+use nix::sys::signal::{kill, Signal};
 use nix::unistd::Pid;
-use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus, Output, Stdio};
-use std::time::{Duration, Instant};
-
-const WATCHDOG: Duration = Duration::from_secs(120);
-
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
-}
-
-fn out_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("hawk-mp-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
-
-fn hawk(args: &[&str]) -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_hawk"));
-    c.current_dir(repo())
-        .args(args)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .process_group(0);
-    c
-}
-
-/// Kills the process group of a launcher when dropped: no test leaves processes behind,
-/// whatever fails.
-struct Group(Child);
-
-impl Group {
-    fn start(args: &[&str]) -> Group {
-        Group(hawk(args).spawn().expect("start hawk"))
-    }
-
-    fn pgid(&self) -> Pid {
-        Pid::from_raw(self.0.id() as i32)
-    }
-
-    /// Waits for the launcher under the watchdog; on timeout kills the whole group.
-    fn finish(mut self) -> Output {
-        let start = Instant::now();
-        loop {
-            if self.0.try_wait().expect("try_wait").is_some() {
-                break;
-            }
-            if start.elapsed() > WATCHDOG {
-                let _ = killpg(self.pgid(), Signal::SIGKILL);
-                panic!("watchdog: hawk did not finish in {WATCHDOG:?}");
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        // Read the pipes after exit: a run prints far less than a pipe buffer.
-        let child = std::mem::replace(&mut self.0, Command::new("true").spawn().unwrap());
-        child.wait_with_output().expect("output")
-    }
-}
-
-impl Drop for Group {
-    fn drop(&mut self) {
-        let _ = killpg(self.pgid(), Signal::SIGKILL);
-        let _ = self.0.wait();
-    }
-}
-
-fn run(args: &[&str]) -> Output {
-    Group::start(args).finish()
-}
+use std::process::ExitStatus;
+use std::time::Duration;
 
 fn code(status: ExitStatus) -> Option<i32> {
     status.code()
-}
-
-fn summary(out: &Path) -> serde_json::Value {
-    let text = std::fs::read_to_string(out.join("summary.json")).expect("summary.json");
-    serde_json::from_str(&text).expect("summary json")
-}
-
-/// Live (non-zombie) processes of process group `pgid`, with their command lines.
-fn group_members(pgid: Pid) -> Vec<(i32, String)> {
-    let mut out = Vec::new();
-    for entry in std::fs::read_dir("/proc").unwrap().flatten() {
-        let Ok(pid) = entry.file_name().to_string_lossy().parse::<i32>() else {
-            continue;
-        };
-        let Ok(stat) = std::fs::read_to_string(format!("/proc/{pid}/stat")) else {
-            continue;
-        };
-        // Fields after the parenthesised command: state ppid pgrp ...
-        let Some(rest) = stat.rsplit_once(')').map(|(_, r)| r) else {
-            continue;
-        };
-        let fields: Vec<&str> = rest.split_whitespace().collect();
-        if fields.len() < 3 || fields[0] == "Z" || fields[2] != pgid.as_raw().to_string() {
-            continue;
-        }
-        let cmd = std::fs::read(format!("/proc/{pid}/cmdline"))
-            .map(|b| String::from_utf8_lossy(&b).replace('\0', " "))
-            .unwrap_or_default();
-        out.push((pid, cmd));
-    }
-    out
-}
-
-/// Waits until `n` children of the group run; returns the run id from their command lines.
-fn wait_for_children(g: &Group, n: usize) -> RunId {
-    let start = Instant::now();
-    loop {
-        let members = group_members(g.pgid());
-        let children: Vec<_> = members
-            .iter()
-            .filter(|(pid, _)| *pid != g.pgid().as_raw())
-            .collect();
-        if children.len() >= n {
-            let cmd = &children[0].1;
-            let id = cmd
-                .split_whitespace()
-                .skip_while(|a| *a != "--run-id")
-                .nth(1)
-                .expect("--run-id on a child's command line");
-            return RunId::new(id).unwrap();
-        }
-        assert!(start.elapsed() < WATCHDOG, "children never started");
-        std::thread::sleep(Duration::from_millis(20));
-    }
-}
-
-fn wait_until_gone(pgid: Pid) {
-    let start = Instant::now();
-    while !group_members(pgid).is_empty() {
-        assert!(
-            start.elapsed() < Duration::from_secs(10),
-            "processes left: {:?}",
-            group_members(pgid)
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    }
 }
 
 /// Checks N + 1 distinct processes took part and returns the agents' pids.
@@ -327,12 +195,12 @@ fn sigkill_of_the_launcher_leaves_no_process_and_the_next_run_cleans_up() {
         "--out",
         out.to_str().unwrap(),
     ]);
-    let run_id = wait_for_children(&g, 7);
+    let run_id = wait_for_children(&g, 6);
     // Let the run get going, then kill only the launcher.
-    common::wait_until_connected(&run_id, 6);
+    wait_until_connected(&run_id, 6);
     std::thread::sleep(Duration::from_millis(100));
-    kill(g.pgid(), Signal::SIGKILL).unwrap();
-    wait_until_gone(g.pgid());
+    kill(g.pid(), Signal::SIGKILL).unwrap();
+    wait_until_gone(g.pid());
     drop(g);
     assert!(
         !ipc::leftover_files(&run_id).unwrap().is_empty(),
@@ -367,11 +235,11 @@ fn sigterm_stops_every_child_and_cleans_the_run() {
         "--out",
         out.to_str().unwrap(),
     ]);
-    let run_id = wait_for_children(&g, 7);
-    common::wait_until_connected(&run_id, 6);
+    let run_id = wait_for_children(&g, 6);
+    wait_until_connected(&run_id, 6);
     std::thread::sleep(Duration::from_millis(100));
-    kill(g.pgid(), Signal::SIGTERM).unwrap();
-    let pgid = g.pgid();
+    kill(g.pid(), Signal::SIGTERM).unwrap();
+    let pgid = g.pid();
     let o = g.finish();
     assert_eq!(code(o.status), Some(3), "{o:?}");
     assert!(
@@ -394,17 +262,17 @@ fn a_crashed_agent_is_recorded_lost_and_the_run_goes_on() {
         "--out",
         out.to_str().unwrap(),
     ]);
-    let run_id = wait_for_children(&g, 7);
+    let run_id = wait_for_children(&g, 6);
     // Crash an agent once the run plays (every agent connected: an agent killed before its
     // last port exists leaves the world waiting for it), long before anyone arrives.
-    common::wait_until_connected(&run_id, 6);
+    wait_until_connected(&run_id, 6);
     std::thread::sleep(Duration::from_millis(200));
-    let agent = group_members(g.pgid())
+    let agent = group_members(g.pid())
         .into_iter()
         .find(|(_, cmd)| cmd.contains(" agent --id 1 "))
         .expect("agent 1's process");
     kill(Pid::from_raw(agent.0), Signal::SIGKILL).unwrap();
-    let pgid = g.pgid();
+    let pgid = g.pid();
     let o = g.finish();
     assert_eq!(
         code(o.status),

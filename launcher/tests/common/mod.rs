@@ -1,5 +1,5 @@
-//! Process plumbing shared by the hardening tests: every launcher in its own process group
-//! under a watchdog, killed and reaped whatever happens, and unique output folders.
+//! Process plumbing shared by the tests that start the real binary: every launcher in its own
+//! process group under a watchdog, killed and reaped whatever happens, and unique output folders.
 #![allow(dead_code)]
 
 use hawk_bus::ipc::RunId;
@@ -27,7 +27,7 @@ pub fn repo() -> PathBuf {
 
 /// A fresh path under the temp dir, unique to this test process and `name`.
 pub fn out_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("hawk-harden-{}-{name}", std::process::id()));
+    let d = std::env::temp_dir().join(format!("hawk-test-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     d
 }
