@@ -12,39 +12,14 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 fn long_run(out: &Path) -> Group {
-    let mut a = vec!["run", "configs/paper-4.1.toml", "--no-plots", "--quiet"];
-    a.extend(LONG);
-    a.extend(["--out", out.to_str().unwrap()]);
-    Group::start(&a)
-}
-
-/// A fresh run after a crash: finishes, leaves nothing of itself, and the dead run's
-/// leftovers are gone too.
-fn next_run_is_clean(dead: &RunId, name: &str) {
-    let next = out_dir(name);
-    let o = run(&[
-        "run",
-        "configs/smoke.toml",
-        "--no-plots",
-        "--quiet",
-        "--out",
-        next.to_str().unwrap(),
-    ]);
-    assert!(matches!(o.status.code(), Some(0 | 1)), "{o:?}");
-    let s = summary(&next);
-    let id = RunId::new(s["processes"]["run_id"].as_str().unwrap()).unwrap();
-    assert_eq!(ipc::leftover_files(&id).unwrap(), Vec::<PathBuf>::new());
-    assert_eq!(ipc::leftover_files(dead).unwrap(), Vec::<PathBuf>::new());
-    let _ = std::fs::remove_dir_all(next);
+    start_run("configs/paper-4.1.toml", &LONG, out)
 }
 
 #[test]
 fn sigkill_of_the_world_ends_every_agent_and_is_a_runtime_failure() {
     let out = out_dir("world-killed");
     let g = long_run(&out);
-    let run_id = wait_for_children(&g, 6);
-    wait_until_connected(&run_id, 6);
-    std::thread::sleep(Duration::from_millis(100));
+    let run_id = wait_until_playing(&g, 6);
     let world = children(&g, "world");
     assert_eq!(world.len(), 1, "{world:?}");
     kill(Pid::from_raw(world[0].0), Signal::SIGKILL).unwrap();
@@ -83,10 +58,11 @@ fn sigkill_of_an_agent_at_a_random_tick_is_handled_and_the_next_run_is_clean() {
     let mut rng = Rng(8);
     for round in 0..3 {
         let agent = rng.below(0, 6) as usize;
-        let after = Duration::from_millis(rng.below(200, 2500));
+        let after = Duration::from_millis(rng.below(0, 2400));
         let out = out_dir(&format!("agent-killed-{round}"));
         let g = long_run(&out);
-        let run_id = wait_for_children(&g, 6);
+        // A random tick of the run, not of its startup.
+        let run_id = wait_until_playing(&g, 6);
         std::thread::sleep(after);
         let victim = children(&g, "agent")
             .into_iter()
@@ -187,9 +163,7 @@ fn sigint_to_a_multi_process_launcher_leaves_no_folder_and_no_process() {
     for (sig, name) in [(Signal::SIGINT, "int"), (Signal::SIGTERM, "term")] {
         let out = out_dir(&format!("mp-{name}"));
         let g = long_run(&out);
-        let run_id = wait_for_children(&g, 6);
-        wait_until_connected(&run_id, 6);
-        std::thread::sleep(Duration::from_millis(100));
+        let run_id = wait_until_playing(&g, 6);
         // The launcher alone, as a terminal's Ctrl-C would not be: it must stop its children.
         kill(g.pid(), sig).unwrap();
         let pgid = g.pid();
@@ -355,10 +329,9 @@ fn rogue_ports_cannot_join_a_live_run_and_the_run_is_unchanged() {
     let mp = out_dir("rogue-mp");
     let ip = out_dir("rogue-ip");
     let g = long_run(&mp);
-    let run_id = wait_for_children(&g, 6);
     // Only once every agent has all its ports may a rogue try: earlier, it would simply take
     // a slot that is still free.
-    wait_until_connected(&run_id, 6);
+    let run_id = wait_until_playing(&g, 6);
     // A second agent 0 / 5 (its tick, report and radio services each admit one publisher and
     // their subscribers are all taken) and a second world are refused by the service limits.
     assert!(ipc::agent_port(&run_id, 0, 6).is_err());

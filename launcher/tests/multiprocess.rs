@@ -11,7 +11,6 @@ use nix::sys::signal::{kill, Signal};
 use nix::unistd::Pid;
 use std::path::{Path, PathBuf};
 use std::process::ExitStatus;
-use std::time::Duration;
 
 fn code(status: ExitStatus) -> Option<i32> {
     status.code()
@@ -187,18 +186,9 @@ fn uavs_beyond_d_com_exchange_nothing_until_they_close() {
 #[test]
 fn sigkill_of_the_launcher_leaves_no_process_and_the_next_run_cleans_up() {
     let out = out_dir("killed");
-    let g = Group::start(&[
-        "run",
-        "configs/paper-4.2.toml",
-        "--no-plots",
-        "--quiet",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    let run_id = wait_for_children(&g, 6);
+    let g = start_run("configs/paper-4.2.toml", &[], &out);
     // Let the run get going, then kill only the launcher.
-    wait_until_connected(&run_id, 6);
-    std::thread::sleep(Duration::from_millis(100));
+    let run_id = wait_until_playing(&g, 6);
     kill(g.pid(), Signal::SIGKILL).unwrap();
     wait_until_gone(g.pid());
     drop(g);
@@ -206,38 +196,18 @@ fn sigkill_of_the_launcher_leaves_no_process_and_the_next_run_cleans_up() {
         !ipc::leftover_files(&run_id).unwrap().is_empty(),
         "killed processes leave shared memory behind (else this test shows nothing)"
     );
-    let next = out_dir("after-kill");
-    let o = run(&[
-        "run",
-        "configs/smoke.toml",
-        "--no-plots",
-        "--quiet",
-        "--out",
-        next.to_str().unwrap(),
-    ]);
-    assert!(code(o.status).is_some_and(|c| c == 0 || c == 1), "{o:?}");
-    assert_eq!(ipc::leftover_files(&run_id).unwrap(), Vec::<PathBuf>::new());
+    next_run_is_clean(&run_id, "after-kill");
     assert!(
         !out.exists(),
         "a killed run never leaves a finished-looking folder"
     );
-    let _ = std::fs::remove_dir_all(next);
 }
 
 #[test]
 fn sigterm_stops_every_child_and_cleans_the_run() {
     let out = out_dir("term");
-    let g = Group::start(&[
-        "run",
-        "configs/paper-4.1.toml",
-        "--no-plots",
-        "--quiet",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    let run_id = wait_for_children(&g, 6);
-    wait_until_connected(&run_id, 6);
-    std::thread::sleep(Duration::from_millis(100));
+    let g = start_run("configs/paper-4.1.toml", &[], &out);
+    let run_id = wait_until_playing(&g, 6);
     kill(g.pid(), Signal::SIGTERM).unwrap();
     let pgid = g.pid();
     let o = g.finish();
@@ -254,19 +224,10 @@ fn sigterm_stops_every_child_and_cleans_the_run() {
 #[test]
 fn a_crashed_agent_is_recorded_lost_and_the_run_goes_on() {
     let out = out_dir("crash");
-    let g = Group::start(&[
-        "run",
-        "configs/paper-4.1.toml",
-        "--no-plots",
-        "--quiet",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    let run_id = wait_for_children(&g, 6);
+    let g = start_run("configs/paper-4.1.toml", &[], &out);
     // Crash an agent once the run plays (every agent connected: an agent killed before its
     // last port exists leaves the world waiting for it), long before anyone arrives.
-    wait_until_connected(&run_id, 6);
-    std::thread::sleep(Duration::from_millis(200));
+    let run_id = wait_until_playing(&g, 6);
     let agent = group_members(g.pid())
         .into_iter()
         .find(|(_, cmd)| cmd.contains(" agent --id 1 "))

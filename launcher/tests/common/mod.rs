@@ -2,7 +2,7 @@
 //! process group under a watchdog, killed and reaped whatever happens, and unique output folders.
 #![allow(dead_code)]
 
-use hawk_bus::ipc::RunId;
+use hawk_bus::ipc::{self, RunId};
 use nix::sys::signal::{killpg, Signal};
 use nix::unistd::Pid;
 use std::os::unix::process::CommandExt;
@@ -153,6 +153,43 @@ pub fn wait_until_connected(run: &RunId, agents: usize) {
         assert!(start.elapsed() < WATCHDOG, "the run never connected");
         std::thread::sleep(Duration::from_millis(10));
     }
+}
+
+/// `hawk run <config> <extra> --no-plots --quiet --out <out>`, started, not waited for.
+pub fn start_run(config: &str, extra: &[&str], out: &Path) -> Group {
+    let mut a = vec!["run", config, "--no-plots", "--quiet"];
+    a.extend_from_slice(extra);
+    a.extend(["--out", out.to_str().unwrap()]);
+    Group::start(&a)
+}
+
+/// Waits until the run of `g` plays: the world and `agents` agents connected, plus 100 ms of
+/// ticks. Returns the run id.
+pub fn wait_until_playing(g: &Group, agents: usize) -> RunId {
+    let run = wait_for_children(g, agents);
+    wait_until_connected(&run, agents);
+    std::thread::sleep(Duration::from_millis(100));
+    run
+}
+
+/// A fresh run after a crash: finishes, leaves nothing of itself, and the dead run's
+/// leftovers are gone too.
+pub fn next_run_is_clean(dead: &RunId, name: &str) {
+    let next = out_dir(name);
+    let o = run(&[
+        "run",
+        "configs/smoke.toml",
+        "--no-plots",
+        "--quiet",
+        "--out",
+        next.to_str().unwrap(),
+    ]);
+    assert!(matches!(o.status.code(), Some(0 | 1)), "{o:?}");
+    let s = summary(&next);
+    let id = RunId::new(s["processes"]["run_id"].as_str().unwrap()).unwrap();
+    assert_eq!(ipc::leftover_files(&id).unwrap(), Vec::<PathBuf>::new());
+    assert_eq!(ipc::leftover_files(dead).unwrap(), Vec::<PathBuf>::new());
+    let _ = std::fs::remove_dir_all(next);
 }
 
 /// Waits (up to 10 s) until no process of group `pgid` is left.
