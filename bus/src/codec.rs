@@ -513,8 +513,8 @@ impl Wire for AgentTick {
 }
 
 /// Longest rejection-cause label and most causes an [`AgentFinal`] may carry.
-const MAX_CAUSE_LEN: usize = 32;
-const MAX_CAUSES: usize = 64;
+pub(crate) const MAX_CAUSE_LEN: usize = 32;
+pub(crate) const MAX_CAUSES: usize = 64;
 
 fn latency_stats(field: &'static str, h: &LatencyStats) -> Result<(), CodecError> {
     for x in [h.p50, h.p90, h.p99, h.p999, h.max] {

@@ -130,7 +130,11 @@ fn junk_peer(k: u64) -> Option<(Vec<u8>, &'static str)> {
         // A well-formed peer message claiming to come from agent 0.
         0 => (codec::encode(&peer_message(k, 0), N).unwrap(), "impostor"),
         2 => (vec![0x55; 100], "bad_magic"),
-        4 => (codec::encode(&report(k, HOSTILE), N).unwrap(), "wrong_kind"),
+        // (A report would not fit: radio samples hold exactly the largest peer message.)
+        4 => (
+            codec::encode(&observation(k, HOSTILE), N).unwrap(),
+            "wrong_kind",
+        ),
         // A NaN inside a frame with a valid header, sent before the agent's real message of
         // the same tick: receivers file frames by tick undecoded (only delivered frames are
         // decoded), the real one supersedes it, and the superseded one counts as a duplicate.
@@ -196,6 +200,9 @@ fn hostile(run: RunId) -> AgentStats {
         // Bigger than the service's samples: refused before it reaches shared memory.
         assert!(port
             .send_raw(OwnService::Report, &vec![0; MAX_REPORT_FRAME + 1])
+            .is_err());
+        assert!(port
+            .send_raw(OwnService::Radio, &vec![0; ipc::max_radio_frame(N) + 1])
             .is_err());
         port.send(&report(k, id), &peer_message(k, id))
             .expect("send");

@@ -285,3 +285,60 @@ fn connected_counts_only_processes_with_all_their_ports() {
     drop(world);
     assert_clean(&run);
 }
+
+/// Samples are sized to the worst case exactly: a frame of that size goes out, one byte more
+/// is refused with an error naming both sizes (never truncated), on the radio and on ticks.
+#[test]
+fn frames_up_to_the_bound_go_out_and_larger_ones_are_refused() {
+    use hawk_bus::ipc::OwnService;
+    const N: usize = 3;
+    let run = RunId::unique("bounds");
+    let limits = ipc::TickLimits {
+        targets: 3,
+        threats: 0,
+        max_delay: 0,
+    };
+    let mut world = ipc::world_port_with(&run, N, &limits).expect("world port");
+    let mut agents: Vec<_> = (0..N as u32)
+        .map(|i| ipc::agent_port(&run, i, N).expect("agent port"))
+        .collect();
+    world.wait_for_agents(WAIT).expect("agents connect");
+    let bound = ipc::max_radio_frame(N);
+    agents[0]
+        .send_raw(OwnService::Radio, &vec![0; bound])
+        .expect("a frame of the bound fits");
+    let refused = agents[0]
+        .send_raw(OwnService::Radio, &vec![0; bound + 1])
+        .expect_err("one byte more is refused");
+    let text = refused.to_string();
+    assert!(
+        text.contains(&format!("{} bytes", bound + 1)) && text.contains(&format!("{bound}-byte")),
+        "{text}"
+    );
+    // A tick with one track more than the limits allow does not fit its samples.
+    let tick = |i: u32, tracks: u32| AgentTick {
+        observation: Observation {
+            targets: (0..tracks)
+                .map(|j| Track {
+                    id: u32::MAX - j,
+                    pos: [1.0e300; 3],
+                    vel: [1.0e300; 3],
+                })
+                .collect(),
+            ..observation(0, i)
+        },
+        deliver_from: vec![],
+        late: vec![],
+        stop: false,
+    };
+    let fits: Vec<_> = (0..N as u32).map(|i| tick(i, 3)).collect();
+    world.publish(&fits).expect("ticks within the limits");
+    let too_big: Vec<_> = (0..N as u32).map(|i| tick(i, 4)).collect();
+    let refused = world
+        .publish(&too_big)
+        .expect_err("a tick beyond the limits");
+    assert!(refused.to_string().contains("exceeds"), "{refused}");
+    drop(agents);
+    drop(world);
+    assert_clean(&run);
+}

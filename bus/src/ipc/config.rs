@@ -88,11 +88,23 @@ pub(crate) fn other(context: &str, e: impl fmt::Debug) -> TransportError {
     TransportError::Other(format!("{context}: {e:?}"))
 }
 
+/// Connections a subscriber keeps to publishers that have left while it still had their
+/// samples queued or borrowed. Each radio, tick and report service has one publisher, so
+/// over a run a subscriber sees at most a few leave (a killed agent, its replacement); above
+/// this, iceoryx2 drops the oldest such connection's undelivered data with a warning.
+///
+/// iceoryx2's default is 128, and every subscriber allocates `128 + max_publishers`
+/// connection slots up front (~3.6 KiB each, written when created): 460 KiB of heap per
+/// subscriber, 29 MiB of an agent's 41 MiB peak at N = 64 (63 radio subscribers and a tick
+/// subscriber). It must not be below `subscriber_max_borrowed_samples`.
+const EXPIRED_CONNECTIONS: usize = 4;
+
 /// The iceoryx2 config of a run: the defaults with the run's prefix, and iceoryx2's automatic
 /// dead-node cleanup (on node creation, node drop and service open) switched off: with it on,
 /// nodes created concurrently (agents starting together) intermittently broke each other's
 /// ports in our tests. Dead nodes are cleaned explicitly with [`clean_dead_nodes`] instead —
-/// by the world or launcher, at points where no node is being created.
+/// by the world or launcher, at points where no node is being created. And a small expired
+/// connection buffer ([`EXPIRED_CONNECTIONS`]).
 pub fn run_config(run: &RunId) -> Result<Config, TransportError> {
     let mut config = Config::default();
     config.global.prefix =
@@ -100,6 +112,10 @@ pub fn run_config(run: &RunId) -> Result<Config, TransportError> {
     config.global.node.cleanup_dead_nodes_on_creation = false;
     config.global.node.cleanup_dead_nodes_on_destruction = false;
     config.global.service.cleanup_dead_nodes_on_open = false;
+    config
+        .defaults
+        .publish_subscribe
+        .subscriber_expired_connection_buffer = EXPIRED_CONNECTIONS;
     Ok(config)
 }
 

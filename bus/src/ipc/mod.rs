@@ -26,6 +26,7 @@
 
 pub mod agent;
 pub mod config;
+pub mod frames;
 pub mod world;
 
 pub use agent::{agent_port, AgentStats, IpcAgent, OwnService};
@@ -33,7 +34,8 @@ pub use config::{
     alive_node_names, clean_dead_nodes, dead_node_names, leftover_files, remove_run, run_config,
     CleanupReport, RunId,
 };
-pub use world::{world_port, IpcWorld, WorldStats};
+pub use frames::{max_radio_frame, max_tick_frame, TickLimits, MAX_AGENTS, MAX_REPORT_FRAME};
+pub use world::{world_port, world_port_with, IpcWorld, WorldStats};
 
 use crate::transport::TransportError;
 use config::other;
@@ -53,21 +55,22 @@ pub(crate) const EV_NOTIFIER_GONE: EventId = EventId::new(2);
 /// Emitted by iceoryx2 when a dead notifier's node is cleaned up.
 pub(crate) const EV_NOTIFIER_DEAD: EventId = EventId::new(3);
 
-/// Largest frame on a tick service: an observation of ~1200 tracks.
+/// Tick samples of a world opened without [`TickLimits`] ([`world_port`]): an observation of
+/// ~1200 tracks.
 pub const MAX_TICK_FRAME: usize = 64 * 1024;
-/// Largest frame on a report service (telemetry is fixed-size, ~0.4 kB).
-pub const MAX_REPORT_FRAME: usize = 4 * 1024;
-/// Largest frame on a radio service of a run of `n` UAVs: CBBA tables are three vectors of
-/// length N (≤ 21 bytes per agent encoded) plus ~100 bytes of state.
-pub fn max_radio_frame(n: usize) -> usize {
-    (1024 + 32 * n).next_power_of_two()
-}
 
 /// Scratch size for encoding.
 const INITIAL_SLICE: usize = 4096;
 /// Samples a subscriber keeps: in lockstep one is in flight; the spare absorbs a late sample
-/// from the previous tick (safe overflow drops the oldest beyond that).
+/// from the previous tick (safe overflow drops the oldest beyond that), and a peer's radio
+/// frame of tick k+1 that lands before this agent drained the one of tick k.
 const BUFFER: usize = 2;
+/// Samples a subscriber holds at once, and a publisher loans at once: every drain loop drops
+/// each sample before it receives the next, and [`send_frame`] sends each loan before the
+/// next. iceoryx2 sizes a publisher's data segment at
+/// `max_subscribers × (buffer + borrowed) + history + loaned` samples; at the defaults (2 and
+/// 2) a radio publisher of a run of 64 held 254 samples, now 190.
+const HELD: usize = 1;
 /// Nodes beyond the owners: a replacement for a killed process (before its stale node is
 /// cleaned) and a monitor.
 const SPARE_NODES: usize = 2;
@@ -110,6 +113,7 @@ pub(crate) fn slice_service(
         .max_subscribers(subscribers)
         .max_nodes(publishers + subscribers + SPARE_NODES)
         .subscriber_max_buffer_size(BUFFER)
+        .subscriber_max_borrowed_samples(HELD)
         .history_size(0)
         .enable_safe_overflow(true)
         .open_or_create()
@@ -165,8 +169,8 @@ pub(crate) fn event_service(
 /// Static allocation on purpose: with a growing strategy (`PowerOfTwo`) iceoryx2 0.10 lost
 /// samples here ("Lost chunk ... the receiver has not mapped the reallocated data segment")
 /// even for frames below the initial size, and a dropped peer message breaks the radio's
-/// delivery contract. Shared memory pages are only backed once touched, so a generous bound
-/// costs little.
+/// delivery contract. So the bound is tight instead: the worst-case encoded size of the
+/// service's message ([`frames`]); every subscriber maps the whole segment.
 pub(crate) fn publisher(
     service: &PubSub,
     max_frame: usize,
@@ -175,6 +179,7 @@ pub(crate) fn publisher(
         .publisher_builder()
         .initial_max_slice_len(max_frame)
         .allocation_strategy(AllocationStrategy::Static)
+        .max_loaned_samples(HELD)
         .create()
         .map_err(|e| other("creating publisher", e))
 }
@@ -231,11 +236,12 @@ pub(crate) fn count(rejections: &mut Rejections, cause: &'static str) {
     *rejections.entry(cause).or_insert(0) += 1;
 }
 
-/// An agent count the transport can carry: ids are u32 and every service needs ≥ 1 port.
+/// An agent count the transport can carry: every service needs ≥ 1 port, and the frame
+/// bounds ([`frames`]) are proven up to [`MAX_AGENTS`].
 pub(crate) fn check_n(n_agents: usize) -> Result<(), TransportError> {
-    if n_agents == 0 || n_agents > u32::MAX as usize {
+    if n_agents == 0 || n_agents > MAX_AGENTS {
         return Err(TransportError::Other(format!(
-            "n_agents = {n_agents} must be in 1..=u32::MAX"
+            "n_agents = {n_agents} must be in 1..={MAX_AGENTS}"
         )));
     }
     Ok(())

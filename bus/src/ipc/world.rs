@@ -52,7 +52,24 @@ pub struct IpcWorld {
 /// The agents may start before or after; the first [`WorldPort::publish`] waits (up to
 /// [`IpcWorld::set_ready_timeout`], 10 s by default) until every agent's ports are connected, so
 /// no agent misses tick 0 and no peer message of tick 0 is lost.
+///
+/// Tick samples hold [`MAX_TICK_FRAME`] bytes; [`world_port_with`] sizes them to a scenario.
 pub fn world_port(run: &RunId, n_agents: usize) -> Result<IpcWorld, TransportError> {
+    open_world(run, n_agents, MAX_TICK_FRAME)
+}
+
+/// [`world_port`] with tick samples of exactly the largest tick a run within `limits` can
+/// send ([`max_tick_frame`]); a larger tick is refused by [`WorldPort::publish`].
+pub fn world_port_with(
+    run: &RunId,
+    n_agents: usize,
+    limits: &TickLimits,
+) -> Result<IpcWorld, TransportError> {
+    check_n(n_agents)?;
+    open_world(run, n_agents, max_tick_frame(n_agents, limits))
+}
+
+fn open_world(run: &RunId, n_agents: usize, tick_frame: usize) -> Result<IpcWorld, TransportError> {
     check_n(n_agents)?;
     let node = create_node(run, &node_name_world())?;
     let peers = (n_agents - 1).max(1);
@@ -66,7 +83,7 @@ pub fn world_port(run: &RunId, n_agents: usize) -> Result<IpcWorld, TransportErr
         let report = slice_service(&node, &report_service_name(i), 1, 1)?;
         // The world opens the radio services only to watch who is connected.
         let radio = slice_service(&node, &radio_service_name(i), 1, peers)?;
-        ticks.push(publisher(&tick, MAX_TICK_FRAME)?);
+        ticks.push(publisher(&tick, tick_frame)?);
         reports.push(subscriber(&report)?);
         tick_services.push(tick);
         report_services.push(report);

@@ -61,6 +61,8 @@ pub struct Frames {
     pub ticks: Vec<Vec<u8>>,
     pub report_bytes: usize,
     pub radio_bytes: usize,
+    /// The runtime's scenario, so the floor's tick samples are the runtime's size.
+    pub limits: ipc::TickLimits,
 }
 
 /// What one floor run measured.
@@ -99,7 +101,8 @@ pub fn run_floor(n: usize, ticks: u64, frames: &Frames) -> anyhow::Result<FloorR
 fn play(run: &RunId, n: usize, ticks: u64, frames: &Frames) -> anyhow::Result<FloorRun> {
     let exe = std::env::current_exe().context("locating the hawk executable")?;
     let sampler = RssSampler::start(std::process::id());
-    let mut world = ipc::world_port(run, n).context("opening the floor world's ports")?;
+    let mut world =
+        ipc::world_port_with(run, n, &frames.limits).context("opening the floor world's ports")?;
     let mut kids = Kids(Vec::with_capacity(n));
     for id in 0..n {
         let child = Command::new(&exe)

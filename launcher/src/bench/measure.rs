@@ -138,6 +138,11 @@ pub fn in_process(spec: &RunSpec, repeat: usize) -> anyhow::Result<InProcess> {
             ticks: ticks_out,
             report_bytes: cap.report_bytes,
             radio_bytes: cap.radio_bytes,
+            limits: hawk_bus::ipc::TickLimits {
+                targets: spec.scenario.n_targets,
+                threats: spec.scenario.n_threats,
+                max_delay: spec.scenario.faults.max_delay(),
+            },
         },
     })
 }

@@ -64,7 +64,12 @@ pub fn world_main(args: &WorldArgs) -> Result<bool, RunError> {
     };
     let runtime = |e: anyhow::Error| RunError::Runtime(e);
     let started = Instant::now();
-    let mut port = ipc::world_port(&run, n)
+    let limits = ipc::TickLimits {
+        targets: spec.scenario.n_targets,
+        threats: spec.scenario.n_threats,
+        max_delay: spec.scenario.faults.max_delay(),
+    };
+    let mut port = ipc::world_port_with(&run, n, &limits)
         .context("opening the world's ports")
         .map_err(runtime)?;
     port.wait_for_agents(seconds(args.ready_timeout))
