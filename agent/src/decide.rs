@@ -5,13 +5,13 @@
 //! the agent owns (DESIGN.md §4).
 
 use crate::allocation::online::Allocator;
-use crate::allocation::selection::{select_target, Claim, SelectionInput};
+use crate::allocation::selection::{select_target_with, Claim, SelectionInput, SelectionScratch};
 use crate::guidance::pursuit::pursuit;
 use crate::guidance::timesync::{nominal, sync_step, TimeSync};
 use crate::safety::filter;
 use hawk_model::dynamics;
 use hawk_model::frame::{arr, v3};
-use hawk_model::msg::{AgentReport, Observation, PeerMessage, StateMsg, Telemetry};
+use hawk_model::msg::{AgentReport, CbbaTables, Observation, PeerMessage, StateMsg, Telemetry};
 use hawk_model::{Params, SafetyMethod, UavState, Vec3};
 
 /// Static configuration of one agent.
@@ -37,6 +37,32 @@ pub struct Memory {
     anchor: Option<(usize, usize)>,
     /// Own t_go of the previous tick (s); +∞ before the first.
     last_t_go: f64,
+    scratch: Scratch,
+}
+
+/// Working vectors of one decision, kept between ticks so that deciding allocates nothing
+/// once they have grown; their contents carry nothing from one tick to the next.
+#[derive(Debug, Clone, Default)]
+struct Scratch {
+    target_pos: Vec<Vec3>,
+    /// The inbox's (sender, CBBA tables) borrows of a tick; stored empty between ticks, as
+    /// words of the same layout (see [`recycle`]), since the borrows cannot outlive the tick.
+    tables: Vec<(u32, usize)>,
+    claims: Vec<Claim>,
+    neighbours: Vec<f64>,
+    peers: Vec<(Vec3, Vec3)>,
+    selection: SelectionScratch,
+    /// The CBBA vectors of a peer message already sent ([`Memory::recycle`]): the next
+    /// message's tables are written into them.
+    spare: CbbaTables,
+}
+
+/// An empty vector with `v`'s allocation, for another element type. With the same size and
+/// alignment the standard library collects in place (checked by the test below); otherwise
+/// this is simply a new empty vector — correct either way.
+fn recycle<T, U>(mut v: Vec<T>) -> Vec<U> {
+    v.clear();
+    v.into_iter().filter_map(|_| None).collect()
 }
 
 /// Final-approach commitment (s of t_go): closer than this, the UAV keeps its target whatever
@@ -54,7 +80,15 @@ impl Memory {
             target: None,
             anchor: None,
             last_t_go: f64::INFINITY,
+            scratch: Scratch::default(),
         }
+    }
+
+    /// Hands back a peer message this agent sent (once the transport has copied it): the next
+    /// decision writes its CBBA tables into the message's vectors instead of new ones. Purely
+    /// an allocation saving; never calling it changes nothing else.
+    pub fn recycle(&mut self, sent: PeerMessage) {
+        self.scratch.spare = sent.cbba;
     }
 }
 
@@ -109,10 +143,15 @@ pub fn decide_timed<S: Stopwatch + ?Sized>(
     let vel = s.velocity();
     let now = obs.t;
 
+    let mut sc = std::mem::take(&mut mem.scratch);
+
     // Upper layer: anchors by CBBA, then the hawk target choice near the own anchor.
-    let target_pos: Vec<Vec3> = obs.targets.iter().map(|t| v3(t.pos)).collect();
-    let tables: Vec<_> = inbox.iter().map(|m| (m.sender, &m.cbba)).collect();
-    let alloc = mem.allocator.step(now, &pos, &target_pos, &tables, p);
+    sc.target_pos.clear();
+    sc.target_pos.extend(obs.targets.iter().map(|t| v3(t.pos)));
+    let mut tables: Vec<(u32, &CbbaTables)> = recycle(std::mem::take(&mut sc.tables));
+    tables.extend(inbox.iter().map(|m| (m.sender, &m.cbba)));
+    let alloc = mem.allocator.step(now, &pos, &sc.target_pos, &tables, p);
+    sc.tables = recycle(tables);
     sw.lap(Layer::Allocation);
     // A new anchor (e.g. a re-plan over survivors) is a new situation: the selection's
     // hysteresis, which compares targets from the UAV alone, would keep a target near the old
@@ -120,22 +159,20 @@ pub fn decide_timed<S: Stopwatch + ?Sized>(
     let anchor_now = alloc.anchor.map(|a| (a, mem.allocator.n_anchors()));
     let anchor_changed = anchor_now != mem.anchor;
     mem.anchor = anchor_now;
-    let claims: Vec<Claim> = inbox
-        .iter()
-        .filter(|m| m.target >= 0)
-        .map(|m| Claim {
+    sc.claims.clear();
+    sc.claims
+        .extend(inbox.iter().filter(|m| m.target >= 0).map(|m| Claim {
             sender: m.sender,
             target: m.target as u32,
             strength: m.target_claim,
-        })
-        .collect();
+        }));
     let committed = mem
         .target
         .filter(|id| mem.last_t_go < COMMIT_T_GO_S && obs.targets.iter().any(|t| t.id == *id));
     let selection = match (committed, alloc.anchor_pos, &alloc.sphere) {
         (Some(id), _, _) => Some(id),
         (None, Some(anchor), Some(sphere)) => {
-            select_target(
+            select_target_with(
                 &SelectionInput {
                     id: mem.cfg.id,
                     pos,
@@ -143,11 +180,12 @@ pub fn decide_timed<S: Stopwatch + ?Sized>(
                     anchor,
                     targets: &obs.targets,
                     d_env: sphere.d_env,
-                    claims: &claims,
+                    claims: &sc.claims,
                     strength: alloc.bid,
                     current: if anchor_changed { None } else { mem.target },
                 },
                 p,
+                &mut sc.selection,
             )
             .target
         }
@@ -158,7 +196,8 @@ pub fn decide_timed<S: Stopwatch + ?Sized>(
     sw.lap(Layer::Selection);
 
     // Middle layer: PN+PP pursuit and the time-to-go consensus.
-    let neighbours: Vec<f64> = inbox.iter().map(|m| m.t_go).collect();
+    sc.neighbours.clear();
+    sc.neighbours.extend(inbox.iter().map(|m| m.t_go));
     let (pur, sync) = match track {
         Some(t) => {
             let (pt, vt) = (v3(t.pos), v3(t.vel));
@@ -168,7 +207,7 @@ pub fn decide_timed<S: Stopwatch + ?Sized>(
                 &vel,
                 &pt,
                 &vt,
-                &neighbours,
+                &sc.neighbours,
                 &mut mem.sync,
                 mem.cfg.dt,
                 p,
@@ -184,15 +223,21 @@ pub fn decide_timed<S: Stopwatch + ?Sized>(
     sw.lap(Layer::Guidance);
 
     // Lower layer: the safety filter against the nearest observed threat and the peers.
-    let peers: Vec<(Vec3, Vec3)> = inbox
-        .iter()
-        .map(|m| {
-            // The peer's state was sent at its tick; bring it to now at constant velocity.
-            let age = (now - m.tick as f64 * mem.cfg.dt).max(0.0);
-            (v3(m.pos) + v3(m.vel) * age, v3(m.vel))
-        })
-        .collect();
-    let safe = filter(mem.cfg.method, &pos, &vel, &u_nom, &obs.threats, &peers, p);
+    sc.peers.clear();
+    sc.peers.extend(inbox.iter().map(|m| {
+        // The peer's state was sent at its tick; bring it to now at constant velocity.
+        let age = (now - m.tick as f64 * mem.cfg.dt).max(0.0);
+        (v3(m.pos) + v3(m.vel) * age, v3(m.vel))
+    }));
+    let safe = filter(
+        mem.cfg.method,
+        &pos,
+        &vel,
+        &u_nom,
+        &obs.threats,
+        &sc.peers,
+        p,
+    );
     let u = safe.u;
     let loads = dynamics::loads_from_accel(&s, &u, p.g);
     sw.lap(Layer::Safety);
@@ -202,7 +247,8 @@ pub fn decide_timed<S: Stopwatch + ?Sized>(
     let t_go_hat = sync.map_or(0.0, |x| x.t_go_hat);
     let anchor = alloc.anchor.map_or(-1, |a| a as i32);
     let target = selection.map_or(-1, |t| t as i32);
-    let tables = mem.allocator.tables();
+    let mut tables = std::mem::take(&mut sc.spare);
+    mem.allocator.tables_into(&mut tables);
     let converged = inbox.iter().all(|m| m.cbba.winners == tables.winners);
     let telemetry = Telemetry {
         tick: obs.tick,
@@ -245,6 +291,7 @@ pub fn decide_timed<S: Stopwatch + ?Sized>(
         target_claim: alloc.bid,
         cbba: tables,
     };
+    mem.scratch = sc;
     Decision {
         u,
         telemetry,
@@ -278,4 +325,22 @@ pub fn tick_timed<S: Stopwatch + ?Sized>(
         next: StateMsg::from(&mem.state),
     };
     (report, d.message)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::recycle;
+
+    #[test]
+    fn recycle_keeps_the_allocation_of_a_vector_of_borrows() {
+        let x = 1.0_f64;
+        let mut v: Vec<(u32, &f64)> = Vec::with_capacity(8);
+        v.push((3, &x));
+        let ptr = v.as_ptr() as usize;
+        let words: Vec<(u32, usize)> = recycle(v);
+        assert!(words.is_empty());
+        assert_eq!(words.capacity(), 8);
+        let back: Vec<(u32, &f64)> = recycle(words);
+        assert_eq!(back.as_ptr() as usize, ptr);
+    }
 }

@@ -7,7 +7,7 @@
 //! one, and a message delayed by d ≤ max_delay ticks (sent at k−1−d) is still there.
 
 use crate::transport::{AgentPort, AgentTick, TransportError, WorldPort};
-use hawk_model::msg::{AgentReport, PeerMessage};
+use hawk_model::msg::{AgentReport, Observation, PeerMessage};
 use std::cell::RefCell;
 use std::collections::VecDeque;
 use std::rc::Rc;
@@ -15,11 +15,89 @@ use std::time::Duration;
 
 #[derive(Debug, Default)]
 struct Shared {
-    ticks: Vec<Option<AgentTick>>,
+    /// Per agent: the tick published to it; a buffer kept from tick to tick so that
+    /// publishing copies into allocations that already exist.
+    ticks: Vec<AgentTick>,
+    /// Per agent: `ticks[i]` holds a tick not yet read.
+    ready: Vec<bool>,
     reports: Vec<Option<AgentReport>>,
     /// Per sender: its latest `history` peer messages, oldest first.
     radio: Vec<VecDeque<PeerMessage>>,
     history: usize,
+}
+
+/// A tick with nothing in it: the initial contents of a reused tick buffer.
+pub fn empty_tick() -> AgentTick {
+    AgentTick {
+        observation: Observation {
+            tick: 0,
+            t: 0.0,
+            agent: 0,
+            targets: Vec::new(),
+            threats: Vec::new(),
+        },
+        deliver_from: Vec::new(),
+        late: Vec::new(),
+        stop: false,
+    }
+}
+
+/// `*dst = src.clone()`, but into `dst`'s existing vectors (the derived `Clone` has no
+/// allocation-reusing `clone_from`). Destructured so that a new field cannot be forgotten.
+fn copy_tick(dst: &mut AgentTick, src: &AgentTick) {
+    let AgentTick {
+        observation:
+            Observation {
+                tick,
+                t,
+                agent,
+                targets,
+                threats,
+            },
+        deliver_from,
+        late,
+        stop,
+    } = src;
+    let o = &mut dst.observation;
+    o.tick = *tick;
+    o.t = *t;
+    o.agent = *agent;
+    o.targets.clone_from(targets);
+    o.threats.clone_from(threats);
+    dst.deliver_from.clone_from(deliver_from);
+    dst.late.clone_from(late);
+    dst.stop = *stop;
+}
+
+/// `*dst = src.clone()` into `dst`'s existing CBBA vectors (see [`copy_tick`]).
+fn copy_peer(dst: &mut PeerMessage, src: &PeerMessage) {
+    let PeerMessage {
+        sender,
+        tick,
+        pos,
+        vel,
+        t_go,
+        target,
+        target_claim,
+        cbba,
+    } = src;
+    dst.sender = *sender;
+    dst.tick = *tick;
+    dst.pos = *pos;
+    dst.vel = *vel;
+    dst.t_go = *t_go;
+    dst.target = *target;
+    dst.target_claim = *target_claim;
+    let hawk_model::msg::CbbaTables {
+        generation,
+        winners,
+        bids,
+        stamps,
+    } = cbba;
+    dst.cbba.generation = *generation;
+    dst.cbba.winners.clone_from(winners);
+    dst.cbba.bids.clone_from(bids);
+    dst.cbba.stamps.clone_from(stamps);
 }
 
 /// One run's in-memory bus; hand out one world port and one port per agent.
@@ -41,7 +119,8 @@ impl MemoryBus {
             .saturating_add(2);
         MemoryBus {
             shared: Rc::new(RefCell::new(Shared {
-                ticks: vec![None; n_agents],
+                ticks: (0..n_agents).map(|_| empty_tick()).collect(),
+                ready: vec![false; n_agents],
                 reports: vec![None; n_agents],
                 radio: vec![VecDeque::new(); n_agents],
                 history,
@@ -59,6 +138,7 @@ impl MemoryBus {
         MemoryAgent {
             id,
             shared: self.shared.clone(),
+            wanted: Vec::new(),
         }
     }
 }
@@ -72,31 +152,15 @@ pub struct MemoryWorld {
 pub struct MemoryAgent {
     id: u32,
     shared: Rc<RefCell<Shared>>,
+    /// Scratch: the (sender, tick) pairs the current tick delivers.
+    wanted: Vec<(u32, u64)>,
 }
 
-impl WorldPort for MemoryWorld {
-    fn publish(&mut self, ticks: &[AgentTick]) -> Result<(), TransportError> {
+impl MemoryWorld {
+    /// [`WorldPort::collect`] into `out` (cleared first), reusing its allocation.
+    pub fn collect_into(&mut self, tick: u64, expected: &[u32], out: &mut Vec<AgentReport>) {
         let mut sh = self.shared.borrow_mut();
-        for t in ticks {
-            let slot = sh
-                .ticks
-                .get_mut(t.observation.agent as usize)
-                .ok_or_else(|| {
-                    TransportError::Other(format!("no agent {}", t.observation.agent))
-                })?;
-            *slot = Some(t.clone());
-        }
-        Ok(())
-    }
-
-    fn collect(
-        &mut self,
-        tick: u64,
-        expected: &[u32],
-        _deadline: Duration,
-    ) -> Result<Vec<AgentReport>, TransportError> {
-        let mut sh = self.shared.borrow_mut();
-        let mut out = Vec::with_capacity(expected.len());
+        out.clear();
         for &id in expected {
             if let Some(slot) = sh.reports.get_mut(id as usize) {
                 if let Some(r) = slot.take() {
@@ -107,32 +171,106 @@ impl WorldPort for MemoryWorld {
             }
         }
         out.sort_by_key(|r| r.agent);
+    }
+}
+
+impl WorldPort for MemoryWorld {
+    fn publish(&mut self, ticks: &[AgentTick]) -> Result<(), TransportError> {
+        let mut sh = self.shared.borrow_mut();
+        for t in ticks {
+            let i = t.observation.agent as usize;
+            let slot = sh
+                .ticks
+                .get_mut(i)
+                .ok_or_else(|| TransportError::Other(format!("no agent {i}")))?;
+            copy_tick(slot, t);
+            sh.ready[i] = true;
+        }
+        Ok(())
+    }
+
+    fn collect(
+        &mut self,
+        tick: u64,
+        expected: &[u32],
+        _deadline: Duration,
+    ) -> Result<Vec<AgentReport>, TransportError> {
+        let mut out = Vec::with_capacity(expected.len());
+        self.collect_into(tick, expected, &mut out);
         Ok(out)
+    }
+}
+
+impl MemoryAgent {
+    /// Takes this agent's waiting tick out of the bus into `tick` (the bus keeps `tick`'s old
+    /// buffer for the next publish). One thread drives everything: if no tick is waiting,
+    /// none will arrive.
+    fn take_tick(
+        &self,
+        sh: &mut Shared,
+        timeout: Duration,
+        tick: &mut AgentTick,
+    ) -> Result<(), TransportError> {
+        let i = self.id as usize;
+        match sh.ready.get_mut(i) {
+            Some(r) if *r => *r = false,
+            _ => return Err(TransportError::Timeout(timeout)),
+        }
+        std::mem::swap(&mut sh.ticks[i], tick);
+        Ok(())
+    }
+
+    /// The peer messages `tick` delivers, sorted by sender then tick, copied into `inbox`.
+    fn fill_inbox(
+        wanted: &mut Vec<(u32, u64)>,
+        sh: &Shared,
+        tick: &AgentTick,
+        inbox: &mut Vec<PeerMessage>,
+    ) {
+        wanted.clear();
+        if let Some(prev) = tick.observation.tick.checked_sub(1) {
+            wanted.extend(tick.deliver_from.iter().map(|&s| (s, prev)));
+        }
+        wanted.extend_from_slice(&tick.late);
+        wanted.sort_unstable();
+        wanted.dedup();
+        let mut n = 0;
+        for &(s, t) in wanted.iter() {
+            let Some(m) = sh
+                .radio
+                .get(s as usize)
+                .and_then(|r| r.iter().find(|m| m.tick == t))
+            else {
+                continue;
+            };
+            match inbox.get_mut(n) {
+                Some(slot) => copy_peer(slot, m),
+                None => inbox.push(m.clone()),
+            }
+            n += 1;
+        }
+        inbox.truncate(n);
     }
 }
 
 impl AgentPort for MemoryAgent {
     fn next(&mut self, timeout: Duration) -> Result<(AgentTick, Vec<PeerMessage>), TransportError> {
-        let mut sh = self.shared.borrow_mut();
-        // One thread drives everything: if no tick is waiting, none will arrive.
-        let tick = sh
-            .ticks
-            .get_mut(self.id as usize)
-            .and_then(Option::take)
-            .ok_or(TransportError::Timeout(timeout))?;
-        let mut wanted: Vec<(u32, u64)> = match tick.observation.tick.checked_sub(1) {
-            Some(prev) => tick.deliver_from.iter().map(|&s| (s, prev)).collect(),
-            None => Vec::new(),
-        };
-        wanted.extend_from_slice(&tick.late);
-        wanted.sort_unstable();
-        wanted.dedup();
-        let inbox = wanted
-            .iter()
-            .filter_map(|&(s, t)| sh.radio.get(s as usize)?.iter().find(|m| m.tick == t))
-            .cloned()
-            .collect();
+        let mut tick = empty_tick();
+        let mut inbox = Vec::new();
+        self.next_into(timeout, &mut tick, &mut inbox)?;
         Ok((tick, inbox))
+    }
+
+    fn next_into(
+        &mut self,
+        timeout: Duration,
+        tick: &mut AgentTick,
+        inbox: &mut Vec<PeerMessage>,
+    ) -> Result<(), TransportError> {
+        let mut sh = self.shared.borrow_mut();
+        self.take_tick(&mut sh, timeout, tick)?;
+        Self::fill_inbox(&mut self.wanted, &sh, tick, inbox);
+        Ok(())
     }
 
     fn send(&mut self, report: &AgentReport, peer: &PeerMessage) -> Result<(), TransportError> {
@@ -144,10 +282,19 @@ impl AgentPort for MemoryAgent {
         sh.reports[i] = Some(report.clone());
         let history = sh.history;
         let slots = &mut sh.radio[i];
-        if slots.len() >= history {
-            slots.pop_front();
+        // The oldest message leaves the history: its vectors take the new one.
+        let leaving = if slots.len() >= history {
+            slots.pop_front()
+        } else {
+            None
+        };
+        match leaving {
+            Some(mut m) => {
+                copy_peer(&mut m, peer);
+                slots.push_back(m);
+            }
+            None => slots.push_back(peer.clone()),
         }
-        slots.push_back(peer.clone());
         Ok(())
     }
 }
@@ -216,5 +363,52 @@ mod tests {
         w.publish(&[agent_tick(0, 6, vec![], vec![(1, 0)])])
             .unwrap();
         assert!(a[0].next(Duration::ZERO).unwrap().1.is_empty());
+    }
+
+    #[test]
+    fn next_into_reused_buffers_hands_over_what_next_does() {
+        let bus = MemoryBus::with_max_delay(3, 2);
+        let mut w = bus.world();
+        let mut a: Vec<MemoryAgent> = (0..3).map(|i| bus.agent(i)).collect();
+        let mut tick = empty_tick();
+        let mut inbox = Vec::new();
+        for k in 1..8u64 {
+            for s in [1, 2] {
+                let mut m = peer(s, k - 1);
+                // Tables of changing lengths, so that reused vectors must shrink and grow.
+                m.cbba.winners = vec![s as i32; (k % 3) as usize];
+                m.cbba.bids = vec![k as f64; (k % 4) as usize];
+                m.cbba.stamps = vec![s as f64; 3];
+                let report = AgentReport {
+                    agent: s,
+                    tick: k - 1,
+                    telemetry: Default::default(),
+                    next: hawk_model::msg::StateMsg {
+                        pos: [0.0; 3],
+                        speed: 1.0,
+                        chi: 0.0,
+                        gamma: 0.0,
+                    },
+                };
+                a[s as usize].send(&report, &m).unwrap();
+            }
+            // Inboxes that grow and shrink from tick to tick.
+            let from: Vec<u32> = if k % 2 == 0 { vec![1, 2] } else { vec![2] };
+            let late = if k > 3 { vec![(1, k - 3)] } else { vec![] };
+            let published = agent_tick(0, k, from, late);
+            w.publish(std::slice::from_ref(&published)).unwrap();
+            let (want_tick, want_inbox) = a[0].next(Duration::ZERO).unwrap();
+            w.publish(std::slice::from_ref(&published)).unwrap();
+            a[0].next_into(Duration::ZERO, &mut tick, &mut inbox)
+                .unwrap();
+            assert_eq!(tick, want_tick);
+            assert_eq!(tick, published);
+            assert_eq!(inbox, want_inbox);
+            assert!(!inbox.is_empty());
+            // Read once: nothing waits any more.
+            assert!(a[0]
+                .next_into(Duration::ZERO, &mut tick, &mut inbox)
+                .is_err());
+        }
     }
 }

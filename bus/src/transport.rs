@@ -40,6 +40,21 @@ pub trait AgentPort {
     /// Wait for the next tick; returns it together with the delivered peer messages (sorted by
     /// sender id, only those the tick's `deliver_from` lists).
     fn next(&mut self, timeout: Duration) -> Result<(AgentTick, Vec<PeerMessage>), TransportError>;
+    /// [`AgentPort::next`] into buffers the caller keeps from tick to tick: `tick` and `inbox`
+    /// are replaced by the next tick and its delivered peer messages. The in-memory transport
+    /// overrides it to reuse the buffers' allocations (the hot path of an in-process run then
+    /// allocates nothing per tick); the default simply moves `next`'s result in.
+    fn next_into(
+        &mut self,
+        timeout: Duration,
+        tick: &mut AgentTick,
+        inbox: &mut Vec<PeerMessage>,
+    ) -> Result<(), TransportError> {
+        let (t, m) = self.next(timeout)?;
+        *tick = t;
+        *inbox = m;
+        Ok(())
+    }
     /// Send the report to the world and the peer message to the radio.
     fn send(&mut self, report: &AgentReport, peer: &PeerMessage) -> Result<(), TransportError>;
 }

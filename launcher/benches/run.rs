@@ -1,8 +1,12 @@
-//! One whole paper-4.1 run in-process (release, plots and files off): wall time per run and
-//! per agent-tick. `cargo bench -p hawk --bench run`.
+//! One whole paper-4.1 / paper-4.2 run in-process (release, plots and files off): wall time
+//! per run and per agent-tick. `cargo bench -p hawk --bench run`.
+//!
+//! `<file>` is [`run_in_process`] (no clock read); `<file>/timed` is
+//! [`run_in_process_timed`], what `hawk run --in-process` does: the same run plus the clock
+//! reads and histogram records of the latency section.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use hawk::engine::{run_in_process, NullRecorder, RunSpec};
+use hawk::engine::{run_in_process, run_in_process_timed, NullRecorder, RunSpec};
 use hawk_model::scenario::Scenario;
 use std::hint::black_box;
 
@@ -39,6 +43,11 @@ fn bench_run(c: &mut Criterion) {
         );
         g.bench_function(file, |b| {
             b.iter(|| black_box(run_in_process(black_box(&s), &mut NullRecorder).unwrap()))
+        });
+        g.bench_function(format!("{file}/timed"), |b| {
+            b.iter(|| {
+                black_box(run_in_process_timed(black_box(&s), &mut NullRecorder, None).unwrap())
+            })
         });
     }
     g.finish();

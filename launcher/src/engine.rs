@@ -13,7 +13,7 @@ use crate::pace::Pacer;
 use crate::summary::{AgentLatency, LatencySection};
 use anyhow::{anyhow, Result};
 use hawk_agent::decide::{AgentConfig, Memory};
-use hawk_bus::memory::MemoryBus;
+use hawk_bus::memory::{empty_tick, MemoryBus};
 use hawk_bus::transport::{AgentPort, WorldPort};
 use hawk_model::msg::{PeerMessage, Telemetry, WorldRow};
 use hawk_model::scenario::Scenario;
@@ -143,16 +143,30 @@ impl EngineTimings {
     }
 }
 
-/// Runs one scenario in this process; returns the final world.
+/// Runs one scenario in this process; returns the final world. Reads no clock (nobody would
+/// see the timings): the same bytes as [`run_in_process_timed`], without its ~8 clock reads
+/// and histogram records per agent-tick.
 pub fn run_in_process(spec: &RunSpec, rec: &mut dyn Recorder) -> Result<World> {
-    run_in_process_timed(spec, rec, None).map(|(world, _)| world)
+    run(spec, rec, None, false).map(|(world, _)| world)
 }
 
 /// [`run_in_process`], timing every tick; with `pacer`, on the wall clock (`--realtime`).
 pub fn run_in_process_timed(
     spec: &RunSpec,
     rec: &mut dyn Recorder,
+    pacer: Option<Pacer>,
+) -> Result<(World, EngineTimings)> {
+    run(spec, rec, pacer, true)
+}
+
+/// The lockstep loop. Every buffer of the hot path (ticks, inbox, reports, rows) lives across
+/// ticks, so a steady run allocates nothing per tick. Without `timed` the returned timings
+/// are empty.
+fn run(
+    spec: &RunSpec,
+    rec: &mut dyn Recorder,
     mut pacer: Option<Pacer>,
+    timed: bool,
 ) -> Result<(World, EngineTimings)> {
     let init = spec.scenario.initial_state(spec.seed);
     let faults = &spec.scenario.faults;
@@ -176,17 +190,25 @@ pub fn run_in_process_timed(
         agents: vec![AgentTimings::default(); n],
         late_ticks: 0,
     };
+    let mut rows = Vec::new();
+    let mut ticks = Vec::new();
+    // One agent decides at a time: one tick and one inbox buffer serve them all.
+    let mut tick = empty_tick();
+    let mut inbox = Vec::new();
+    let mut ran = Vec::with_capacity(n);
+    let mut reports = Vec::with_capacity(n);
     while !world.is_done() {
-        rec.world_rows(&world.world_rows());
+        world.world_rows_into(&mut rows);
+        rec.world_rows(&rows);
         if let Some(p) = &mut pacer {
             p.wait_for(world.tick());
         }
-        let tick_start = Instant::now();
-        let ticks = world.begin_tick();
+        let tick_start = timed.then(Instant::now);
+        world.begin_tick_into(&mut ticks);
         wport.publish(&ticks)?;
         let k = world.tick();
         let t = world.time();
-        let mut ran = Vec::with_capacity(ticks.len());
+        ran.clear();
         for id in ticks.iter().map(|tk| tk.observation.agent) {
             let i = id as usize;
             if faults.silent(id, t) {
@@ -197,20 +219,28 @@ pub fn run_in_process_timed(
             if std::mem::take(&mut was_silent[i]) {
                 mem.state = world.uavs()[i].state;
             }
-            let (tick, inbox) = port.next(no_wait)?;
-            let observed = Instant::now();
-            let timed = &mut timings.agents[i];
-            let (report, peer) = timed.tick(&tick.observation, &inbox, mem);
-            port.send(&report, &peer)?;
-            record(&mut timed.observe_to_publish, observed.elapsed());
+            port.next_into(no_wait, &mut tick, &mut inbox)?;
+            let (report, peer) = if timed {
+                let observed = Instant::now();
+                let clock = &mut timings.agents[i];
+                let out = clock.tick(&tick.observation, &inbox, mem);
+                port.send(&out.0, &out.1)?;
+                record(&mut clock.observe_to_publish, observed.elapsed());
+                out
+            } else {
+                let out = hawk_agent::decide::tick(&tick.observation, &inbox, mem);
+                port.send(&out.0, &out.1)?;
+                out
+            };
             rec.deliveries(k, id, &tick.deliver_from);
             rec.late_deliveries(k, id, &tick.late);
             rec.inbox(k, id, &inbox);
             rec.agent_row(&report.telemetry);
             rec.peer_message(&peer);
+            mem.recycle(peer);
             ran.push(id);
         }
-        let reports = wport.collect(k, &ran, no_wait)?;
+        wport.collect_into(k, &ran, &mut reports);
         if reports.len() != ran.len() {
             return Err(anyhow!(
                 "tick {k}: {} of {} agents reported",
@@ -219,7 +249,9 @@ pub fn run_in_process_timed(
             ));
         }
         world.end_tick(&reports);
-        record(&mut timings.world_tick, tick_start.elapsed());
+        if let Some(start) = tick_start {
+            record(&mut timings.world_tick, start.elapsed());
+        }
     }
     if let Some(p) = &mut pacer {
         p.wait_for(world.tick());

@@ -84,42 +84,52 @@ impl Medium {
         senders: &[(u32, Vec3)],
         receivers: &[(u32, Vec3)],
     ) -> Vec<Delivery> {
+        let mut out = Vec::new();
+        self.deliveries_into(tick, senders, receivers, &mut out);
+        out
+    }
+
+    /// [`Medium::deliveries`] into `out`, reusing its vectors (the world's hot path).
+    pub fn deliveries_into(
+        &mut self,
+        tick: u64,
+        senders: &[(u32, Vec3)],
+        receivers: &[(u32, Vec3)],
+        out: &mut Vec<Delivery>,
+    ) {
         let sent_at = tick.saturating_sub(1);
-        let mut out: Vec<Delivery> = receivers
-            .iter()
-            .map(|&(rid, rpos)| {
-                let mut from = Vec::new();
-                for &(sid, spos) in senders {
-                    if sid == rid {
-                        continue;
+        out.truncate(receivers.len());
+        out.resize_with(receivers.len(), Delivery::default);
+        for (d, &(rid, rpos)) in out.iter_mut().zip(receivers) {
+            let from = &mut d.from;
+            from.clear();
+            d.late.clear();
+            for &(sid, spos) in senders {
+                if sid == rid {
+                    continue;
+                }
+                self.counts.sent += 1;
+                if !in_range(&spos, &rpos, self.d_com) {
+                    self.counts.dropped_range += 1;
+                    continue;
+                }
+                match self.faults.fate(sent_at, sid, rid) {
+                    Fate::Dropped => self.counts.dropped_fault += 1,
+                    Fate::Delivered { delay: 0 } => {
+                        self.counts.delivered += 1;
+                        from.push(sid);
                     }
-                    self.counts.sent += 1;
-                    if !in_range(&spos, &rpos, self.d_com) {
-                        self.counts.dropped_range += 1;
-                        continue;
-                    }
-                    match self.faults.fate(sent_at, sid, rid) {
-                        Fate::Dropped => self.counts.dropped_fault += 1,
-                        Fate::Delivered { delay: 0 } => {
-                            self.counts.delivered += 1;
-                            from.push(sid);
-                        }
-                        Fate::Delivered { delay } => {
-                            self.counts.in_flight += 1;
-                            self.pending
-                                .entry(tick.saturating_add(delay))
-                                .or_default()
-                                .push((rid, sid, sent_at));
-                        }
+                    Fate::Delivered { delay } => {
+                        self.counts.in_flight += 1;
+                        self.pending
+                            .entry(tick.saturating_add(delay))
+                            .or_default()
+                            .push((rid, sid, sent_at));
                     }
                 }
-                from.sort_unstable();
-                Delivery {
-                    from,
-                    late: Vec::new(),
-                }
-            })
-            .collect();
+            }
+            from.sort_unstable();
+        }
 
         // Delayed messages due now (or, defensively, overdue).
         let later = self.pending.split_off(&(tick.saturating_add(1)));
@@ -135,9 +145,8 @@ impl Medium {
                 None => self.counts.expired += 1,
             }
         }
-        for d in &mut out {
+        for d in out.iter_mut() {
             d.late.sort_unstable();
         }
-        out
     }
 }

@@ -106,6 +106,25 @@ pub struct TickResult {
     pub done: bool,
 }
 
+/// Per-tick working vectors of [`World::begin_tick_into`] and [`World::end_tick`], kept so
+/// that a steady run does not allocate every tick. Their contents carry nothing from one
+/// tick to the next.
+#[derive(Debug, Clone, Default)]
+struct Scratch {
+    receivers: Vec<(u32, Vec3)>,
+    deliveries: Vec<crate::medium::Delivery>,
+    before: Vec<UavState>,
+    after: Vec<UavState>,
+    senders: Vec<(u32, Vec3)>,
+    flying: Vec<usize>,
+    uav_pv: Vec<(Vec3, Vec3)>,
+    live_threats: Vec<ThreatState>,
+    live_idx: Vec<usize>,
+    threats_before: Vec<ThreatState>,
+    targets_before: Vec<TargetState>,
+    new_status: Vec<Option<(UavStatus, f64)>>,
+}
+
 #[derive(Debug, Clone)]
 pub struct World {
     cfg: WorldConfig,
@@ -117,6 +136,8 @@ pub struct World {
     medium: Medium,
     /// Agents that broadcast at the previous tick, with their position at send time.
     senders: Vec<(u32, Vec3)>,
+    /// Buffers the tick functions refill every tick instead of allocating new ones.
+    scratch: Scratch,
     events: Vec<WorldEvent>,
     done: bool,
     /// Fly an agent without a report on its last reported command instead of straight
@@ -155,6 +176,7 @@ impl World {
             threats: init.threats.clone(),
             threat_alive: vec![true; init.threats.len()],
             senders: Vec::new(),
+            scratch: Scratch::default(),
             events: Vec::new(),
             done: false,
             hold_missing: false,
@@ -241,31 +263,58 @@ impl World {
     /// (all targets; only the threats within D_det,uav) and the radio deliveries: messages of
     /// tick k−1 in `deliver_from`, delayed older ones in `late`.
     pub fn begin_tick(&mut self) -> Vec<AgentTick> {
+        let mut out = Vec::new();
+        self.begin_tick_into(&mut out);
+        out
+    }
+
+    /// [`World::begin_tick`] into `out`, reusing its ticks' vectors (the in-process engine's
+    /// hot path): afterwards `out` holds exactly what `begin_tick` would return.
+    pub fn begin_tick_into(&mut self, out: &mut Vec<AgentTick>) {
         let t = self.time();
-        let receivers: Vec<(u32, Vec3)> = self
-            .uavs
-            .iter()
-            .filter(|u| on_air(u.status))
-            .map(|u| (u.id, u.state.pos))
-            .collect();
-        let deliveries = self.medium.deliveries(self.tick, &self.senders, &receivers);
-        let targets: Vec<Track> = self
-            .targets
-            .iter()
-            .enumerate()
-            .map(|(j, s)| Track {
-                id: j as u32,
-                pos: arr(&s.pos),
-                vel: arr(&s.vel),
-            })
-            .collect();
+        let mut receivers = std::mem::take(&mut self.scratch.receivers);
+        receivers.clear();
+        receivers.extend(
+            self.uavs
+                .iter()
+                .filter(|u| on_air(u.status))
+                .map(|u| (u.id, u.state.pos)),
+        );
+        let mut deliveries = std::mem::take(&mut self.scratch.deliveries);
+        self.medium
+            .deliveries_into(self.tick, &self.senders, &receivers, &mut deliveries);
         let stop = self.tick_is_last();
-        receivers
-            .iter()
-            .zip(deliveries)
-            .map(|(&(id, pos), delivery)| {
-                let threats = self
-                    .threats
+        out.truncate(receivers.len());
+        for (i, (&(id, pos), delivery)) in receivers.iter().zip(&deliveries).enumerate() {
+            if i == out.len() {
+                out.push(AgentTick {
+                    observation: Observation {
+                        tick: 0,
+                        t: 0.0,
+                        agent: 0,
+                        targets: Vec::new(),
+                        threats: Vec::new(),
+                    },
+                    deliver_from: Vec::new(),
+                    late: Vec::new(),
+                    stop: false,
+                });
+            }
+            let at = &mut out[i];
+            let obs = &mut at.observation;
+            obs.tick = self.tick;
+            obs.t = t;
+            obs.agent = id;
+            obs.targets.clear();
+            obs.targets
+                .extend(self.targets.iter().enumerate().map(|(j, s)| Track {
+                    id: j as u32,
+                    pos: arr(&s.pos),
+                    vel: arr(&s.vel),
+                }));
+            obs.threats.clear();
+            obs.threats.extend(
+                self.threats
                     .iter()
                     .enumerate()
                     .filter(|(j, th)| {
@@ -275,31 +324,29 @@ impl World {
                         id: j as u32,
                         pos: arr(&th.pos),
                         vel: arr(&th.vel),
-                    })
-                    .collect();
-                AgentTick {
-                    observation: Observation {
-                        tick: self.tick,
-                        t,
-                        agent: id,
-                        targets: targets.clone(),
-                        threats,
-                    },
-                    deliver_from: delivery.from,
-                    late: delivery.late,
-                    stop,
-                }
-            })
-            .collect()
+                    }),
+            );
+            at.deliver_from.clone_from(&delivery.from);
+            at.late.clone_from(&delivery.late);
+            at.stop = stop;
+        }
+        self.scratch.receivers = receivers;
+        self.scratch.deliveries = deliveries;
     }
 
-    /// Whether the tick about to run is the last one the duration allows.
     fn tick_is_last(&self) -> bool {
         (self.tick + 1) as f64 * self.cfg.dt >= self.cfg.duration - 1e-9
     }
 
     /// The ground-truth rows of targets and threats at the start of the current tick.
     pub fn world_rows(&self) -> Vec<WorldRow> {
+        let mut out = Vec::new();
+        self.world_rows_into(&mut out);
+        out
+    }
+
+    /// [`World::world_rows`] into `out` (cleared first), reusing its allocation.
+    pub fn world_rows_into(&self, out: &mut Vec<WorldRow>) {
         let t = self.time();
         let targets = self.targets.iter().enumerate().map(|(j, s)| WorldRow {
             tick: self.tick,
@@ -319,7 +366,8 @@ impl World {
             vel: arr(&s.vel),
             alive: self.threat_alive[j],
         });
-        targets.chain(threats).collect()
+        out.clear();
+        out.extend(targets.chain(threats));
     }
 
     /// Tick k, step 3: take the agents' reports, step threats and targets, judge the tick.
@@ -330,11 +378,26 @@ impl World {
         let tick = self.tick;
         let m_lost = self.cfg.lost_after_missed.max(1);
         let mut events = Vec::new();
+        let mut sc = std::mem::take(&mut self.scratch);
+        let Scratch {
+            before,
+            after,
+            senders,
+            flying,
+            uav_pv,
+            live_threats,
+            live_idx,
+            threats_before,
+            targets_before,
+            new_status,
+            ..
+        } = &mut sc;
 
         // UAV states at t_k and t_{k+1}; missed reports, losses and re-admissions.
-        let before: Vec<UavState> = self.uavs.iter().map(|u| u.state).collect();
-        let mut after = before.clone();
-        let mut senders = Vec::new();
+        before.clear();
+        before.extend(self.uavs.iter().map(|u| u.state));
+        after.clone_from(before);
+        senders.clear();
         for i in 0..self.uavs.len() {
             if !on_air(self.uavs[i].status) {
                 continue;
@@ -380,43 +443,45 @@ impl World {
                 }
             }
         }
-        let flying: Vec<usize> = (0..self.uavs.len())
-            .filter(|&i| self.uavs[i].status == UavStatus::Flying)
-            .collect();
+        flying.clear();
+        flying.extend((0..self.uavs.len()).filter(|&i| self.uavs[i].status == UavStatus::Flying));
 
         // Threats: attack law from the UAVs at t_k.
-        let uav_pv: Vec<(Vec3, Vec3)> = flying
-            .iter()
-            .map(|&i| (before[i].pos, before[i].velocity()))
-            .collect();
-        let live_threats: Vec<ThreatState> = self
-            .threats
-            .iter()
-            .enumerate()
-            .filter(|(j, _)| self.threat_alive[*j])
-            .map(|(_, s)| *s)
-            .collect();
-        let live_idx: Vec<usize> = (0..self.threats.len())
-            .filter(|&j| self.threat_alive[j])
-            .collect();
-        let threats_before = self.threats.clone();
+        uav_pv.clear();
+        uav_pv.extend(
+            flying
+                .iter()
+                .map(|&i| (before[i].pos, before[i].velocity())),
+        );
+        live_threats.clear();
+        live_threats.extend(
+            self.threats
+                .iter()
+                .enumerate()
+                .filter(|(j, _)| self.threat_alive[*j])
+                .map(|(_, s)| *s),
+        );
+        live_idx.clear();
+        live_idx.extend((0..self.threats.len()).filter(|&j| self.threat_alive[j]));
+        threats_before.clone_from(&self.threats);
         for (k, &j) in live_idx.iter().enumerate() {
-            let u = threat_accel(k, &live_threats, &uav_pv, p);
+            let u = threat_accel(k, live_threats, uav_pv, p);
             self.threats[j] = step_threat(&self.threats[j], &u, dt, p);
         }
-        let targets_before = self.targets.clone();
+        targets_before.clone_from(&self.targets);
         for s in &mut self.targets {
             *s = step_target(s, dt);
         }
 
         // Referee over [t_k, t_{k+1}].
         let oc = self.cfg.outcome;
-        let mut new_status: Vec<Option<(UavStatus, f64)>> = vec![None; self.uavs.len()];
-        for &i in &flying {
+        new_status.clear();
+        new_status.resize(self.uavs.len(), None);
+        for &i in flying.iter() {
             let (a0, a1) = (before[i].pos, after[i].pos);
             // Threats.
             let mut nearest: Option<(f64, f64, usize)> = None;
-            for &j in &live_idx {
+            for &j in live_idx.iter() {
                 let (d, s) =
                     closest_approach_at(&a0, &a1, &threats_before[j].pos, &self.threats[j].pos);
                 let u = &mut self.uavs[i];
@@ -432,7 +497,7 @@ impl World {
                 continue;
             }
             // Other UAVs.
-            for &k in &flying {
+            for &k in flying.iter() {
                 if k == i {
                     continue;
                 }
@@ -463,7 +528,7 @@ impl World {
                 u.state = after[i];
             }
         }
-        for &i in &flying {
+        for &i in flying.iter() {
             if let Some((st, t)) = new_status[i] {
                 let u = &mut self.uavs[i];
                 u.status = st;
@@ -474,10 +539,9 @@ impl World {
                 events.push((i as u32, st));
             }
         }
-        self.senders = senders
-            .into_iter()
-            .filter(|(id, _)| self.uavs[*id as usize].status == UavStatus::Flying)
-            .collect();
+        senders.retain(|(id, _)| self.uavs[*id as usize].status == UavStatus::Flying);
+        std::mem::swap(&mut self.senders, senders);
+        self.scratch = sc;
         self.tick += 1;
         // A lost agent alone keeps nothing going: nobody waits for it.
         let all_stopped = self.uavs.iter().all(|u| u.status != UavStatus::Flying);

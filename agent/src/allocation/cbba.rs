@@ -282,12 +282,12 @@ impl Cbba {
     /// order; unusable ones (see the generation rule in [`CbbaTables::generation`]) are
     /// skipped. `now` should grow from round to round.
     pub fn consensus(&mut self, now: f64, msgs: &[(u32, &CbbaTables)]) {
-        let usable: Vec<(u32, &CbbaTables)> = msgs
-            .iter()
-            .filter(|(k, t)| self.usable(*k, t))
-            .map(|&(k, t)| (k, t))
-            .collect();
-        for &(k, t) in &usable {
+        // `usable` reads only the id, sizes and generation, which consensus never changes:
+        // checking each message where it is used picks the same ones as checking all first.
+        for &(k, t) in msgs {
+            if !self.usable(k, t) {
+                continue;
+            }
             for j in 0..self.n_tasks {
                 let zk = u32::try_from(t.winners[j]).ok();
                 let yk = t.bids[j];
@@ -305,7 +305,10 @@ impl Cbba {
             }
         }
         let me = self.id as usize;
-        for &(k, t) in &usable {
+        for &(k, t) in msgs {
+            if !self.usable(k, t) {
+                continue;
+            }
             for (n, &s) in t.stamps.iter().enumerate() {
                 if n != me && s > self.stamps[n] {
                     self.stamps[n] = s;
@@ -334,10 +337,31 @@ impl Cbba {
     /// winner and same winning bid for every task. When it holds for every pair of neighbours
     /// of a connected graph, no two agents claim one task. An empty list is trivially agreed.
     pub fn conflict_free_with(&self, others: &[&CbbaTables]) -> bool {
-        let mine = self.tables();
-        others.iter().all(|t| {
-            t.generation == mine.generation && t.winners == mine.winners && t.bids == mine.bids
+        self.agrees_with(others.iter().copied())
+    }
+
+    /// [`Cbba::conflict_free_with`] over any sequence of tables, comparing in place (no copy
+    /// of the own tables: it runs every tick).
+    pub fn agrees_with<'a>(&self, others: impl IntoIterator<Item = &'a CbbaTables>) -> bool {
+        others.into_iter().all(|t| {
+            t.generation == self.generation
+                && t.winners.len() == self.winners.len()
+                && t.winners
+                    .iter()
+                    .zip(&self.winners)
+                    .all(|(&z, w)| z == w.map_or(-1, |x| x as i32))
+                && t.bids[..] == self.bids[..]
         })
+    }
+
+    /// [`Cbba::tables`] into `out`, reusing its vectors.
+    pub fn tables_into(&self, out: &mut CbbaTables) {
+        out.generation = self.generation;
+        out.winners.clear();
+        out.winners
+            .extend(self.winners.iter().map(|w| w.map_or(-1, |x| x as i32)));
+        out.bids.clone_from(&self.bids);
+        out.stamps.clone_from(&self.stamps);
     }
 }
 

@@ -42,7 +42,9 @@ use hawk_model::msg::CbbaTables;
 use hawk_model::{Params, Vec3};
 
 use super::cbba::{Cbba, NEVER};
-use super::sphere::{anchor_points, anchor_score, task_sphere, TaskSphere};
+use super::sphere::{
+    anchor_point, anchor_points, anchor_score, task_sphere_with, SphereOrder, TaskSphere,
+};
 
 /// Default T_loss (s): a peer with no news for this long is taken as lost. Long against a
 /// tick (0.01 s) and the relay delay of a diameter of hops, short against a run (~60 s).
@@ -119,6 +121,10 @@ pub struct Allocator {
     snapshot: Option<Snapshot>,
     /// Own scores, frozen when the round opened.
     scores: Vec<f64>,
+    /// The task sphere's summation order of the last tick, re-sorted each tick (no allocation).
+    order: SphereOrder,
+    /// Scratch for this tick's liveness vector (compared with the snapshot's).
+    alive_now: Vec<bool>,
     /// Set by [`Allocator::set_agents`]: re-open with this many anchors at the next step.
     pending: Option<usize>,
     reopens: u64,
@@ -144,6 +150,8 @@ impl Allocator {
             last_news: vec![NEVER; n_agents],
             snapshot: None,
             scores: Vec::new(),
+            order: SphereOrder::default(),
+            alive_now: Vec::new(),
             pending: None,
             reopens: 0,
             settled: None,
@@ -170,6 +178,11 @@ impl Allocator {
     /// The tables to broadcast after [`Allocator::step`].
     pub fn tables(&self) -> CbbaTables {
         self.cbba.tables()
+    }
+
+    /// [`Allocator::tables`] into `out`, reusing its vectors.
+    pub fn tables_into(&self, out: &mut CbbaTables) {
+        self.cbba.tables_into(out)
     }
 
     /// The CBBA state (for telemetry and tests).
@@ -214,7 +227,7 @@ impl Allocator {
         inbox: &[(u32, &CbbaTables)],
         p: &Params,
     ) -> AllocationStep {
-        let sphere = task_sphere(targets, p.D_bound);
+        let sphere = task_sphere_with(targets, p.D_bound, &mut self.order);
         self.hear(now, inbox);
 
         let held = self.cbba.assigned().map(|m| (m, self.cbba.n_tasks()));
@@ -229,7 +242,8 @@ impl Allocator {
 
         self.cbba.consensus(now, inbox);
 
-        let alive = self.alive(now);
+        let mut alive = std::mem::take(&mut self.alive_now);
+        self.alive_into(now, &mut alive);
         if !opened
             && (self.pending.is_some() || self.material_change(&alive, targets.len(), &sphere))
         {
@@ -244,21 +258,18 @@ impl Allocator {
             self.pending = None;
             self.reopens += 1;
             self.snapshot = Some(Snapshot {
-                alive,
+                alive: alive.clone(),
                 n_targets: targets.len(),
                 sphere,
             });
             self.scores = self.freeze_scores(own_pos, targets, &sphere, held, p);
         }
 
+        self.alive_now = alive;
         self.cbba.build_bundle(&self.scores);
 
-        let heard: Vec<&CbbaTables> = inbox
-            .iter()
-            .filter(|(k, _)| *k != self.id)
-            .map(|&(_, t)| t)
-            .collect();
-        let converged = !opened && self.cbba.conflict_free_with(&heard);
+        let heard = inbox.iter().filter(|(k, _)| *k != self.id).map(|&(_, t)| t);
+        let converged = !opened && self.cbba.agrees_with(heard);
         if converged {
             self.settled = Some((self.cbba.assigned(), self.cbba.winning_bid()));
         }
@@ -269,7 +280,7 @@ impl Allocator {
             _ => (self.cbba.assigned(), self.cbba.winning_bid()),
         };
         let anchor_pos = match (anchor, &sphere) {
-            (Some(m), Some(s)) => anchor_points(s, n_tasks).get(m).copied(),
+            (Some(m), Some(s)) => anchor_point(s, n_tasks, m),
             _ => None,
         };
         AllocationStep {
@@ -333,13 +344,15 @@ impl Allocator {
             .max()
     }
 
-    fn alive(&self, now: f64) -> Vec<bool> {
+    fn alive_into(&self, now: f64, out: &mut Vec<bool>) {
         let me = self.id as usize;
-        self.last_news
-            .iter()
-            .enumerate()
-            .map(|(k, &s)| k == me || (s != NEVER && now - s <= self.cfg.t_loss))
-            .collect()
+        out.clear();
+        out.extend(
+            self.last_news
+                .iter()
+                .enumerate()
+                .map(|(k, &s)| k == me || (s != NEVER && now - s <= self.cfg.t_loss)),
+        );
     }
 
     fn material_change(

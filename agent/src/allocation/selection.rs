@@ -84,15 +84,31 @@ struct Tg {
     p: Vec3,
 }
 
-fn usable(targets: &[Track]) -> Vec<Tg> {
-    targets
-        .iter()
-        .filter(|t| t.pos.iter().chain(t.vel.iter()).all(|x| x.is_finite()))
-        .map(|t| Tg {
-            id: t.id,
-            p: v3(t.pos),
-        })
-        .collect()
+fn usable(targets: &[Track], out: &mut Vec<Tg>) {
+    out.clear();
+    out.extend(
+        targets
+            .iter()
+            .filter(|t| t.pos.iter().chain(t.vel.iter()).all(|x| x.is_finite()))
+            .map(|t| Tg {
+                id: t.id,
+                p: v3(t.pos),
+            }),
+    );
+}
+
+/// Working vectors of [`select_target_with`], kept by the caller from tick to tick so that a
+/// selection allocates nothing. Their contents carry nothing from one call to the next.
+#[derive(Debug, Clone, Default)]
+pub struct SelectionScratch {
+    all: Vec<Tg>,
+    avail: Vec<usize>,
+    pool: Vec<usize>,
+    /// Per usable target: distance to the own anchor.
+    to_anchor: Vec<f64>,
+    /// Per usable target (only those in the pool are set): margin and density scores.
+    margin: Vec<f64>,
+    density: Vec<f64>,
 }
 
 /// Whether a peer's claim takes `target` away from agent `id` with claim `strength`.
@@ -135,6 +151,50 @@ fn neighbours<'a>(j: usize, all: &'a [Tg], d_nei: f64) -> impl Iterator<Item = &
         .map(|(_, t)| t)
 }
 
+/// The neighbour sums of target j both scores need, from one pass over its neighbours (each
+/// distance computed once). The sums add the neighbours in the order of `all`, as the scores
+/// always have.
+struct NeighbourSums {
+    /// Σ of the unit vectors from each non-coincident neighbour to j, and their count.
+    unit: Vec3,
+    n_unit: usize,
+    /// Σ of the neighbour positions, and the neighbour count |N_nei,j|.
+    pos: Vec3,
+    n: usize,
+}
+
+fn neighbour_sums(j: usize, all: &[Tg], d_nei: f64) -> NeighbourSums {
+    let pj = all[j].p;
+    let mut out = NeighbourSums {
+        unit: Vec3::zeros(),
+        n_unit: 0,
+        pos: Vec3::zeros(),
+        n: 0,
+    };
+    for k in neighbours(j, all, d_nei) {
+        let d = pj - k.p;
+        let nd = d.norm();
+        // Coincident targets have no direction between them.
+        if nd > 0.0 {
+            out.unit += d / nd;
+            out.n_unit += 1;
+        }
+        out.pos += k.p;
+        out.n += 1;
+    }
+    out
+}
+
+#[cfg(test)]
+fn margin_score(j: usize, all: &[Tg], p_uav: &Vec3, d_nei: f64) -> f64 {
+    margin_from(j, all, p_uav, &neighbour_sums(j, all, d_nei))
+}
+
+#[cfg(test)]
+fn density_score(j: usize, all: &[Tg], d_nei: f64) -> f64 {
+    density_from(j, all, &neighbour_sums(j, all, d_nei))
+}
+
 /// Margin score of target j, the quantity maximised in (25): ⟨LOS_ij/‖·‖, p'_j/‖p'_j‖⟩ with
 /// p'_j (26) the mean unit vector from j's neighbours to j (j's "outward" direction).
 ///
@@ -144,18 +204,9 @@ fn neighbours<'a>(j: usize, all: &'a [Tg], d_nei: f64) -> impl Iterator<Item = &
 /// outermost target of that sector for a UAV coming from across the flock). A target with no neighbour is peripheral in every direction and gets
 /// the top score 1; a target whose neighbours surround it evenly (p'_j ≈ 0, no outward
 /// direction) gets 0, as does a UAV sitting on the target (no LOS).
-fn margin_score(j: usize, all: &[Tg], p_uav: &Vec3, d_nei: f64) -> f64 {
+fn margin_from(j: usize, all: &[Tg], p_uav: &Vec3, sums: &NeighbourSums) -> f64 {
     let pj = all[j].p;
-    let (sum, n) = neighbours(j, all, d_nei).fold((Vec3::zeros(), 0usize), |(s, n), k| {
-        let d = pj - k.p;
-        let nd = d.norm();
-        // Coincident targets have no direction between them.
-        if nd > 0.0 {
-            (s + d / nd, n + 1)
-        } else {
-            (s, n)
-        }
-    });
+    let (sum, n) = (sums.unit, sums.n_unit);
     if n == 0 {
         return 1.0;
     }
@@ -174,9 +225,8 @@ fn margin_score(j: usize, all: &[Tg], p_uav: &Vec3, d_nei: f64) -> f64 {
 /// mean of unit position vectors subtracted from a position is dimensionally wrong). The score
 /// is high for a target at the edge of a crowded neighbourhood, facing the largest blank area.
 /// A target with no neighbour has no neighbourhood to be off-centre in: score 0.
-fn density_score(j: usize, all: &[Tg], d_nei: f64) -> f64 {
-    let (sum, n) =
-        neighbours(j, all, d_nei).fold((Vec3::zeros(), 0usize), |(s, n), k| (s + k.p, n + 1));
+fn density_from(j: usize, all: &[Tg], sums: &NeighbourSums) -> f64 {
+    let (sum, n) = (sums.pos, sums.n);
     if n == 0 {
         return 0.0;
     }
@@ -205,53 +255,80 @@ fn orientation(p: &Vec3, v: &Vec3, pt: &Vec3) -> f64 {
 /// Choose the target to pursue, eqs. (24)–(31) with de-duplication and hysteresis (see the
 /// module docs for the procedure).
 pub fn select_target(inp: &SelectionInput, p: &Params) -> Selection {
+    select_target_with(inp, p, &mut SelectionScratch::default())
+}
+
+/// [`select_target`] with working vectors the caller keeps (the agent's hot path).
+pub fn select_target_with(
+    inp: &SelectionInput,
+    p: &Params,
+    scratch: &mut SelectionScratch,
+) -> Selection {
     let none = Selection {
         target: None,
         candidates: [None; 3],
         costs: [f64::INFINITY; 3],
     };
-    let all = usable(inp.targets);
+    let SelectionScratch {
+        all,
+        avail,
+        pool,
+        to_anchor: anchor_d,
+        margin,
+        density,
+    } = scratch;
+    usable(inp.targets, all);
+    let all = &all[..];
     let own_finite = inp.pos.iter().chain(inp.vel.iter()).all(|x| x.is_finite())
         && inp.anchor.iter().all(|x| x.is_finite());
     if all.is_empty() || !own_finite {
         return none;
     }
 
-    let mut avail: Vec<usize> = (0..all.len())
-        .filter(|&j| !claimed_away(inp.id, inp.strength, all[j].id, inp.claims))
-        .collect();
+    avail.clear();
+    avail.extend(
+        (0..all.len()).filter(|&j| !claimed_away(inp.id, inp.strength, all[j].id, inp.claims)),
+    );
     if avail.is_empty() {
-        avail = (0..all.len()).collect();
+        avail.extend(0..all.len());
     }
 
-    let to_anchor = |j: usize| (all[j].p - inp.anchor).norm();
-    let mut pool: Vec<usize> = avail
-        .iter()
-        .copied()
-        .filter(|&j| to_anchor(j) <= inp.d_env)
-        .collect();
+    // Each distance once: the pool test, the fallback sort and T_i1 all read it.
+    anchor_d.clear();
+    anchor_d.extend(all.iter().map(|t| (t.p - inp.anchor).norm()));
+    let to_anchor = |j: usize| anchor_d[j];
+    pool.clear();
+    pool.extend(avail.iter().copied().filter(|&j| to_anchor(j) <= inp.d_env));
     if pool.is_empty() {
-        let mut near = avail.clone();
-        near.sort_by(|&a, &b| {
+        pool.extend_from_slice(avail);
+        pool.sort_by(|&a, &b| {
             to_anchor(a)
                 .total_cmp(&to_anchor(b))
                 .then(all[a].id.cmp(&all[b].id))
         });
-        near.truncate(FALLBACK_NEAREST);
-        pool = near;
+        pool.truncate(FALLBACK_NEAREST);
     }
 
     let d_nei = p.D_nei;
+    margin.clear();
+    margin.resize(all.len(), 0.0);
+    density.clear();
+    density.resize(all.len(), 0.0);
+    for &j in pool.iter() {
+        let sums = neighbour_sums(j, all, d_nei);
+        margin[j] = margin_from(j, all, &inp.pos, &sums);
+        density[j] = density_from(j, all, &sums);
+    }
     let picks = [
-        arg_best(&pool, &all, |j| -to_anchor(j)),
-        arg_best(&pool, &all, |j| margin_score(j, &all, &inp.pos, d_nei)),
-        arg_best(&pool, &all, |j| density_score(j, &all, d_nei)),
+        arg_best(pool, all, |j| -to_anchor(j)),
+        arg_best(pool, all, |j| margin[j]),
+        arg_best(pool, all, |j| density[j]),
     ];
 
     // (29): J_d normalises each distance by the mean over the three candidates T_i.
     let dist = |j: usize| (inp.pos - all[j].p).norm();
-    let chosen: Vec<usize> = picks.iter().flatten().copied().collect();
-    let mean_d = chosen.iter().map(|&j| dist(j)).sum::<f64>() / chosen.len().max(1) as f64;
+    let chosen = picks.iter().flatten();
+    let mean_d = chosen.clone().map(|&j| dist(j)).sum::<f64>() / chosen.count().max(1) as f64;
     let cost = |j: usize| {
         let j_d = if mean_d > 0.0 && mean_d.is_finite() {
             dist(j) / mean_d

@@ -34,18 +34,42 @@ pub struct TaskSphere {
 /// `None` when there is no target. A negative `d_bound` is read as 0 (a boundary layer cannot
 /// be thinner than nothing, and a negative D_task would put anchors inside out).
 pub fn task_sphere(targets: &[Vec3], d_bound: f64) -> Option<TaskSphere> {
+    task_sphere_with(targets, d_bound, &mut SphereOrder::default())
+}
+
+/// The canonical summation order of the last [`task_sphere_with`] call: always a permutation
+/// of 0..n (only that function changes it).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SphereOrder(Vec<usize>);
+
+/// [`task_sphere`], sorting the permutation `order` the caller keeps from tick to tick: the
+/// targets move little between ticks, so last tick's canonical order is nearly sorted and
+/// re-sorting it is one pass with no allocation. The result is bit for bit that of
+/// [`task_sphere`] whatever `order` holds.
+pub fn task_sphere_with(
+    targets: &[Vec3],
+    d_bound: f64,
+    order: &mut SphereOrder,
+) -> Option<TaskSphere> {
     if targets.is_empty() {
         return None;
     }
+    let order = &mut order.0;
+    if order.len() != targets.len() {
+        order.clear();
+        order.extend(0..targets.len());
+    }
     // Float addition is not associative: sum in a canonical order so that two agents that
-    // list the same targets differently still get the same bits.
-    let mut sorted: Vec<&Vec3> = targets.iter().collect();
-    sorted.sort_by(|a, b| {
+    // list the same targets differently still get the same bits. The order is total
+    // (total_cmp), and two targets that compare equal are bit-identical, so the sorted
+    // sequence of positions — and the sum — do not depend on where the sort started.
+    order.sort_by(|&a, &b| {
+        let (a, b) = (&targets[a], &targets[b]);
         a.x.total_cmp(&b.x)
             .then(a.y.total_cmp(&b.y))
             .then(a.z.total_cmp(&b.z))
     });
-    let sum = sorted.iter().fold(Vec3::zeros(), |acc, p| acc + *p);
+    let sum = order.iter().fold(Vec3::zeros(), |acc, &i| acc + targets[i]);
     let center = sum / targets.len() as f64;
     let d_env = targets
         .iter()
@@ -78,18 +102,23 @@ pub fn task_sphere(targets: &[Vec3], d_bound: f64) -> Option<TaskSphere> {
 /// the encirclement from tick to tick. With a flat, low target group the lower anchors can lie
 /// below the ground; they still name a sector for the target choice.
 pub fn anchor_points(s: &TaskSphere, n: usize) -> Vec<Vec3> {
+    (0..n).filter_map(|m| anchor_point(s, n, m)).collect()
+}
+
+/// Anchor `m` of [`anchor_points`]`(s, n)` alone (each anchor depends only on its own index),
+/// for the hot path that needs just the own one; `None` when m ≥ n.
+pub fn anchor_point(s: &TaskSphere, n: usize, m: usize) -> Option<Vec3> {
+    if m >= n {
+        return None;
+    }
     let golden = std::f64::consts::PI * (3.0 - 5.0_f64.sqrt());
     let nf = n as f64;
-    (0..n)
-        .map(|m| {
-            let mf = m as f64;
-            let up = 1.0 - (2.0 * mf + 1.0) / nf;
-            let ring = (1.0 - up * up).max(0.0).sqrt();
-            let (sin_phi, cos_phi) = (mf * golden).sin_cos();
-            let dir = Vec3::new(ring * cos_phi, ring * sin_phi, -up);
-            s.center + dir * s.d_task
-        })
-        .collect()
+    let mf = m as f64;
+    let up = 1.0 - (2.0 * mf + 1.0) / nf;
+    let ring = (1.0 - up * up).max(0.0).sqrt();
+    let (sin_phi, cos_phi) = (mf * golden).sin_cos();
+    let dir = Vec3::new(ring * cos_phi, ring * sin_phi, -up);
+    Some(s.center + dir * s.d_task)
 }
 
 /// Score B_im of UAV i for anchor m, (23): B = K_B·|N_em| / ‖p_i − p_env,m‖ with
@@ -131,6 +160,28 @@ mod tests {
     }
 
     #[test]
+    fn kept_order_gives_the_same_bits() {
+        // Positions whose sum depends on the order of addition.
+        let mut t: Vec<Vec3> = (0..16)
+            .map(|i| {
+                let f = i as f64;
+                Vec3::new(1e16 * (f % 3.0) + f * 0.1, (f * 7.3).sin() * 1e3, -f / 3.0)
+            })
+            .collect();
+        t.push(t[4]);
+        let mut order = SphereOrder(vec![1, 0]);
+        for k in 0..20 {
+            let want = task_sphere(&t, 50.0);
+            assert_eq!(task_sphere_with(&t, 50.0, &mut order), want);
+            t.rotate_left(k % 5);
+            t[k % 7].x += 3.0;
+            if k == 10 {
+                t.pop();
+            }
+        }
+    }
+
+    #[test]
     fn anchors_lie_on_sphere_and_start_at_top() {
         let s = TaskSphere {
             center: Vec3::new(10.0, -20.0, -1000.0),
@@ -150,6 +201,12 @@ mod tests {
             }
         }
         assert!(anchor_points(&s, 0).is_empty());
+        for n in 0..20 {
+            let all = anchor_points(&s, n);
+            for m in 0..n + 2 {
+                assert_eq!(anchor_point(&s, n, m), all.get(m).copied());
+            }
+        }
     }
 
     #[test]
