@@ -284,9 +284,15 @@ impl Cbba {
     pub fn consensus(&mut self, now: f64, msgs: &[(u32, &CbbaTables)]) {
         // `usable` reads only the id, sizes and generation, which consensus never changes:
         // checking each message where it is used picks the same ones as checking all first.
-        for &(k, t) in msgs {
+        // The first pass remembers its verdicts (bit i for message i; a message past the 64th
+        // is simply checked again) so that the second need not re-scan the tables.
+        let mut usable_mask = 0u64;
+        for (i, &(k, t)) in msgs.iter().enumerate() {
             if !self.usable(k, t) {
                 continue;
+            }
+            if i < 64 {
+                usable_mask |= 1 << i;
             }
             for j in 0..self.n_tasks {
                 let zk = u32::try_from(t.winners[j]).ok();
@@ -305,8 +311,13 @@ impl Cbba {
             }
         }
         let me = self.id as usize;
-        for &(k, t) in msgs {
-            if !self.usable(k, t) {
+        for (i, &(k, t)) in msgs.iter().enumerate() {
+            let usable = if i < 64 {
+                usable_mask >> i & 1 == 1
+            } else {
+                self.usable(k, t)
+            };
+            if !usable {
                 continue;
             }
             for (n, &s) in t.stamps.iter().enumerate() {

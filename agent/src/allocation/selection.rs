@@ -142,15 +142,6 @@ fn arg_best(pool: &[usize], all: &[Tg], score: impl Fn(usize) -> f64) -> Option<
     best.map(|(j, _)| j)
 }
 
-/// Neighbours N_nei,j of target j (26)–(28): the other targets within D_nei.
-fn neighbours<'a>(j: usize, all: &'a [Tg], d_nei: f64) -> impl Iterator<Item = &'a Tg> + 'a {
-    let pj = all[j].p;
-    all.iter()
-        .enumerate()
-        .filter(move |(k, t)| *k != j && (t.p - pj).norm() <= d_nei)
-        .map(|(_, t)| t)
-}
-
 /// The neighbour sums of target j both scores need, from one pass over its neighbours (each
 /// distance computed once). The sums add the neighbours in the order of `all`, as the scores
 /// always have.
@@ -171,9 +162,16 @@ fn neighbour_sums(j: usize, all: &[Tg], d_nei: f64) -> NeighbourSums {
         pos: Vec3::zeros(),
         n: 0,
     };
-    for k in neighbours(j, all, d_nei) {
+    // Neighbours N_nei,j (26)–(28): the other targets within D_nei. ‖p_j − p_k‖ is both the
+    // neighbour test and the unit vector's length (bit for bit the ‖p_k − p_j‖ of the test:
+    // negation is exact), so it is computed once.
+    for (i, k) in all.iter().enumerate() {
         let d = pj - k.p;
         let nd = d.norm();
+        let within = nd <= d_nei; // false for a NaN distance: no neighbour
+        if i == j || !within {
+            continue;
+        }
         // Coincident targets have no direction between them.
         if nd > 0.0 {
             out.unit += d / nd;
