@@ -342,3 +342,69 @@ fn frames_up_to_the_bound_go_out_and_larger_ones_are_refused() {
     drop(world);
     assert_clean(&run);
 }
+
+/// Only agent 0 of two connects: the world's wait ends at its timeout and names agent 1.
+#[test]
+fn a_wait_that_times_out_names_the_agents_missing() {
+    let run = RunId::unique("missing");
+    let mut world = ipc::world_port(&run, 2).expect("world port");
+    let a0 = ipc::agent_port(&run, 0, 2).expect("agent 0");
+    let err = world
+        .wait_for_agents(Duration::from_millis(300))
+        .expect_err("agent 1 never comes");
+    assert!(
+        err.to_string().contains("agents [1] had not connected"),
+        "{err}"
+    );
+    drop(a0);
+    drop(world);
+    assert_clean(&run);
+}
+
+const DYING_AGENT_RUN: &str = "HAWK_TEST_DYING_AGENT_RUN";
+
+/// The child process of `an_agent_that_dies_before_connecting_stops_the_start_at_once`: the
+/// node of agent 1, then an abort (no clean-up), as a crash during start-up leaves it.
+#[test]
+#[ignore = "the child of an_agent_that_dies_before_connecting_stops_the_start_at_once"]
+fn dying_agent_child() {
+    let Ok(id) = std::env::var(DYING_AGENT_RUN) else {
+        return;
+    };
+    let run = RunId::new(&id).unwrap();
+    let config = ipc::run_config(&run).unwrap();
+    let _node = iceoryx2::prelude::NodeBuilder::new()
+        .config(&config)
+        .name(&iceoryx2::prelude::NodeName::new("hawk-agent-1").unwrap())
+        .create::<iceoryx2::prelude::ipc::Service>()
+        .unwrap();
+    std::process::abort();
+}
+
+/// An agent process that dies before it has its ports fails the world's wait at once, naming
+/// it, instead of leaving the world to wait out its timeout.
+#[test]
+fn an_agent_that_dies_before_connecting_stops_the_start_at_once() {
+    let run = RunId::unique("dying");
+    let mut world = ipc::world_port(&run, 2).expect("world port");
+    let a0 = ipc::agent_port(&run, 0, 2).expect("agent 0");
+    let child = std::process::Command::new(std::env::current_exe().unwrap())
+        .args(["--ignored", "--exact", "dying_agent_child", "--nocapture"])
+        .env(DYING_AGENT_RUN, run.as_str())
+        .output()
+        .expect("child test process");
+    assert!(!child.status.success(), "the child aborts: {child:?}");
+    assert_eq!(ipc::dead_node_names(&run).unwrap(), vec!["hawk-agent-1"]);
+    // A generous timeout: the wait must end long before it, on the dead node.
+    let err = world
+        .wait_for_agents(Duration::from_secs(60))
+        .expect_err("agent 1 is dead");
+    assert!(
+        err.to_string().contains("[1] died before the run started"),
+        "{err}"
+    );
+    ipc::clean_dead_nodes(&run).unwrap();
+    drop(a0);
+    drop(world);
+    assert_clean(&run);
+}

@@ -5,6 +5,7 @@ use super::*;
 use crate::codec;
 use crate::transport::{AgentTick, WorldPort};
 use hawk_model::msg::{AgentFinal, AgentReport};
+use iceoryx2::node::{NodeState, NodeView};
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -165,13 +166,76 @@ impl IpcWorld {
             >= self.n_agents
     }
 
+    /// The agents that do not have their own ports yet (tick subscriber, report and radio
+    /// publishers), for diagnostics.
+    fn unconnected_agents(&self) -> Vec<u32> {
+        (0..self.n_agents)
+            .filter(|&i| {
+                self.tick_services[i]
+                    .dynamic_config()
+                    .number_of_subscribers()
+                    == 0
+                    || self.report_services[i]
+                        .dynamic_config()
+                        .number_of_publishers()
+                        == 0
+                    || self.radio_services[i]
+                        .dynamic_config()
+                        .number_of_publishers()
+                        == 0
+            })
+            .map(|i| i as u32)
+            .collect()
+    }
+
+    /// Agents of this run whose process died with its node registered.
+    fn dead_agents(&self) -> Vec<u32> {
+        let mut dead = Vec::new();
+        let _ = Node::<Ipc>::list(self.node.config(), |state| {
+            if let NodeState::Dead(view) = &state {
+                if let Some(id) = view.details().as_ref().and_then(|d| {
+                    d.name()
+                        .as_str()
+                        .strip_prefix("hawk-agent-")
+                        .and_then(|id| id.parse::<u32>().ok())
+                }) {
+                    dead.push(id);
+                }
+            }
+            CallbackProgression::Continue
+        });
+        dead.sort_unstable();
+        dead
+    }
+
     /// Block until [`Self::agents_connected`], polling the service registry every 1 ms (this
-    /// runs once per run, before tick 0; there is no event for "a port appeared").
+    /// runs once per run, before tick 0; there is no event for "a port appeared"). Fails at
+    /// once, naming it, when an agent's process dies meanwhile (looked for every 50 ms): a
+    /// run cannot start without it, and waiting out `timeout` would only hide why. On timeout
+    /// the error names the agents still missing their ports.
     pub fn wait_for_agents(&mut self, timeout: Duration) -> Result<(), TransportError> {
         let start = Instant::now();
+        let mut looked = start;
         while !self.agents_connected() {
+            if looked.elapsed() >= Duration::from_millis(50) {
+                looked = Instant::now();
+                let dead = self.dead_agents();
+                if !dead.is_empty() {
+                    return Err(TransportError::Other(format!(
+                        "agent process(es) {dead:?} died before the run started"
+                    )));
+                }
+            }
             if start.elapsed() >= timeout {
-                return Err(TransportError::Timeout(timeout));
+                let missing = self.unconnected_agents();
+                return Err(TransportError::Other(if missing.is_empty() {
+                    format!(
+                        "after {timeout:?} every agent had its ports but not all had subscribed \
+                         to their peers and the wake-up"
+                    )
+                } else {
+                    format!("after {timeout:?} agents {missing:?} had not connected")
+                }));
             }
             std::thread::sleep(Duration::from_millis(1));
         }
