@@ -45,7 +45,7 @@ pub enum MessageKind {
     PeerMessage = 2,
     AgentReport = 3,
     AgentTick = 4,
-    /// An agent's end-of-run account (protocol 2).
+    /// An agent's end-of-run account (since protocol 2; with `decide_cpu` since 3).
     AgentFinal = 5,
 }
 
@@ -549,9 +549,18 @@ impl Wire for AgentFinal {
             ("final.guidance", &self.guidance),
             ("final.safety", &self.safety),
             ("final.decide", &self.decide),
+            ("final.decide_cpu", &self.decide_cpu),
             ("final.observe_to_publish", &self.observe_to_publish),
         ] {
             latency_stats(field, h)?;
+        }
+        // The CPU-time clock times the very decisions the wall clock times, or none at all
+        // (no such clock): any other count is not this agent's account.
+        if self.decide_cpu.count != 0 && self.decide_cpu.count != self.decide.count {
+            return Err(CodecError::Inconsistent {
+                field: "final.decide_cpu",
+                other: "final.decide",
+            });
         }
         if self.rejected.len() > MAX_CAUSES {
             return Err(CodecError::Length {

@@ -1,4 +1,4 @@
-//! The end-of-run account frame (`AgentFinal`, protocol 2): it round-trips, and values that
+//! The end-of-run account frame (`AgentFinal`, protocol 3): it round-trips, and values that
 //! are not a latency report or not the sender's are rejected by cause.
 
 use hawk_bus::codec::{self, MessageKind};
@@ -25,6 +25,7 @@ fn account() -> AgentFinal {
         guidance: h(0.7),
         safety: h(2.0),
         decide: h(5.0),
+        decide_cpu: h(4.0),
         observe_to_publish: h(9.0),
         rejected: vec![("impostor".into(), 3), ("old_tick".into(), 1)],
         skipped_ticks: 4,
@@ -76,6 +77,19 @@ fn a_bad_account_is_rejected_by_cause() {
     assert_eq!(label(&a), "out_of_range");
 
     let mut a = account();
+    a.decide_cpu.p50 = f64::NAN;
+    assert_eq!(label(&a), "non_finite");
+
+    let mut a = account();
+    a.decide_cpu.p999 = a.decide_cpu.max + 1.0;
+    assert_eq!(label(&a), "inconsistent");
+
+    // CPU time is taken of the very decisions the wall clock timed: same count, or none.
+    let mut a = account();
+    a.decide_cpu.count = a.decide.count + 1;
+    assert_eq!(label(&a), "inconsistent");
+
+    let mut a = account();
     a.rejected = vec![("Not A Label!".into(), 1)];
     assert_eq!(label(&a), "inconsistent");
 
@@ -91,4 +105,23 @@ fn a_bad_account_is_never_encoded() {
     let mut a = account();
     a.observe_to_publish.max = f64::INFINITY;
     assert!(codec::encode(&a, N).is_err());
+}
+
+#[test]
+fn an_account_without_cpu_time_is_valid() {
+    // An OS without a thread CPU-time clock reports none: all zero, count 0.
+    let mut a = account();
+    a.decide_cpu = LatencyStats::default();
+    let bytes = codec::encode(&a, N).unwrap();
+    assert_eq!(codec::decode::<AgentFinal>(&bytes, N).unwrap(), a);
+}
+
+#[test]
+fn a_frame_of_another_protocol_version_is_refused() {
+    let mut bytes = codec::encode(&account(), N).unwrap();
+    bytes[4..8].copy_from_slice(&(hawk_model::msg::PROTOCOL_VERSION - 1).to_le_bytes());
+    assert_eq!(
+        codec::decode::<AgentFinal>(&bytes, N).unwrap_err().label(),
+        "version"
+    );
 }

@@ -178,6 +178,7 @@ fn account(agent: u32) -> AgentFinal {
         guidance: h,
         safety: h,
         decide: h,
+        decide_cpu: h,
         observe_to_publish: h,
         rejected: vec![],
         skipped_ticks: 0,

@@ -132,6 +132,7 @@ impl EngineTimings {
                         guidance: a.guidance,
                         safety: a.safety,
                         decide: a.decide,
+                        decide_cpu: a.decide_cpu,
                         observe_to_publish: a.observe_to_publish,
                         deadline_misses: 0,
                         peak_rss_kib: None,

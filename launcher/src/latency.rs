@@ -5,10 +5,15 @@
 //! lives here, in the process shells (the engine, the agent process, the world process).
 //! Samples are recorded in nanoseconds with 3 significant digits and reported in
 //! microseconds.
+//!
+//! The whole decision is timed on two clocks: the wall clock (what the swarm waits for, on
+//! this machine, preemption included) and the thread's CPU time (what the code costs: an
+//! agent descheduled mid-decide — 65 processes on 2 cores — adds wall time, not CPU time).
 
 use hawk_agent::decide::{tick_timed, Layer, Memory, Stopwatch};
 use hawk_model::msg::{AgentFinal, AgentReport, LatencyStats, Observation, PeerMessage};
 use hdrhistogram::Histogram;
+use nix::time::{clock_gettime, ClockId};
 use std::time::{Duration, Instant};
 
 /// An auto-resizing histogram of nanoseconds, 3 significant digits.
@@ -48,6 +53,44 @@ pub fn stats(h: &Histogram<u64>) -> LatencyStats {
     }
 }
 
+/// This thread's CPU time so far (`CLOCK_THREAD_CPUTIME_ID`: user and kernel time it ran,
+/// not the time it waited for a core); `None` where the OS has no such clock.
+pub fn thread_cpu_time() -> Option<Duration> {
+    clock_gettime(ClockId::CLOCK_THREAD_CPUTIME_ID)
+        .ok()
+        .map(Duration::from)
+}
+
+/// One span timed on both clocks. The CPU-time reads are nested inside the wall-clock reads,
+/// so a span's CPU time never exceeds its wall time: the thread cannot run for longer than
+/// the interval it ran in. (Each read of the CPU clock is a system call, ~0.1–0.3 µs; the
+/// wall span includes both.)
+#[derive(Debug, Clone, Copy)]
+pub struct Span {
+    wall: Instant,
+    cpu: Option<Duration>,
+}
+
+impl Span {
+    pub fn start() -> Span {
+        let wall = Instant::now();
+        Span {
+            wall,
+            cpu: thread_cpu_time(),
+        }
+    }
+
+    /// (wall time, CPU time) since [`Span::start`]; no CPU time without the clock.
+    pub fn stop(&self) -> (Duration, Option<Duration>) {
+        let cpu = thread_cpu_time();
+        let wall = self.wall.elapsed();
+        let cpu = cpu
+            .zip(self.cpu)
+            .map(|(end, start)| end.saturating_sub(start));
+        (wall, cpu)
+    }
+}
+
 /// One agent's timings over a run.
 #[derive(Debug, Clone)]
 pub struct AgentTimings {
@@ -55,7 +98,10 @@ pub struct AgentTimings {
     pub selection: Histogram<u64>,
     pub guidance: Histogram<u64>,
     pub safety: Histogram<u64>,
+    /// The whole decision, wall clock.
     pub decide: Histogram<u64>,
+    /// The same decisions, the thread's CPU time (empty without the clock).
+    pub decide_cpu: Histogram<u64>,
     pub observe_to_publish: Histogram<u64>,
 }
 
@@ -67,6 +113,7 @@ impl Default for AgentTimings {
             guidance: new_histogram(),
             safety: new_histogram(),
             decide: new_histogram(),
+            decide_cpu: new_histogram(),
             observe_to_publish: new_histogram(),
         }
     }
@@ -94,20 +141,25 @@ impl Stopwatch for LayerClock<'_> {
 
 impl AgentTimings {
     /// [`hawk_agent::decide::tick`], timing each layer and the whole decision (with the
-    /// integration of the own dynamics).
+    /// integration of the own dynamics) on the wall clock and in CPU time.
     pub fn tick(
         &mut self,
         obs: &Observation,
         inbox: &[PeerMessage],
         mem: &mut Memory,
     ) -> (AgentReport, PeerMessage) {
-        let start = Instant::now();
+        let span = Span::start();
+        // The layers start after the CPU clock's read, so they do not carry its cost.
         let mut clock = LayerClock {
-            last: start,
+            last: Instant::now(),
             t: self,
         };
         let out = tick_timed(obs, inbox, mem, &mut clock);
-        record(&mut self.decide, start.elapsed());
+        let (wall, cpu) = span.stop();
+        record(&mut self.decide, wall);
+        if let Some(cpu) = cpu {
+            record(&mut self.decide_cpu, cpu);
+        }
         out
     }
 
@@ -121,6 +173,13 @@ impl AgentTimings {
             guidance: stats(&self.guidance),
             safety: stats(&self.safety),
             decide: stats(&self.decide),
+            // A CPU clock that failed on some tick leaves the distribution short of ticks:
+            // report none rather than one over different decisions than `decide`'s.
+            decide_cpu: if self.decide_cpu.len() == self.decide.len() {
+                stats(&self.decide_cpu)
+            } else {
+                LatencyStats::default()
+            },
             observe_to_publish: stats(&self.observe_to_publish),
             rejected: Vec::new(),
             skipped_ticks: 0,
@@ -169,6 +228,74 @@ mod tests {
     #[test]
     fn an_empty_histogram_is_all_zero() {
         assert_eq!(stats(&new_histogram()), LatencyStats::default());
+    }
+
+    /// Work the optimiser cannot remove.
+    fn spin(iters: u64) -> u64 {
+        (0..iters).fold(1u64, |acc, i| {
+            std::hint::black_box(acc.wrapping_mul(31) ^ i)
+        })
+    }
+
+    #[test]
+    fn a_span_never_has_more_cpu_time_than_wall_time() {
+        // Whatever the load: the CPU reads are nested in the wall reads.
+        for iters in [0, 10, 1_000, 100_000] {
+            for _ in 0..50 {
+                let span = Span::start();
+                std::hint::black_box(spin(iters));
+                let (wall, cpu) = span.stop();
+                let cpu = cpu.expect("Linux has a thread CPU-time clock");
+                // Slack for the two clocks' rates (NTP slews the wall clock by ppm), not load.
+                let slack = wall / 1000 + Duration::from_micros(1);
+                assert!(
+                    cpu <= wall + slack,
+                    "{iters} iterations: cpu {cpu:?} > wall {wall:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_sleeping_thread_spends_wall_time_not_cpu_time() {
+        let span = Span::start();
+        std::thread::sleep(Duration::from_millis(20));
+        let (wall, cpu) = span.stop();
+        let cpu = cpu.expect("Linux has a thread CPU-time clock");
+        assert!(wall >= Duration::from_millis(20), "{wall:?}");
+        // Entering and leaving the sleep costs microseconds of CPU, never half of it.
+        assert!(cpu < wall / 2, "cpu {cpu:?} of wall {wall:?}");
+    }
+
+    #[test]
+    fn the_thread_cpu_clock_advances_with_work() {
+        let before = thread_cpu_time().expect("clock");
+        let started = Instant::now();
+        let mut x = 0;
+        // Busy work until the clock moves (a coarse clock moves in ticks) or a second passes.
+        while thread_cpu_time().expect("clock") == before && started.elapsed().as_secs() < 1 {
+            x ^= spin(10_000);
+        }
+        std::hint::black_box(x);
+        let after = thread_cpu_time().expect("clock");
+        assert!(after > before, "{before:?} → {after:?}");
+    }
+
+    #[test]
+    fn cpu_time_short_of_the_decisions_is_reported_as_none() {
+        let mut t = AgentTimings::default();
+        for us in [10, 20, 30] {
+            record(&mut t.decide, Duration::from_micros(us));
+        }
+        for us in [8, 9] {
+            record(&mut t.decide_cpu, Duration::from_micros(us));
+        }
+        assert_eq!(t.account(0, None).decide_cpu, LatencyStats::default());
+        record(&mut t.decide_cpu, Duration::from_micros(25));
+        let a = t.account(0, None);
+        assert_eq!(a.decide_cpu.count, 3);
+        assert_eq!(a.decide.count, 3);
+        assert!(a.decide_cpu.p50 <= a.decide.p50, "{a:?}");
     }
 
     #[test]

@@ -501,11 +501,19 @@ fn print_report(s: &Summary, out: &Path) {
         );
     }
     if let Some(lat) = &s.latency {
-        println!("decide latency (µs): UAV  p50  p99   [observe→publish p99]  deadline misses");
+        println!(
+            "decide latency (µs): UAV  p50  p99  (CPU time p50  p99)   [observe→publish p99]  deadline misses"
+        );
         for a in &lat.agents {
             println!(
-                "  {:>3} {:>9.1} {:>9.1}   [{:>9.1}]  {}",
-                a.id, a.decide.p50, a.decide.p99, a.observe_to_publish.p99, a.deadline_misses
+                "  {:>3} {:>9.1} {:>9.1}  ({:>9.1} {:>9.1})   [{:>9.1}]  {}",
+                a.id,
+                a.decide.p50,
+                a.decide.p99,
+                a.decide_cpu.p50,
+                a.decide_cpu.p99,
+                a.observe_to_publish.p99,
+                a.deadline_misses
             );
         }
         println!(

@@ -111,8 +111,12 @@ pub struct AgentLatency {
     pub selection: LatencyStats,
     pub guidance: LatencyStats,
     pub safety: LatencyStats,
-    /// The whole decision (all layers and the integration of the own dynamics).
+    /// The whole decision (all layers and the integration of the own dynamics), wall clock:
+    /// preemption included (on a loaded machine an agent descheduled mid-decide shows here).
     pub decide: LatencyStats,
+    /// The same decisions in the agent thread's CPU time: what the code costs. Each sample is
+    /// at most its wall-clock sample; all zero (`count` 0) where the OS has no such clock.
+    pub decide_cpu: LatencyStats,
     /// From the observation in hand to the state published.
     pub observe_to_publish: LatencyStats,
     /// Ticks whose report missed the world's deadline (real time: the tick period; lockstep:

@@ -41,10 +41,23 @@ fn quick_bench_writes_every_figure() {
     for key in ["tick_bytes", "report_bytes", "radio_bytes"] {
         assert!(row["frames"][key].as_u64().unwrap() > 0, "frames.{key}");
     }
+    // Decide latency on both clocks, from the agents' accounts: CPU time is free of
+    // preemption, so never above the wall clock's figure (each sample is at most its own).
+    let cpu50 = positive(row, "runtime", "decide_cpu_p50_us");
+    let wall50 = positive(row, "runtime", "decide_p50_us");
+    assert!(
+        cpu50 <= wall50 * 1.01 + 0.01,
+        "CPU {cpu50} µs > wall {wall50} µs"
+    );
+    positive(row, "runtime", "decide_cpu_p99_us");
     // The agents' peak RSS is always known: from the summary or sampled from /proc.
     assert!(row["runtime"]["agent_peak_rss_kib"].as_u64().unwrap() > 0);
     assert!(row["floor"]["agent_peak_rss_kib"].as_u64().unwrap() > 0);
     let md = std::fs::read_to_string(out.join("bench.md")).unwrap();
     assert!(md.contains("| 6 |"), "bench.md has no N = 6 row:\n{md}");
+    assert!(
+        md.contains("decide CPU p50/p99"),
+        "bench.md has no CPU column:\n{md}"
+    );
     let _ = std::fs::remove_dir_all(&out);
 }

@@ -111,9 +111,24 @@ fn assert_plausible_latency(out: &Path, n: usize, dead: &[u32]) {
             "guidance",
             "safety",
             "decide",
+            "decide_cpu",
             "observe_to_publish",
         ] {
             check(&format!("agent {id} {layer}"), &a[layer], ticks);
+        }
+        // Each decision's CPU time is at most its wall time (the CPU clock is read inside the
+        // wall-clock span), so every order statistic is too: the k-th shortest CPU time is
+        // at most the k-th shortest wall time. The slack covers the two clocks' rates (ppm)
+        // and a CPU clock that moves in ticks — never the load, which only adds wall time.
+        for q in ["p50", "p90", "p99"] {
+            let (cpu, wall) = (
+                a["decide_cpu"][q].as_f64().unwrap(),
+                a["decide"][q].as_f64().unwrap(),
+            );
+            assert!(
+                cpu <= wall * 1.01 + 0.01,
+                "agent {id} decide {q}: CPU {cpu} µs > wall {wall} µs"
+            );
         }
         assert_eq!(a["deadline_misses"], 0);
     }

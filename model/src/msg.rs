@@ -8,7 +8,7 @@
 use serde::{Deserialize, Serialize};
 
 /// Protocol version every process of a run must agree on.
-pub const PROTOCOL_VERSION: u32 = 2;
+pub const PROTOCOL_VERSION: u32 = 3;
 
 /// One tracked object (target or threat) as an agent observes it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -229,8 +229,8 @@ pub struct LatencyStats {
     pub max: f64,
 }
 
-/// What an agent process sends the world once, after its last tick (protocol 2): its own
-/// timings of every tick and what its transport saw.
+/// What an agent process sends the world once, after its last tick (protocol 3: protocol 2
+/// plus `decide_cpu`): its own timings of every tick and what its transport saw.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AgentFinal {
     pub agent: u32,
@@ -242,8 +242,13 @@ pub struct AgentFinal {
     pub guidance: LatencyStats,
     /// Lower layer, the safety filter.
     pub safety: LatencyStats,
-    /// The whole decision with the integration of the own dynamics.
+    /// The whole decision with the integration of the own dynamics (wall clock: what the
+    /// swarm waits for, preemption included).
     pub decide: LatencyStats,
+    /// The same decisions in the thread's CPU time (`CLOCK_THREAD_CPUTIME_ID`): what the code
+    /// costs, free of the time the agent spent descheduled. One sample per `decide` sample
+    /// (`count` equal), or none (`count` 0) where the OS has no such clock.
+    pub decide_cpu: LatencyStats,
     /// From the observation in hand to the state published.
     pub observe_to_publish: LatencyStats,
     /// Frames rejected by cause (cause names are short ASCII labels).

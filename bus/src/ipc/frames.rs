@@ -125,10 +125,10 @@ const fn max_report() -> usize {
 /// An `AgentFinal` with the codec's most rejection causes of the longest label.
 const fn max_final() -> usize {
     let cause = seq(codec::MAX_CAUSE_LEN, 1) + U64;
-    // agent, six latency summaries, causes, skipped, missing, Option<u64> peak RSS
+    // agent, seven latency summaries, causes, skipped, missing, Option<u64> peak RSS
     HEADER_LEN
         + agent(MAX_AGENTS)
-        + 6 * LATENCY
+        + 7 * LATENCY
         + seq(codec::MAX_CAUSES, cause)
         + U64
         + U64
@@ -257,6 +257,7 @@ mod tests {
             guidance: stats,
             safety: stats,
             decide: stats,
+            decide_cpu: stats,
             observe_to_publish: stats,
             rejected: (0..codec::MAX_CAUSES)
                 .map(|i| {

@@ -45,6 +45,9 @@ pub struct RuntimeFigures {
     /// Median over agents of each agent's decide p50; worst agent's p99.
     pub decide_p50_us: Option<f64>,
     pub decide_p99_us: Option<f64>,
+    /// The same two figures of the decisions' CPU time (`decide_cpu`): free of preemption.
+    pub decide_cpu_p50_us: Option<f64>,
+    pub decide_cpu_p99_us: Option<f64>,
     /// The summary's figure when present, else sampled from /proc (VmHWM).
     pub world_peak_rss_kib: Option<u64>,
     /// The largest agent's.
@@ -85,7 +88,8 @@ fn lat(l: &Option<Value>, path: &[&str]) -> Option<f64> {
     v.as_f64()
 }
 
-/// Per-agent figure `field.key` of the latency section, one per agent.
+/// Per-agent figure `field.key` of the latency section, one per agent that has samples (a
+/// distribution of `count` 0 — e.g. `decide_cpu` without a CPU clock — is no figure).
 fn per_agent(l: &Option<Value>, field: &str, key: Option<&str>) -> Vec<f64> {
     let Some(agents) = l
         .as_ref()
@@ -98,6 +102,9 @@ fn per_agent(l: &Option<Value>, field: &str, key: Option<&str>) -> Vec<f64> {
         .iter()
         .filter_map(|a| {
             let v = a.get(field)?;
+            if v.get("count").and_then(Value::as_u64) == Some(0) {
+                return None;
+            }
             match key {
                 Some(k) => v.get(k)?.as_f64(),
                 None => v.as_f64(),
@@ -173,6 +180,14 @@ impl Row {
                     rts.iter()
                         .map(|r| max(&per_agent(&r.latency, "decide", Some("p99")))),
                 ),
+                decide_cpu_p50_us: med_opt(
+                    rts.iter()
+                        .map(|r| median(&per_agent(&r.latency, "decide_cpu", Some("p50")))),
+                ),
+                decide_cpu_p99_us: med_opt(
+                    rts.iter()
+                        .map(|r| max(&per_agent(&r.latency, "decide_cpu", Some("p99")))),
+                ),
                 world_peak_rss_kib: rts.iter().filter_map(world_rss).max(),
                 agent_peak_rss_kib: rts.iter().filter_map(agent_rss).max(),
             },
@@ -197,7 +212,7 @@ fn mib(x: Option<u64>) -> String {
     x.map_or_else(|| "n/a".to_owned(), |k| format!("{:.1}", k as f64 / 1024.0))
 }
 
-const HEADER: [&str; 14] = [
+const HEADER: [&str; 15] = [
     "N",
     "floor ticks/s",
     "runtime ticks/s",
@@ -208,6 +223,7 @@ const HEADER: [&str; 14] = [
     "tick p50/p99 µs",
     "floor tick p50/p99 µs",
     "decide p50/p99 µs",
+    "decide CPU p50/p99 µs",
     "world RSS MiB",
     "agent RSS MiB (floor)",
     "in-process µs/agent-tick",
@@ -238,6 +254,11 @@ fn cells(r: &Row) -> Vec<String> {
             "{} / {}",
             f(r.runtime.decide_p50_us, 1),
             f(r.runtime.decide_p99_us, 1)
+        ),
+        format!(
+            "{} / {}",
+            f(r.runtime.decide_cpu_p50_us, 1),
+            f(r.runtime.decide_cpu_p99_us, 1)
         ),
         mib(r.runtime.world_peak_rss_kib),
         format!(

@@ -156,6 +156,7 @@ fn agent_latency(f: &AgentFinal, play: &Play) -> AgentLatency {
         guidance: f.guidance,
         safety: f.safety,
         decide: f.decide,
+        decide_cpu: f.decide_cpu,
         observe_to_publish: f.observe_to_publish,
         deadline_misses: play.misses.get(f.agent as usize).copied().unwrap_or(0),
         peak_rss_kib: f.peak_rss_kib,
