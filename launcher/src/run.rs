@@ -501,12 +501,14 @@ fn print_report(s: &Summary, out: &Path) {
         );
     }
     if let Some(lat) = &s.latency {
+        println!("decide latency (µs), wall clock and (thread CPU time):");
         println!(
-            "decide latency (µs): UAV  p50  p99  (CPU time p50  p99)   [observe→publish p99]  deadline misses"
+            "  {:>3} {:>9} {:>9}  ({:>9} {:>9})  [{:>11}]  deadline misses",
+            "UAV", "p50", "p99", "CPU p50", "CPU p99", "obs→pub p99"
         );
         for a in &lat.agents {
             println!(
-                "  {:>3} {:>9.1} {:>9.1}  ({:>9.1} {:>9.1})   [{:>9.1}]  {}",
+                "  {:>3} {:>9.1} {:>9.1}  ({:>9.1} {:>9.1})  [{:>11.1}]  {}",
                 a.id,
                 a.decide.p50,
                 a.decide.p99,
