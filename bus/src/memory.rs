@@ -26,22 +26,6 @@ struct Shared {
     history: usize,
 }
 
-/// A tick with nothing in it: the initial contents of a reused tick buffer.
-pub fn empty_tick() -> AgentTick {
-    AgentTick {
-        observation: Observation {
-            tick: 0,
-            t: 0.0,
-            agent: 0,
-            targets: Vec::new(),
-            threats: Vec::new(),
-        },
-        deliver_from: Vec::new(),
-        late: Vec::new(),
-        stop: false,
-    }
-}
-
 /// `*dst = src.clone()`, but into `dst`'s existing vectors (the derived `Clone` has no
 /// allocation-reusing `clone_from`). Destructured so that a new field cannot be forgotten.
 fn copy_tick(dst: &mut AgentTick, src: &AgentTick) {
@@ -119,7 +103,7 @@ impl MemoryBus {
             .saturating_add(2);
         MemoryBus {
             shared: Rc::new(RefCell::new(Shared {
-                ticks: (0..n_agents).map(|_| empty_tick()).collect(),
+                ticks: (0..n_agents).map(|_| AgentTick::default()).collect(),
                 ready: vec![false; n_agents],
                 reports: vec![None; n_agents],
                 radio: vec![VecDeque::new(); n_agents],
@@ -255,7 +239,7 @@ impl MemoryAgent {
 
 impl AgentPort for MemoryAgent {
     fn next(&mut self, timeout: Duration) -> Result<(AgentTick, Vec<PeerMessage>), TransportError> {
-        let mut tick = empty_tick();
+        let mut tick = AgentTick::default();
         let mut inbox = Vec::new();
         self.next_into(timeout, &mut tick, &mut inbox)?;
         Ok((tick, inbox))
@@ -370,7 +354,7 @@ mod tests {
         let bus = MemoryBus::with_max_delay(3, 2);
         let mut w = bus.world();
         let mut a: Vec<MemoryAgent> = (0..3).map(|i| bus.agent(i)).collect();
-        let mut tick = empty_tick();
+        let mut tick = AgentTick::default();
         let mut inbox = Vec::new();
         for k in 1..8u64 {
             for s in [1, 2] {

@@ -13,9 +13,9 @@ use crate::pace::Pacer;
 use crate::summary::{AgentLatency, LatencySection};
 use anyhow::{anyhow, Result};
 use hawk_agent::decide::{AgentConfig, Memory};
-use hawk_bus::memory::{empty_tick, MemoryBus};
+use hawk_bus::memory::MemoryBus;
 use hawk_bus::transport::{AgentPort, WorldPort};
-use hawk_model::msg::{PeerMessage, Telemetry, WorldRow};
+use hawk_model::msg::{AgentTick, PeerMessage, Telemetry, WorldRow};
 use hawk_model::scenario::Scenario;
 use hawk_model::SafetyMethod;
 use hawk_world::referee::Outcome;
@@ -194,7 +194,7 @@ fn run(
     let mut rows = Vec::new();
     let mut ticks = Vec::new();
     // One agent decides at a time: one tick and one inbox buffer serve them all.
-    let mut tick = empty_tick();
+    let mut tick = AgentTick::default();
     let mut inbox = Vec::new();
     let mut ran = Vec::with_capacity(n);
     let mut reports = Vec::with_capacity(n);

@@ -19,7 +19,7 @@ pub struct Track {
 }
 
 /// What the world tells agent `agent` at tick `tick` (DESIGN.md §4 step 1).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Observation {
     pub tick: u64,
     /// Simulation time t = tick · dt (s).
@@ -32,7 +32,7 @@ pub struct Observation {
 }
 
 /// What the world publishes to one agent at one tick.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct AgentTick {
     pub observation: Observation,
     /// Senders whose peer message of the previous tick reach this agent (ascending ids).

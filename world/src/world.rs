@@ -24,7 +24,7 @@ use crate::medium::{Medium, MessageCounts};
 use crate::referee::{closest_approach_at, Outcome, UavStatus};
 use hawk_model::dynamics;
 use hawk_model::frame::arr;
-use hawk_model::msg::{AgentReport, AgentTick, ObjectKind, Observation, Track, WorldRow};
+use hawk_model::msg::{AgentReport, AgentTick, ObjectKind, Track, WorldRow};
 use hawk_model::scenario::Faults;
 use hawk_model::scenario::InitialState;
 use hawk_model::target::step_target;
@@ -287,18 +287,7 @@ impl World {
         out.truncate(receivers.len());
         for (i, (&(id, pos), delivery)) in receivers.iter().zip(&deliveries).enumerate() {
             if i == out.len() {
-                out.push(AgentTick {
-                    observation: Observation {
-                        tick: 0,
-                        t: 0.0,
-                        agent: 0,
-                        targets: Vec::new(),
-                        threats: Vec::new(),
-                    },
-                    deliver_from: Vec::new(),
-                    late: Vec::new(),
-                    stop: false,
-                });
+                out.push(AgentTick::default());
             }
             let at = &mut out[i];
             let obs = &mut at.observation;
