@@ -156,16 +156,17 @@ pub fn clean_dead_nodes(run: &RunId) -> Result<CleanupReport, TransportError> {
     Ok(report)
 }
 
-/// The names of the run's dead nodes: their process is gone but their resources are still
-/// registered (remove them with [`clean_dead_nodes`]).
-pub fn dead_node_names(run: &RunId) -> Result<Vec<String>, TransportError> {
-    let config = run_config(run)?;
+/// The names of the nodes registered with `config` that are alive (`alive`) or dead.
+pub(crate) fn node_names(config: &Config, alive: bool) -> Result<Vec<String>, TransportError> {
     let mut names = Vec::new();
-    Node::<ipc::Service>::list(&config, |state| {
-        if let NodeState::Dead(view) = state {
-            if let Some(details) = view.details() {
-                names.push(details.name().as_str().to_owned());
-            }
+    Node::<ipc::Service>::list(config, |state| {
+        let view = match (&state, alive) {
+            (NodeState::Alive(view), true) => view.details(),
+            (NodeState::Dead(view), false) => view.details(),
+            _ => &None,
+        };
+        if let Some(details) = view {
+            names.push(details.name().as_str().to_owned());
         }
         CallbackProgression::Continue
     })
@@ -173,20 +174,15 @@ pub fn dead_node_names(run: &RunId) -> Result<Vec<String>, TransportError> {
     Ok(names)
 }
 
+/// The names of the run's dead nodes: their process is gone but their resources are still
+/// registered (remove them with [`clean_dead_nodes`]).
+pub fn dead_node_names(run: &RunId) -> Result<Vec<String>, TransportError> {
+    node_names(&run_config(run)?, false)
+}
+
 /// The names of the live nodes of the run (for diagnostics and readiness checks).
 pub fn alive_node_names(run: &RunId) -> Result<Vec<String>, TransportError> {
-    let config = run_config(run)?;
-    let mut names = Vec::new();
-    Node::<ipc::Service>::list(&config, |state| {
-        if let NodeState::Alive(view) = state {
-            if let Some(details) = view.details() {
-                names.push(details.name().as_str().to_owned());
-            }
-        }
-        CallbackProgression::Continue
-    })
-    .map_err(|e| other("listing nodes", e))?;
-    Ok(names)
+    node_names(&run_config(run)?, true)
 }
 
 /// Where iceoryx2 puts the run's objects: POSIX shared memory (`/dev/shm` on Linux) and the

@@ -83,6 +83,11 @@ pub(crate) fn node_name_agent(id: u32) -> String {
     format!("hawk-agent-{id}")
 }
 
+/// The agent id of a node named by [`node_name_agent`].
+pub(crate) fn agent_of_node_name(name: &str) -> Option<u32> {
+    name.strip_prefix("hawk-agent-")?.parse().ok()
+}
+
 pub(crate) fn create_node(run: &RunId, name: &str) -> Result<Node<Ipc>, TransportError> {
     let config = run_config(run)?;
     let name = NodeName::new(name).map_err(|e| other("node name", e))?;

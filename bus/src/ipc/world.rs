@@ -5,7 +5,6 @@ use super::*;
 use crate::codec;
 use crate::transport::{AgentTick, WorldPort};
 use hawk_model::msg::{AgentFinal, AgentReport};
-use iceoryx2::node::{NodeState, NodeView};
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -190,20 +189,11 @@ impl IpcWorld {
 
     /// Agents of this run whose process died with its node registered.
     fn dead_agents(&self) -> Vec<u32> {
-        let mut dead = Vec::new();
-        let _ = Node::<Ipc>::list(self.node.config(), |state| {
-            if let NodeState::Dead(view) = &state {
-                if let Some(id) = view.details().as_ref().and_then(|d| {
-                    d.name()
-                        .as_str()
-                        .strip_prefix("hawk-agent-")
-                        .and_then(|id| id.parse::<u32>().ok())
-                }) {
-                    dead.push(id);
-                }
-            }
-            CallbackProgression::Continue
-        });
+        let mut dead: Vec<u32> = super::config::node_names(self.node.config(), false)
+            .unwrap_or_default()
+            .iter()
+            .filter_map(|name| agent_of_node_name(name))
+            .collect();
         dead.sort_unstable();
         dead
     }
@@ -354,13 +344,15 @@ impl IpcWorld {
             .map_err(|e| other("receiving report", e))?
         {
             let bytes = sample.payload();
-            if let Ok((codec::MessageKind::AgentFinal, _)) = codec::split_frame(bytes) {
-                if let Some(f) = self.check_final(i, bytes) {
-                    self.early_finals[i] = Some(f);
-                }
-                continue;
-            }
             match codec::decode::<AgentReport>(bytes, self.n_agents) {
+                Err(codec::CodecError::WrongKind {
+                    found: codec::MessageKind::AgentFinal,
+                    ..
+                }) => {
+                    if let Some(f) = self.check_final(i, bytes) {
+                        self.early_finals[i] = Some(f);
+                    }
+                }
                 Err(e) => count(&mut self.stats.rejected, e.label()),
                 // The service is agent i's; a report naming another agent is forged or broken.
                 Ok(r) if r.agent as usize != i => count(&mut self.stats.rejected, "impostor"),
