@@ -149,26 +149,41 @@ pub trait Wire: Sized {
     const KIND: MessageKind;
     /// Semantic sanity of a value for a run of `n_agents` UAVs.
     fn validate(&self, n_agents: usize) -> Result<(), CodecError>;
+    /// Append the payload to `out`.
     #[doc(hidden)]
-    fn encode_payload(&self) -> Result<Vec<u8>, CodecError>;
+    fn encode_payload_into(&self, out: &mut Vec<u8>) -> Result<(), CodecError>;
     #[doc(hidden)]
     fn decode_payload(bytes: &[u8]) -> Result<Self, CodecError>;
+    /// [`Wire::decode_payload`] into `place`, reusing the allocations of its vectors. On an
+    /// error `place` holds some valid but meaningless value.
+    #[doc(hidden)]
+    fn decode_payload_into(bytes: &[u8], place: &mut Self) -> Result<(), CodecError> {
+        *place = Self::decode_payload(bytes)?;
+        Ok(())
+    }
 }
 
-/// Validate `msg` and append its frame to `out`.
+/// Validate `msg` and append its frame to `out`. The payload is encoded in place behind the
+/// header (no intermediate buffer: with `out` reused, a hot path allocates nothing); on an
+/// error `out` is left as it was.
 pub fn encode_into<M: Wire>(msg: &M, n_agents: usize, out: &mut Vec<u8>) -> Result<(), CodecError> {
     msg.validate(n_agents)?;
-    let payload = msg.encode_payload()?;
-    if payload.len() > MAX_PAYLOAD {
-        return Err(CodecError::Oversized { len: payload.len() });
-    }
-    out.reserve(HEADER_LEN + payload.len());
+    let start = out.len();
     out.extend_from_slice(&MAGIC);
     out.extend_from_slice(&PROTOCOL_VERSION.to_le_bytes());
     out.push(M::KIND as u8);
-    // Fits: payload.len() <= MAX_PAYLOAD < u32::MAX.
-    out.extend_from_slice(&(payload.len() as u32).to_le_bytes());
-    out.extend_from_slice(&payload);
+    out.extend_from_slice(&[0; 4]);
+    if let Err(e) = msg.encode_payload_into(out) {
+        out.truncate(start);
+        return Err(e);
+    }
+    let len = out.len() - start - HEADER_LEN;
+    if len > MAX_PAYLOAD {
+        out.truncate(start);
+        return Err(CodecError::Oversized { len });
+    }
+    // Fits: len <= MAX_PAYLOAD < u32::MAX.
+    out[start + 9..start + HEADER_LEN].copy_from_slice(&(len as u32).to_le_bytes());
     Ok(())
 }
 
@@ -224,6 +239,24 @@ pub fn decode<M: Wire>(bytes: &[u8], n_agents: usize) -> Result<M, CodecError> {
     Ok(msg)
 }
 
+/// [`decode`] into `place`, reusing the allocations of its vectors: the same checks, the
+/// same errors. On an error `place` holds some valid but meaningless value — never use it.
+pub fn decode_into<M: Wire>(
+    bytes: &[u8],
+    n_agents: usize,
+    place: &mut M,
+) -> Result<(), CodecError> {
+    let (kind, payload) = split_frame(bytes)?;
+    if kind != M::KIND {
+        return Err(CodecError::WrongKind {
+            expected: M::KIND,
+            found: kind,
+        });
+    }
+    M::decode_payload_into(payload, place)?;
+    place.validate(n_agents)
+}
+
 /// The sender and tick of a peer-message frame, read from the header and the first two
 /// payload fields only (bincode encodes fields in order), so a receiver can file a frame by
 /// tick and decode — allocate, validate — only the frames the radio actually delivers.
@@ -241,8 +274,10 @@ pub fn peek_peer(bytes: &[u8]) -> Result<(u32, u64), CodecError> {
     Ok((sender, tick))
 }
 
-fn encode_serde<T: Serialize>(value: &T) -> Result<Vec<u8>, CodecError> {
-    bincode::serde::encode_to_vec(value, config()).map_err(|e| CodecError::Encode(e.to_string()))
+fn encode_serde_into<T: Serialize>(value: &T, out: &mut Vec<u8>) -> Result<(), CodecError> {
+    bincode::serde::encode_into_std_write(value, out, config())
+        .map(|_| ())
+        .map_err(|e| CodecError::Encode(e.to_string()))
 }
 
 fn decode_serde<T: for<'de> Deserialize<'de>>(bytes: &[u8]) -> Result<T, CodecError> {
@@ -254,6 +289,33 @@ fn decode_serde<T: for<'de> Deserialize<'de>>(bytes: &[u8]) -> Result<T, CodecEr
         });
     }
     Ok(value)
+}
+
+/// Deserializes into an existing value (serde's `deserialize_in_place`, which the derives
+/// generate with serde_derive's `deserialize_in_place` feature): a `Vec` keeps its buffer
+/// and is refilled, so decoding a frame of no more elements than the last allocates nothing.
+struct InPlace<'a, T>(&'a mut T);
+
+impl<'de, T: Deserialize<'de>> serde::de::DeserializeSeed<'de> for InPlace<'_, T> {
+    type Value = ();
+
+    fn deserialize<D: serde::Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
+        T::deserialize_in_place(d, self.0)
+    }
+}
+
+fn decode_serde_into<T: for<'de> Deserialize<'de>>(
+    bytes: &[u8],
+    place: &mut T,
+) -> Result<(), CodecError> {
+    let ((), used) = bincode::serde::seed_decode_from_slice(InPlace(place), bytes, config())
+        .map_err(|e| CodecError::Payload(e.to_string()))?;
+    if used != bytes.len() {
+        return Err(CodecError::TrailingPayload {
+            extra: bytes.len() - used,
+        });
+    }
+    Ok(())
 }
 
 fn finite(field: &'static str, x: f64) -> Result<(), CodecError> {
@@ -386,12 +448,16 @@ impl Wire for Observation {
             .try_for_each(|t| track("observation.threats", t))
     }
 
-    fn encode_payload(&self) -> Result<Vec<u8>, CodecError> {
-        encode_serde(self)
+    fn encode_payload_into(&self, out: &mut Vec<u8>) -> Result<(), CodecError> {
+        encode_serde_into(self, out)
     }
 
     fn decode_payload(bytes: &[u8]) -> Result<Self, CodecError> {
         decode_serde(bytes)
+    }
+
+    fn decode_payload_into(bytes: &[u8], place: &mut Self) -> Result<(), CodecError> {
+        decode_serde_into(bytes, place)
     }
 }
 
@@ -408,12 +474,16 @@ impl Wire for PeerMessage {
         cbba(&self.cbba, n_agents)
     }
 
-    fn encode_payload(&self) -> Result<Vec<u8>, CodecError> {
-        encode_serde(self)
+    fn encode_payload_into(&self, out: &mut Vec<u8>) -> Result<(), CodecError> {
+        encode_serde_into(self, out)
     }
 
     fn decode_payload(bytes: &[u8]) -> Result<Self, CodecError> {
         decode_serde(bytes)
+    }
+
+    fn decode_payload_into(bytes: &[u8], place: &mut Self) -> Result<(), CodecError> {
+        decode_serde_into(bytes, place)
     }
 }
 
@@ -438,12 +508,16 @@ impl Wire for AgentReport {
         state(&self.next)
     }
 
-    fn encode_payload(&self) -> Result<Vec<u8>, CodecError> {
-        encode_serde(self)
+    fn encode_payload_into(&self, out: &mut Vec<u8>) -> Result<(), CodecError> {
+        encode_serde_into(self, out)
     }
 
     fn decode_payload(bytes: &[u8]) -> Result<Self, CodecError> {
         decode_serde(bytes)
+    }
+
+    fn decode_payload_into(bytes: &[u8], place: &mut Self) -> Result<(), CodecError> {
+        decode_serde_into(bytes, place)
     }
 }
 
@@ -492,13 +566,16 @@ impl Wire for AgentTick {
             .try_for_each(|&(s, _)| agent_id("tick.late", s, n_agents))
     }
 
-    fn encode_payload(&self) -> Result<Vec<u8>, CodecError> {
-        encode_serde(&TickRef {
-            observation: &self.observation,
-            deliver_from: &self.deliver_from,
-            late: &self.late,
-            stop: self.stop,
-        })
+    fn encode_payload_into(&self, out: &mut Vec<u8>) -> Result<(), CodecError> {
+        encode_serde_into(
+            &TickRef {
+                observation: &self.observation,
+                deliver_from: &self.deliver_from,
+                late: &self.late,
+                stop: self.stop,
+            },
+            out,
+        )
     }
 
     fn decode_payload(bytes: &[u8]) -> Result<Self, CodecError> {
@@ -509,6 +586,22 @@ impl Wire for AgentTick {
             late: t.late,
             stop: t.stop,
         })
+    }
+
+    fn decode_payload_into(bytes: &[u8], place: &mut Self) -> Result<(), CodecError> {
+        // The vectors move into the mirror and back: their buffers are reused.
+        let mut t = TickOwned {
+            observation: std::mem::take(&mut place.observation),
+            deliver_from: std::mem::take(&mut place.deliver_from),
+            late: std::mem::take(&mut place.late),
+            stop: place.stop,
+        };
+        let decoded = decode_serde_into(bytes, &mut t);
+        place.observation = t.observation;
+        place.deliver_from = t.deliver_from;
+        place.late = t.late;
+        place.stop = t.stop;
+        decoded
     }
 }
 
@@ -583,12 +676,16 @@ impl Wire for AgentFinal {
         Ok(())
     }
 
-    fn encode_payload(&self) -> Result<Vec<u8>, CodecError> {
-        encode_serde(self)
+    fn encode_payload_into(&self, out: &mut Vec<u8>) -> Result<(), CodecError> {
+        encode_serde_into(self, out)
     }
 
     fn decode_payload(bytes: &[u8]) -> Result<Self, CodecError> {
         decode_serde(bytes)
+    }
+
+    fn decode_payload_into(bytes: &[u8], place: &mut Self) -> Result<(), CodecError> {
+        decode_serde_into(bytes, place)
     }
 }
 

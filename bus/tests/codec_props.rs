@@ -141,6 +141,18 @@ fn decode_all(bytes: &[u8]) {
     let _ = codec::decode::<AgentTick>(bytes, N);
 }
 
+/// `decode_into` must give exactly `decode`'s answer, whatever `place` held before (here a
+/// valid message of the same kind with other contents: nothing of it may leak through).
+fn into_agrees<M: codec::Wire + Clone + PartialEq + std::fmt::Debug>(bytes: &[u8], before: &M) {
+    let mut place = before.clone();
+    let into = codec::decode_into(bytes, N, &mut place);
+    match (codec::decode::<M>(bytes, N), into) {
+        (Ok(m), Ok(())) => assert_eq!(place, m),
+        (Err(a), Err(b)) => assert_eq!(a, b),
+        (a, b) => panic!("decode gave {a:?}, decode_into gave {b:?}"),
+    }
+}
+
 fn header(kind: u8, len: u32) -> Vec<u8> {
     let mut h = b"HAWK".to_vec();
     h.extend_from_slice(&hawk_model::msg::PROTOCOL_VERSION.to_le_bytes());
@@ -172,6 +184,66 @@ proptest! {
     fn ticks_round_trip(m in tick()) {
         let bytes = codec::encode(&m, N).unwrap();
         prop_assert_eq!(codec::decode::<AgentTick>(&bytes, N).unwrap(), m);
+    }
+
+    #[test]
+    fn decoding_into_a_used_value_gives_the_message(
+        a in peer(), b in peer(), ta in tick(), tb in tick(), oa in observation(), ob in observation(),
+        ra in report(), rb in report(),
+    ) {
+        for (bytes, before) in [(codec::encode(&a, N).unwrap(), &b), (codec::encode(&b, N).unwrap(), &a)] {
+            let mut place = before.clone();
+            codec::decode_into(&bytes, N, &mut place).unwrap();
+            prop_assert_eq!(&place, &codec::decode::<PeerMessage>(&bytes, N).unwrap());
+        }
+        let mut place = tb.clone();
+        codec::decode_into(&codec::encode(&ta, N).unwrap(), N, &mut place).unwrap();
+        prop_assert_eq!(place, ta);
+        let mut place = ob.clone();
+        codec::decode_into(&codec::encode(&oa, N).unwrap(), N, &mut place).unwrap();
+        prop_assert_eq!(place, oa);
+        let mut place = rb.clone();
+        codec::decode_into(&codec::encode(&ra, N).unwrap(), N, &mut place).unwrap();
+        prop_assert_eq!(place, ra);
+    }
+
+    #[test]
+    fn decode_into_rejects_exactly_what_decode_rejects(
+        kind in 0u8..6,
+        payload in prop::collection::vec(any::<u8>(), 0..512),
+        p in peer(), t in tick(), r in report(),
+    ) {
+        let mut bytes = header(kind, payload.len() as u32);
+        bytes.extend_from_slice(&payload);
+        into_agrees(&bytes, &p);
+        into_agrees(&bytes, &t);
+        into_agrees(&bytes, &r);
+    }
+
+    #[test]
+    fn decode_into_agrees_on_flipped_bits(
+        m in peer(), t in tick(), pos in any::<prop::sample::Index>(), bit in 0..8u8, before in peer(),
+    ) {
+        let mut bytes = codec::encode(&m, N).unwrap();
+        let at = pos.index(bytes.len());
+        bytes[at] ^= 1 << bit;
+        into_agrees(&bytes, &before);
+        let mut bytes = codec::encode(&t, N).unwrap();
+        let at = HEADER_LEN + pos.index(bytes.len() - HEADER_LEN);
+        bytes[at] ^= 1 << bit;
+        into_agrees(&bytes, &AgentTick::default());
+    }
+
+    #[test]
+    fn frames_encoded_into_one_buffer_follow_each_other(a in peer(), r in report()) {
+        let mut out = b"prefix".to_vec();
+        codec::encode_into(&a, N, &mut out).unwrap();
+        let mid = out.len();
+        codec::encode_into(&r, N, &mut out).unwrap();
+        prop_assert_eq!(&out[..6], b"prefix");
+        let (fa, fr) = (codec::encode(&a, N).unwrap(), codec::encode(&r, N).unwrap());
+        prop_assert_eq!(&out[6..mid], fa.as_slice());
+        prop_assert_eq!(&out[mid..], fr.as_slice());
     }
 
     #[test]
@@ -232,6 +304,72 @@ proptest! {
             prop_assert!((t.observation.agent as usize) < N);
         }
     }
+}
+
+/// The point of `decode_into`: a frame no longer than the last one decoded reuses the value's
+/// buffers instead of allocating new ones.
+#[test]
+fn decode_into_reuses_the_buffers() {
+    let n = 6;
+    let msg = |tick: u64| PeerMessage {
+        sender: 2,
+        tick,
+        cbba: CbbaTables {
+            generation: 1,
+            winners: vec![0, 1, -1, 3, 4, 5],
+            bids: vec![1.0; 6],
+            stamps: vec![0.5; 6],
+        },
+        ..PeerMessage::default()
+    };
+    let mut place = codec::decode::<PeerMessage>(&codec::encode(&msg(1), n).unwrap(), n).unwrap();
+    let ptrs = |m: &PeerMessage| {
+        (
+            m.cbba.winners.as_ptr(),
+            m.cbba.bids.as_ptr(),
+            m.cbba.stamps.as_ptr(),
+        )
+    };
+    let before = ptrs(&place);
+    codec::decode_into(&codec::encode(&msg(2), n).unwrap(), n, &mut place).unwrap();
+    assert_eq!(place, msg(2));
+    assert_eq!(ptrs(&place), before);
+
+    let tick = AgentTick {
+        observation: Observation {
+            tick: 9,
+            agent: 1,
+            targets: vec![
+                Track {
+                    id: 3,
+                    pos: [1.0; 3],
+                    vel: [0.0; 3]
+                };
+                4
+            ],
+            ..Observation::default()
+        },
+        deliver_from: vec![0, 2, 5],
+        late: vec![(3, 2)],
+        stop: false,
+    };
+    let bytes = codec::encode(&tick, n).unwrap();
+    let mut place = codec::decode::<AgentTick>(&bytes, n).unwrap();
+    let before = (
+        place.observation.targets.as_ptr(),
+        place.deliver_from.as_ptr(),
+        place.late.as_ptr(),
+    );
+    codec::decode_into(&bytes, n, &mut place).unwrap();
+    assert_eq!(place, tick);
+    assert_eq!(
+        (
+            place.observation.targets.as_ptr(),
+            place.deliver_from.as_ptr(),
+            place.late.as_ptr()
+        ),
+        before
+    );
 }
 
 #[test]

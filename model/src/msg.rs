@@ -61,7 +61,7 @@ pub struct CbbaTables {
 
 /// The peer message an agent broadcasts to the agents in radio range (its CBBA tables, t_go,
 /// own state, target claim).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct PeerMessage {
     pub sender: u32,
     /// Tick at which it was sent.

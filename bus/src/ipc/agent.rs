@@ -81,6 +81,13 @@ pub struct IpcAgent {
     max_delay: u64,
     /// Frame buffers of delivered or expired messages, reused for the next ones heard.
     spare: Vec<Vec<u8>>,
+    /// What ticks are decoded into before they are checked (then swapped with the caller's).
+    tick_scratch: AgentTick,
+    /// Peer messages of past inboxes, decoded into again: with these and the buffers above
+    /// reused, serving a tick allocates nothing once the first ticks have sized them.
+    spare_messages: Vec<PeerMessage>,
+    /// (sender, tick) of the messages a tick delivers.
+    wanted: Vec<(u32, u64)>,
 }
 
 /// Open (or create) agent `id`'s ports in run `run` of `n_agents` UAVs.
@@ -134,6 +141,9 @@ pub fn agent_port(run: &RunId, id: u32, n_agents: usize) -> Result<IpcAgent, Tra
         node_names: HashMap::new(),
         max_delay: 0,
         spare: Vec::new(),
+        tick_scratch: AgentTick::default(),
+        spare_messages: Vec::new(),
+        wanted: Vec::new(),
         node,
         config,
     })
@@ -281,31 +291,34 @@ impl IpcAgent {
             .map_err(|e| other("waking the world", e))
     }
 
-    /// The newest valid tick waiting, if any (older ones are counted as skipped).
-    fn drain_ticks(&mut self) -> Result<Option<AgentTick>, TransportError> {
-        let mut newest: Option<AgentTick> = None;
+    /// Decodes the newest valid tick waiting into `newest`; false (and `newest` unspecified)
+    /// if there is none. Older ones are counted as skipped.
+    fn drain_ticks(&mut self, newest: &mut AgentTick) -> Result<bool, TransportError> {
+        let mut found = false;
         while let Some(sample) = self
             .tick
             .receive()
             .map_err(|e| other("receiving tick", e))?
         {
-            match codec::decode::<AgentTick>(sample.payload(), self.n_agents) {
+            let t = &mut self.tick_scratch;
+            match codec::decode_into(sample.payload(), self.n_agents, t) {
                 Err(e) => count(&mut self.stats.rejected, e.label()),
-                Ok(t) if t.observation.agent != self.id => {
+                Ok(()) if t.observation.agent != self.id => {
                     count(&mut self.stats.rejected, "misaddressed")
                 }
-                Ok(t) if self.last_tick.is_some_and(|k| t.observation.tick <= k) => {
+                Ok(()) if self.last_tick.is_some_and(|k| t.observation.tick <= k) => {
                     count(&mut self.stats.rejected, "old_tick")
                 }
-                Ok(t) => {
-                    if newest.is_some() {
+                Ok(()) => {
+                    if found {
                         self.stats.skipped_ticks += 1;
                     }
-                    newest = Some(t);
+                    std::mem::swap(newest, t);
+                    found = true;
                 }
             }
         }
-        Ok(newest)
+        Ok(found)
     }
 
     /// Take every pending peer frame; file each authentic one by tick (undecoded).
@@ -363,11 +376,13 @@ impl IpcAgent {
     }
 
     /// The peer messages `tick` lists — of tick k−1 from `deliver_from`, and the delayed ones
-    /// in `late` — sorted by sender, then tick. Each is decoded and validated here, and taken:
-    /// the radio delivers a message to a receiver at most once.
-    fn delivered(&mut self, tick: &AgentTick) -> Vec<PeerMessage> {
+    /// in `late` — sorted by sender, then tick, into `out` (its old messages are decoded into
+    /// again). Each is decoded and validated here, and taken: the radio delivers a message to
+    /// a receiver at most once.
+    fn delivered_into(&mut self, tick: &AgentTick, out: &mut Vec<PeerMessage>) {
+        self.spare_messages.append(out);
         let Some(sent) = tick.observation.tick.checked_sub(1) else {
-            return Vec::new();
+            return;
         };
         let oldest = sent.saturating_sub(self.max_delay);
         for peer in &mut self.peers {
@@ -376,13 +391,12 @@ impl IpcAgent {
             self.spare
                 .extend(peer.heard.drain(..expired).map(|h| h.frame));
         }
-        let mut wanted: Vec<(u32, u64)> =
-            Vec::with_capacity(tick.deliver_from.len() + tick.late.len());
-        wanted.extend(tick.deliver_from.iter().map(|&s| (s, sent)));
-        wanted.extend_from_slice(&tick.late);
-        wanted.sort_unstable();
-        let mut out = Vec::with_capacity(wanted.len());
-        for (s, t) in wanted {
+        self.wanted.clear();
+        self.wanted
+            .extend(tick.deliver_from.iter().map(|&s| (s, sent)));
+        self.wanted.extend_from_slice(&tick.late);
+        self.wanted.sort_unstable();
+        for &(s, t) in &self.wanted {
             // Peers are kept ascending by id, without this agent.
             let slot = if s < self.id {
                 s as usize
@@ -401,36 +415,47 @@ impl IpcAgent {
                 self.stats.missing_peers += 1;
                 continue;
             };
-            match codec::decode::<PeerMessage>(&frame, self.n_agents) {
-                Ok(m) if m.sender == s && m.tick == t => out.push(m),
-                Ok(_) => {
+            let mut m = self.spare_messages.pop().unwrap_or_default();
+            match codec::decode_into(&frame, self.n_agents, &mut m) {
+                Ok(()) if m.sender == s && m.tick == t => out.push(m),
+                Ok(()) => {
                     count(&mut self.stats.rejected, "impostor");
                     self.stats.missing_peers += 1;
+                    self.spare_messages.push(m);
                 }
                 Err(e) => {
                     count(&mut self.stats.rejected, e.label());
                     self.stats.missing_peers += 1;
+                    self.spare_messages.push(m);
                 }
             }
             self.spare.push(frame);
         }
-        out
     }
 }
 
 impl AgentPort for IpcAgent {
     fn next(&mut self, timeout: Duration) -> Result<(AgentTick, Vec<PeerMessage>), TransportError> {
+        let mut tick = AgentTick::default();
+        let mut inbox = Vec::new();
+        self.next_into(timeout, &mut tick, &mut inbox)?;
+        Ok((tick, inbox))
+    }
+
+    fn next_into(
+        &mut self,
+        timeout: Duration,
+        tick: &mut AgentTick,
+        inbox: &mut Vec<PeerMessage>,
+    ) -> Result<(), TransportError> {
         let start = Instant::now();
-        let tick = loop {
-            if let Some(t) = self.drain_ticks()? {
-                break t;
-            }
+        while !self.drain_ticks(tick)? {
             self.wait_for_world(start, timeout)?;
-        };
+        }
         self.last_tick = Some(tick.observation.tick);
         self.drain_radio()?;
-        let inbox = self.delivered(&tick);
-        Ok((tick, inbox))
+        self.delivered_into(tick, inbox);
+        Ok(())
     }
 
     fn send(&mut self, report: &AgentReport, peer: &PeerMessage) -> Result<(), TransportError> {

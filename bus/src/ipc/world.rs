@@ -44,6 +44,8 @@ pub struct IpcWorld {
     ready: bool,
     ready_timeout: Duration,
     frame: Vec<u8>,
+    /// The agents `gather` still waits for.
+    pending: Vec<u32>,
     stats: WorldStats,
 }
 
@@ -115,6 +117,7 @@ fn open_world(run: &RunId, n_agents: usize, tick_frame: usize) -> Result<IpcWorl
         ready: false,
         ready_timeout: Duration::from_secs(10),
         frame: Vec::with_capacity(INITIAL_SLICE),
+        pending: Vec::with_capacity(n_agents),
         stats: WorldStats::default(),
     })
 }
@@ -258,54 +261,69 @@ impl IpcWorld {
         expected: &[u32],
         deadline: Duration,
     ) -> Result<Vec<AgentFinal>, TransportError> {
-        let (mut got, _missing) =
-            self.gather(expected, deadline, "waiting for final accounts", |w, i| {
-                w.drain_final(i)
-            })?;
+        let mut got = Vec::with_capacity(expected.len());
+        self.gather(
+            expected,
+            deadline,
+            "waiting for final accounts",
+            &mut got,
+            |w, i| w.drain_final(i),
+        )?;
         got.sort_by_key(|f: &AgentFinal| f.agent);
         Ok(got)
     }
 
     /// Drains the agents in `expected` (deduplicated, in range) with `drain` until each gave
-    /// one item or `deadline` passed, sleeping on the world's wake-up event in between (wakes
-    /// collapse: after any wake every pending agent is drained again). Returns the items and
-    /// the agents that gave none.
+    /// one item (appended to `got`) or `deadline` passed, sleeping on the world's wake-up
+    /// event in between (wakes collapse: after any wake every pending agent is drained
+    /// again). Returns how many agents gave none.
     fn gather<T>(
         &mut self,
         expected: &[u32],
         deadline: Duration,
         waiting_for: &str,
+        got: &mut Vec<T>,
         mut drain: impl FnMut(&mut Self, usize) -> Result<Option<T>, TransportError>,
-    ) -> Result<(Vec<T>, Vec<u32>), TransportError> {
+    ) -> Result<usize, TransportError> {
         let start = Instant::now();
-        let mut pending: Vec<u32> = expected
-            .iter()
-            .copied()
-            .filter(|&i| (i as usize) < self.n_agents)
-            .collect();
+        // The buffer is the world's, reused from tick to tick.
+        let mut pending = std::mem::take(&mut self.pending);
+        pending.clear();
+        pending.extend(
+            expected
+                .iter()
+                .copied()
+                .filter(|&i| (i as usize) < self.n_agents),
+        );
         pending.sort_unstable();
         pending.dedup();
-        let mut got = Vec::with_capacity(pending.len());
-        loop {
-            let mut still = Vec::with_capacity(pending.len());
-            for &i in &pending {
-                match drain(self, i as usize)? {
-                    Some(x) => got.push(x),
-                    None => still.push(i),
+        let result = loop {
+            let mut at = 0;
+            while at < pending.len() {
+                match drain(self, pending[at] as usize) {
+                    Ok(Some(x)) => {
+                        got.push(x);
+                        pending.swap_remove(at);
+                    }
+                    Ok(None) => at += 1,
+                    Err(e) => {
+                        self.pending = pending;
+                        return Err(e);
+                    }
                 }
             }
-            pending = still;
             let left = deadline.saturating_sub(start.elapsed());
             if pending.is_empty() || left.is_zero() {
-                break;
+                break Ok(pending.len());
             }
             match self.wake_me.timed_wait(|_| {}, left) {
                 // Interrupted by a signal: look again.
                 Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
-                Err(e) => return Err(other(waiting_for, e)),
+                Err(e) => break Err(other(waiting_for, e)),
             }
-        }
-        Ok((got, pending))
+        };
+        self.pending = pending;
+        result
     }
 
     fn drain_final(&mut self, i: usize) -> Result<Option<AgentFinal>, TransportError> {
@@ -398,13 +416,28 @@ impl WorldPort for IpcWorld {
         expected: &[u32],
         deadline: Duration,
     ) -> Result<Vec<AgentReport>, TransportError> {
-        let (mut got, missing) =
-            self.gather(expected, deadline, "waiting for reports", |w, i| {
-                w.drain(i, tick)
-            })?;
-        self.stats.missed += missing.len() as u64;
+        let mut got = Vec::with_capacity(expected.len());
+        self.collect_into(tick, expected, deadline, &mut got)?;
         got.sort_by_key(|r| r.agent);
         Ok(got)
+    }
+}
+
+impl IpcWorld {
+    /// [`WorldPort::collect`] appending to `out` (unsorted), which the caller reuses from
+    /// tick to tick.
+    pub fn collect_into(
+        &mut self,
+        tick: u64,
+        expected: &[u32],
+        deadline: Duration,
+        out: &mut Vec<AgentReport>,
+    ) -> Result<(), TransportError> {
+        let missing = self.gather(expected, deadline, "waiting for reports", out, |w, i| {
+            w.drain(i, tick)
+        })?;
+        self.stats.missed += missing as u64;
+        Ok(())
     }
 }
 

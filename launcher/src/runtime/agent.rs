@@ -17,7 +17,7 @@ use crate::run::RunError;
 use anyhow::{anyhow, bail, Context};
 use hawk_agent::decide::Memory;
 use hawk_bus::ipc::{self, IpcAgent, RunId};
-use hawk_bus::transport::{AgentPort, TransportError};
+use hawk_bus::transport::{AgentPort, AgentTick, TransportError};
 use hawk_model::dynamics;
 use hawk_model::msg::AgentFinal;
 use hawk_model::Vec3;
@@ -99,9 +99,13 @@ pub fn serve(
     let started = Instant::now();
     let mut served = 0u64;
     let mut last: Option<(u64, Vec3)> = None;
+    // Reused from tick to tick, like the peer message's tables (`Memory::recycle`): serving a
+    // tick allocates nothing.
+    let mut tick = AgentTick::default();
+    let mut inbox = Vec::new();
     loop {
-        match port.next(POLL) {
-            Ok((tick, inbox)) => {
+        match port.next_into(POLL, &mut tick, &mut inbox) {
+            Ok(()) => {
                 let observed = Instant::now();
                 let k = tick.observation.tick;
                 let expected = last.map_or(0, |(prev, _)| prev.saturating_add(1));
@@ -115,6 +119,7 @@ pub fn serve(
                 let (report, peer) = timings.tick(&tick.observation, &inbox, mem);
                 port.send(&report, &peer)?;
                 record(&mut timings.observe_to_publish, observed.elapsed());
+                mem.recycle(peer);
                 last = Some((k, Vec3::from(report.telemetry.u)));
                 served += 1;
                 if tick.stop {

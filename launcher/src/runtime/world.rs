@@ -185,6 +185,8 @@ pub struct Play<'a> {
     unresponsive: Vec<bool>,
     /// Last registry lookup for killed processes not yet seen dead.
     last_kill_check: Option<Instant>,
+    /// The agents whose report is still awaited, reused from tick to tick.
+    pending: Vec<u32>,
 }
 
 impl<'a> Play<'a> {
@@ -210,6 +212,7 @@ impl<'a> Play<'a> {
             kill_sent: vec![false; n],
             unresponsive: vec![false; n],
             last_kill_check: None,
+            pending: Vec::with_capacity(n),
         }
     }
 
@@ -264,21 +267,28 @@ impl<'a> Play<'a> {
         port: &mut IpcWorld,
         k: u64,
         expected: &[u32],
-    ) -> anyhow::Result<Vec<AgentReport>> {
+        got: &mut Vec<AgentReport>,
+    ) -> anyhow::Result<()> {
         let deadline = match &self.pacer {
             Some(p) => p.deadline_of(k),
             None => self.deadline,
         };
         let until = Instant::now() + deadline;
-        let (mut pending, hung): (Vec<u32>, Vec<u32>) = expected
-            .iter()
-            .partition(|&&id| !self.unresponsive[id as usize]);
-        let mut got = Vec::with_capacity(expected.len());
+        got.clear();
+        let mut pending = std::mem::take(&mut self.pending);
+        pending.clear();
+        pending.extend(
+            expected
+                .iter()
+                .filter(|&&id| !self.unresponsive[id as usize]),
+        );
+        let hung = expected.len() > pending.len();
         loop {
             let left = until.saturating_duration_since(Instant::now());
-            let got_now = port.collect(k, &pending, left.min(DEATH_CHECK))?;
+            let before = got.len();
+            port.collect_into(k, &pending, left.min(DEATH_CHECK), got)?;
+            let got_now = &got[before..];
             pending.retain(|id| !got_now.iter().any(|r| r.agent == *id));
-            got.extend(got_now);
             if pending.is_empty() {
                 break;
             }
@@ -295,10 +305,17 @@ impl<'a> Play<'a> {
                 break;
             }
         }
-        if !hung.is_empty() {
+        if hung {
+            let hung: Vec<u32> = expected
+                .iter()
+                .copied()
+                .filter(|&id| self.unresponsive[id as usize])
+                .collect();
             // A short wait lets one that woke up again catch up with the lockstep.
             let left = until.saturating_duration_since(Instant::now());
-            let late = port.collect(k, &hung, left.min(HUNG_WAIT))?;
+            let before = got.len();
+            port.collect_into(k, &hung, left.min(HUNG_WAIT), got)?;
+            let late = &got[before..];
             for &id in &hung {
                 if late.iter().any(|r| r.agent == id) {
                     self.unresponsive[id as usize] = false;
@@ -306,7 +323,6 @@ impl<'a> Play<'a> {
                     self.misses[id as usize] += 1;
                 }
             }
-            got.extend(late);
         }
         for &id in &pending {
             self.misses[id as usize] += 1;
@@ -318,8 +334,9 @@ impl<'a> Play<'a> {
         if !pending.is_empty() && self.pacer.is_none() {
             tracing::warn!("tick {k}: no report from agent(s) {pending:?} within {deadline:?}");
         }
+        self.pending = pending;
         got.sort_by_key(|r| r.agent);
-        Ok(got)
+        Ok(())
     }
 
     /// The in-process engine's loop with the agents on the other side of `port`: the same
@@ -334,8 +351,15 @@ impl<'a> Play<'a> {
         if self.pacer.is_some() {
             world.hold_missing_commands(true);
         }
+        // Reused from tick to tick: with the transport's buffers, a lockstep tick allocates
+        // nothing once the first ticks have sized them.
+        let mut rows = Vec::new();
+        let mut ticks: Vec<AgentTick> = Vec::new();
+        let mut expected: Vec<u32> = Vec::new();
+        let mut reports: Vec<AgentReport> = Vec::new();
         while !world.is_done() {
-            rec.world_rows(&world.world_rows());
+            world.world_rows_into(&mut rows);
+            rec.world_rows(&rows);
             if let Some(p) = &mut self.pacer {
                 p.wait_for(world.tick());
             }
@@ -343,32 +367,30 @@ impl<'a> Play<'a> {
             let t = world.time();
             self.inject(t);
             let k = world.tick();
-            let ticks: Vec<AgentTick> = world
-                .begin_tick()
-                .into_iter()
-                .filter(|tk| {
-                    let id = tk.observation.agent;
-                    !faults.silent(id, t) && !self.dead[id as usize]
-                })
-                .collect();
+            world.begin_tick_into(&mut ticks);
+            ticks.retain(|tk| {
+                let id = tk.observation.agent;
+                !faults.silent(id, t) && !self.dead[id as usize]
+            });
             port.publish(&ticks)?;
-            let expected: Vec<u32> = ticks.iter().map(|tk| tk.observation.agent).collect();
+            expected.clear();
+            expected.extend(ticks.iter().map(|tk| tk.observation.agent));
             for tk in &ticks {
                 rec.deliveries(k, tk.observation.agent, &tk.deliver_from);
             }
             // A killed process dies at once; see it in the registry before it is forgotten.
-            let unseen: Vec<u32> = (0..self.pids.len() as u32)
-                .filter(|&i| self.kill_sent[i as usize] && !self.dead[i as usize])
-                .collect();
             // Listing the registry parses every node's file: at most every 10 ms.
             let due = self
                 .last_kill_check
                 .is_none_or(|at| at.elapsed() >= Duration::from_millis(10));
-            if !unseen.is_empty() && due {
+            if due && (0..self.pids.len()).any(|i| self.kill_sent[i] && !self.dead[i]) {
+                let unseen: Vec<u32> = (0..self.pids.len() as u32)
+                    .filter(|&i| self.kill_sent[i as usize] && !self.dead[i as usize])
+                    .collect();
                 self.last_kill_check = Some(Instant::now());
                 self.find_dead(k, &unseen);
             }
-            let reports = self.collect(port, k, &expected)?;
+            self.collect(port, k, &expected, &mut reports)?;
             for r in &reports {
                 rec.agent_row(&r.telemetry);
             }
