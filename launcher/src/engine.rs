@@ -140,6 +140,7 @@ impl EngineTimings {
                 })
                 .collect(),
             world_peak_rss_kib: None,
+            cpu: None,
         }
     }
 }

@@ -207,6 +207,71 @@ pub fn peak_rss_kib() -> Option<u64> {
         .and_then(|u| u64::try_from(u.max_rss()).ok())
 }
 
+/// Nanoseconds the thread has run on a CPU, from `/proc/<path>/schedstat` (its first field:
+/// the scheduler's own account, ns resolution, preemption and waits excluded).
+fn schedstat_ns(path: &str) -> Option<u64> {
+    std::fs::read_to_string(path)
+        .ok()?
+        .split_whitespace()
+        .next()?
+        .parse()
+        .ok()
+}
+
+/// CPU time of a set of processes over a span: the calling thread (the one that plays the
+/// ticks) and the main threads of `pids`, read from the scheduler's accounts at
+/// [`CpuMeter::start`] and [`CpuMeter::finish`]. What a tick costs the machine whatever the
+/// load: on a shared 2-core machine tick *times* move with the other work, CPU time far less.
+#[derive(Debug, Clone)]
+pub struct CpuMeter {
+    own: Option<u64>,
+    pids: Vec<u32>,
+    others: Vec<Option<u64>>,
+}
+
+/// What a [`CpuMeter`] measured, in ns.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CpuUse {
+    /// The calling thread's.
+    pub own_ns: u64,
+    /// The other processes', summed over those read at both ends.
+    pub others_ns: u64,
+    /// How many of the other processes were read at both ends (one that died meanwhile is not).
+    pub others_read: usize,
+}
+
+impl CpuMeter {
+    pub fn start(pids: &[u32]) -> CpuMeter {
+        CpuMeter {
+            own: schedstat_ns("/proc/thread-self/schedstat"),
+            pids: pids.to_vec(),
+            others: pids
+                .iter()
+                .map(|p| schedstat_ns(&format!("/proc/{p}/schedstat")))
+                .collect(),
+        }
+    }
+
+    /// None when the calling thread's account cannot be read (no /proc).
+    pub fn finish(&self) -> Option<CpuUse> {
+        let own_ns = schedstat_ns("/proc/thread-self/schedstat")?.checked_sub(self.own?)?;
+        let mut others_ns = 0;
+        let mut others_read = 0;
+        for (p, start) in self.pids.iter().zip(&self.others) {
+            let end = schedstat_ns(&format!("/proc/{p}/schedstat"));
+            if let (Some(s), Some(e)) = (*start, end) {
+                others_ns += e.saturating_sub(s);
+                others_read += 1;
+            }
+        }
+        Some(CpuUse {
+            own_ns,
+            others_ns,
+            others_read,
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -301,5 +366,24 @@ mod tests {
     #[test]
     fn this_process_has_a_peak_rss() {
         assert!(peak_rss_kib().is_some_and(|k| k > 0));
+    }
+
+    #[test]
+    fn the_cpu_meter_counts_this_threads_work_and_skips_the_dead() {
+        // A pid that cannot exist (above the kernel's pid_max limit of 2^22).
+        let meter = CpuMeter::start(&[std::process::id(), 1 << 23]);
+        // Spin until the scheduler's own account shows 20 ms more (its granularity is the
+        // tick, so a fixed iteration count could finish inside one account update).
+        let own = || schedstat_ns("/proc/thread-self/schedstat").unwrap();
+        let start = own();
+        let mut sink = 0u64;
+        while own() < start + 20_000_000 {
+            sink ^= spin(100_000);
+        }
+        std::hint::black_box(sink);
+        let used = meter.finish().expect("/proc is readable");
+        assert!(used.own_ns >= 20_000_000, "{used:?}");
+        // The process's main thread is this test's or another one: read, whatever it did.
+        assert_eq!(used.others_read, 1, "{used:?}");
     }
 }

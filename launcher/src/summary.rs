@@ -101,6 +101,38 @@ pub struct LatencySection {
     pub agents: Vec<AgentLatency>,
     /// Peak RSS of the world process (KiB); `null` in-process.
     pub world_peak_rss_kib: Option<u64>,
+    /// CPU time the ticks took; `null` in-process and without `/proc`.
+    pub cpu: Option<CpuSection>,
+}
+
+/// CPU time of the run's processes while the ticks were played, per tick (µs), from the
+/// scheduler's accounts (`/proc/<pid>/schedstat`, the world's and each agent's main thread,
+/// read when the first tick starts and when the last one ends). Tick *times* on a shared
+/// machine move with whatever else runs; what a tick costs in CPU moves far less.
+#[derive(Debug, Clone, Serialize)]
+pub struct CpuSection {
+    /// World and agents together.
+    pub per_tick_us: f64,
+    pub world_per_tick_us: f64,
+    /// All agents together.
+    pub agents_per_tick_us: f64,
+    /// Agent processes read at both ends (a killed or crashed one is not counted at all).
+    pub agents_read: usize,
+}
+
+impl CpuSection {
+    pub fn new(used: &crate::latency::CpuUse, ticks: u64) -> Option<CpuSection> {
+        if ticks == 0 {
+            return None;
+        }
+        let per = |ns: u64| ns as f64 / 1e3 / ticks as f64;
+        Some(CpuSection {
+            per_tick_us: per(used.own_ns + used.others_ns),
+            world_per_tick_us: per(used.own_ns),
+            agents_per_tick_us: per(used.others_ns),
+            agents_read: used.others_read,
+        })
+    }
 }
 
 /// One agent's timings.

@@ -34,6 +34,14 @@ fn quick_bench_writes_every_figure() {
         positive(row, leg, "ticks_per_s");
     }
     positive(row, "in_process", "us_per_agent_tick");
+    // CPU time per tick of both legs, measured the same way, and their ratio.
+    positive(row, "floor", "cpu_per_tick_us");
+    positive(row, "runtime", "cpu_per_tick_us");
+    let cpu = row["runtime_over_floor_cpu"].as_f64().unwrap();
+    assert!(
+        cpu.is_finite() && cpu > 0.0,
+        "runtime_over_floor_cpu = {cpu}"
+    );
     for key in ["runtime_over_floor", "multi_over_in_process"] {
         let x = row[key].as_f64().unwrap();
         assert!(x.is_finite() && x > 0.0, "{key} = {x}");

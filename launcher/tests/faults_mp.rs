@@ -157,6 +157,19 @@ fn twenty_percent_loss_multi_process_is_the_in_process_run_and_replays() {
         assert!(a["peak_rss_kib"].as_u64().unwrap() > 0, "{a}");
     }
     assert!(summary(&ip)["latency"]["world_peak_rss_kib"].is_null());
+    // CPU time of the ticks, from the scheduler's accounts of all seven processes.
+    let cpu = &lat["cpu"];
+    assert_eq!(cpu["agents_read"], 6, "{cpu}");
+    let part = |k: &str| cpu[k].as_f64().unwrap();
+    assert!(
+        part("world_per_tick_us") > 0.0 && part("agents_per_tick_us") > 0.0,
+        "{cpu}"
+    );
+    assert!(
+        (part("per_tick_us") - part("world_per_tick_us") - part("agents_per_tick_us")).abs() < 1e-6,
+        "{cpu}"
+    );
+    assert!(summary(&ip)["latency"]["cpu"].is_null());
     let bus = &s["bus"];
     assert_eq!(bus["agents"].as_array().unwrap().len(), 6);
     assert!(bus["world"]["rejected"].as_object().unwrap().is_empty());

@@ -3,6 +3,7 @@
 //! world; each agent is a `hawk floor-agent` process.
 
 use super::probe::RssSampler;
+use crate::latency::CpuMeter;
 use crate::run::RunError;
 use anyhow::{anyhow, Context};
 use clap::Args;
@@ -72,6 +73,9 @@ pub struct FloorRun {
     pub wall_s: f64,
     /// Critical path of each tick (publish → every reply in), µs.
     pub tick_us: Vec<f64>,
+    /// CPU time of the world thread and the agents per tick (µs), measured as the runtime's
+    /// world measures its run (`latency.cpu`).
+    pub cpu_per_tick_us: Option<f64>,
     pub agent_peak_rss_kib: Option<u64>,
 }
 
@@ -119,6 +123,8 @@ fn play(run: &RunId, n: usize, ticks: u64, frames: &Frames) -> anyhow::Result<Fl
         .wait_for_agents(WAIT)
         .context("floor agents connecting")?;
     let mut tick_us = Vec::with_capacity(ticks as usize);
+    let pids: Vec<u32> = kids.0.iter().map(Child::id).collect();
+    let cpu = CpuMeter::start(&pids);
     let looped = Instant::now();
     for k in 0..ticks {
         let t0 = Instant::now();
@@ -131,6 +137,7 @@ fn play(run: &RunId, n: usize, ticks: u64, frames: &Frames) -> anyhow::Result<Fl
         tick_us.push(t0.elapsed().as_secs_f64() * 1e6);
     }
     let wall_s = looped.elapsed().as_secs_f64();
+    let cpu = cpu.finish().filter(|c| c.others_read == n);
     drop(world);
     for c in &mut kids.0 {
         let s = c.wait().context("waiting for a floor agent")?;
@@ -143,6 +150,7 @@ fn play(run: &RunId, n: usize, ticks: u64, frames: &Frames) -> anyhow::Result<Fl
         ticks,
         wall_s,
         tick_us,
+        cpu_per_tick_us: cpu.map(|c| (c.own_ns + c.others_ns) as f64 / 1e3 / ticks as f64),
         agent_peak_rss_kib: peaks.get("floor-agent").copied(),
     })
 }

@@ -31,6 +31,8 @@ pub struct FloorFigures {
     pub ticks_per_s: f64,
     pub tick_p50_us: Option<f64>,
     pub tick_p99_us: Option<f64>,
+    /// CPU time per tick of the world thread and all agents (µs), median over repeats.
+    pub cpu_per_tick_us: Option<f64>,
     pub agent_peak_rss_kib: Option<u64>,
 }
 
@@ -42,6 +44,8 @@ pub struct RuntimeFigures {
     /// From summary.json `latency` (µs), median over repeats.
     pub tick_p50_us: Option<f64>,
     pub tick_p99_us: Option<f64>,
+    /// From summary.json `latency.cpu`: CPU time per tick of the world and all agents (µs).
+    pub cpu_per_tick_us: Option<f64>,
     /// Median over agents of each agent's decide p50; worst agent's p99.
     pub decide_p50_us: Option<f64>,
     pub decide_p99_us: Option<f64>,
@@ -73,6 +77,9 @@ pub struct Row {
     pub runtime_over_floor: f64,
     /// The same with the p50 tick times, when the runtime reports them.
     pub runtime_over_floor_p50: Option<f64>,
+    /// The same with the CPU time per tick: what the runtime's work adds to the transport's,
+    /// whatever else the machine was doing.
+    pub runtime_over_floor_cpu: Option<f64>,
     /// Multi-process mean tick time / in-process mean tick time.
     pub multi_over_in_process: f64,
     /// First tick at which every agent's CBBA allocation was conflict-free (one CBBA round
@@ -140,6 +147,15 @@ impl Row {
             .zip(&rt_p50)
             .filter_map(|(f, r)| Some(r.as_ref()? / f.as_ref()?))
             .collect();
+        let rt_cpu: Vec<Option<f64>> = rts
+            .iter()
+            .map(|r| lat(&r.latency, &["cpu", "per_tick_us"]))
+            .collect();
+        let pair_cpu: Vec<f64> = floors
+            .iter()
+            .zip(&rt_cpu)
+            .filter_map(|(f, r)| Some(r.as_ref()? / f.cpu_per_tick_us?))
+            .collect();
         let median_or_nan = |v: &[f64]| median(v).unwrap_or(f64::NAN);
         let rt_med = median_or_nan(&rt_tps);
         let ip_med = median_or_nan(&ip_tps);
@@ -165,6 +181,7 @@ impl Row {
                 ticks_per_s: median_or_nan(&floor_tps),
                 tick_p50_us: med_opt(floor_p50.iter().copied()),
                 tick_p99_us: med_opt(floors.iter().map(|f| percentile(&f.tick_us, 0.99))),
+                cpu_per_tick_us: med_opt(floors.iter().map(|f| f.cpu_per_tick_us)),
                 agent_peak_rss_kib: floors.iter().filter_map(|f| f.agent_peak_rss_kib).max(),
             },
             runtime: RuntimeFigures {
@@ -172,6 +189,7 @@ impl Row {
                 startup_s: med_opt(rts.iter().map(|r| r.startup_s)),
                 tick_p50_us: med_opt(rt_p50.iter().copied()),
                 tick_p99_us: med_opt(rts.iter().map(|r| lat(&r.latency, &["world_tick", "p99"]))),
+                cpu_per_tick_us: med_opt(rt_cpu.iter().copied()),
                 decide_p50_us: med_opt(
                     rts.iter()
                         .map(|r| median(&per_agent(&r.latency, "decide", Some("p50")))),
@@ -197,6 +215,7 @@ impl Row {
             },
             runtime_over_floor: median_or_nan(&pair_mean),
             runtime_over_floor_p50: median(&pair_p50),
+            runtime_over_floor_cpu: median(&pair_cpu),
             multi_over_in_process: ip_med / rt_med,
             cbba_rounds: ip.cbba_converged_tick,
         }
@@ -212,13 +231,15 @@ fn mib(x: Option<u64>) -> String {
     x.map_or_else(|| "n/a".to_owned(), |k| format!("{:.1}", k as f64 / 1024.0))
 }
 
-const HEADER: [&str; 15] = [
+const HEADER: [&str; 17] = [
     "N",
     "floor ticks/s",
     "runtime ticks/s",
     "in-process ticks/s",
     "runtime/floor (mean)",
     "runtime/floor (p50)",
+    "runtime/floor (CPU)",
+    "CPU µs/tick runtime (floor)",
     "multi/in-process",
     "tick p50/p99 µs",
     "floor tick p50/p99 µs",
@@ -239,6 +260,13 @@ fn cells(r: &Row) -> Vec<String> {
         format!("{}×", f(Some(r.runtime_over_floor), 2)),
         r.runtime_over_floor_p50
             .map_or_else(|| "n/a".to_owned(), |x| format!("{x:.2}×")),
+        r.runtime_over_floor_cpu
+            .map_or_else(|| "n/a".to_owned(), |x| format!("{x:.2}×")),
+        format!(
+            "{} ({})",
+            f(r.runtime.cpu_per_tick_us, 0),
+            f(r.floor.cpu_per_tick_us, 0)
+        ),
         format!("{}×", f(Some(r.multi_over_in_process), 2)),
         format!(
             "{} / {}",

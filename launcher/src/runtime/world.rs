@@ -19,11 +19,12 @@
 use super::args::{seconds, WorldArgs};
 use super::child::start_child;
 use crate::engine::{Recorder, RunSpec};
-use crate::latency::{new_histogram, peak_rss_kib, record, stats};
+use crate::latency::{new_histogram, peak_rss_kib, record, stats, CpuMeter, CpuUse};
 use crate::pace::Pacer;
 use crate::run::{finish_run, realtime_record, FolderOptions, FolderRecorder, RunError};
 use crate::summary::{
-    AgentBus, AgentLatency, BusSection, LatencySection, ProcessDeath, Processes, Summary, WorldBus,
+    AgentBus, AgentLatency, BusSection, CpuSection, LatencySection, ProcessDeath, Processes,
+    Summary, WorldBus,
 };
 use anyhow::{anyhow, Context};
 use hawk_bus::ipc::{self, IpcWorld, RunId};
@@ -106,6 +107,9 @@ pub fn world_main(args: &WorldArgs) -> Result<bool, RunError> {
         world_tick: stats(&play.world_tick),
         agents: finals.iter().map(|f| agent_latency(f, &play)).collect(),
         world_peak_rss_kib: peak_rss_kib(),
+        cpu: play
+            .cpu
+            .and_then(|(used, ticks)| CpuSection::new(&used, ticks)),
     });
     summary.bus = Some(BusSection {
         world: WorldBus {
@@ -187,6 +191,8 @@ pub struct Play<'a> {
     last_kill_check: Option<Instant>,
     /// The agents whose report is still awaited, reused from tick to tick.
     pending: Vec<u32>,
+    /// CPU time of the world and the agents over the ticks played, and how many.
+    pub cpu: Option<(CpuUse, u64)>,
 }
 
 impl<'a> Play<'a> {
@@ -213,6 +219,7 @@ impl<'a> Play<'a> {
             unresponsive: vec![false; n],
             last_kill_check: None,
             pending: Vec::with_capacity(n),
+            cpu: None,
         }
     }
 
@@ -357,6 +364,7 @@ impl<'a> Play<'a> {
         let mut ticks: Vec<AgentTick> = Vec::new();
         let mut expected: Vec<u32> = Vec::new();
         let mut reports: Vec<AgentReport> = Vec::new();
+        let meter = CpuMeter::start(self.pids);
         while !world.is_done() {
             world.world_rows_into(&mut rows);
             rec.world_rows(&rows);
@@ -372,6 +380,11 @@ impl<'a> Play<'a> {
                 let id = tk.observation.agent;
                 !faults.silent(id, t) && !self.dead[id as usize]
             });
+            // An agent told to stop exits right after its report, and its CPU account goes
+            // with it: read the accounts before the last tick.
+            if self.cpu.is_none() && ticks.iter().any(|tk| tk.stop) {
+                self.cpu = meter.finish().map(|used| (used, k));
+            }
             port.publish(&ticks)?;
             expected.clear();
             expected.extend(ticks.iter().map(|tk| tk.observation.agent));
@@ -396,6 +409,9 @@ impl<'a> Play<'a> {
             }
             world.end_tick(&reports);
             record(&mut self.world_tick, tick_start.elapsed());
+        }
+        if self.cpu.is_none() {
+            self.cpu = meter.finish().map(|used| (used, world.tick()));
         }
         if let Some(p) = &mut self.pacer {
             p.wait_for(world.tick());
