@@ -237,6 +237,31 @@ fn a_two_second_stall_multi_process_is_readmitted_and_ends_conflict_free() {
     assert_plausible_latency(&mp, 6, &[]);
 }
 
+/// A stalled agent drains nothing, and the tick it resumes with delivers messages sent up to
+/// `max_delay + 1` ticks before: the radio must have kept them (each sender's last
+/// `max_delay + 2`), as the in-memory radio does.
+#[test]
+fn a_stall_with_delayed_messages_multi_process_is_the_in_process_run() {
+    let (mp, ip) = (out_dir("stall-delay-mp"), out_dir("stall-delay-ip"));
+    let cfg = "configs/paper-4.1.toml";
+    let args = ["--delay", "0..3", "--stall", "3@20+2", "--duration", "30"];
+    run(cfg, &args, &mp);
+    run(cfg, &[&args[..], &["--in-process"]].concat(), &ip);
+    assert_same_recordings(&mp, &ip);
+    let s = summary(&mp);
+    assert!(
+        s["messages"]["delivered_late"].as_u64().unwrap() > 0,
+        "{}",
+        s["messages"]
+    );
+    for a in s["bus"]["agents"].as_array().unwrap() {
+        assert_eq!(
+            a["missing_peers"], 0,
+            "every delivered message was there: {a}"
+        );
+    }
+}
+
 #[test]
 fn a_realtime_run_takes_its_simulated_duration_and_completes() {
     let out = out_dir("realtime");

@@ -42,6 +42,8 @@ struct Peer {
     /// the N − 1 frames an agent hears each tick are never delivered to it, and decoding
     /// (allocating, validating) every one was the largest per-tick cost of an agent at N = 64.
     heard: Vec<Heard>,
+    /// Tick of the last frame dropped unread (no tick could deliver it), to count a repeat.
+    dropped: Option<u64>,
 }
 
 /// One encoded peer frame, filed by its tick.
@@ -90,8 +92,21 @@ pub struct IpcAgent {
     wanted: Vec<(u32, u64)>,
 }
 
-/// Open (or create) agent `id`'s ports in run `run` of `n_agents` UAVs.
+/// Open (or create) agent `id`'s ports in run `run` of `n_agents` UAVs, without message
+/// delays ([`agent_port_with`]).
 pub fn agent_port(run: &RunId, id: u32, n_agents: usize) -> Result<IpcAgent, TransportError> {
+    agent_port_with(run, id, n_agents, 0)
+}
+
+/// [`agent_port`] for a run whose radio delays messages by up to `max_delay` ticks: heard
+/// messages are kept that long, and the radio services keep each sender's last
+/// `max_delay + 2` (the world's [`super::world_port_with`] must be given the same bound).
+pub fn agent_port_with(
+    run: &RunId,
+    id: u32,
+    n_agents: usize,
+    max_delay: u64,
+) -> Result<IpcAgent, TransportError> {
     check_n(n_agents)?;
     if id as usize >= n_agents {
         return Err(TransportError::Other(format!(
@@ -101,12 +116,13 @@ pub fn agent_port(run: &RunId, id: u32, n_agents: usize) -> Result<IpcAgent, Tra
     let node = create_node(run, &node_name_agent(id))?;
     let config = run_config(run)?;
     let n_peers = (n_agents - 1).max(1);
-    let tick_service = slice_service(&node, &tick_service_name(id), 1, 1)?;
-    let report_service = slice_service(&node, &report_service_name(id), 1, 1)?;
-    let radio_service = slice_service(&node, &radio_service_name(id), 1, n_peers)?;
+    let tick_service = slice_service(&node, &tick_service_name(id), 1, 1, BUFFER)?;
+    let report_service = slice_service(&node, &report_service_name(id), 1, 1, BUFFER)?;
+    let radio = radio_buffer(max_delay);
+    let radio_service = slice_service(&node, &radio_service_name(id), 1, n_peers, radio)?;
     let mut peers = Vec::with_capacity(n_agents - 1);
     for j in (0..n_agents as u32).filter(|&j| j != id) {
-        let service = slice_service(&node, &radio_service_name(j), 1, n_peers)?;
+        let service = slice_service(&node, &radio_service_name(j), 1, n_peers, radio)?;
         let subscriber = subscriber(&service)?;
         peers.push(Peer {
             id: j,
@@ -114,6 +130,7 @@ pub fn agent_port(run: &RunId, id: u32, n_agents: usize) -> Result<IpcAgent, Tra
             subscriber,
             trusted: None,
             heard: Vec::new(),
+            dropped: None,
         });
     }
     let wake_agents = event_service(&node, WAKE_AGENTS, 1, n_agents)?;
@@ -139,7 +156,7 @@ pub fn agent_port(run: &RunId, id: u32, n_agents: usize) -> Result<IpcAgent, Tra
         frame: Vec::with_capacity(INITIAL_SLICE),
         stats: AgentStats::default(),
         node_names: HashMap::new(),
-        max_delay: 0,
+        max_delay,
         spare: Vec::new(),
         tick_scratch: AgentTick::default(),
         spare_messages: Vec::new(),
@@ -205,12 +222,6 @@ impl IpcAgent {
 
     pub fn node(&self) -> &Node<Ipc> {
         &self.node
-    }
-
-    /// Keep heard peer messages long enough to deliver them up to `ticks` late (the scenario's
-    /// `faults.delay_ticks` maximum). Default 0.
-    pub fn set_max_delay(&mut self, ticks: u64) {
-        self.max_delay = ticks;
     }
 
     /// Send the world this agent's end-of-run account, on the report service (after the
@@ -321,8 +332,11 @@ impl IpcAgent {
         Ok(found)
     }
 
-    /// Take every pending peer frame; file each authentic one by tick (undecoded).
-    fn drain_radio(&mut self) -> Result<(), TransportError> {
+    /// Take every pending peer frame; file each authentic one that tick `k` delivers
+    /// (`self.wanted`) or a later tick still may (sent at k − max_delay or after) by tick,
+    /// undecoded. The rest can never be delivered: they are dropped without a copy — with
+    /// limited communication most of the N − 1 frames an agent hears are such.
+    fn drain_radio(&mut self, k: u64) -> Result<(), TransportError> {
         for peer in &mut self.peers {
             while let Some(sample) = peer
                 .subscriber
@@ -356,6 +370,15 @@ impl IpcAgent {
                     }
                     Ok((_, tick)) => tick,
                 };
+                let deliverable = tick.saturating_add(self.max_delay) >= k
+                    || self.wanted.binary_search(&(peer.id, tick)).is_ok();
+                if !deliverable {
+                    // A second frame of the same tick is counted as a kept one would be.
+                    if peer.dropped.replace(tick) == Some(tick) {
+                        count(&mut self.stats.rejected, "duplicate");
+                    }
+                    continue;
+                }
                 let mut frame = self.spare.pop().unwrap_or_default();
                 frame.clear();
                 frame.extend_from_slice(bytes);
@@ -391,11 +414,6 @@ impl IpcAgent {
             self.spare
                 .extend(peer.heard.drain(..expired).map(|h| h.frame));
         }
-        self.wanted.clear();
-        self.wanted
-            .extend(tick.deliver_from.iter().map(|&s| (s, sent)));
-        self.wanted.extend_from_slice(&tick.late);
-        self.wanted.sort_unstable();
         for &(s, t) in &self.wanted {
             // Peers are kept ascending by id, without this agent.
             let slot = if s < self.id {
@@ -452,8 +470,17 @@ impl AgentPort for IpcAgent {
         while !self.drain_ticks(tick)? {
             self.wait_for_world(start, timeout)?;
         }
-        self.last_tick = Some(tick.observation.tick);
-        self.drain_radio()?;
+        let k = tick.observation.tick;
+        self.last_tick = Some(k);
+        // (sender, tick) of what this tick delivers, sorted: the radio drain keeps those.
+        self.wanted.clear();
+        if let Some(sent) = k.checked_sub(1) {
+            self.wanted
+                .extend(tick.deliver_from.iter().map(|&s| (s, sent)));
+            self.wanted.extend_from_slice(&tick.late);
+            self.wanted.sort_unstable();
+        }
+        self.drain_radio(k)?;
         self.delivered_into(tick, inbox);
         Ok(())
     }

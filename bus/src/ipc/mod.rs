@@ -29,7 +29,7 @@ pub mod config;
 pub mod frames;
 pub mod world;
 
-pub use agent::{agent_port, AgentStats, IpcAgent, OwnService};
+pub use agent::{agent_port, agent_port_with, AgentStats, IpcAgent, OwnService};
 pub use config::{
     alive_node_names, clean_dead_nodes, dead_node_names, leftover_files, remove_run, run_config,
     CleanupReport, RunId,
@@ -65,6 +65,15 @@ const INITIAL_SLICE: usize = 4096;
 /// from the previous tick (safe overflow drops the oldest beyond that), and a peer's radio
 /// frame of tick k+1 that lands before this agent drained the one of tick k.
 const BUFFER: usize = 2;
+
+/// Samples a radio subscriber keeps: every transport keeps each sender's last
+/// `max_delay + 2` messages (`hawk_model::scenario::MAX_DELAY_TICKS`). An agent the world
+/// stalls drains nothing meanwhile, and the tick it resumes with may deliver messages sent up
+/// to `max_delay + 1` ticks before — with [`BUFFER`] alone they were overwritten, and a stalled
+/// run with delays did not replay the in-process one.
+pub(crate) fn radio_buffer(max_delay: u64) -> usize {
+    BUFFER.saturating_add(usize::try_from(max_delay).unwrap_or(usize::MAX))
+}
 /// Samples a subscriber holds at once, and a publisher loans at once: every drain loop drops
 /// each sample before it receives the next, and [`send_frame`] sends each loan before the
 /// next. iceoryx2 sizes a publisher's data segment at
@@ -106,18 +115,21 @@ fn service_name(name: &str) -> Result<ServiceName, TransportError> {
 
 /// A slice service with `publishers` / `subscribers` ports at most; every process opens it
 /// with the same settings, so whichever comes first creates it.
+/// A byte-slice service; `buffer`: samples each subscriber keeps ([`BUFFER`] but for the
+/// radio, [`radio_buffer`]).
 pub(crate) fn slice_service(
     node: &Node<Ipc>,
     name: &str,
     publishers: usize,
     subscribers: usize,
+    buffer: usize,
 ) -> Result<PubSub, TransportError> {
     node.service_builder(&service_name(name)?)
         .publish_subscribe::<[u8]>()
         .max_publishers(publishers)
         .max_subscribers(subscribers)
         .max_nodes(publishers + subscribers + SPARE_NODES)
-        .subscriber_max_buffer_size(BUFFER)
+        .subscriber_max_buffer_size(buffer)
         .subscriber_max_borrowed_samples(HELD)
         .history_size(0)
         .enable_safe_overflow(true)
@@ -192,9 +204,10 @@ pub(crate) fn publisher(
 pub(crate) fn subscriber(
     service: &PubSub,
 ) -> Result<iceoryx2::port::subscriber::Subscriber<Ipc, [u8], ()>, TransportError> {
+    // As many as the service allows: the radio's depend on the run's delays.
     service
         .subscriber_builder()
-        .buffer_size(BUFFER)
+        .buffer_size(service.static_config().subscriber_max_buffer_size())
         .create()
         .map_err(|e| other("creating subscriber", e))
 }

@@ -57,7 +57,7 @@ pub struct IpcWorld {
 ///
 /// Tick samples hold [`MAX_TICK_FRAME`] bytes; [`world_port_with`] sizes them to a scenario.
 pub fn world_port(run: &RunId, n_agents: usize) -> Result<IpcWorld, TransportError> {
-    open_world(run, n_agents, MAX_TICK_FRAME)
+    open_world(run, n_agents, MAX_TICK_FRAME, 0)
 }
 
 /// [`world_port`] with tick samples of exactly the largest tick a run within `limits` can
@@ -68,10 +68,20 @@ pub fn world_port_with(
     limits: &TickLimits,
 ) -> Result<IpcWorld, TransportError> {
     check_n(n_agents)?;
-    open_world(run, n_agents, max_tick_frame(n_agents, limits))
+    open_world(
+        run,
+        n_agents,
+        max_tick_frame(n_agents, limits),
+        limits.max_delay,
+    )
 }
 
-fn open_world(run: &RunId, n_agents: usize, tick_frame: usize) -> Result<IpcWorld, TransportError> {
+fn open_world(
+    run: &RunId,
+    n_agents: usize,
+    tick_frame: usize,
+    max_delay: u64,
+) -> Result<IpcWorld, TransportError> {
     check_n(n_agents)?;
     let node = create_node(run, &node_name_world())?;
     let peers = (n_agents - 1).max(1);
@@ -81,10 +91,16 @@ fn open_world(run: &RunId, n_agents: usize, tick_frame: usize) -> Result<IpcWorl
     let mut ticks = Vec::with_capacity(n_agents);
     let mut reports = Vec::with_capacity(n_agents);
     for i in 0..n_agents as u32 {
-        let tick = slice_service(&node, &tick_service_name(i), 1, 1)?;
-        let report = slice_service(&node, &report_service_name(i), 1, 1)?;
+        let tick = slice_service(&node, &tick_service_name(i), 1, 1, BUFFER)?;
+        let report = slice_service(&node, &report_service_name(i), 1, 1, BUFFER)?;
         // The world opens the radio services only to watch who is connected.
-        let radio = slice_service(&node, &radio_service_name(i), 1, peers)?;
+        let radio = slice_service(
+            &node,
+            &radio_service_name(i),
+            1,
+            peers,
+            radio_buffer(max_delay),
+        )?;
         ticks.push(publisher(&tick, tick_frame)?);
         reports.push(subscriber(&report)?);
         tick_services.push(tick);

@@ -47,10 +47,9 @@ pub fn agent_main(args: &AgentArgs) -> Result<(), RunError> {
         return Err(RunError::BadInput(anyhow!("agent id {id} in a run of {n}")));
     };
     let mut mem = Memory::new(spec.agent_config(id, n), *initial);
-    let mut port = ipc::agent_port(&run, id, n)
+    let mut port = ipc::agent_port_with(&run, id, n, spec.scenario.faults.max_delay())
         .with_context(|| format!("agent {id}: opening ports"))
         .map_err(RunError::Runtime)?;
-    port.set_max_delay(spec.scenario.faults.max_delay());
     let hold = args.child.realtime_speed.is_some();
     let mut timings = AgentTimings::default();
     serve(
