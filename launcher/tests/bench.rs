@@ -37,6 +37,13 @@ fn quick_bench_writes_every_figure() {
     // CPU time per tick of both legs, measured the same way, and their ratio.
     positive(row, "floor", "cpu_per_tick_us");
     positive(row, "runtime", "cpu_per_tick_us");
+    for leg in ["floor", "runtime"] {
+        let agents = positive(row, leg, "cpu_agents_per_tick_us");
+        assert!(
+            agents < positive(row, leg, "cpu_per_tick_us"),
+            "{leg}: the world's is the rest"
+        );
+    }
     let cpu = row["runtime_over_floor_cpu"].as_f64().unwrap();
     assert!(
         cpu.is_finite() && cpu > 0.0,

@@ -76,6 +76,8 @@ pub struct FloorRun {
     /// CPU time of the world thread and the agents per tick (µs), measured as the runtime's
     /// world measures its run (`latency.cpu`).
     pub cpu_per_tick_us: Option<f64>,
+    /// Of which all agents'.
+    pub cpu_agents_per_tick_us: Option<f64>,
     pub agent_peak_rss_kib: Option<u64>,
 }
 
@@ -151,6 +153,7 @@ fn play(run: &RunId, n: usize, ticks: u64, frames: &Frames) -> anyhow::Result<Fl
         wall_s,
         tick_us,
         cpu_per_tick_us: cpu.map(|c| (c.own_ns + c.others_ns) as f64 / 1e3 / ticks as f64),
+        cpu_agents_per_tick_us: cpu.map(|c| c.others_ns as f64 / 1e3 / ticks as f64),
         agent_peak_rss_kib: peaks.get("floor-agent").copied(),
     })
 }

@@ -33,6 +33,8 @@ pub struct FloorFigures {
     pub tick_p99_us: Option<f64>,
     /// CPU time per tick of the world thread and all agents (µs), median over repeats.
     pub cpu_per_tick_us: Option<f64>,
+    /// Of which all agents' (µs per tick), median over repeats.
+    pub cpu_agents_per_tick_us: Option<f64>,
     pub agent_peak_rss_kib: Option<u64>,
 }
 
@@ -46,6 +48,8 @@ pub struct RuntimeFigures {
     pub tick_p99_us: Option<f64>,
     /// From summary.json `latency.cpu`: CPU time per tick of the world and all agents (µs).
     pub cpu_per_tick_us: Option<f64>,
+    /// Of which all agents'.
+    pub cpu_agents_per_tick_us: Option<f64>,
     /// Median over agents of each agent's decide p50; worst agent's p99.
     pub decide_p50_us: Option<f64>,
     pub decide_p99_us: Option<f64>,
@@ -182,6 +186,7 @@ impl Row {
                 tick_p50_us: med_opt(floor_p50.iter().copied()),
                 tick_p99_us: med_opt(floors.iter().map(|f| percentile(&f.tick_us, 0.99))),
                 cpu_per_tick_us: med_opt(floors.iter().map(|f| f.cpu_per_tick_us)),
+                cpu_agents_per_tick_us: med_opt(floors.iter().map(|f| f.cpu_agents_per_tick_us)),
                 agent_peak_rss_kib: floors.iter().filter_map(|f| f.agent_peak_rss_kib).max(),
             },
             runtime: RuntimeFigures {
@@ -190,6 +195,10 @@ impl Row {
                 tick_p50_us: med_opt(rt_p50.iter().copied()),
                 tick_p99_us: med_opt(rts.iter().map(|r| lat(&r.latency, &["world_tick", "p99"]))),
                 cpu_per_tick_us: med_opt(rt_cpu.iter().copied()),
+                cpu_agents_per_tick_us: med_opt(
+                    rts.iter()
+                        .map(|r| lat(&r.latency, &["cpu", "agents_per_tick_us"])),
+                ),
                 decide_p50_us: med_opt(
                     rts.iter()
                         .map(|r| median(&per_agent(&r.latency, "decide", Some("p50")))),
