@@ -1,6 +1,7 @@
-//! `latency.png`: per agent, the distribution of the decision time and of the observation →
-//! publish span, as percentile bars on a log axis (a thick bar p50–p99, a thin whisker to
-//! the maximum, ticks at p90 and p99.9).
+//! `latency.png`: per agent, the distribution of the decision time — on the wall clock and
+//! in the agent thread's CPU time, which preemption does not inflate — and of the
+//! observation → publish span, as percentile bars on a log axis (a thick bar p50–p99, a thin
+//! whisker to the maximum, ticks at p90 and p99.9).
 
 use std::path::{Path, PathBuf};
 
@@ -28,23 +29,25 @@ fn clamp(x: f64) -> f64 {
     }
 }
 
-/// One panel: a percentile bar per agent.
+/// The log axis that shows every bar of `panels` (one shared axis makes panels comparable).
+fn axis(panels: &[&[(u32, LatencyStats)]]) -> (f64, f64) {
+    let rows = || panels.iter().flat_map(|p| p.iter());
+    let lo = rows()
+        .filter(|(_, s)| s.count > 0)
+        .map(|(_, s)| clamp(s.p50))
+        .fold(f64::INFINITY, f64::min);
+    let hi = rows().map(|(_, s)| clamp(s.max)).fold(FLOOR_US, f64::max);
+    let lo = if lo.is_finite() { lo / 2.0 } else { FLOOR_US };
+    (lo, (hi * 2.0).max(lo * 10.0))
+}
+
+/// One panel: a percentile bar per agent, on the log axis `lo..hi`.
 fn panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     title: &str,
     rows: &[(u32, LatencyStats)],
+    (lo, hi): (f64, f64),
 ) -> DrawResult<DB> {
-    let lo = rows
-        .iter()
-        .filter(|(_, s)| s.count > 0)
-        .map(|(_, s)| clamp(s.p50))
-        .fold(f64::INFINITY, f64::min);
-    let hi = rows
-        .iter()
-        .map(|(_, s)| clamp(s.max))
-        .fold(FLOOR_US, f64::max);
-    let lo = if lo.is_finite() { lo / 2.0 } else { FLOOR_US };
-    let hi = (hi * 2.0).max(lo * 10.0);
     let n = rows.len().max(1) as f64;
     let mut chart = ChartBuilder::on(area)
         .caption(title, (FONT, CAPTION_PX))
@@ -110,16 +113,36 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, lat: &LatencySection)
         "Decision latency per UAV: bar p50–p99, marks p90 / p99.9 / max",
         (FONT, TITLE_PX).into_font().style(FontStyle::Bold),
     )?;
-    let (w, _) = area.dim_in_pixel();
-    let (left, right) = area.split_horizontally(w / 2);
-    let decide: Vec<(u32, LatencyStats)> = lat.agents.iter().map(|a| (a.id, a.decide)).collect();
-    let o2p: Vec<(u32, LatencyStats)> = lat
-        .agents
-        .iter()
-        .map(|a| (a.id, a.observe_to_publish))
-        .collect();
-    panel(&left, "decide (all layers + own dynamics)", &decide)?;
-    panel(&right, "observation → state published", &o2p)
+    let panels = area.split_evenly((1, 3));
+    let of = |f: fn(&crate::summary::AgentLatency) -> LatencyStats| -> Vec<(u32, LatencyStats)> {
+        lat.agents.iter().map(|a| (a.id, f(a))).collect()
+    };
+    let (wall, cpu, o2p) = (
+        of(|a| a.decide),
+        of(|a| a.decide_cpu),
+        of(|a| a.observe_to_publish),
+    );
+    // The two clocks of the same decisions on one axis.
+    let decide_axis = axis(&[&wall, &cpu]);
+    panel(
+        &panels[0],
+        "decide, wall clock (all layers + own dynamics)",
+        &wall,
+        decide_axis,
+    )?;
+    // Empty (no bars) where the platform has no thread CPU clock.
+    panel(
+        &panels[1],
+        "decide, thread CPU time (no preemption)",
+        &cpu,
+        decide_axis,
+    )?;
+    panel(
+        &panels[2],
+        "observation → state published",
+        &o2p,
+        axis(&[&o2p]),
+    )
 }
 
 /// Renders `latency.png` into `dir`; returns its path.
