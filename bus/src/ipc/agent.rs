@@ -302,7 +302,7 @@ impl IpcAgent {
             .map_err(|e| other("waking the world", e))
     }
 
-    /// Decodes the newest valid tick waiting into `newest`; false (and `newest` unspecified)
+    /// Decodes the newest valid tick waiting into `newest`; false (and `newest` untouched)
     /// if there is none. Older ones are counted as skipped.
     fn drain_ticks(&mut self, newest: &mut AgentTick) -> Result<bool, TransportError> {
         let mut found = false;

@@ -61,7 +61,9 @@ pub fn world_port(run: &RunId, n_agents: usize) -> Result<IpcWorld, TransportErr
 }
 
 /// [`world_port`] with tick samples of exactly the largest tick a run within `limits` can
-/// send ([`max_tick_frame`]); a larger tick is refused by [`WorldPort::publish`].
+/// send ([`max_tick_frame`]; a larger tick is refused by [`WorldPort::publish`]), and radio
+/// services that keep each sender's last `limits.max_delay + 2` messages (the agents'
+/// [`super::agent_port_with`] must be given the same bound).
 pub fn world_port_with(
     run: &RunId,
     n_agents: usize,

@@ -266,9 +266,10 @@ impl<'a> Play<'a> {
         found
     }
 
-    /// The reports of tick `k` from `expected`: until all are in or the deadline (lockstep:
-    /// `--deadline`; real time: the next tick's due time) passes. While some are missing the
-    /// world checks for dead processes every [`DEATH_CHECK`] and stops waiting for those.
+    /// The reports of tick `k` from `expected`, into `got` (replaced; sorted by agent): until
+    /// all are in or the deadline (lockstep: `--deadline`; real time: the next tick's due
+    /// time) passes. While some are missing the world checks for dead processes every
+    /// [`DEATH_CHECK`] and stops waiting for those.
     fn collect(
         &mut self,
         port: &mut IpcWorld,
