@@ -104,7 +104,7 @@ const EXPIRED_CONNECTIONS: usize = 4;
 /// nodes created concurrently (agents starting together) intermittently broke each other's
 /// ports in our tests. Dead nodes are cleaned explicitly with [`clean_dead_nodes`] instead —
 /// by the world or launcher, at points where no node is being created. And a small expired
-/// connection buffer ([`EXPIRED_CONNECTIONS`]).
+/// connection buffer (`EXPIRED_CONNECTIONS`).
 pub fn run_config(run: &RunId) -> Result<Config, TransportError> {
     let mut config = Config::default();
     config.global.prefix =

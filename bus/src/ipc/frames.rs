@@ -1,9 +1,9 @@
 //! Worst-case encoded sizes of the frames on each service, from the codec's layout.
 //!
-//! Every publisher's samples are sized once, statically (see [`super::publisher`]), and a
+//! Every publisher's samples are sized once, statically (see `ipc::publisher`), and a
 //! subscriber maps its publisher's whole data segment, so a sample size is worth keeping tight;
 //! it must also be *enough*: a frame larger than its service's samples is refused by
-//! [`super::send_frame`] with an error naming both sizes, never truncated.
+//! `ipc::send_frame` with an error naming both sizes, never truncated.
 //!
 //! The codec ([`crate::codec`]) is a 13-byte header plus bincode 2's standard configuration:
 //! little endian, variable-length integers (a `u32`, `i32` (zig-zag) or `u64` takes at most
