@@ -60,14 +60,25 @@ fn sigkill_of_an_agent_at_a_random_tick_is_handled_and_the_next_run_is_clean() {
         let agent = rng.below(0, 6) as usize;
         let after = Duration::from_millis(rng.below(0, 2400));
         let out = out_dir(&format!("agent-killed-{round}"));
-        let g = long_run(&out);
+        // 40 000 ticks: several seconds even at 10 000 ticks/s, so that a kill up to 2.4 s in
+        // still lands mid-run (the 15 000 ticks of `LONG` alone took 2.5 s once the transport
+        // got faster, and a late kill found the run over).
+        let g = start_run(
+            "configs/paper-4.1.toml",
+            &[&LONG[..], &["--duration", "400"]].concat(),
+            &out,
+        );
         // A random tick of the run, not of its startup.
         let run_id = wait_until_playing(&g, 6);
         std::thread::sleep(after);
         let victim = children(&g, "agent")
             .into_iter()
             .find(|(_, cmd)| cmd.contains(&format!(" --id {agent} ")))
-            .expect("the chosen agent's process");
+            .unwrap_or_else(|| {
+                panic!(
+                    "agent {agent}'s process is gone {after:?} into the run: the run ended first"
+                )
+            });
         kill(Pid::from_raw(victim.0), Signal::SIGKILL).unwrap();
         let pgid = g.pid();
         let o = g.finish();
