@@ -238,13 +238,6 @@ impl MemoryAgent {
 }
 
 impl AgentPort for MemoryAgent {
-    fn next(&mut self, timeout: Duration) -> Result<(AgentTick, Vec<PeerMessage>), TransportError> {
-        let mut tick = AgentTick::default();
-        let mut inbox = Vec::new();
-        self.next_into(timeout, &mut tick, &mut inbox)?;
-        Ok((tick, inbox))
-    }
-
     fn next_into(
         &mut self,
         timeout: Duration,

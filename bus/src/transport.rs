@@ -37,23 +37,22 @@ pub trait WorldPort {
 
 /// An agent's side of a transport.
 pub trait AgentPort {
-    /// Wait for the next tick; returns it together with the delivered peer messages (sorted by
-    /// sender id, only those the tick's `deliver_from` lists).
-    fn next(&mut self, timeout: Duration) -> Result<(AgentTick, Vec<PeerMessage>), TransportError>;
-    /// [`AgentPort::next`] into buffers the caller keeps from tick to tick: `tick` and `inbox`
-    /// are replaced by the next tick and its delivered peer messages. The in-memory transport
-    /// overrides it to reuse the buffers' allocations (the hot path of an in-process run then
-    /// allocates nothing per tick); the default simply moves `next`'s result in.
+    /// Wait for the next tick, into buffers the caller keeps from tick to tick: `tick` and
+    /// `inbox` are replaced by the next tick and its delivered peer messages (sorted by
+    /// sender id, only those the tick's `deliver_from` and `late` list), reusing their
+    /// allocations — serving a tick then allocates nothing.
     fn next_into(
         &mut self,
         timeout: Duration,
         tick: &mut AgentTick,
         inbox: &mut Vec<PeerMessage>,
-    ) -> Result<(), TransportError> {
-        let (t, m) = self.next(timeout)?;
-        *tick = t;
-        *inbox = m;
-        Ok(())
+    ) -> Result<(), TransportError>;
+    /// [`AgentPort::next_into`] into new values.
+    fn next(&mut self, timeout: Duration) -> Result<(AgentTick, Vec<PeerMessage>), TransportError> {
+        let mut tick = AgentTick::default();
+        let mut inbox = Vec::new();
+        self.next_into(timeout, &mut tick, &mut inbox)?;
+        Ok((tick, inbox))
     }
     /// Send the report to the world and the peer message to the radio.
     fn send(&mut self, report: &AgentReport, peer: &PeerMessage) -> Result<(), TransportError>;
