@@ -5,6 +5,7 @@
 use super::probe::RssSampler;
 use crate::latency::CpuMeter;
 use crate::run::RunError;
+use crate::summary::CpuSection;
 use anyhow::{anyhow, Context};
 use clap::Args;
 use hawk_bus::ipc::{self, OwnService, RunId};
@@ -139,7 +140,10 @@ fn play(run: &RunId, n: usize, ticks: u64, frames: &Frames) -> anyhow::Result<Fl
         tick_us.push(t0.elapsed().as_secs_f64() * 1e6);
     }
     let wall_s = looped.elapsed().as_secs_f64();
-    let cpu = cpu.finish().filter(|c| c.others_read == n);
+    let cpu = cpu
+        .finish()
+        .filter(|c| c.others_read == n)
+        .and_then(|c| CpuSection::new(&c, ticks));
     drop(world);
     for c in &mut kids.0 {
         let s = c.wait().context("waiting for a floor agent")?;
@@ -152,8 +156,8 @@ fn play(run: &RunId, n: usize, ticks: u64, frames: &Frames) -> anyhow::Result<Fl
         ticks,
         wall_s,
         tick_us,
-        cpu_per_tick_us: cpu.map(|c| (c.own_ns + c.others_ns) as f64 / 1e3 / ticks as f64),
-        cpu_agents_per_tick_us: cpu.map(|c| c.others_ns as f64 / 1e3 / ticks as f64),
+        cpu_per_tick_us: cpu.as_ref().map(|c| c.per_tick_us),
+        cpu_agents_per_tick_us: cpu.as_ref().map(|c| c.agents_per_tick_us),
         agent_peak_rss_kib: peaks.get("floor-agent").copied(),
     })
 }
