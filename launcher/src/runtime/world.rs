@@ -397,12 +397,15 @@ impl<'a> Play<'a> {
             let due = self
                 .last_kill_check
                 .is_none_or(|at| at.elapsed() >= Duration::from_millis(10));
-            if due && (0..self.pids.len()).any(|i| self.kill_sent[i] && !self.dead[i]) {
+            if due {
+                // Empty (and not allocated) unless a kill is pending.
                 let unseen: Vec<u32> = (0..self.pids.len() as u32)
                     .filter(|&i| self.kill_sent[i as usize] && !self.dead[i as usize])
                     .collect();
-                self.last_kill_check = Some(Instant::now());
-                self.find_dead(k, &unseen);
+                if !unseen.is_empty() {
+                    self.last_kill_check = Some(Instant::now());
+                    self.find_dead(k, &unseen);
+                }
             }
             self.collect(port, k, &expected, &mut reports)?;
             for r in &reports {
