@@ -225,15 +225,21 @@ pub fn split_frame(bytes: &[u8]) -> Result<(MessageKind, &[u8]), CodecError> {
     }
 }
 
-/// Decode and validate one frame of type `M`.
-pub fn decode<M: Wire>(bytes: &[u8], n_agents: usize) -> Result<M, CodecError> {
-    let (kind, payload) = split_frame(bytes)?;
-    if kind != M::KIND {
+/// The payload of a frame of `kind` ([`split_frame`]'s checks, then the kind's).
+fn payload_of(bytes: &[u8], kind: MessageKind) -> Result<&[u8], CodecError> {
+    let (found, payload) = split_frame(bytes)?;
+    if found != kind {
         return Err(CodecError::WrongKind {
-            expected: M::KIND,
-            found: kind,
+            expected: kind,
+            found,
         });
     }
+    Ok(payload)
+}
+
+/// Decode and validate one frame of type `M`.
+pub fn decode<M: Wire>(bytes: &[u8], n_agents: usize) -> Result<M, CodecError> {
+    let payload = payload_of(bytes, M::KIND)?;
     let msg = M::decode_payload(payload)?;
     msg.validate(n_agents)?;
     Ok(msg)
@@ -246,13 +252,7 @@ pub fn decode_into<M: Wire>(
     n_agents: usize,
     place: &mut M,
 ) -> Result<(), CodecError> {
-    let (kind, payload) = split_frame(bytes)?;
-    if kind != M::KIND {
-        return Err(CodecError::WrongKind {
-            expected: M::KIND,
-            found: kind,
-        });
-    }
+    let payload = payload_of(bytes, M::KIND)?;
     M::decode_payload_into(payload, place)?;
     place.validate(n_agents)
 }
@@ -262,13 +262,7 @@ pub fn decode_into<M: Wire>(
 /// tick and decode — allocate, validate — only the frames the radio actually delivers.
 /// The full frame is still checked by [`decode`] before anything uses it.
 pub fn peek_peer(bytes: &[u8]) -> Result<(u32, u64), CodecError> {
-    let (kind, payload) = split_frame(bytes)?;
-    if kind != MessageKind::PeerMessage {
-        return Err(CodecError::WrongKind {
-            expected: MessageKind::PeerMessage,
-            found: kind,
-        });
-    }
+    let payload = payload_of(bytes, MessageKind::PeerMessage)?;
     let ((sender, tick), _) = bincode::serde::decode_from_slice::<(u32, u64), _>(payload, config())
         .map_err(|e| CodecError::Payload(e.to_string()))?;
     Ok((sender, tick))
