@@ -30,6 +30,7 @@ fn account() -> AgentFinal {
         rejected: vec![("impostor".into(), 3), ("old_tick".into(), 1)],
         skipped_ticks: 4,
         missing_peers: 7,
+        lost_wakeups: 2,
         peak_rss_kib: Some(12_345),
     }
 }

@@ -128,6 +128,64 @@ fn six_agents_two_hundred_lockstep_ticks() {
     assert_clean(&run);
 }
 
+/// iceoryx2 can lose a wake-up (a failed `sendto` is only logged). A lost one must cost a
+/// re-check, not the deadline: the world withholds the wake-up of tick 3 and the agent the
+/// one of its report of tick 5, each after the other side has long gone to sleep. Before
+/// the re-check each lost wake-up stalled the run for the whole deadline (the sleeper found
+/// the frame only when its wait ran out), so the bound below is a liveness check with 5 s
+/// of slack over what the two sleeps take, not a speed claim.
+#[test]
+fn a_lost_wakeup_costs_a_recheck_not_the_run() {
+    const TICKS: u64 = 8;
+    // Long enough for the other side to be asleep on its event before the frame lands.
+    const ASLEEP: Duration = Duration::from_secs(1);
+    let run = RunId::unique("lostwake");
+    let mut world = ipc::world_port(&run, 1).expect("world port");
+    let run0 = run.clone();
+    let agent = std::thread::spawn(move || {
+        let mut port = ipc::agent_port(&run0, 0, 1).expect("agent port");
+        loop {
+            let (tick, _) = port.next(WAIT).expect("tick");
+            let k = tick.observation.tick;
+            if k == 5 {
+                std::thread::sleep(ASLEEP);
+                port.lose_wakeups(1);
+            }
+            port.send(&report(k, 0), &peer_message(k, 0)).expect("send");
+            if tick.stop {
+                return port.stats().clone();
+            }
+        }
+    });
+    let started = std::time::Instant::now();
+    for k in 0..TICKS {
+        let tick = AgentTick {
+            observation: observation(k, 0),
+            deliver_from: vec![],
+            late: vec![],
+            stop: k + 1 == TICKS,
+        };
+        if k == 3 {
+            std::thread::sleep(ASLEEP);
+            world.lose_wakeups(1);
+        }
+        world.publish(&[tick]).expect("publish");
+        let reports = world.collect(k, &[0], WAIT).expect("collect");
+        assert_eq!(reports, vec![report(k, 0)], "tick {k}");
+    }
+    let took = started.elapsed();
+    let stats = agent.join().expect("agent thread");
+    assert!(
+        took < 2 * ASLEEP + WAIT / 2,
+        "{took:?}: a lost wake-up stalled the run until a deadline"
+    );
+    assert_eq!(stats.lost_wakeups, 1, "{stats:?}");
+    assert_eq!(world.stats().lost_wakeups, 1);
+    assert_eq!(world.stats().missed, 0);
+    drop(world);
+    assert_clean(&run);
+}
+
 #[test]
 fn a_silent_agent_is_absent_after_the_deadline() {
     let run = RunId::unique("silent");
@@ -183,6 +241,7 @@ fn account(agent: u32) -> AgentFinal {
         rejected: vec![],
         skipped_ticks: 0,
         missing_peers: 0,
+        lost_wakeups: 0,
         peak_rss_kib: Some(1000 + u64::from(agent)),
     }
 }

@@ -184,6 +184,7 @@ impl AgentTimings {
             rejected: Vec::new(),
             skipped_ticks: 0,
             missing_peers: 0,
+            lost_wakeups: 0,
             peak_rss_kib,
         }
     }

@@ -174,6 +174,9 @@ pub struct WorldBus {
     pub stale_reports: u64,
     /// Agents that missed a collect deadline (summed over collect calls).
     pub missed: u64,
+    /// Reports the world found only by re-checking, not by the agent's wake-up: iceoryx2
+    /// notifications that were lost (each cost the run up to 100 ms, not a stall).
+    pub lost_wakeups: u64,
 }
 
 /// [`hawk_bus::ipc::AgentStats`] of one agent as JSON.
@@ -184,6 +187,8 @@ pub struct AgentBus {
     pub rejected: BTreeMap<String, u64>,
     pub skipped_ticks: u64,
     pub missing_peers: u64,
+    /// Ticks this agent found only by re-checking, not by the world's wake-up.
+    pub lost_wakeups: u64,
 }
 
 /// `realtime`: the world ticked on the wall clock.

@@ -8,7 +8,7 @@
 use serde::{Deserialize, Serialize};
 
 /// Protocol version every process of a run must agree on.
-pub const PROTOCOL_VERSION: u32 = 3;
+pub const PROTOCOL_VERSION: u32 = 4;
 
 /// One tracked object (target or threat) as an agent observes it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -257,6 +257,9 @@ pub struct AgentFinal {
     pub skipped_ticks: u64,
     /// Peer messages listed for delivery that had not arrived.
     pub missing_peers: u64,
+    /// Ticks the agent found only by re-checking, not by the world's wake-up (a lost
+    /// notification, see `hawk_bus::ipc::RECHECK`).
+    pub lost_wakeups: u64,
     /// Peak resident set size of the agent's process (KiB), if the OS told.
     pub peak_rss_kib: Option<u64>,
 }

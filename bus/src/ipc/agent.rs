@@ -26,6 +26,9 @@ pub struct AgentStats {
     /// Peer messages listed in `deliver_from` or `late` that had not arrived (sender late or
     /// dead).
     pub missing_peers: u64,
+    /// Ticks found by the periodic re-check ([`RECHECK`]) instead of by the world's wake-up:
+    /// notifications iceoryx2 lost.
+    pub lost_wakeups: u64,
 }
 
 struct Peer {
@@ -90,6 +93,8 @@ pub struct IpcAgent {
     spare_messages: Vec<PeerMessage>,
     /// (sender, tick) of the messages a tick delivers.
     wanted: Vec<(u32, u64)>,
+    /// Wake-ups still to be withheld (see [`IpcAgent::lose_wakeups`]).
+    withheld: u32,
 }
 
 /// Open (or create) agent `id`'s ports in run `run` of `n_agents` UAVs, without message
@@ -161,6 +166,7 @@ pub fn agent_port_with(
         tick_scratch: AgentTick::default(),
         spare_messages: Vec::new(),
         wanted: Vec::new(),
+        withheld: 0,
         node,
         config,
     })
@@ -252,11 +258,17 @@ impl IpcAgent {
         }
     }
 
-    /// One wait for the world's wake-up, after the caller found no tick: Err(Closed) once the
-    /// world has left, Err(Timeout) when `timeout` since `start` has passed. A final tick may
-    /// have been published just before the world left, so leaving is only recorded here and
-    /// acted on at the next call, after the caller drained again.
-    fn wait_for_world(&mut self, start: Instant, timeout: Duration) -> Result<(), TransportError> {
+    /// One wait for the world's wake-up, after the caller found no tick, of at most
+    /// [`RECHECK`]: Ok(true) if a notification (or a signal) ended it, Ok(false) if the slice
+    /// ran out; Err(Closed) once the world has left, Err(Timeout) when `timeout`
+    /// since `start` has passed. A final tick may have been published just before the world
+    /// left, so leaving is only recorded here and acted on at the next call, after the caller
+    /// drained again.
+    fn wait_for_world(
+        &mut self,
+        start: Instant,
+        timeout: Duration,
+    ) -> Result<bool, TransportError> {
         if self.world_gone {
             return Err(TransportError::Closed);
         }
@@ -264,19 +276,48 @@ impl IpcAgent {
         if left.is_zero() {
             return Err(TransportError::Timeout(timeout));
         }
-        let mut gone = false;
+        let (mut gone, mut woken) = (false, false);
         let waited = self.wake_me.timed_wait(
-            |ev| gone |= ev.id == EV_NOTIFIER_GONE || ev.id == EV_NOTIFIER_DEAD,
-            left,
+            |ev| {
+                woken = true;
+                gone |= ev.id == EV_NOTIFIER_GONE || ev.id == EV_NOTIFIER_DEAD;
+            },
+            left.min(RECHECK),
         );
         match waited {
+            Ok(_) => {}
             // A signal (SIGCONT after a stop, a profiler's) ends the wait early; the caller
-            // simply looks again.
-            Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+            // simply looks again, and the wait counts as woken: nothing was lost.
+            Err(ListenerWaitError::InterruptSignal) => woken = true,
             Err(e) => return Err(other("waiting for a tick", e)),
         }
         self.world_gone |= gone;
+        Ok(woken)
+    }
+
+    /// Drain ticks into `tick` until one is there, sleeping on the world's wake-up between
+    /// looks; a tick that only the re-check found counts as a lost wake-up.
+    fn await_tick(
+        &mut self,
+        start: Instant,
+        timeout: Duration,
+        tick: &mut AgentTick,
+    ) -> Result<(), TransportError> {
+        let mut woken = true;
+        while !self.drain_ticks(tick)? {
+            woken = self.wait_for_world(start, timeout)?;
+        }
+        if !woken {
+            self.stats.lost_wakeups += 1;
+        }
         Ok(())
+    }
+
+    /// Test hook: the next `n` wake-ups of the world this agent would send are not sent, as
+    /// if iceoryx2 had lost them (the frames themselves are published).
+    #[doc(hidden)]
+    pub fn lose_wakeups(&mut self, n: u32) {
+        self.withheld = n;
     }
 
     /// Encodes `msg` into the reused frame buffer and publishes it on `to`.
@@ -296,6 +337,10 @@ impl IpcAgent {
     }
 
     fn wake_world(&mut self) -> Result<(), TransportError> {
+        if self.withheld > 0 {
+            self.withheld -= 1;
+            return Ok(());
+        }
         self.wake_world
             .notify()
             .map(|_| ())
@@ -459,10 +504,7 @@ impl AgentPort for IpcAgent {
         tick: &mut AgentTick,
         inbox: &mut Vec<PeerMessage>,
     ) -> Result<(), TransportError> {
-        let start = Instant::now();
-        while !self.drain_ticks(tick)? {
-            self.wait_for_world(start, timeout)?;
-        }
+        self.await_tick(Instant::now(), timeout, tick)?;
         let k = tick.observation.tick;
         self.last_tick = Some(k);
         // (sender, tick) of what this tick delivers, sorted: the radio drain keeps those.

@@ -125,13 +125,13 @@ const fn max_report() -> usize {
 /// An `AgentFinal` with the codec's most rejection causes of the longest label.
 const fn max_final() -> usize {
     let cause = seq(codec::MAX_CAUSE_LEN, 1) + U64;
-    // agent, seven latency summaries, causes, skipped, missing, Option<u64> peak RSS
+    // agent, seven latency summaries, causes, skipped, missing, lost wake-ups, Option<u64>
+    // peak RSS
     HEADER_LEN
         + agent(MAX_AGENTS)
         + 7 * LATENCY
         + seq(codec::MAX_CAUSES, cause)
-        + U64
-        + U64
+        + 3 * U64
         + (1 + U64)
 }
 
@@ -268,6 +268,7 @@ mod tests {
                 .collect(),
             skipped_ticks: u64::MAX,
             missing_peers: u64::MAX,
+            lost_wakeups: u64::MAX,
             peak_rss_kib: Some(u64::MAX),
         }
     }

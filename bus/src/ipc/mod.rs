@@ -43,6 +43,7 @@ use iceoryx2::node::Node;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::{event, publish_subscribe};
 use std::collections::BTreeMap;
+use std::time::Duration;
 
 pub(crate) type Ipc = ipc::Service;
 pub(crate) type PubSub = publish_subscribe::PortFactory<Ipc, [u8], ()>;
@@ -58,6 +59,17 @@ pub(crate) const EV_NOTIFIER_DEAD: EventId = EventId::new(3);
 /// Tick samples of a world opened without [`TickLimits`] ([`world_port`]): an observation of
 /// ~1200 tracks.
 pub const MAX_TICK_FRAME: usize = 64 * 1024;
+
+/// The longest one sleep on a wake-up event lasts before the sleeper looks for data again.
+///
+/// iceoryx2 0.10 can lose a notification: when the wake-up datagram cannot be sent
+/// (`sendto` interrupted, say) `Notifier::notify` logs a warning and still returns `Ok`,
+/// and the event is left marked pending, so the sleeper is never woken. A lockstep run then
+/// stalls until the whole deadline (30 s) ran out — seen once with `perf` attached to a
+/// floor run. Sleeping in slices bounds such a stall to this, and a data frame found by the
+/// re-check rather than by a notification is counted (`lost_wakeups`). A sleep that is
+/// cut short by it costs one extra wake-up per 100 ms of idling, nothing in a busy run.
+pub const RECHECK: Duration = Duration::from_millis(100);
 
 /// Scratch size for encoding.
 const INITIAL_SLICE: usize = 4096;

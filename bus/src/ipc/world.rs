@@ -21,6 +21,9 @@ pub struct WorldStats {
     pub stale_reports: u64,
     /// Agents that missed a `collect` deadline (summed over ticks).
     pub missed: u64,
+    /// Reports found by the periodic re-check ([`RECHECK`]) instead of by an agent's wake-up:
+    /// notifications iceoryx2 lost.
+    pub lost_wakeups: u64,
 }
 
 /// The world's ports: one tick publisher and one report subscriber per agent, the agents'
@@ -46,6 +49,8 @@ pub struct IpcWorld {
     frame: Vec<u8>,
     /// The agents `gather` still waits for.
     pending: Vec<u32>,
+    /// Wake-ups of the agents still to be withheld (see [`IpcWorld::lose_wakeups`]).
+    withheld: u32,
     stats: WorldStats,
 }
 
@@ -136,6 +141,7 @@ fn open_world(
         ready_timeout: Duration::from_secs(10),
         frame: Vec::with_capacity(INITIAL_SLICE),
         pending: Vec::with_capacity(n_agents),
+        withheld: 0,
         stats: WorldStats::default(),
     })
 }
@@ -152,6 +158,13 @@ impl IpcWorld {
     /// The iceoryx2 node (for node-state queries by the caller).
     pub fn node(&self) -> &Node<Ipc> {
         &self.node
+    }
+
+    /// Test hook: the next `n` wake-ups of the agents [`WorldPort::publish`] would send are
+    /// not sent, as if iceoryx2 had lost them (the ticks themselves are published).
+    #[doc(hidden)]
+    pub fn lose_wakeups(&mut self, n: u32) {
+        self.withheld = n;
     }
 
     pub fn set_ready_timeout(&mut self, timeout: Duration) {
@@ -315,8 +328,10 @@ impl IpcWorld {
         );
         pending.sort_unstable();
         pending.dedup();
+        let mut woken = true;
         let result = loop {
             let mut at = 0;
+            let before = pending.len();
             while at < pending.len() {
                 match drain(self, pending[at] as usize) {
                     Ok(Some(x)) => {
@@ -330,13 +345,18 @@ impl IpcWorld {
                     }
                 }
             }
+            if !woken && pending.len() < before {
+                self.stats.lost_wakeups += 1;
+            }
             let left = deadline.saturating_sub(start.elapsed());
             if pending.is_empty() || left.is_zero() {
                 break Ok(pending.len());
             }
-            match self.wake_me.timed_wait(|_| {}, left) {
-                // Interrupted by a signal: look again.
-                Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+            woken = false;
+            match self.wake_me.timed_wait(|_| woken = true, left.min(RECHECK)) {
+                Ok(_) => {}
+                // Interrupted by a signal: look again (and do not call it a lost wake-up).
+                Err(ListenerWaitError::InterruptSignal) => woken = true,
                 Err(e) => break Err(other(waiting_for, e)),
             }
         };
@@ -424,6 +444,10 @@ impl WorldPort for IpcWorld {
                 "publish after end_ticks: the run's ticks are over".into(),
             ));
         };
+        if self.withheld > 0 {
+            self.withheld -= 1;
+            return Ok(());
+        }
         wake.notify().map_err(|e| other("waking agents", e))?;
         Ok(())
     }
@@ -509,7 +533,7 @@ impl IpcWorld {
                 return Ok(false);
             }
             self.wake_me
-                .timed_wait(|_| {}, left)
+                .timed_wait(|_| {}, left.min(RECHECK))
                 .map_err(|e| other("waiting for reports", e))?;
         }
     }

@@ -78,6 +78,7 @@ pub fn final_account(port: &IpcAgent, timings: &AgentTimings) -> AgentFinal {
         .collect();
     account.skipped_ticks = stats.skipped_ticks;
     account.missing_peers = stats.missing_peers;
+    account.lost_wakeups = stats.lost_wakeups;
     account
 }
 

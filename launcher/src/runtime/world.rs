@@ -116,6 +116,7 @@ pub fn world_main(args: &WorldArgs) -> Result<bool, RunError> {
             rejected: owned(world_stats.rejected.iter().map(|(k, v)| (*k, *v))),
             stale_reports: world_stats.stale_reports,
             missed: world_stats.missed,
+            lost_wakeups: world_stats.lost_wakeups,
         },
         agents: finals
             .iter()
@@ -124,6 +125,7 @@ pub fn world_main(args: &WorldArgs) -> Result<bool, RunError> {
                 rejected: owned(f.rejected.iter().map(|(k, v)| (k.as_str(), *v))),
                 skipped_ticks: f.skipped_ticks,
                 missing_peers: f.missing_peers,
+                lost_wakeups: f.lost_wakeups,
             })
             .collect(),
     });
