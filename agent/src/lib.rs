@@ -1,4 +1,4 @@
-//! hawk's guidance: the three layers of the paper, one folder each, and [`decide`], which
+//! hawk's guidance: the three layers of the paper, one folder each, and [`decide()`](decide::decide), which
 //! composes them for one UAV and one tick.
 //!
 //! - [`allocation`] — upper layer: task sphere and anchors (21)–(23), CBBA, target choice (24)–(31)

@@ -42,6 +42,8 @@ pub enum Command {
 pub struct RunArgs {
     /// Scenario file (TOML), e.g. configs/paper-4.1.toml.
     pub config: PathBuf,
+    // clap prints this text as --help; rustdoc would read <scenario> as an HTML tag.
+    #[allow(rustdoc::invalid_html_tags)]
     /// Run folder to write. Default: runs/<scenario>-seed<N>/ (a numbered suffix is added
     /// rather than overwrite an earlier run). An explicit folder that exists is an error
     /// unless --force is given.

@@ -5,7 +5,7 @@
 //! (3) maps loads to u and (4)–(5) invert it exactly.
 //!
 //! Errata applied (DESIGN.md §2):
-//! - (3): the constant vector is g·[0,0,1]ᵀ (the paper drops the factor g). Differentiating the
+//! - (3): the constant vector is g·\[0,0,1\]ᵀ (the paper drops the factor g). Differentiating the
 //!   first three rows of (1) gives exactly this, so gravity enters only through (3)–(5); u = 0
 //!   is straight, unaccelerated flight (n_x = sin γ, n_f = cos γ, μ = 0).
 //! - (4): μ = atan2(Γ2, −Γ3); the printed arctan(Γ2/−Γ3) loses the quadrant (inverted flight,
@@ -45,9 +45,9 @@ fn wind_axes(chi: f64, gamma: f64) -> [Vec3; 3] {
 }
 
 /// Eq. (3): the inertial acceleration u produced by the loads `l` at state `s`,
-/// u = g·R·[n_x, n_f sin μ, −n_f cos μ]ᵀ + g·[0,0,1]ᵀ.
+/// u = g·R·[n_x, n_f sin μ, −n_f cos μ]ᵀ + g·\[0,0,1\]ᵀ.
 ///
-/// Erratum: the printed (3) adds [0,0,1]ᵀ without the factor g; g·[0,0,1]ᵀ is what
+/// Erratum: the printed (3) adds \[0,0,1\]ᵀ without the factor g; g·\[0,0,1\]ᵀ is what
 /// differentiating (1) gives (DESIGN.md §2).
 pub fn accel_from_loads(s: &UavState, l: &Loads, g: f64) -> Vec3 {
     let [ev, ey, ez] = wind_axes(s.chi, s.gamma);
@@ -57,7 +57,7 @@ pub fn accel_from_loads(s: &UavState, l: &Loads, g: f64) -> Vec3 {
 
 /// Eqs. (4)–(5): the loads that produce acceleration `u` at state `s` (exact inverse of (3)).
 ///
-/// Γ = Rᵀ(u − g·[0,0,1]ᵀ)/g, n_x = Γ1, n_f = √(Γ2² + Γ3²) ≥ 0, μ = atan2(Γ2, −Γ3) ∈ (−π, π].
+/// Γ = Rᵀ(u − g·\[0,0,1\]ᵀ)/g, n_x = Γ1, n_f = √(Γ2² + Γ3²) ≥ 0, μ = atan2(Γ2, −Γ3) ∈ (−π, π].
 /// With u = 0: n_x = sin γ, n_f = cos γ, μ = 0.
 ///
 /// Erratum (4): atan2 instead of arctan(Γ2/−Γ3), which loses the quadrant and divides by zero

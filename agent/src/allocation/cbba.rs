@@ -1,5 +1,5 @@
 //! Consensus-Based Bundle Algorithm (Choi, Brunet & How, IEEE T-RO 2009), the auction the
-//! paper uses for its anchors (§3.1.1, ref. [14]), with one task per agent (bundle of size 1).
+//! paper uses for its anchors (§3.1.1, ref. \[14\]), with one task per agent (bundle of size 1).
 //!
 //! Agent i keeps per task j the winner z_ij and winning bid y_ij, and per agent k the time
 //! s_ik of its latest information from k. One round is [`Cbba::consensus`] on the tables heard

@@ -6,7 +6,7 @@
 //! - [`distance_cbf`] — baseline: high-order distance CBF, threat behaviour ignored
 //! - [`apf`] — baseline: artificial potential field repulsion
 //! - [`uav_conflict`] — UAV–UAV deconfliction (constant-radius VO-CBF, shared responsibility)
-//! - [`filter`] — the one entry point, [`filter()`](filter::filter)
+//! - [`filter`](mod@filter) — the one entry point, [`filter()`](filter::filter)
 
 pub mod apf;
 pub mod constraint;

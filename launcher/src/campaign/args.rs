@@ -39,6 +39,8 @@ pub struct CampaignArgs {
     /// depend on it.
     #[arg(long, short, value_name = "J")]
     pub jobs: Option<usize>,
+    // clap prints this text as --help; rustdoc would read <scenario> as an HTML tag.
+    #[allow(rustdoc::invalid_html_tags)]
     /// Campaign folder (default: runs/<scenario>-compare or runs/<scenario>-sweep-<key>,
     /// with a numbered suffix rather than reuse an earlier campaign's folder).
     #[arg(long)]
