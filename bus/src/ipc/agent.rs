@@ -27,7 +27,8 @@ pub struct AgentStats {
     /// dead).
     pub missing_peers: u64,
     /// Ticks found by the periodic re-check ([`RECHECK`]) instead of by the world's wake-up:
-    /// notifications iceoryx2 lost.
+    /// notifications iceoryx2 lost (or, rarely, one still on its way: a frame is published
+    /// a few µs before its wake-up is sent, and the re-check can fall in between).
     pub lost_wakeups: u64,
 }
 

@@ -22,7 +22,8 @@ pub struct WorldStats {
     /// Agents that missed a `collect` deadline (summed over ticks).
     pub missed: u64,
     /// Reports found by the periodic re-check ([`RECHECK`]) instead of by an agent's wake-up:
-    /// notifications iceoryx2 lost.
+    /// notifications iceoryx2 lost (or, rarely, one still on its way, as for the agents'
+    /// `lost_wakeups`).
     pub lost_wakeups: u64,
 }
 
