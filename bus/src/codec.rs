@@ -45,7 +45,8 @@ pub enum MessageKind {
     PeerMessage = 2,
     AgentReport = 3,
     AgentTick = 4,
-    /// An agent's end-of-run account (since protocol 2; with `decide_cpu` since 3).
+    /// An agent's end-of-run account (since protocol 2; with `decide_cpu` since 3, `lost_wakeups`
+    /// since 4).
     AgentFinal = 5,
 }
 

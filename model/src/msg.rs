@@ -229,8 +229,9 @@ pub struct LatencyStats {
     pub max: f64,
 }
 
-/// What an agent process sends the world once, after its last tick (protocol 3: protocol 2
-/// plus `decide_cpu`): its own timings of every tick and what its transport saw.
+/// What an agent process sends the world once, after its last tick (protocol 4: protocol 2
+/// plus `decide_cpu` (3) and `lost_wakeups` (4)): its own timings of every tick and what its
+/// transport saw.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AgentFinal {
     pub agent: u32,
