@@ -63,12 +63,13 @@ pub const MAX_TICK_FRAME: usize = 64 * 1024;
 /// The longest one sleep on a wake-up event lasts before the sleeper looks for data again.
 ///
 /// iceoryx2 0.10 can lose a notification: when the wake-up datagram cannot be sent
-/// (`sendto` interrupted, say) `Notifier::notify` logs a warning and still returns `Ok`,
-/// and the event is left marked pending, so the sleeper is never woken. A lockstep run then
-/// stalls until the whole deadline (30 s) ran out — seen once with `perf` attached to a
-/// floor run. Sleeping in slices bounds such a stall to this, and a data frame found by the
-/// re-check rather than by a notification is counted (`lost_wakeups`). A sleep that is
-/// cut short by it costs one extra wake-up per 100 ms of idling, nothing in a busy run.
+/// (`sendto` interrupted, say) `Notifier::notify` only logs a warning and returns `Ok`, and
+/// the listener's event is left marked pending without a datagram, so it is not woken
+/// (`iceoryx2-cal` `event/common.rs`, `iceoryx2` `port/notifier.rs`). A lockstep run would
+/// then stand still until the sleeper's whole deadline (30 s) ran out. Sleeping in slices
+/// bounds that to this, and a frame found by the re-check rather than by a notification is
+/// counted (`lost_wakeups`). The slices cost one extra wake-up per 100 ms of idling, nothing
+/// in a busy run.
 pub const RECHECK: Duration = Duration::from_millis(100);
 
 /// Scratch size for encoding.
