@@ -12,6 +12,9 @@
 //! pace within the tick, so around a junk peer frame at tick k the hostile agent pauses before
 //! sending at k (its peers take its message of k−1 first) and at k+1 (they take the junk and
 //! its message of k) — otherwise the junk could push one of its own messages out of a queue.
+//! A receiver drains a peer's radio only on ticks that deliver from it, so it reads (and
+//! counts) the junk of tick k exactly when tick k+1 delivers from the hostile agent; else the
+//! hostile agent's message of k+1 pushes the junk out unread, and it can do no harm.
 
 mod common;
 
@@ -279,13 +282,28 @@ fn hostile_frames_are_rejected_counted_and_change_nothing() {
     assert_eq!(world.stats().stale_reports, stale);
     assert_eq!(world.stats().missed, 0);
 
-    // Every other agent counted every junk peer frame once; the hostile one saw nothing bad.
-    let mut peer_want: BTreeMap<String, u64> = BTreeMap::new();
-    for k in 0..TICKS {
-        if let Some((_, label)) = junk_peer(k) {
-            count(&mut peer_want, label);
+    // Every other agent counted each junk peer frame it read once (those of the ticks before
+    // one that delivers from the hostile agent); the hostile one saw nothing bad.
+    let peer_want = |id: u32| {
+        let mut want: BTreeMap<String, u64> = BTreeMap::new();
+        for k in 0..TICKS {
+            if let Some((_, label)) = junk_peer(k) {
+                if deliver_from(k + 1, id).contains(&HOSTILE) {
+                    count(&mut want, label);
+                }
+            }
         }
-    }
+        want
+    };
+    let read_somewhere: std::collections::BTreeSet<String> = (0..N as u32)
+        .filter(|&id| id != HOSTILE)
+        .flat_map(|id| peer_want(id).into_keys())
+        .collect();
+    assert_eq!(
+        read_somewhere.len(),
+        4,
+        "every kind of junk is read by some agent"
+    );
     for (id, s) in stats.iter().enumerate() {
         let got: BTreeMap<String, u64> = s
             .rejected
@@ -295,7 +313,7 @@ fn hostile_frames_are_rejected_counted_and_change_nothing() {
         if id as u32 == HOSTILE {
             assert!(got.is_empty(), "{got:?}");
         } else {
-            assert_eq!(got, peer_want, "agent {id}");
+            assert_eq!(got, peer_want(id as u32), "agent {id}");
         }
         assert_eq!((s.missing_peers, s.skipped_ticks), (0, 0), "agent {id}");
     }

@@ -45,6 +45,7 @@ struct Peer {
     /// Kept as bytes and decoded only when delivered: with limited communication most of
     /// the N − 1 frames an agent hears each tick are never delivered to it, and decoding
     /// (allocating, validating) every one was the largest per-tick cost of an agent at N = 64.
+    /// Only peers a tick delivers from are drained (see [`IpcAgent::drain_radio`]).
     heard: Vec<Heard>,
     /// Tick of the last frame dropped unread (no tick could deliver it), to count a repeat.
     dropped: Option<u64>,
@@ -378,12 +379,27 @@ impl IpcAgent {
         Ok(found)
     }
 
-    /// Take every pending peer frame; file each authentic one that tick `k` delivers
-    /// (`self.wanted`) or a later tick still may (sent at k − max_delay or after) by tick,
-    /// undecoded. The rest can never be delivered: they are dropped without a copy — with
-    /// limited communication most of the N − 1 frames an agent hears are such.
+    /// Take the pending frames of every peer tick `k` delivers from (`self.wanted`); file
+    /// each authentic one that this tick delivers or a later tick still may (sent at
+    /// k − max_delay or after) by tick, undecoded, and drop the rest without a copy.
+    ///
+    /// The other peers' subscribers are not touched: with limited communication most of the
+    /// N − 1 peers are out of range on most ticks (8.9 of 63 delivered per agent-tick at
+    /// N = 64), and one `receive` per peer and tick was a fifth of an agent's CPU there. What
+    /// they send waits in their subscriber, which keeps the sender's last `max_delay + 2`
+    /// frames ([`super::radio_buffer`]) — every frame a later tick can still deliver, as a
+    /// sender sends one a tick and is at most one tick ahead. Older ones are overwritten
+    /// unread, so a malformed frame from a peer is rejected and counted when it is read, and
+    /// never read when the radio delivers nothing from that peer while it is kept.
     fn drain_radio(&mut self, k: u64) -> Result<(), TransportError> {
         for peer in &mut self.peers {
+            if self
+                .wanted
+                .binary_search_by_key(&peer.id, |&(sender, _)| sender)
+                .is_err()
+            {
+                continue;
+            }
             while let Some(sample) = peer
                 .subscriber
                 .receive()
@@ -540,26 +556,35 @@ impl AgentPort for IpcAgent {
 /// The agent side of `hawk bench`'s floor (see [`IpcWorld::publish_raw`](super::IpcWorld)):
 /// the same ports and wake-ups as [`AgentPort`], with opaque frames.
 impl IpcAgent {
-    /// Wait for a tick frame and drain every pending peer frame, all unread. Err(Closed) once
-    /// the world has left and no tick is waiting.
-    pub fn next_raw(&mut self, timeout: Duration) -> Result<(), TransportError> {
+    /// Wait for a tick frame and hand each pending one's bytes to `on_tick` (oldest first).
+    /// Err(Closed) once the world has left and no tick is waiting.
+    pub fn next_raw(
+        &mut self,
+        timeout: Duration,
+        mut on_tick: impl FnMut(&[u8]),
+    ) -> Result<(), TransportError> {
         let start = Instant::now();
         loop {
             let mut got = false;
-            while self
+            while let Some(sample) = self
                 .tick
                 .receive()
                 .map_err(|e| other("receiving tick", e))?
-                .is_some()
             {
+                on_tick(sample.payload());
                 got = true;
             }
             if got {
-                break;
+                return Ok(());
             }
             self.wait_for_world(start, timeout)?;
         }
-        for peer in &mut self.peers {
+    }
+
+    /// Drain the pending frames of the peers `ids` unread, as the runtime drains the peers a
+    /// tick delivers from (ids that are not a peer are ignored).
+    pub fn drain_peers_raw(&mut self, ids: &[u32]) -> Result<(), TransportError> {
+        for peer in self.peers.iter_mut().filter(|p| ids.contains(&p.id)) {
             while peer
                 .subscriber
                 .receive()

@@ -22,7 +22,9 @@
 //!
 //! Every frame on every service is a [`crate::codec`] frame. All waits are blocking waits on
 //! an event listener with a timeout; since events collapse, every wake is followed by
-//! draining all the relevant subscribers, and a wake may carry nothing.
+//! draining all the relevant subscribers, and a wake may carry nothing. An agent drains a
+//! peer's radio subscriber only on ticks that deliver a message from that peer; the
+//! subscriber keeps what a later tick may still deliver ([`radio_buffer`]).
 
 pub mod agent;
 pub mod config;

@@ -1,6 +1,11 @@
 //! The floor: a bare iceoryx2 lockstep barrier with the runtime's process count, services,
 //! wake-ups and frame sizes, but no codec and no guidance. The `hawk bench` process plays the
 //! world; each agent is a `hawk floor-agent` process.
+//!
+//! A runtime agent drains the radio subscribers of the peers its tick delivers from, so the
+//! floor agent drains the same ones: the world writes them, recorded from the in-process
+//! run, at the head of each opaque tick frame ([`write_reads`]) — u16 count, then u16 ids,
+//! little endian — and the floor agent reads them back ([`read_reads`]).
 
 use super::probe::RssSampler;
 use crate::latency::CpuMeter;
@@ -43,11 +48,14 @@ pub fn floor_agent_main(args: &FloorAgentArgs) -> Result<(), RunError> {
         .map_err(|e| RunError::Runtime(anyhow!("floor agent {}: {e}", args.id)))?;
     let report = vec![0u8; args.report_bytes];
     let radio = vec![0u8; args.radio_bytes];
+    let mut reads = Vec::with_capacity(args.n);
     loop {
-        match port.next_raw(WAIT) {
+        // The newest tick's list counts (an older one waiting means this agent fell behind).
+        match port.next_raw(WAIT, |frame| read_reads(frame, &mut reads)) {
             // The runtime's order: the peer message, then the report (which wakes the world).
             Ok(()) => port
-                .send_raw(OwnService::Radio, &radio)
+                .drain_peers_raw(&reads)
+                .and_then(|()| port.send_raw(OwnService::Radio, &radio))
                 .and_then(|()| port.send_raw(OwnService::Report, &report))
                 .map_err(|e| RunError::Runtime(e.into()))?,
             Err(TransportError::Closed) => return Ok(()),
@@ -56,11 +64,43 @@ pub fn floor_agent_main(args: &FloorAgentArgs) -> Result<(), RunError> {
     }
 }
 
+/// Writes `ids` at the head of `frame` (u16 count, u16 ids, little endian), as many as fit.
+pub fn write_reads(frame: &mut [u8], ids: &[u32]) {
+    let fit = frame.len().saturating_sub(2) / 2;
+    let ids = &ids[..ids.len().min(fit).min(usize::from(u16::MAX))];
+    if frame.len() < 2 {
+        return;
+    }
+    frame[..2].copy_from_slice(&(ids.len() as u16).to_le_bytes());
+    for (slot, &id) in frame[2..].chunks_exact_mut(2).zip(ids) {
+        slot.copy_from_slice(&(id.min(u32::from(u16::MAX)) as u16).to_le_bytes());
+    }
+}
+
+/// The ids [`write_reads`] put at the head of `frame`, into `out` (what does not fit the
+/// frame is left out).
+pub fn read_reads(frame: &[u8], out: &mut Vec<u32>) {
+    out.clear();
+    let Some(head) = frame.get(..2) else {
+        return;
+    };
+    let count = usize::from(u16::from_le_bytes([head[0], head[1]]));
+    out.extend(
+        frame[2..]
+            .chunks_exact(2)
+            .take(count)
+            .map(|c| u32::from(u16::from_le_bytes([c[0], c[1]]))),
+    );
+}
+
 /// Frame sizes the floor reproduces.
 #[derive(Debug, Clone)]
 pub struct Frames {
     /// Agent i's tick frame.
     pub ticks: Vec<Vec<u8>>,
+    /// The peers whose radio the runtime's agent i drains at tick k, at `k · n + i`
+    /// (those tick k delivers from, on time or late), from the in-process run.
+    pub reads: Vec<Vec<u32>>,
     pub report_bytes: usize,
     pub radio_bytes: usize,
     /// The runtime's scenario, so the floor's tick samples are the runtime's size.
@@ -129,9 +169,14 @@ fn play(run: &RunId, n: usize, ticks: u64, frames: &Frames) -> anyhow::Result<Fl
     let pids: Vec<u32> = kids.0.iter().map(Child::id).collect();
     let cpu = CpuMeter::start(&pids);
     let looped = Instant::now();
+    let mut sent = frames.ticks.clone();
     for k in 0..ticks {
+        for (i, frame) in sent.iter_mut().enumerate() {
+            let at = usize::try_from(k).unwrap_or(usize::MAX).saturating_mul(n) + i;
+            write_reads(frame, frames.reads.get(at).map_or(&[], Vec::as_slice));
+        }
         let t0 = Instant::now();
-        world.publish_raw(&frames.ticks)?;
+        world.publish_raw(&sent)?;
         if !world.collect_raw(WAIT)? {
             return Err(anyhow!(
                 "floor tick {k}: not every agent replied within {WAIT:?}"
@@ -160,4 +205,38 @@ fn play(run: &RunId, n: usize, ticks: u64, frames: &Frames) -> anyhow::Result<Fl
         cpu_agents_per_tick_us: cpu.as_ref().map(|c| c.agents_per_tick_us),
         agent_peak_rss_kib: peaks.get("floor-agent").copied(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{read_reads, write_reads};
+
+    #[test]
+    fn the_read_list_survives_the_tick_frame() {
+        let mut frame = vec![0xAB; 40];
+        write_reads(&mut frame, &[0, 3, 63, 1023]);
+        let mut out = vec![7];
+        read_reads(&frame, &mut out);
+        assert_eq!(out, [0, 3, 63, 1023]);
+        // The rest of the frame keeps its size and bytes.
+        assert_eq!(frame.len(), 40);
+        assert!(frame[10..].iter().all(|&b| b == 0xAB));
+        write_reads(&mut frame, &[]);
+        read_reads(&frame, &mut out);
+        assert!(out.is_empty());
+    }
+
+    #[test]
+    fn a_list_longer_than_the_frame_is_cut_not_overrun() {
+        let mut frame = vec![0; 7];
+        write_reads(&mut frame, &[1, 2, 3, 4, 5]);
+        let mut out = Vec::new();
+        read_reads(&frame, &mut out);
+        assert_eq!(out, [1, 2]);
+        // A frame too short for a count, or a count beyond the frame, reads as far as it goes.
+        read_reads(&[5], &mut out);
+        assert!(out.is_empty());
+        read_reads(&[9, 0, 4, 0], &mut out);
+        assert_eq!(out, [4]);
+    }
 }

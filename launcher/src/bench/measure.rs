@@ -36,6 +36,8 @@ struct Capture {
     report_bytes: usize,
     radio_bytes: usize,
     deliver_from: Vec<usize>,
+    /// Per tick k and receiver i, at `k · n + i`: the senders that tick delivers from.
+    reads: Vec<Vec<u32>>,
 }
 
 const SIZE_EVERY: u64 = 25;
@@ -66,10 +68,17 @@ impl Recorder for Capture {
             }
         }
     }
-    fn deliveries(&mut self, _tick: u64, receiver: u32, from: &[u32]) {
+    fn deliveries(&mut self, tick: u64, receiver: u32, from: &[u32]) {
         if let Some(d) = self.deliver_from.get_mut(receiver as usize) {
             *d = (*d).max(from.len());
         }
+        self.reads_of(tick, receiver).extend_from_slice(from);
+    }
+    fn late_deliveries(&mut self, tick: u64, receiver: u32, late: &[(u32, u64)]) {
+        let reads = self.reads_of(tick, receiver);
+        reads.extend(late.iter().map(|&(sender, _)| sender));
+        reads.sort_unstable();
+        reads.dedup();
     }
     fn peer_message(&mut self, msg: &PeerMessage) {
         if msg.tick.is_multiple_of(SIZE_EVERY) {
@@ -81,6 +90,17 @@ impl Recorder for Capture {
 }
 
 impl Capture {
+    fn reads_of(&mut self, tick: u64, receiver: u32) -> &mut Vec<u32> {
+        let at = usize::try_from(tick)
+            .unwrap_or(usize::MAX)
+            .saturating_mul(self.n)
+            .saturating_add(receiver as usize);
+        if self.reads.len() <= at {
+            self.reads.resize_with(at + 1, Vec::new);
+        }
+        &mut self.reads[at]
+    }
+
     fn close_tick(&mut self) {
         if self.converged_at.is_none() && self.all_converged && self.tick > 0 {
             self.converged_at = Some(self.tick);
@@ -108,6 +128,7 @@ pub fn in_process(spec: &RunSpec, repeat: usize) -> anyhow::Result<InProcess> {
         report_bytes: 0,
         radio_bytes: 0,
         deliver_from: vec![0; n],
+        reads: Vec::new(),
     };
     let world = run_in_process(spec, &mut cap)?;
     cap.close_tick();
@@ -136,6 +157,7 @@ pub fn in_process(spec: &RunSpec, repeat: usize) -> anyhow::Result<InProcess> {
         cbba_converged_tick: cap.converged_at,
         frames: super::floor::Frames {
             ticks: ticks_out,
+            reads: cap.reads,
             report_bytes: cap.report_bytes,
             radio_bytes: cap.radio_bytes,
             limits: hawk_bus::ipc::TickLimits {
@@ -207,4 +229,48 @@ pub fn runtime(
         sampled_world_rss_kib: peaks.get("world").copied(),
         sampled_agent_rss_kib: peaks.get("agent").copied(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::in_process;
+    use crate::engine::{run_in_process, Recorder, RunSpec};
+    use crate::run::load_scenario;
+    use hawk_model::msg::{Telemetry, WorldRow};
+    use std::path::Path;
+
+    /// Every delivery of the run, by (tick, receiver).
+    #[derive(Default)]
+    struct Log(Vec<(u64, u32, Vec<u32>)>);
+    impl Recorder for Log {
+        fn world_rows(&mut self, _rows: &[WorldRow]) {}
+        fn agent_row(&mut self, _row: &Telemetry) {}
+        fn deliveries(&mut self, tick: u64, receiver: u32, from: &[u32]) {
+            self.0.push((tick, receiver, from.to_vec()));
+        }
+    }
+
+    /// The floor drains, per tick and agent, the peers the runtime's agent drains: the ones
+    /// that tick delivers from.
+    #[test]
+    fn the_floor_reads_what_the_radio_delivered() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/paper-4.1.toml");
+        let scenario = load_scenario(&path, &super::super::scaled_sets(6)).unwrap();
+        let spec = RunSpec {
+            seed: scenario.seed,
+            method: scenario.safety,
+            duration: 0.2,
+            scenario,
+        };
+        let got = in_process(&spec, 0).unwrap();
+        let mut log = Log::default();
+        run_in_process(&spec, &mut log).unwrap();
+        let n = spec.scenario.n_uavs;
+        assert!(log.0.iter().any(|(_, _, from)| !from.is_empty()));
+        for (tick, receiver, from) in &log.0 {
+            let at = *tick as usize * n + *receiver as usize;
+            let reads = got.frames.reads.get(at).map_or(&[][..], Vec::as_slice);
+            assert_eq!(reads, &from[..], "tick {tick}, agent {receiver}");
+        }
+    }
 }
