@@ -24,7 +24,7 @@
 //! an event listener with a timeout; since events collapse, every wake is followed by
 //! draining all the relevant subscribers, and a wake may carry nothing. An agent drains a
 //! peer's radio subscriber only on ticks that deliver a message from that peer; the
-//! subscriber keeps what a later tick may still deliver ([`radio_buffer`]).
+//! subscriber keeps what a later tick may still deliver (`max_delay + 2` frames).
 
 pub mod agent;
 pub mod config;
