@@ -66,13 +66,12 @@ pub fn floor_agent_main(args: &FloorAgentArgs) -> Result<(), RunError> {
 
 /// Writes `ids` at the head of `frame` (u16 count, u16 ids, little endian), as many as fit.
 pub fn write_reads(frame: &mut [u8], ids: &[u32]) {
-    let fit = frame.len().saturating_sub(2) / 2;
-    let ids = &ids[..ids.len().min(fit).min(usize::from(u16::MAX))];
-    if frame.len() < 2 {
+    let Some((head, rest)) = frame.split_first_chunk_mut::<2>() else {
         return;
-    }
-    frame[..2].copy_from_slice(&(ids.len() as u16).to_le_bytes());
-    for (slot, &id) in frame[2..].chunks_exact_mut(2).zip(ids) {
+    };
+    let ids = &ids[..ids.len().min(rest.len() / 2).min(usize::from(u16::MAX))];
+    *head = (ids.len() as u16).to_le_bytes();
+    for (slot, &id) in rest.chunks_exact_mut(2).zip(ids) {
         slot.copy_from_slice(&(id.min(u32::from(u16::MAX)) as u16).to_le_bytes());
     }
 }
