@@ -297,16 +297,16 @@ impl IpcAgent {
         Ok(woken)
     }
 
-    /// Drain ticks into `tick` until one is there, sleeping on the world's wake-up between
-    /// looks; a tick that only the re-check found counts as a lost wake-up.
+    /// Call `drain` until it finds a tick, sleeping on the world's wake-up between looks; a
+    /// tick that only the re-check found counts as a lost wake-up.
     fn await_tick(
         &mut self,
-        start: Instant,
         timeout: Duration,
-        tick: &mut AgentTick,
+        mut drain: impl FnMut(&mut Self) -> Result<bool, TransportError>,
     ) -> Result<(), TransportError> {
+        let start = Instant::now();
         let mut woken = true;
-        while !self.drain_ticks(tick)? {
+        while !drain(self)? {
             woken = self.wait_for_world(start, timeout)?;
         }
         if !woken {
@@ -521,7 +521,7 @@ impl AgentPort for IpcAgent {
         tick: &mut AgentTick,
         inbox: &mut Vec<PeerMessage>,
     ) -> Result<(), TransportError> {
-        self.await_tick(Instant::now(), timeout, tick)?;
+        self.await_tick(timeout, |me| me.drain_ticks(tick))?;
         let k = tick.observation.tick;
         self.last_tick = Some(k);
         // (sender, tick) of what this tick delivers, sorted: the radio drain keeps those.
@@ -563,22 +563,14 @@ impl IpcAgent {
         timeout: Duration,
         mut on_tick: impl FnMut(&[u8]),
     ) -> Result<(), TransportError> {
-        let start = Instant::now();
-        loop {
+        self.await_tick(timeout, |me| {
             let mut got = false;
-            while let Some(sample) = self
-                .tick
-                .receive()
-                .map_err(|e| other("receiving tick", e))?
-            {
+            while let Some(sample) = me.tick.receive().map_err(|e| other("receiving tick", e))? {
                 on_tick(sample.payload());
                 got = true;
             }
-            if got {
-                return Ok(());
-            }
-            self.wait_for_world(start, timeout)?;
-        }
+            Ok(got)
+        })
     }
 
     /// Drain the pending frames of the peers `ids` unread, as the runtime drains the peers a

@@ -506,36 +506,22 @@ impl IpcWorld {
     }
 
     /// Wait until every agent has sent at least one report frame since the last call (their
-    /// bytes are dropped unread); false when `deadline` passed first.
+    /// bytes are dropped unread); false when `deadline` passed first. The same barrier as
+    /// [`IpcWorld::collect_into`] (`gather`), with a drain that reads nothing.
     pub fn collect_raw(&mut self, deadline: Duration) -> Result<bool, TransportError> {
-        let start = Instant::now();
-        let mut pending: Vec<usize> = (0..self.n_agents).collect();
-        loop {
-            let mut still = Vec::with_capacity(pending.len());
-            for &i in &pending {
-                let mut got = false;
-                while self.reports[i]
-                    .receive()
-                    .map_err(|e| other("receiving report", e))?
-                    .is_some()
-                {
-                    got = true;
-                }
-                if !got {
-                    still.push(i);
-                }
+        let all: Vec<u32> = (0..self.n_agents as u32).collect();
+        let mut got: Vec<()> = Vec::new();
+        let missing = self.gather(&all, deadline, "waiting for reports", &mut got, |w, i| {
+            let mut any = false;
+            while w.reports[i]
+                .receive()
+                .map_err(|e| other("receiving report", e))?
+                .is_some()
+            {
+                any = true;
             }
-            pending = still;
-            let left = deadline.saturating_sub(start.elapsed());
-            if pending.is_empty() {
-                return Ok(true);
-            }
-            if left.is_zero() {
-                return Ok(false);
-            }
-            self.wake_me
-                .timed_wait(|_| {}, left.min(RECHECK))
-                .map_err(|e| other("waiting for reports", e))?;
-        }
+            Ok(any.then_some(()))
+        })?;
+        Ok(missing == 0)
     }
 }
