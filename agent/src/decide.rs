@@ -8,7 +8,7 @@ use crate::allocation::online::Allocator;
 use crate::allocation::selection::{select_target_with, Claim, SelectionInput, SelectionScratch};
 use crate::guidance::pursuit::pursuit;
 use crate::guidance::timesync::{nominal, sync_step, TimeSync};
-use crate::safety::filter;
+use crate::safety::{filter, PeerTrack, SafetyInput};
 use hawk_model::dynamics;
 use hawk_model::frame::{arr, v3};
 use hawk_model::msg::{AgentReport, CbbaTables, Observation, PeerMessage, StateMsg, Telemetry};
@@ -37,6 +37,9 @@ pub struct Memory {
     anchor: Option<(usize, usize)>,
     /// Own t_go of the previous tick (s); +∞ before the first.
     last_t_go: f64,
+    /// With `Params::freeze_selection`: the target chosen at the first locally converged
+    /// allocation, kept from then on.
+    frozen: Option<u32>,
     scratch: Scratch,
 }
 
@@ -50,7 +53,7 @@ struct Scratch {
     tables: Vec<(u32, usize)>,
     claims: Vec<Claim>,
     neighbours: Vec<f64>,
-    peers: Vec<(Vec3, Vec3)>,
+    peers: Vec<PeerTrack>,
     selection: SelectionScratch,
     /// The CBBA vectors of a peer message already sent ([`Memory::recycle`]): the next
     /// message's tables are written into them.
@@ -80,6 +83,7 @@ impl Memory {
             target: None,
             anchor: None,
             last_t_go: f64::INFINITY,
+            frozen: None,
             scratch: Scratch::default(),
         }
     }
@@ -168,7 +172,10 @@ pub fn decide_timed<S: Stopwatch + ?Sized>(
         }));
     let committed = mem
         .target
-        .filter(|id| mem.last_t_go < COMMIT_T_GO_S && obs.targets.iter().any(|t| t.id == *id));
+        .filter(|id| mem.last_t_go < COMMIT_T_GO_S && obs.targets.iter().any(|t| t.id == *id))
+        .or(mem
+            .frozen
+            .filter(|id| obs.targets.iter().any(|t| t.id == *id)));
     let selection = match (committed, alloc.anchor_pos, &alloc.sphere) {
         (Some(id), _, _) => Some(id),
         (None, Some(anchor), Some(sphere)) => {
@@ -192,6 +199,9 @@ pub fn decide_timed<S: Stopwatch + ?Sized>(
         _ => None,
     };
     mem.target = selection;
+    if p.freeze_selection && alloc.converged && mem.frozen.is_none() {
+        mem.frozen = selection;
+    }
     let track = selection.and_then(|id| obs.targets.iter().find(|t| t.id == id));
     sw.lap(Layer::Selection);
 
@@ -227,15 +237,22 @@ pub fn decide_timed<S: Stopwatch + ?Sized>(
     sc.peers.extend(inbox.iter().map(|m| {
         // The peer's state was sent at its tick; bring it to now at constant velocity.
         let age = (now - m.tick as f64 * mem.cfg.dt).max(0.0);
-        (v3(m.pos) + v3(m.vel) * age, v3(m.vel))
+        PeerTrack {
+            id: m.sender,
+            pos: v3(m.pos) + v3(m.vel) * age,
+            vel: v3(m.vel),
+        }
     }));
     let safe = filter(
         mem.cfg.method,
-        &pos,
-        &vel,
-        &u_nom,
-        &obs.threats,
-        &sc.peers,
+        &SafetyInput {
+            own_pos: &pos,
+            own_vel: &vel,
+            u_nom: &u_nom,
+            threats: &obs.threats,
+            peers: &sc.peers,
+            t_go: sync.map_or(f64::INFINITY, |x| x.t_go),
+        },
         p,
     );
     let u = safe.u;
@@ -275,9 +292,13 @@ pub fn decide_timed<S: Stopwatch + ?Sized>(
         h: safe.h,
         psi: safe.psi,
         threat: safe.threat.map_or(-1, |t| t as i32),
+        threat_weight: safe.threat_weight,
+        peer: safe.peer.map_or(-1, |t| t as i32),
         t_go,
         t_go_hat,
         safety_active: safe.active,
+        threat_active: safe.threat_active,
+        peer_active: safe.peer_active,
         safety_saturated: safe.saturated,
         cbba_converged: converged,
     };

@@ -1,8 +1,9 @@
 //! Tests of the safety layer (paper §3.3, eqs. (47)–(58)).
 
-use hawk_agent::safety::{constraint, filter, vo_cbf};
+use hawk_agent::safety::{constraint, distance_cbf, horizon, qp, vo_cbf};
+use hawk_agent::safety::{PeerTrack, SafetyInput, SafetyOutput};
 use hawk_model::msg::Track;
-use hawk_model::{frame::arr, Params, SafetyMethod, Vec3};
+use hawk_model::{frame::arr, Params, PeerRule, SafetyMethod, Vec3};
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -23,6 +24,39 @@ fn rand_vec(rng: &mut ChaCha8Rng, scale: f64) -> Vec3 {
         rng.random_range(-1.0..1.0),
         rng.random_range(-1.0..1.0),
     ) * scale
+}
+
+/// The filter with peers given as (position, velocity), ids 100, 101, … and no own t_go.
+fn filter(
+    m: SafetyMethod,
+    own_pos: &Vec3,
+    own_vel: &Vec3,
+    u_nom: &Vec3,
+    threats: &[Track],
+    peers: &[(Vec3, Vec3)],
+    p: &Params,
+) -> SafetyOutput {
+    let peers: Vec<PeerTrack> = peers
+        .iter()
+        .enumerate()
+        .map(|(k, (pos, vel))| PeerTrack {
+            id: 100 + k as u32,
+            pos: *pos,
+            vel: *vel,
+        })
+        .collect();
+    hawk_agent::safety::filter(
+        m,
+        &SafetyInput {
+            own_pos,
+            own_vel,
+            u_nom,
+            threats,
+            peers: &peers,
+            t_go: f64::INFINITY,
+        },
+        p,
+    )
 }
 
 fn h_at(p: &Vec3, v: &Vec3, d: f64, ds: f64) -> f64 {
@@ -218,10 +252,10 @@ proptest! {
             let out = filter(m, &own_pos, &own_vel, &u_nom, &threats, &peers, &p);
             prop_assert!(finite(&out.u) && finite(&out.u_safe), "{m}: {out:?}");
             prop_assert!(out.h.is_finite() && out.psi.is_finite(), "{m}: {out:?}");
-            if m == SafetyMethod::None {
+            prop_assert!(out.threat_weight.is_finite(), "{m}: {out:?}");
+            prop_assert!(out.u.norm() <= p.a_uav_max * (1.0 + 1e-9), "{m}: {out:?}");
+            if m == SafetyMethod::None && out.peer.is_none() && u_nom.norm() <= p.a_uav_max {
                 prop_assert_eq!(out.u, u_nom);
-            } else {
-                prop_assert!(out.u.norm() <= p.a_uav_max * (1.0 + 1e-9), "{m}: {out:?}");
             }
             prop_assert_eq!(out.threat.is_some(), n_thr > 0);
             // The relative state exactly as the filter sees it (rounding matters at ‖p_r‖ = D_s).
@@ -345,9 +379,7 @@ fn closed_form_restores_psi() {
         let p_r = Vec3::new(3000.0, 150.0, -20.0);
         let v_r = Vec3::new(-600.0, 0.0, 0.0);
         let con = match m {
-            SafetyMethod::DistanceCbf => {
-                hawk_agent::safety::distance_cbf::constraint(&p_r, &v_r, 40.0, p.kappa).0
-            }
+            SafetyMethod::DistanceCbf => distance_cbf::constraint(&p_r, &v_r, p.d, 40.0, p.kappa).0,
             _ => {
                 vo_cbf::threat_constraint(
                     &p_r,
@@ -546,7 +578,7 @@ fn distance_cbf_acts_when_closing() {
     );
     assert!(out.active && out.psi < 0.0, "{out:?}");
     assert!(out.u_safe.norm() > 1.0, "{out:?}");
-    // It brakes: the correction points away from the threat (a = −2p_r).
+    // It brakes: the correction points away from the threat (a = −h'(r) p̂_r).
     assert!(out.u_safe.dot(&(thr.0 - uav.0)) < 0.0);
     let e = simulate(
         SafetyMethod::DistanceCbf,
@@ -558,15 +590,27 @@ fn distance_cbf_acts_when_closing() {
     assert!(e.max_correction > 1.0 && e.saturated_ticks > 0);
 }
 
-/// Two UAVs, each running the filter against the other (no threats), u_nom = 0.
-fn two_uavs(method: SafetyMethod, a: (Vec3, Vec3), b: (Vec3, Vec3), seconds: f64) -> f64 {
+/// Two UAVs, each running the filter against the other (no threats), u_nom = 0; `hear`: they
+/// hear each other (else each flies blind to the other).
+fn two_uavs(
+    method: SafetyMethod,
+    a: (Vec3, Vec3),
+    b: (Vec3, Vec3),
+    seconds: f64,
+    hear: bool,
+) -> f64 {
     let p = Params::default();
     let (mut pa, mut va) = a;
     let (mut pb, mut vb) = b;
     let mut min_d = (pa - pb).norm();
     for _ in 0..(seconds / DT).round() as usize {
-        let ua = filter(method, &pa, &va, &Vec3::zeros(), &[], &[(pb, vb)], &p).u;
-        let ub = filter(method, &pb, &vb, &Vec3::zeros(), &[], &[(pa, va)], &p).u;
+        let (to_a, to_b) = if hear {
+            (vec![(pb, vb)], vec![(pa, va)])
+        } else {
+            (vec![], vec![])
+        };
+        let ua = filter(method, &pa, &va, &Vec3::zeros(), &[], &to_a, &p).u;
+        let ub = filter(method, &pb, &vb, &Vec3::zeros(), &[], &to_b, &p).u;
         let r0 = pb - pa;
         pa += va * DT + ua * (0.5 * DT * DT);
         va += ua * DT;
@@ -598,9 +642,12 @@ fn converging_uavs_keep_their_safe_distance() {
         ),
     ];
     for (a, b) in cases {
-        let with = two_uavs(SafetyMethod::Proposed, a, b, 15.0);
-        assert!(with >= d_safe, "{a:?} {b:?}: min distance {with}");
-        let without = two_uavs(SafetyMethod::None, a, b, 15.0);
+        // The UAV–UAV layer is the same in every method, `none` included.
+        for m in SafetyMethod::ALL {
+            let with = two_uavs(m, a, b, 15.0, true);
+            assert!(with >= d_safe, "{m} {a:?} {b:?}: min distance {with}");
+        }
+        let without = two_uavs(SafetyMethod::Proposed, a, b, 15.0, false);
         assert!(
             without < d_safe,
             "{a:?} {b:?}: the case must be a conflict ({without})"
@@ -609,9 +656,9 @@ fn converging_uavs_keep_their_safe_distance() {
 }
 
 #[test]
-fn threat_constraint_wins_over_a_peer() {
-    // The peer correction would push us one way; the final command must satisfy the threat's
-    // constraint (it is applied last).
+fn threat_and_peer_constraints_hold_together() {
+    // The peer correction alone would push us one way, the threat's another; the joint QP
+    // satisfies both.
     let p = Params {
         a_uav_max: 1e6,
         ..Params::default()
@@ -644,6 +691,21 @@ fn threat_constraint_wins_over_a_peer() {
         "{}",
         con.psi(&out.u)
     );
+    let peer_track = PeerTrack {
+        id: 100,
+        pos: peer.0,
+        vel: peer.1,
+    };
+    let pc = hawk_agent::safety::uav_conflict::peer_constraint(
+        &Vec3::zeros(),
+        &own_vel,
+        &peer_track,
+        p.D_safe_uav,
+        p.kappa,
+    );
+    assert!(pc.psi(&Vec3::zeros()) < 0.0, "the peer must be a conflict");
+    assert!(pc.psi(&out.u) >= -1e-6 * pc.c.abs(), "{}", pc.psi(&out.u));
+    assert_eq!(out.peer, Some(100));
     let peer_only = filter(
         SafetyMethod::Proposed,
         &Vec3::zeros(),
@@ -661,4 +723,243 @@ fn con_a_ok(p_r: &Vec3, v_r: &Vec3, p: &Params) -> bool {
     let (con, _) =
         vo_cbf::threat_constraint(p_r, v_r, p.d, p.D_safe_uav, p.kappa, p.a_thr_max, true);
     con.a.norm_squared() > 1e-24
+}
+
+// ---------------------------------------------------------------------------------------
+// Issue 13: the exact QP, the horizon term, the adaptive distance CBF, like-for-like methods.
+// ---------------------------------------------------------------------------------------
+
+/// Dykstra's alternating projections onto {ψ₁ ≥ 0} ∩ {ψ₂ ≥ 0} ∩ ball: an independent (slow,
+/// iterative) solver of the same projection.
+fn dykstra(u0: &Vec3, cons: &[constraint::Constraint], a_max: f64) -> Vec3 {
+    let proj_half = |x: &Vec3, c: &constraint::Constraint| {
+        let psi = c.psi(x);
+        if psi >= 0.0 {
+            *x
+        } else {
+            x - c.a * (psi / c.a.norm_squared())
+        }
+    };
+    let proj_ball = |x: &Vec3| {
+        let n = x.norm();
+        if n <= a_max {
+            *x
+        } else {
+            x * (a_max / n)
+        }
+    };
+    let mut x = *u0;
+    let m = cons.len() + 1;
+    let mut incr = vec![Vec3::zeros(); m];
+    for _ in 0..20_000 {
+        for k in 0..m {
+            let y = x + incr[k];
+            let p = if k < cons.len() {
+                proj_half(&y, &cons[k])
+            } else {
+                proj_ball(&y)
+            };
+            incr[k] = y - p;
+            x = p;
+        }
+    }
+    x
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(300))]
+
+    #[test]
+    fn qp_is_the_projection_on_both_half_spaces_and_the_ball(
+        u0 in prop::array::uniform3(-60.0..60.0f64),
+        a1 in prop::array::uniform3(-1.0..1.0f64),
+        a2 in prop::array::uniform3(-1.0..1.0f64),
+        c1 in -40.0..20.0f64,
+        c2 in -40.0..20.0f64,
+    ) {
+        let u0 = Vec3::from(u0);
+        let k1 = constraint::Constraint { a: Vec3::from(a1), c: c1 };
+        let k2 = constraint::Constraint { a: Vec3::from(a2), c: c2 };
+        prop_assume!(k1.a.norm() > 0.05 && k2.a.norm() > 0.05);
+        let a_max = 30.0;
+        match qp::solve(&u0, [Some(&k1), Some(&k2)], a_max) {
+            Some(s) => {
+                prop_assert!(s.u.norm() <= a_max * (1.0 + 1e-9));
+                prop_assert!(k1.psi(&s.u) >= -1e-7 && k2.psi(&s.u) >= -1e-7, "{s:?}");
+                // Dykstra converges to the same projection where the set has an interior.
+                let d = dykstra(&u0, &[k1, k2], a_max);
+                let feasible_d = d.norm() <= a_max + 1e-6 && k1.psi(&d) >= -1e-6 && k2.psi(&d) >= -1e-6;
+                if feasible_d {
+                    prop_assert!((s.u - u0).norm() <= (d - u0).norm() + 1e-4, "qp {:?} dykstra {d:?}", s.u);
+                }
+            }
+            None => {
+                // Empty: no point of a fine sampling of the ball satisfies both.
+                let mut rng = ChaCha8Rng::seed_from_u64(5);
+                for _ in 0..20_000 {
+                    let x = rand_vec(&mut rng, a_max);
+                    prop_assert!(!(x.norm() <= a_max && k1.psi(&x) >= 0.0 && k2.psi(&x) >= 0.0), "feasible {x:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn horizon_constraint_lies_between_the_ablation_and_the_paper(
+        (p_r, v_r) in geometry(),
+        v_own in vec3(),
+        u in vec3(),
+    ) {
+        let p = Params::default();
+        let (ch, _, w) = horizon::threat_constraint(&p_r, &v_r, &v_own, p.d, p.D_safe_uav, p.kappa, p.a_thr_max, p.V_thr_max, p.T_h);
+        let (c1, _) = vo_cbf::threat_constraint(&p_r, &v_r, p.d, p.D_safe_uav, p.kappa, p.a_thr_max, true);
+        let (c0, _) = vo_cbf::threat_constraint(&p_r, &v_r, p.d, p.D_safe_uav, p.kappa, p.a_thr_max, false);
+        prop_assert!((0.0..=1.0).contains(&w));
+        prop_assert_eq!(ch.a, c0.a);
+        let tol = 1e-9 * (c0.c.abs() + c1.c.abs() + 1.0);
+        prop_assert!(ch.psi(&u) <= c0.psi(&u) + tol && ch.psi(&u) >= c1.psi(&u) - tol);
+    }
+
+    #[test]
+    fn every_method_flies_the_same_without_threats(
+        own_vel in vec3(),
+        u_nom in prop::array::uniform3(-17.0..17.0f64),
+        peer in geometry(),
+    ) {
+        let p = Params::default();
+        let u_nom = Vec3::from(u_nom);
+        let peers = [(peer.0, own_vel + peer.1)];
+        let reference = filter(SafetyMethod::None, &Vec3::zeros(), &own_vel, &u_nom, &[], &peers, &p);
+        for m in SafetyMethod::ALL {
+            let out = filter(m, &Vec3::zeros(), &own_vel, &u_nom, &[], &peers, &p);
+            prop_assert_eq!(out.u, reference.u, "{}", m);
+            prop_assert_eq!(out.peer, reference.peer);
+        }
+    }
+}
+
+#[test]
+fn adaptive_distance_cbf_matches_finite_differences() {
+    // ψ = ḧ + 2κḣ + κ²h along the double integrator with v̇_r = −u_i, against differences of
+    // h(r(t)) with h = r² − ρ(r)², ρ = D_s (r/D_s)^d.
+    let mut rng = ChaCha8Rng::seed_from_u64(19);
+    let (ds, kappa) = (40.0, 0.25);
+    for _ in 0..500 {
+        let d = rng.random_range(0.0..1.0);
+        let p0 = rand_vec(&mut rng, 4000.0);
+        let v0 = rand_vec(&mut rng, 600.0);
+        let u = rand_vec(&mut rng, 30.0);
+        if p0.norm() < 100.0 {
+            continue;
+        }
+        let hf = |t: f64| {
+            let pr = p0 + v0 * t - u * (0.5 * t * t);
+            let r = pr.norm();
+            let rho = vo_cbf::danger_radius(r, d, ds);
+            r * r - rho * rho
+        };
+        let e = 1e-3;
+        let h = hf(0.0);
+        let h1 = (hf(e) - hf(-e)) / (2.0 * e);
+        let h2 = (hf(e) - 2.0 * h + hf(-e)) / (e * e);
+        let (con, hh) = distance_cbf::constraint(&p0, &v0, d, ds, kappa);
+        assert!((hh - h).abs() <= 1e-9 * h.abs().max(1.0));
+        let psi = h2 + 2.0 * kappa * h1 + kappa * kappa * h;
+        let scale = h2.abs() + 2.0 * kappa * h1.abs() + kappa * kappa * h.abs() + 1.0;
+        assert!(
+            (con.psi(&u) - psi).abs() < 1e-4 * scale,
+            "d {d}: analytic {} numeric {psi}",
+            con.psi(&u)
+        );
+    }
+}
+
+#[test]
+fn horizon_ignores_a_slow_chaser_and_keeps_a_head_on_threat() {
+    let p = Params::default();
+    let own_vel = Vec3::new(330.0, 0.0, 0.0);
+    // A threat 3 km behind, chasing at nearly our speed: the paper's term makes us dodge; the
+    // horizon variant acts like the ablation (the chaser cannot arrive within 10 s).
+    let chaser = track(1, Vec3::new(-3000.0, 60.0, 0.0), Vec3::new(320.0, 0.0, 0.0));
+    let u_nom = Vec3::new(0.0, 3.0, 0.0);
+    let run = |m| {
+        filter(
+            m,
+            &Vec3::zeros(),
+            &own_vel,
+            &u_nom,
+            std::slice::from_ref(&chaser),
+            &[],
+            &p,
+        )
+    };
+    let paper = run(SafetyMethod::Proposed);
+    assert!(
+        paper.threat_active && paper.u_safe.norm() > 1.0,
+        "{paper:?}"
+    );
+    let hz = run(SafetyMethod::VoCbfHorizon);
+    let ablation = run(SafetyMethod::VoCbfNothreat);
+    assert_eq!(hz.threat_weight, 0.0);
+    assert_eq!(hz.u, ablation.u);
+    assert_eq!(hz.u, u_nom, "{hz:?}");
+    // Head-on 3 km ahead: within the horizon, the paper's constraint exactly.
+    let head_on = track(2, Vec3::new(3000.0, 30.0, 0.0), Vec3::new(-250.0, 0.0, 0.0));
+    let run = |m| {
+        filter(
+            m,
+            &Vec3::zeros(),
+            &own_vel,
+            &u_nom,
+            std::slice::from_ref(&head_on),
+            &[],
+            &p,
+        )
+    };
+    let hz = run(SafetyMethod::VoCbfHorizon);
+    assert_eq!(hz.threat_weight, 1.0);
+    assert_eq!(hz.u, run(SafetyMethod::Proposed).u);
+    assert!(hz.threat_active);
+}
+
+#[test]
+fn peer_rules_differ_on_a_conflict_after_arrival() {
+    // A peer converging with us, closest approach in 20 s, while we arrive in 5 s: only the
+    // old rule (lowest ψ over every peer heard) steers for it.
+    let own_vel = Vec3::new(300.0, 0.0, 0.0);
+    let peers = [PeerTrack {
+        id: 7,
+        pos: Vec3::new(0.0, 3000.0, 0.0),
+        vel: Vec3::new(300.0, -150.0, 0.0),
+    }];
+    let run = |rule, t_go| {
+        let p = Params {
+            peer_rule: rule,
+            ..Params::default()
+        };
+        hawk_agent::safety::filter(
+            SafetyMethod::Proposed,
+            &SafetyInput {
+                own_pos: &Vec3::zeros(),
+                own_vel: &own_vel,
+                u_nom: &Vec3::zeros(),
+                threats: &[],
+                peers: &peers,
+                t_go,
+            },
+            &p,
+        )
+    };
+    let t = hawk_agent::safety::uav_conflict::t_cpa(&Vec3::zeros(), &own_vel, &peers[0]);
+    assert!((t - 20.0).abs() < 1e-9, "{t}");
+    let old = run(PeerRule::LowestPsi, 5.0);
+    assert_eq!(old.peer, Some(7));
+    assert!(old.peer_active && old.u.norm() > 0.0, "{old:?}");
+    let new = run(PeerRule::Horizon, 5.0);
+    assert_eq!(new.peer, None);
+    assert_eq!(new.u, Vec3::zeros());
+    // Before arrival the same conflict counts.
+    let later = run(PeerRule::Horizon, 30.0);
+    assert_eq!(later.peer, Some(7));
+    assert!(later.peer_active);
 }

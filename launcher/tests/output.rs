@@ -9,7 +9,7 @@ use hawk::output::{
 use hawk_model::msg::{ObjectKind, Telemetry, WorldRow};
 use proptest::prelude::*;
 
-const AGENTS_HEADER: &str = "t,tick,id,x,y,z,vx,vy,vz,V,chi,gamma,anchor,target,tx,ty,tz,tvx,tvy,tvz,u_pn_x,u_pn_y,u_pn_z,u_pp_x,u_pp_y,u_pp_z,u_t_x,u_t_y,u_t_z,u_nom_x,u_nom_y,u_nom_z,u_safe_x,u_safe_y,u_safe_z,u_x,u_y,u_z,n_x,n_f,mu,h,psi,threat,t_go,t_go_hat,safety_active,safety_saturated,cbba_converged";
+const AGENTS_HEADER: &str = "t,tick,id,x,y,z,vx,vy,vz,V,chi,gamma,anchor,target,tx,ty,tz,tvx,tvy,tvz,u_pn_x,u_pn_y,u_pn_z,u_pp_x,u_pp_y,u_pp_z,u_t_x,u_t_y,u_t_z,u_nom_x,u_nom_y,u_nom_z,u_safe_x,u_safe_y,u_safe_z,u_x,u_y,u_z,n_x,n_f,mu,h,psi,threat,threat_weight,peer,t_go,t_go_hat,safety_active,threat_active,peer_active,safety_saturated,cbba_converged";
 
 /// A telemetry row whose 37 float fields are `f` in column order (t first).
 fn telemetry(
@@ -17,7 +17,7 @@ fn telemetry(
     tick: u64,
     id: u32,
     ints: (i32, i32, i32),
-    flags: [bool; 3],
+    flags: [bool; 5],
 ) -> Telemetry {
     let v = |i: usize| [f[i], f[i + 1], f[i + 2]];
     Telemetry {
@@ -45,9 +45,13 @@ fn telemetry(
         h: f[0] * 0.5,
         psi: -f[7],
         threat: ints.2,
+        threat_weight: f[3] / 7.0,
+        peer: ints.0,
         t_go: f[1] + 1.0,
         t_go_hat: f[2] / 3.0,
         safety_active: flags[0],
+        threat_active: flags[3],
+        peer_active: flags[4],
         safety_saturated: flags[1],
         cbba_converged: flags[2],
     }
@@ -74,8 +78,16 @@ fn expected_fields(r: &Telemetry) -> Vec<String> {
     }
     out.extend([f(r.n_x), f(r.n_f), f(r.mu), f(r.h), f(r.psi)]);
     out.push(r.threat.to_string());
+    out.push(f(r.threat_weight));
+    out.push(r.peer.to_string());
     out.extend([f(r.t_go), f(r.t_go_hat)]);
-    for b in [r.safety_active, r.safety_saturated, r.cbba_converged] {
+    for b in [
+        r.safety_active,
+        r.threat_active,
+        r.peer_active,
+        r.safety_saturated,
+        r.cbba_converged,
+    ] {
         out.push(if b { "1" } else { "0" }.into());
     }
     out
@@ -99,8 +111,14 @@ fn parsed_fields(line: &str, float_cols: &[usize]) -> Vec<String> {
 }
 
 fn agent_float_cols() -> Vec<usize> {
-    let ints = ["tick", "id", "anchor", "target", "threat"];
-    let flags = ["safety_active", "safety_saturated", "cbba_converged"];
+    let ints = ["tick", "id", "anchor", "target", "threat", "peer"];
+    let flags = [
+        "safety_active",
+        "threat_active",
+        "peer_active",
+        "safety_saturated",
+        "cbba_converged",
+    ];
     (0..AGENT_COLUMNS.len())
         .filter(|&i| !ints.contains(&AGENT_COLUMNS[i]) && !flags.contains(&AGENT_COLUMNS[i]))
         .collect()
@@ -174,7 +192,7 @@ proptest! {
         tick in any::<u64>(),
         id in any::<u32>(),
         ints in (-1i32..100, -1i32..100, -1i32..100),
-        flags in any::<[bool; 3]>(),
+        flags in any::<[bool; 5]>(),
     ) {
         let f: [f64; 37] = floats.try_into().unwrap();
         let rows = [telemetry(&f, tick, id, ints, flags), Telemetry::default()];

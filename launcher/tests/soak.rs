@@ -17,7 +17,14 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 const BASE: &str = include_str!("../../configs/smoke.toml");
-const METHODS: [&str; 5] = ["proposed", "none", "apf", "distance-cbf", "vo-cbf-nothreat"];
+const METHODS: [&str; 6] = [
+    "proposed",
+    "none",
+    "apf",
+    "distance-cbf",
+    "vo-cbf-nothreat",
+    "vo-cbf-horizon",
+];
 const OUTCOMES: [&str; 5] = ["arrived", "killed", "collided", "lost", "flying"];
 
 fn count(var: &str, default: usize) -> usize {

@@ -18,5 +18,5 @@ pub mod threat;
 
 pub use frame::{Vec3, G};
 pub use method::SafetyMethod;
-pub use params::Params;
+pub use params::{Params, PeerRule};
 pub use state::{Loads, TargetState, ThreatState, UavState};

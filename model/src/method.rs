@@ -19,15 +19,19 @@ pub enum SafetyMethod {
     DistanceCbf,
     /// Ablation: the VO-CBF without the threat-acceleration term.
     VoCbfNothreat,
+    /// Beyond the paper: the VO-CBF whose threat-acceleration term counts a threat only while
+    /// it could reach the danger zone within the horizon T_h.
+    VoCbfHorizon,
 }
 
 impl SafetyMethod {
-    pub const ALL: [SafetyMethod; 5] = [
+    pub const ALL: [SafetyMethod; 6] = [
         SafetyMethod::Proposed,
         SafetyMethod::None,
         SafetyMethod::Apf,
         SafetyMethod::DistanceCbf,
         SafetyMethod::VoCbfNothreat,
+        SafetyMethod::VoCbfHorizon,
     ];
 
     pub fn name(self) -> &'static str {
@@ -37,6 +41,7 @@ impl SafetyMethod {
             SafetyMethod::Apf => "apf",
             SafetyMethod::DistanceCbf => "distance-cbf",
             SafetyMethod::VoCbfNothreat => "vo-cbf-nothreat",
+            SafetyMethod::VoCbfHorizon => "vo-cbf-horizon",
         }
     }
 }

@@ -8,7 +8,7 @@
 use serde::{Deserialize, Serialize};
 
 /// Protocol version every process of a run must agree on.
-pub const PROTOCOL_VERSION: u32 = 4;
+pub const PROTOCOL_VERSION: u32 = 5;
 
 /// One tracked object (target or threat) as an agent observes it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -111,10 +111,19 @@ pub struct Telemetry {
     pub psi: f64,
     /// Id of the threat the safety filter considered (nearest within D_det,uav), or −1.
     pub threat: i32,
+    /// Weight of the worst-case threat term in the threat constraint: 1 for `proposed`, the
+    /// reachability weight for `vo-cbf-horizon`, 0 otherwise.
+    pub threat_weight: f64,
+    /// Id of the peer whose UAV–UAV constraint the safety filter enforced, or −1.
+    pub peer: i32,
     pub t_go: f64,
     pub t_go_hat: f64,
     /// The safety filter changed u_nom this tick.
     pub safety_active: bool,
+    /// The threat constraint (or the APF) shaped the command.
+    pub threat_active: bool,
+    /// The peer constraint shaped the command.
+    pub peer_active: bool,
     /// The safety correction was cut by ‖u‖ ≤ a_max (the constraint may not hold).
     pub safety_saturated: bool,
     /// The agent's CBBA tables agree with every table it heard this tick.
@@ -148,6 +157,7 @@ impl Telemetry {
             self.psi,
             self.t_go,
             self.t_go_hat,
+            self.threat_weight,
         ];
         vectors
             .iter()

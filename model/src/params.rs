@@ -71,6 +71,51 @@ pub struct Params {
 
     /// Gravity g (m/s²). Eq. (1): 9.8.
     pub g: f64,
+
+    // --- safety-layer extensions (not in the paper) ---
+    /// *Extension*: the `apf` baseline's gain, as the distance D_apf (m) at which the
+    /// repulsion of one threat alone reaches a_uav,max (the paper gives no gain). Default 250;
+    /// DESIGN.md §7's implementation used 100 (`safety::apf`).
+    pub D_apf: f64,
+    /// *Extension*: horizon T_h (s) of `vo-cbf-horizon`: the worst-case threat term counts a
+    /// threat only while it could reach the danger zone within T_h (`safety::horizon`).
+    /// Default 10.
+    pub T_h: f64,
+    /// *Extension*: which peer the UAV–UAV layer enforces (the paper gives no law;
+    /// `safety::uav_conflict`). Default `horizon`.
+    pub peer_rule: PeerRule,
+    /// *Extension*, an experiment knob: once the anchor auction has converged locally and a
+    /// target is chosen, keep that target for the rest of the run (no re-selection after
+    /// anchor re-openings or hysteresis switches). Default false: the online allocation
+    /// re-plans as the paper's "online" suggests (`hawk_agent::decide`).
+    pub freeze_selection: bool,
+}
+
+/// *Extension*: the peer the UAV–UAV layer enforces, of the peers heard this tick.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum PeerRule {
+    /// The lowest ψ_peer at the command among every peer heard within D_com (hawk before
+    /// issue 13): in the synchronised final approach some conflict is always predicted for
+    /// around or after arrival, and it steers.
+    LowestPsi,
+    /// The nearest peer within D_det,uav, like the nearest threat of (56).
+    Nearest,
+    /// The lowest ψ_peer among the peers within D_det,uav whose closest approach at constant
+    /// velocities comes before the own arrival (0 ≤ t_cpa ≤ t_go): a conflict that cannot
+    /// happen before arrival does not steer.
+    #[default]
+    Horizon,
+}
+
+impl PeerRule {
+    pub fn name(self) -> &'static str {
+        match self {
+            PeerRule::LowestPsi => "lowest-psi",
+            PeerRule::Nearest => "nearest",
+            PeerRule::Horizon => "horizon",
+        }
+    }
 }
 
 impl Default for Params {
@@ -101,6 +146,10 @@ impl Default for Params {
             gamma_tg_deg: 0.0,
             chi_tg_deg: -45.0,
             g: crate::frame::G,
+            D_apf: 250.0,
+            T_h: 10.0,
+            peer_rule: PeerRule::Horizon,
+            freeze_selection: false,
         }
     }
 }

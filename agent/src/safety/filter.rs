@@ -1,20 +1,33 @@
-//! The safety layer's one entry point: the paper's filter (56)–(58), its ablation and the
-//! baselines of §4.2, plus UAV–UAV deconfliction.
+//! The safety layer's one entry point: the paper's filter (56)–(58), its ablation, the
+//! horizon variant and the baselines of §4.2, plus UAV–UAV deconfliction.
 //!
-//! Order of one call (not given by the paper):
-//! 1. the most imminent peer constraint ([`uav_conflict`]) corrects u_nom by (57);
-//! 2. the nearest threat's constraint (56) (or APF) corrects that command — applied last so
-//!    that the threat, the lethal one, always wins where the two disagree;
-//! 3. ‖u‖ ≤ a_uav,max, keeping the threat constraint (else the peer one) if the bound allows
-//!    ([`constraint::bound`]); `saturated` records that the bound was hit, after which the
-//!    constraint may not hold (the proof of Theorem 1 drops the drift term).
+//! Every method runs the same pipeline and differs in its threat layer only, so a comparison
+//! varies one thing:
+//! 1. the reference command u_ref = u_nom (`apf` adds its repulsion here);
+//! 2. the threat constraint of the method, against the nearest observed threat (56):
+//!    `proposed` (48) with the worst-case threat term, `vo-cbf-nothreat` without it,
+//!    `vo-cbf-horizon` with it weighted by reachability ([`horizon`]), `distance-cbf` the
+//!    high-order distance barrier ([`distance_cbf`]); `none` and `apf` have none;
+//! 3. the peer constraint of [`uav_conflict`] — identical in every method, `none` included
+//!    ("no safety layer" means no threat layer: switching UAV–UAV avoidance off too would
+//!    change two things at once);
+//! 4. the QP of [`qp`]: the command nearest u_ref within both half-spaces and ‖u‖ ≤
+//!    a_uav,max, solved exactly. When the three sets do not intersect, the threat constraint
+//!    alone is kept ([`constraint::bound`]: the nearest bounded command satisfying it, or the
+//!    bounded command with the largest ψ) — the threat is the lethal one; without a threat
+//!    constraint, the peer's.
 //!
-//! `none` returns u_nom untouched and ignores peers too: it is "no safety layer".
+//! `saturated` records that ‖u‖ ≤ a_max was active, after which the constraint may not hold
+//! (the proof of Theorem 1 drops the drift term).
 //!
 //! [`uav_conflict`]: crate::safety::uav_conflict
+//! [`horizon`]: crate::safety::horizon
+//! [`distance_cbf`]: crate::safety::distance_cbf
+//! [`qp`]: crate::safety::qp
 
 use crate::safety::constraint::{self, Constraint};
-use crate::safety::{apf, distance_cbf, uav_conflict, vo_cbf};
+use crate::safety::uav_conflict::{PeerContext, PeerTrack};
+use crate::safety::{apf, distance_cbf, horizon, qp, uav_conflict, vo_cbf};
 use hawk_model::frame::v3;
 use hawk_model::msg::Track;
 use hawk_model::{Params, SafetyMethod, Vec3};
@@ -22,22 +35,45 @@ use hawk_model::{Params, SafetyMethod, Vec3};
 /// What the safety layer did this tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SafetyOutput {
-    /// u − u_nom: everything the layer added (corrections and the bound).
+    /// u − u_nom: everything the layer added (corrections, repulsion and the bound).
     pub u_safe: Vec3,
-    /// The final command, ‖u‖ ≤ a_uav,max (except for `none`, which passes u_nom through).
+    /// The final command, ‖u‖ ≤ a_uav,max.
     pub u: Vec3,
     /// h of the threat constraint the method enforces (VO-CBF (47) or the distance CBF); for
     /// `none` and `apf`, which enforce none, the proposed (47) as a diagnostic. 0 without threat.
     pub h: f64,
-    /// ψ of that constraint at the command it corrects (u_nom unless a peer correction came
-    /// first); for `none` and `apf` the proposed robust ψ at u_nom. 0 without threat.
+    /// ψ of that constraint at u_ref (for `none` and `apf` the proposed robust ψ at u_ref).
+    /// 0 without threat.
     pub psi: f64,
     /// The nearest observed threat (56), if any.
     pub threat: Option<u32>,
-    /// A correction (threat, peer or APF) changed the command.
+    /// The weight of the worst-case threat term: 1 for `proposed`, w of [`horizon`] for
+    /// `vo-cbf-horizon`, 0 for the others (and without threat).
+    pub threat_weight: f64,
+    /// The peer whose constraint was enforced, if any.
+    pub peer: Option<u32>,
+    /// The threat constraint (or the APF) changed the command.
+    pub threat_active: bool,
+    /// The peer constraint changed the command.
+    pub peer_active: bool,
+    /// A correction (threat, peer, APF or the bound) changed the command.
     pub active: bool,
     /// ‖u‖ was cut to a_uav,max.
     pub saturated: bool,
+}
+
+/// Everything the filter reads besides the method and the parameters.
+#[derive(Debug, Clone, Copy)]
+pub struct SafetyInput<'a> {
+    pub own_pos: &'a Vec3,
+    pub own_vel: &'a Vec3,
+    pub u_nom: &'a Vec3,
+    /// The observed threat tracks (already within D_det,uav).
+    pub threats: &'a [Track],
+    /// The peers heard from, their states brought to now.
+    pub peers: &'a [PeerTrack],
+    /// The own time-to-go (s; +∞ without target): bounds the peer conflicts that count.
+    pub t_go: f64,
 }
 
 fn finite_vec(v: &Vec3) -> bool {
@@ -66,106 +102,134 @@ fn nearest<'a>(own_pos: &Vec3, threats: &'a [Track]) -> Option<&'a Track> {
         })
 }
 
-/// The safety filter: u_nom → bounded safe command for one UAV and one tick.
-///
-/// `threats`: the observed threat tracks; `peers`: (position, velocity) of the peers heard
-/// from. A non-finite u_nom is treated as 0 (except by `none`, which passes it through);
-/// non-finite tracks and peers are ignored.
-#[allow(clippy::too_many_arguments)]
-pub fn filter(
+/// The threat constraint of `method` (with h and the weight of the worst-case term), `None`
+/// for the methods without one.
+fn threat_constraint(
     method: SafetyMethod,
-    own_pos: &Vec3,
+    p_r: &Vec3,
+    v_r: &Vec3,
     own_vel: &Vec3,
-    u_nom: &Vec3,
-    threats: &[Track],
-    peers: &[(Vec3, Vec3)],
     p: &Params,
-) -> SafetyOutput {
+) -> Option<(Constraint, f64, f64)> {
+    let vo = |robust: bool| {
+        let (c, cbf) =
+            vo_cbf::threat_constraint(p_r, v_r, p.d, p.D_safe_uav, p.kappa, p.a_thr_max, robust);
+        (c, cbf.h, if robust { 1.0 } else { 0.0 })
+    };
+    match method {
+        SafetyMethod::Proposed => Some(vo(true)),
+        SafetyMethod::VoCbfNothreat => Some(vo(false)),
+        SafetyMethod::VoCbfHorizon => {
+            let (c, cbf, w) = horizon::threat_constraint(
+                p_r,
+                v_r,
+                own_vel,
+                p.d,
+                p.D_safe_uav,
+                p.kappa,
+                p.a_thr_max,
+                p.V_thr_max,
+                p.T_h,
+            );
+            Some((c, cbf.h, w))
+        }
+        SafetyMethod::DistanceCbf => {
+            let (c, h) = distance_cbf::constraint(p_r, v_r, p.d, p.D_safe_uav, p.kappa);
+            Some((c, h, 0.0))
+        }
+        SafetyMethod::Apf | SafetyMethod::None => None,
+    }
+}
+
+/// The safety filter: u_nom → bounded safe command for one UAV and one tick. A non-finite
+/// u_nom is treated as 0; non-finite tracks and peers are ignored.
+pub fn filter(method: SafetyMethod, input: &SafetyInput<'_>, p: &Params) -> SafetyOutput {
+    let (own_pos, own_vel) = (input.own_pos, input.own_vel);
     let own_ok = finite_vec(own_pos) && finite_vec(own_vel);
     let thr = if own_ok {
-        nearest(own_pos, threats)
+        nearest(own_pos, input.threats)
     } else {
         None
     };
     let rel = thr.map(|t| (v3(t.pos) - own_pos, v3(t.vel) - own_vel));
-    let proposed = |robust: bool| {
-        rel.map(|(p_r, v_r)| {
-            vo_cbf::threat_constraint(&p_r, &v_r, p.d, p.D_safe_uav, p.kappa, p.a_thr_max, robust)
-        })
-    };
 
-    if method == SafetyMethod::None {
-        let (h, psi) = proposed(true).map_or((0.0, 0.0), |(c, cbf)| (cbf.h, c.psi(u_nom)));
-        return SafetyOutput {
-            u_safe: Vec3::zeros(),
-            u: *u_nom,
-            h: finite_or_clamped(h),
-            psi: finite_or_clamped(psi),
-            threat: thr.map(|t| t.id),
-            active: false,
-            saturated: false,
-        };
-    }
-
-    let u0 = if finite_vec(u_nom) {
-        *u_nom
+    let u0 = if finite_vec(input.u_nom) {
+        *input.u_nom
     } else {
         Vec3::zeros()
     };
-    let mut u = u0;
+    let mut u_ref = u0;
+    if method == SafetyMethod::Apf && own_ok {
+        let r0 = p.D_avoid_thr;
+        u_ref += apf::repulsion(
+            own_pos,
+            input.threats,
+            apf::gain(p.a_uav_max, p.D_apf, r0),
+            r0,
+        );
+        if !finite_vec(&u_ref) {
+            u_ref = u0;
+        }
+    }
+
+    let threat_con = rel.and_then(|(p_r, v_r)| threat_constraint(method, &p_r, &v_r, own_vel, p));
+    // Diagnostic h and ψ for the methods without a threat constraint: the proposed (47).
+    let (h, psi, weight) = match (&threat_con, rel) {
+        (Some((c, h, w)), _) => (*h, c.psi(&u_ref), *w),
+        (None, Some((p_r, v_r))) => {
+            let (c, cbf) = vo_cbf::threat_constraint(
+                &p_r,
+                &v_r,
+                p.d,
+                p.D_safe_uav,
+                p.kappa,
+                p.a_thr_max,
+                true,
+            );
+            (cbf.h, c.psi(&u_ref), 0.0)
+        }
+        (None, None) => (0.0, 0.0, 0.0),
+    };
+    let threat_c = threat_con.map(|(c, _, _)| c);
 
     let peer = if own_ok {
-        uav_conflict::most_imminent(own_pos, own_vel, &u, peers, p.D_safe_uav, p.kappa)
+        let ctx = PeerContext {
+            rule: p.peer_rule,
+            d_safe: p.D_safe_uav,
+            kappa: p.kappa,
+            range: p.D_det_uav,
+            t_go: input.t_go,
+        };
+        uav_conflict::choose(own_pos, own_vel, &u_ref, input.peers, &ctx)
     } else {
         None
     };
-    if let Some(pc) = &peer {
-        u += pc.correction(&u);
-    }
+    let peer_c = peer.map(|(_, c)| c);
 
-    let (keep, h, psi): (Option<Constraint>, f64, f64) = match method {
-        SafetyMethod::Proposed | SafetyMethod::VoCbfNothreat => {
-            let robust = method == SafetyMethod::Proposed;
-            match proposed(robust) {
-                Some((c, cbf)) => {
-                    let psi = c.psi(&u);
-                    u += c.correction(&u);
-                    (Some(c), cbf.h, psi)
-                }
-                None => (None, 0.0, 0.0),
+    let (u, threat_tight, peer_tight, saturated) =
+        match qp::solve(&u_ref, [threat_c.as_ref(), peer_c.as_ref()], p.a_uav_max) {
+            Some(s) => (s.u, s.active[0], s.active[1], s.saturated),
+            None => {
+                // Empty intersection: keep the lethal constraint alone.
+                let keep = threat_c.as_ref().or(peer_c.as_ref());
+                let corrected = keep.map_or(u_ref, |k| u_ref + k.correction(&u_ref));
+                let b = constraint::bound(&corrected, keep, p.a_uav_max);
+                let by_threat = threat_c.is_some();
+                (b.u, by_threat, !by_threat && peer_c.is_some(), b.saturated)
             }
-        }
-        SafetyMethod::DistanceCbf => match rel {
-            Some((p_r, v_r)) => {
-                let (c, h) = distance_cbf::constraint(&p_r, &v_r, p.D_safe_uav, p.kappa);
-                let psi = c.psi(&u);
-                u += c.correction(&u);
-                (Some(c), h, psi)
-            }
-            None => (None, 0.0, 0.0),
-        },
-        SafetyMethod::Apf | SafetyMethod::None => {
-            let (h, psi) = proposed(true).map_or((0.0, 0.0), |(c, cbf)| (cbf.h, c.psi(&u0)));
-            if own_ok {
-                u += apf::repulsion(own_pos, threats, apf::APF_GAIN, apf::APF_RADIUS);
-            }
-            (None, h, psi)
-        }
-    };
-
-    if !finite_vec(&u) {
-        u = u0;
-    }
-    let active = u != u0;
-    let b = constraint::bound(&u, keep.as_ref().or(peer.as_ref()), p.a_uav_max);
-    let u = if finite_vec(&b.u) { b.u } else { Vec3::zeros() };
+        };
+    let u = if finite_vec(&u) { u } else { Vec3::zeros() };
     SafetyOutput {
         u_safe: u - u0,
         u,
         h: finite_or_clamped(h),
         psi: finite_or_clamped(psi),
         threat: thr.map(|t| t.id),
-        active,
-        saturated: b.saturated,
+        threat_weight: weight,
+        peer: peer.map(|(id, _)| id),
+        threat_active: threat_tight || u_ref != u0,
+        peer_active: peer_tight,
+        active: u != u0,
+        saturated,
     }
 }

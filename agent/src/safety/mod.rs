@@ -2,8 +2,12 @@
 //!
 //! - [`vo_cbf`] — the adaptive 3D velocity-obstacle CBF (47), its Lie derivatives (corrected
 //!   (51)) and the threat-aware robust constraint (48)/(54)
+//! - [`horizon`] — beyond the paper: the worst-case threat term counted only while the threat
+//!   could reach the danger zone within T_h (`vo-cbf-horizon`)
 //! - [`constraint`] — the closed-form CBF-QP solution (20)/(57) and the acceleration bound
-//! - [`distance_cbf`] — baseline: high-order distance CBF, threat behaviour ignored
+//! - [`qp`] — the exact QP over the threat and peer half-spaces and the acceleration ball
+//! - [`distance_cbf`] — baseline: high-order distance CBF with the adaptive ρ, threat
+//!   behaviour ignored
 //! - [`apf`] — baseline: artificial potential field repulsion
 //! - [`uav_conflict`] — UAV–UAV deconfliction (constant-radius VO-CBF, shared responsibility)
 //! - [`filter`](mod@filter) — the one entry point, [`filter()`](filter::filter)
@@ -12,7 +16,10 @@ pub mod apf;
 pub mod constraint;
 pub mod distance_cbf;
 pub mod filter;
+pub mod horizon;
+pub mod qp;
 pub mod uav_conflict;
 pub mod vo_cbf;
 
-pub use filter::{filter, SafetyOutput};
+pub use filter::{filter, SafetyInput, SafetyOutput};
+pub use uav_conflict::PeerTrack;

@@ -2,20 +2,28 @@
 //!
 //! We reuse (47) with a constant radius (d = 0, ρ = [`PEER_MARGIN`]·D_safe,uav): the adaptive
 //! d = 0.5 cone is hundreds of metres wide at kilometres and would keep the swarm from
-//! converging on the targets. Responsibility is shared as in reciprocal collision avoidance: each UAV assumes
-//! its peer's acceleration is 0 and enforces half of the drift and class-K terms,
+//! converging on the targets. Responsibility is shared as in reciprocal collision avoidance:
+//! each UAV assumes its peer's acceleration is 0 and enforces half of the drift and class-K
+//! terms,
 //!
 //! ψ_peer(u_i) = ½(L_f h + κh) + L_g h^i·u_i ≥ 0,
 //!
 //! so when both peers satisfy theirs, the pair satisfies
 //! L_f h + L_g h^i u_i + L_g h^j u_j + κh ≥ 0
 //! (h is symmetric under swapping the two UAVs, and L_g h^j = −L_g h^i).
-//! Of several peers only the most imminent one — the lowest ψ_peer at the current command —
-//! is enforced, like the nearest threat of (56).
+//!
+//! Of several peers one is enforced, like the nearest threat of (56); which one is
+//! [`PeerRule`] (a `[params]` extension, `peer_rule`). The default, `horizon`, takes the
+//! lowest ψ_peer among the peers within D_det,uav whose closest approach at constant velocity
+//! lies ahead and before the own arrival (0 ≤ t_cpa ≤ t_go). Why: with the lowest ψ over every
+//! peer heard within D_com (10 km), some conflict is always predicted in the synchronised final
+//! approach — UAVs converging on one target group meet, at constant velocity, around or after
+//! the moment they arrive — and its correction competes with the threat's for the 30 m/s²
+//! budget (RESULTS.md measures the three rules).
 
 use crate::safety::constraint::Constraint;
 use crate::safety::vo_cbf;
-use hawk_model::Vec3;
+use hawk_model::{PeerRule, Vec3};
 
 /// Inflation of D_safe,uav for the peer cone. h ≥ 0 only keeps the relative velocity tangent
 /// to the sphere of radius ρ, so the closest approach tends to exactly ρ; the time step and the
@@ -23,16 +31,24 @@ use hawk_model::Vec3;
 /// closing speed at the tangent point.
 pub const PEER_MARGIN: f64 = 1.25;
 
+/// A peer as the safety layer sees it: its id and its state brought to now.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PeerTrack {
+    pub id: u32,
+    pub pos: Vec3,
+    pub vel: Vec3,
+}
+
 /// The shared-responsibility constraint against one peer at (pos, vel).
 pub fn peer_constraint(
     own_pos: &Vec3,
     own_vel: &Vec3,
-    peer: &(Vec3, Vec3),
+    peer: &PeerTrack,
     d_safe: f64,
     kappa: f64,
 ) -> Constraint {
-    let p_r = peer.0 - own_pos;
-    let v_r = peer.1 - own_vel;
+    let p_r = peer.pos - own_pos;
+    let v_r = peer.vel - own_vel;
     let cbf = vo_cbf::eval(&p_r, &v_r, 0.0, PEER_MARGIN * d_safe);
     let l = vo_cbf::lie(&cbf, &v_r);
     Constraint {
@@ -41,20 +57,79 @@ pub fn peer_constraint(
     }
 }
 
-/// The constraint of the most imminent peer at command `u` (lowest ψ_peer(u)); `None` without
-/// (finite) peers.
-pub fn most_imminent(
+/// Time of closest approach at constant velocities (s; 0 when the relative velocity is 0,
+/// negative when the closest approach is past).
+pub fn t_cpa(own_pos: &Vec3, own_vel: &Vec3, peer: &PeerTrack) -> f64 {
+    let p_r = peer.pos - own_pos;
+    let v_r = peer.vel - own_vel;
+    let v2 = v_r.norm_squared();
+    if v2 > 0.0 {
+        -p_r.dot(&v_r) / v2
+    } else {
+        0.0
+    }
+}
+
+/// What the peer layer needs besides the peers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PeerContext {
+    pub rule: PeerRule,
+    pub d_safe: f64,
+    pub kappa: f64,
+    /// D_det,uav: the `nearest` and `horizon` rules look no farther.
+    pub range: f64,
+    /// The own t_go (s; +∞ when there is none): the `horizon` rule's bound on t_cpa.
+    pub t_go: f64,
+}
+
+/// The peer the rule enforces at command `u`, with its constraint; `None` without a
+/// (finite, eligible) peer.
+pub fn choose(
     own_pos: &Vec3,
     own_vel: &Vec3,
     u: &Vec3,
-    peers: &[(Vec3, Vec3)],
-    d_safe: f64,
-    kappa: f64,
-) -> Option<Constraint> {
-    peers
-        .iter()
-        .filter(|(p, v)| p.iter().chain(v.iter()).all(|x| x.is_finite()))
-        .map(|peer| peer_constraint(own_pos, own_vel, peer, d_safe, kappa))
-        .filter(|c| c.psi(u).is_finite())
-        .min_by(|a, b| a.psi(u).total_cmp(&b.psi(u)))
+    peers: &[PeerTrack],
+    ctx: &PeerContext,
+) -> Option<(u32, Constraint)> {
+    let finite = |p: &&PeerTrack| p.pos.iter().chain(p.vel.iter()).all(|x| x.is_finite());
+    let in_range = |p: &&PeerTrack| (p.pos - own_pos).norm() <= ctx.range;
+    let with = |p: &PeerTrack| {
+        (
+            p.id,
+            peer_constraint(own_pos, own_vel, p, ctx.d_safe, ctx.kappa),
+        )
+    };
+    let lowest_psi =
+        |a: &(u32, Constraint), b: &(u32, Constraint)| a.1.psi(u).total_cmp(&b.1.psi(u));
+    let finite_psi = |c: &(u32, Constraint)| c.1.psi(u).is_finite();
+    match ctx.rule {
+        PeerRule::LowestPsi => peers
+            .iter()
+            .filter(finite)
+            .map(with)
+            .filter(finite_psi)
+            .min_by(lowest_psi),
+        PeerRule::Nearest => peers
+            .iter()
+            .filter(finite)
+            .filter(in_range)
+            .min_by(|a, b| {
+                let da = (a.pos - own_pos).norm_squared();
+                let db = (b.pos - own_pos).norm_squared();
+                da.total_cmp(&db).then(a.id.cmp(&b.id))
+            })
+            .map(with)
+            .filter(finite_psi),
+        PeerRule::Horizon => peers
+            .iter()
+            .filter(finite)
+            .filter(in_range)
+            .filter(|p| {
+                let t = t_cpa(own_pos, own_vel, p);
+                t >= 0.0 && (ctx.t_go.is_nan() || t <= ctx.t_go)
+            })
+            .map(with)
+            .filter(finite_psi)
+            .min_by(lowest_psi),
+    }
 }

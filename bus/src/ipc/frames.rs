@@ -115,9 +115,9 @@ pub const MAX_REPORT_FRAME: usize = {
 /// An `AgentReport`: agent, tick, telemetry, next state (at any N up to [`MAX_AGENTS`]).
 const fn max_report() -> usize {
     let n = MAX_AGENTS;
-    // tick, t, id, 10 vectors, speed chi gamma n_x n_f mu h psi t_go t_go_hat, anchor, target,
-    // threat, three flags
-    let telemetry = U64 + F64 + agent(n) + 10 * VEC3 + 10 * F64 + opt_agent(n) + 2 * I32 + 3 * BOOL;
+    // tick, t, id, 10 vectors, speed chi gamma n_x n_f mu h psi t_go t_go_hat threat_weight,
+    // anchor, target, threat, peer, five flags
+    let telemetry = U64 + F64 + agent(n) + 10 * VEC3 + 11 * F64 + opt_agent(n) + 3 * I32 + 5 * BOOL;
     let next = VEC3 + 3 * F64;
     HEADER_LEN + agent(n) + U64 + telemetry + next
 }
@@ -226,9 +226,13 @@ mod tests {
                 h: BIG,
                 psi: BIG,
                 threat: i32::MAX - 1,
+                threat_weight: BIG,
+                peer: i32::MAX - 1,
                 t_go: BIG,
                 t_go_hat: BIG,
                 safety_active: true,
+                threat_active: true,
+                peer_active: true,
                 safety_saturated: true,
                 cbba_converged: true,
             },

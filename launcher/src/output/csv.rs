@@ -9,7 +9,7 @@ use std::io::{self, BufWriter, Write};
 use hawk_model::msg::{ObjectKind, Telemetry, WorldRow};
 
 /// Columns of `agents.csv`, in order. Booleans are written as 0/1, ids of "none" as −1.
-pub const AGENT_COLUMNS: [&str; 49] = [
+pub const AGENT_COLUMNS: [&str; 53] = [
     "t",
     "tick",
     "id",
@@ -54,9 +54,13 @@ pub const AGENT_COLUMNS: [&str; 49] = [
     "h",
     "psi",
     "threat",
+    "threat_weight",
+    "peer",
     "t_go",
     "t_go_hat",
     "safety_active",
+    "threat_active",
+    "peer_active",
     "safety_saturated",
     "cbba_converged",
 ];
@@ -131,11 +135,15 @@ impl<W: Write> AgentsCsv<W> {
         }
         put_f64s(w, &[r.n_x, r.n_f, r.mu, r.h, r.psi])?;
         write!(w, ",{}", r.threat)?;
+        put_f64s(w, &[r.threat_weight])?;
+        write!(w, ",{}", r.peer)?;
         put_f64s(w, &[r.t_go, r.t_go_hat])?;
         writeln!(
             w,
-            ",{},{},{}",
+            ",{},{},{},{},{}",
             bit(r.safety_active),
+            bit(r.threat_active),
+            bit(r.peer_active),
             bit(r.safety_saturated),
             bit(r.cbba_converged)
         )

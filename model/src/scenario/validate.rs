@@ -349,7 +349,19 @@ impl Scenario {
                 format!("V_tg = {} must be < V_uav_min = {}: otherwise a UAV may never close on its target and t_go (40) is undefined", p.V_tg, p.V_uav_min),
             ));
         }
-        c.positive("params.g", p.g, "the loads (5) divide by g")
+        c.positive("params.g", p.g, "the loads (5) divide by g")?;
+        c.positive(
+            "params.D_apf",
+            p.D_apf,
+            "the APF gain is set by the range where its repulsion reaches a_uav_max",
+        )?;
+        if p.D_apf >= p.D_avoid_thr {
+            return Err(c.err(
+                "params.D_apf",
+                format!("D_apf = {} must be < D_avoid_thr = {}: the APF's influence radius is D_avoid_thr and its repulsion is 0 there", p.D_apf, p.D_avoid_thr),
+            ));
+        }
+        c.positive("params.T_h", p.T_h, "the horizon of vo-cbf-horizon")
     }
 
     fn validate_init(&self, c: &Check<'_>) -> Res {
