@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod campaign;
 pub mod cli;
+pub mod diagnose;
 pub mod engine;
 pub mod latency;
 pub mod output;

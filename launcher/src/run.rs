@@ -319,6 +319,13 @@ pub fn finish_run(
     rec: &FolderRecorder,
     scenario: &Scenario,
 ) -> anyhow::Result<()> {
+    let passes = crate::diagnose::passes_of(
+        &rec.rows.world,
+        &rec.rows.agents,
+        summary.uavs.len(),
+        scenario.dt,
+    );
+    let summary = &summary.clone().with_passes(&passes);
     write_run_folder(
         &folder.out,
         summary,

@@ -49,6 +49,9 @@ pub struct UavSummary {
     pub min_uav_distance_m: Option<f64>,
     pub killed_by_threat: Option<u32>,
     pub collided_with: Option<u32>,
+    /// Its closest pass of the target it flew for, and the last dodge begun by then
+    /// ([`crate::diagnose`]): for a UAV that missed, why. `null` without a target.
+    pub pass: Option<crate::diagnose::Pass>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -240,6 +243,14 @@ fn finite_min(d: f64) -> Option<f64> {
 }
 
 impl Summary {
+    /// Fills each UAV's `pass` from the run's rows.
+    pub fn with_passes(mut self, passes: &[Option<crate::diagnose::Pass>]) -> Summary {
+        for (u, p) in self.uavs.iter_mut().zip(passes) {
+            u.pass = *p;
+        }
+        self
+    }
+
     pub fn from_world(
         scenario: &str,
         seed: u64,
@@ -261,6 +272,7 @@ impl Summary {
                 min_uav_distance_m: finite_min(u.min_uav_distance),
                 killed_by_threat: u.killed_by,
                 collided_with: u.collided_with,
+                pass: None,
             })
             .collect();
         let success = world.success();
