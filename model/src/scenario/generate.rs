@@ -20,16 +20,16 @@ pub struct InitialState {
 
 const TARGET_STREAM: u64 = 1;
 const UAV_STREAM: u64 = 2;
-const THREAT_STREAM: u64 = 3;
+pub(super) const THREAT_STREAM: u64 = 3;
 
-fn stream(seed: u64, id: u64) -> ChaCha8Rng {
+pub(super) fn stream(seed: u64, id: u64) -> ChaCha8Rng {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     rng.set_stream(id);
     rng
 }
 
 /// Uniform in `[min, max]` (a point range gives the point; never panics).
-fn uniform(rng: &mut ChaCha8Rng, r: Range) -> f64 {
+pub(super) fn uniform(rng: &mut ChaCha8Rng, r: Range) -> f64 {
     r[0] + (r[1] - r[0]) * rng.random::<f64>()
 }
 
@@ -196,6 +196,13 @@ pub(crate) fn try_generate_uavs(s: &Scenario, seed: u64) -> Result<(), u32> {
     uavs(s, seed, centre).map(|_| ()).map_err(|(_, n)| n)
 }
 
+/// The explicit threats, or the generated ones by [`Placement::CentreLine`]. A
+/// [`Placement::NominalPath`] scenario whose threats have not been placed yet
+/// ([`Scenario::needs_pilot`]) also gets the centre-line ones here: its rule needs a flight,
+/// which this pure function cannot fly, and the engines refuse to play such a scenario.
+///
+/// [`Placement::CentreLine`]: super::schema::Placement::CentreLine
+/// [`Placement::NominalPath`]: super::schema::Placement::NominalPath
 fn threats(s: &Scenario, seed: u64, uavs: &[UavState], centre: Vec3) -> Vec<ThreatState> {
     if let Some(list) = &s.init.threat {
         return list
@@ -235,7 +242,7 @@ fn threats(s: &Scenario, seed: u64, uavs: &[UavState], centre: Vec3) -> Vec<Thre
 }
 
 /// Two unit vectors completing the unit `u` to an orthonormal basis.
-fn perpendicular_basis(u: &Vec3) -> (Vec3, Vec3) {
+pub(super) fn perpendicular_basis(u: &Vec3) -> (Vec3, Vec3) {
     let helper = if u.z.abs() < 0.9 {
         Vec3::z()
     } else {

@@ -18,6 +18,7 @@ mod faults;
 mod generate;
 mod load;
 mod locate;
+mod placement;
 mod schema;
 mod validate;
 
@@ -25,7 +26,8 @@ pub use error::{ErrorKind, ScenarioError};
 pub use faults::{DelayTicks, Faults, GilbertElliott, Kill, Stall, MAX_DELAY_TICKS};
 pub use generate::{comm_connected, predicted_intercept, InitialState};
 pub use load::split_override;
+pub use placement::{place_on_nominal_paths, NominalFlight, PathSample, PlacementError};
 pub use schema::{
-    Init, Outcome, Range, Scenario, TargetInit, TargetRegion, ThreatInit, ThreatRegion, UavInit,
-    UavRegion, MAX_RECORDING_BYTES, MAX_TARGETS, MAX_THREATS, MAX_TICKS, MAX_UAVS,
+    Init, Outcome, Placement, Range, Scenario, TargetInit, TargetRegion, ThreatInit, ThreatRegion,
+    UavInit, UavRegion, MAX_RECORDING_BYTES, MAX_TARGETS, MAX_THREATS, MAX_TICKS, MAX_UAVS,
 };

@@ -192,21 +192,27 @@ impl Default for UavRegion {
     }
 }
 
-/// `[init.threat_region]`: one threat per UAV corridor (threat k guards UAV k mod N_uav). The
-/// corridor is the line from the UAV's predicted intercept point I — the target centre
-/// extrapolated in a straight line at the targets' velocity to the time the UAV, flying
-/// straight at its initial speed, can reach it — back to the UAV. The threat sits `distance`
-/// from I along that line, displaced uniformly within a disc of radius `off_line`
-/// perpendicular to it, and flies head-on toward the UAV.
+/// `[init.threat_region]`: one threat per UAV corridor (threat k guards UAV k mod N_uav), drawn
+/// from the seed's threat stream. Where the corridor runs is [`Placement`]'s choice; both
+/// placements draw the same numbers in the same order (distance, offset radius, offset angle,
+/// speed), so for one seed they differ only in the geometry the numbers are applied to.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ThreatRegion {
-    /// Distance from the predicted intercept point along the corridor (m). Default `[3000, 7000]`.
+    /// How far back from the corridor's end the threat meets the UAV (m): from the predicted
+    /// intercept point along the line (`centre-line`), or along the flown path before the
+    /// UAV's nominal arrival (`nominal-path`). Default `[3000, 7000]`.
     pub distance: Range,
-    /// Largest displacement off the corridor line (m). Default 100.
+    /// Largest displacement off the corridor (m), uniform over the disc of that radius
+    /// perpendicular to it. Default 100.
     pub off_line: f64,
     /// Initial speed (m/s); at most V_thr,max. Default `[150, 250]`.
     pub speed: Range,
+    /// Where the corridors run. Default `centre-line`. Left out of the serialised form when it
+    /// is the default, so the effective scenario (and a campaign's fingerprint) of every file
+    /// written before the key existed is unchanged.
+    #[serde(skip_serializing_if = "Placement::is_centre_line")]
+    pub placement: Placement,
 }
 
 impl Default for ThreatRegion {
@@ -215,7 +221,34 @@ impl Default for ThreatRegion {
             distance: [3000.0, 7000.0],
             off_line: 100.0,
             speed: [150.0, 250.0],
+            placement: Placement::CentreLine,
         }
+    }
+}
+
+/// `init.threat_region.placement`: where the threat of a UAV corridor is put.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Placement {
+    /// On the straight line from the UAV to its predicted intercept point I — the target
+    /// group's centre extrapolated at the targets' velocity to the time the UAV, flying
+    /// straight at its initial speed, can reach it — `distance` back from I, flying head-on
+    /// toward the UAV. Every UAV flies to its own target, ~1.2 km from the centre on median,
+    /// so these threats miss the flown paths by ~350 m on median (DESIGN.md §7) and rarely
+    /// matter to a UAV that does not dodge.
+    #[default]
+    CentreLine,
+    /// On each UAV's nominal path — its flight in the same scenario and seed with no threats
+    /// and no faults — `distance` of flown arc length before its arrival, timed to be there,
+    /// off the path by the drawn offset, when the UAV is, flying straight head-on. Needs that
+    /// flight first: the launcher flies it and stores the result as explicit `[[init.threat]]`
+    /// states ([`Scenario::with_nominal_threats`]).
+    NominalPath,
+}
+
+impl Placement {
+    fn is_centre_line(&self) -> bool {
+        *self == Placement::CentreLine
     }
 }
 
