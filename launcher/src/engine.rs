@@ -147,7 +147,8 @@ impl EngineTimings {
 
 /// Runs one scenario in this process; returns the final world. Reads no clock (nobody would
 /// see the timings): the same bytes as [`run_in_process_timed`], without its ~8 clock reads
-/// and histogram records per agent-tick.
+/// and histogram records per agent-tick. A scenario whose threats are still to be placed on
+/// the nominal paths is an error: resolve it first ([`crate::pilot::resolve_threats`]).
 pub fn run_in_process(spec: &RunSpec, rec: &mut dyn Recorder) -> Result<World> {
     run(spec, rec, None, false).map(|(world, _)| world)
 }
@@ -170,6 +171,7 @@ fn run(
     mut pacer: Option<Pacer>,
     timed: bool,
 ) -> Result<(World, EngineTimings)> {
+    crate::pilot::ensure_resolved(&spec.scenario)?;
     let init = spec.scenario.initial_state(spec.seed);
     let faults = &spec.scenario.faults;
     let n = init.uavs.len();

@@ -7,6 +7,7 @@ pub mod engine;
 pub mod latency;
 pub mod output;
 pub mod pace;
+pub mod pilot;
 pub mod run;
 pub mod runtime;
 pub mod summary;

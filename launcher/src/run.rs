@@ -231,12 +231,13 @@ impl FolderOptions {
     }
 }
 
-/// Checks the flags, loads the scenario and picks the run folder: everything a run needs
-/// before it starts, whichever mode plays it.
+/// Checks the flags, loads the scenario, picks the run folder and places nominal-path threats
+/// (flying the seed's pilot, [`crate::pilot`]): everything a run needs before it starts,
+/// whichever mode plays it.
 pub fn prepare(args: &RunArgs) -> Result<(RunSpec, PathBuf), RunError> {
     let bad = RunError::BadInput;
     let scn = load_run_scenario(args).map_err(bad)?;
-    let spec = spec_from_args(scn, args).map_err(RunError::BadInput)?;
+    let mut spec = spec_from_args(scn, args).map_err(RunError::BadInput)?;
     realtime_speed(args).map_err(RunError::BadInput)?;
     let out = match &args.out {
         Some(o) if o.exists() && !args.force => {
@@ -248,6 +249,9 @@ pub fn prepare(args: &RunArgs) -> Result<(RunSpec, PathBuf), RunError> {
         Some(o) => o.clone(),
         None => default_out(&spec),
     };
+    // Once, here: the run (in-process, or every process of a multi-process one, which load
+    // the effective scenario written from this) plays the explicit threats it resolved to.
+    spec.scenario = crate::pilot::resolve_threats(&spec.scenario, spec.seed).map_err(bad)?;
     Ok((spec, out))
 }
 
@@ -449,10 +453,15 @@ fn remove_dead_partials(out: &Path) {
     }
 }
 
-/// The effective scenario (file, `--set`s and fault flags applied, validated) as TOML: what
-/// the run played, and what the processes of a multi-process run load.
+/// The effective scenario (file, `--set`s and fault flags applied, nominal-path threats
+/// placed, validated) as TOML: what the run played, and what the processes of a multi-process
+/// run load. Placed threats come with a comment saying which seed they hold for.
 pub fn scenario_toml(scenario: &Scenario) -> anyhow::Result<String> {
-    toml::to_string(scenario).context("serialising the effective scenario")
+    let body = toml::to_string(scenario).context("serialising the effective scenario")?;
+    Ok(match crate::pilot::resolved_note(scenario) {
+        Some(note) => note + &body,
+        None => body,
+    })
 }
 
 /// `deliveries.csv`: one row per peer message the radio delivered, `tick` being the tick at

@@ -1,9 +1,11 @@
 //! What a campaign runs: scenario points × methods × seeds, in a fixed order.
 
 use crate::engine::RunSpec;
+use anyhow::anyhow;
 use hawk_model::scenario::Scenario;
 use hawk_model::SafetyMethod;
 use serde::Serialize;
+use std::sync::OnceLock;
 
 /// Compare (one scenario) or sweep (one scenario per value of a key).
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
@@ -74,6 +76,7 @@ impl Plan {
         jobs
     }
 
+    /// The run of `job` as the plan states it; nominal-path threats are placed by [`Pilots`].
     pub fn spec(&self, job: Job) -> RunSpec {
         let scenario = self.points[job.point].scenario.clone();
         RunSpec {
@@ -116,6 +119,51 @@ impl Plan {
             "methods": methods,
         });
         format!("{:016x}", fnv1a(doc.to_string().as_bytes()))
+    }
+}
+
+/// The scenario each (point, seed) of a plan plays once its nominal-path threats are placed:
+/// the pilot of a seed is flown by the first worker that needs it, the others of that seed
+/// wait for it and share it, so every method meets the same threats and no pilot flies twice.
+/// Points without nominal-path threats fly no pilot and keep nothing here.
+pub struct Pilots {
+    seeds: Vec<u64>,
+    /// Index point · |seeds| + seed's position. The error is kept as text, for every job of
+    /// the seed to report.
+    resolved: Vec<OnceLock<Result<Scenario, String>>>,
+}
+
+impl Pilots {
+    pub fn new(plan: &Plan) -> Pilots {
+        Pilots {
+            seeds: plan.seeds.clone(),
+            resolved: (0..plan.points.len() * plan.seeds.len())
+                .map(|_| OnceLock::new())
+                .collect(),
+        }
+    }
+
+    /// [`Plan::spec`] with the threats of its (point, seed) placed.
+    pub fn spec(&self, plan: &Plan, job: Job) -> anyhow::Result<RunSpec> {
+        let mut spec = plan.spec(job);
+        if !spec.scenario.needs_pilot() {
+            return Ok(spec);
+        }
+        let at = self
+            .seeds
+            .iter()
+            .position(|&s| s == job.seed)
+            .map(|k| job.point * self.seeds.len() + k)
+            .filter(|&i| i < self.resolved.len())
+            .ok_or_else(|| anyhow!("seed {} is not in the campaign's plan", job.seed))?;
+        let resolved = self.resolved[at].get_or_init(|| {
+            crate::pilot::resolve_threats(&spec.scenario, job.seed).map_err(|e| format!("{e:#}"))
+        });
+        spec.scenario = resolved
+            .as_ref()
+            .map_err(|e| anyhow!("seed {}: {e}", job.seed))?
+            .clone();
+        Ok(spec)
     }
 }
 

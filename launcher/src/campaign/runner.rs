@@ -2,11 +2,12 @@
 //!
 //! Each worker takes the next job from a shared counter and plays it start to finish with
 //! [`run_in_process`]; the in-memory bus of a run lives and dies in that worker, so nothing is
-//! shared between runs. The caller sees each result as soon as it is ready (to write it to disk
-//! at once) and can stop the pool through `stop`: no new job is started after it is set, the
-//! running ones finish.
+//! shared between runs but the pilot flight of a seed with nominal-path threats
+//! ([`Pilots`]), flown once for all its methods. The caller sees each result as soon as it is
+//! ready (to write it to disk at once) and can stop the pool through `stop`: no new job is
+//! started after it is set, the running ones finish.
 
-use super::plan::{Job, Plan};
+use super::plan::{Job, Pilots, Plan};
 use super::record::RunRecord;
 use crate::engine::{run_in_process, NullRecorder};
 use anyhow::anyhow;
@@ -23,9 +24,9 @@ pub struct PoolOutcome {
     pub stopped: bool,
 }
 
-/// Plays one job in this thread.
-pub fn play(plan: &Plan, job: Job) -> anyhow::Result<RunRecord> {
-    let spec = plan.spec(job);
+/// Plays one job in this thread; `pilots` places its seed's nominal-path threats.
+pub fn play(plan: &Plan, pilots: &Pilots, job: Job) -> anyhow::Result<RunRecord> {
+    let spec = pilots.spec(plan, job)?;
     let started = Instant::now();
     let world = run_in_process(&spec, &mut NullRecorder).map_err(|e| {
         anyhow!(
@@ -61,17 +62,18 @@ pub fn execute(
     let (tx, rx) = mpsc::channel::<anyhow::Result<RunRecord>>();
     let mut outcome = PoolOutcome::default();
     let mut first_error: Option<anyhow::Error> = None;
+    let pilots = Pilots::new(plan);
     std::thread::scope(|scope| {
         for _ in 0..workers {
             let tx = tx.clone();
-            let (next, abort) = (&next, &abort);
+            let (next, abort, pilots) = (&next, &abort, &pilots);
             scope.spawn(move || loop {
                 if stop.load(Ordering::SeqCst) || abort.load(Ordering::SeqCst) {
                     break;
                 }
                 let i = next.fetch_add(1, Ordering::SeqCst);
                 let Some(&job) = todo.get(i) else { break };
-                let result = play(plan, job);
+                let result = play(plan, pilots, job);
                 let failed = result.is_err();
                 if tx.send(result).is_err() || failed {
                     break;

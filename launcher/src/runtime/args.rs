@@ -134,6 +134,8 @@ impl ChildArgs {
     /// The run spec, built exactly as the launcher built it.
     pub fn spec(&self) -> anyhow::Result<RunSpec> {
         let scenario = load_scenario(&self.config, &self.set)?;
+        // The launcher placed any nominal-path threats before writing the file.
+        crate::pilot::ensure_resolved(&scenario)?;
         let method = self
             .safety
             .parse::<SafetyMethod>()

@@ -119,7 +119,8 @@ pub fn launch(args: &RunArgs, spec: &RunSpec, folder: &FolderOptions) -> Result<
             .map_err(runtime)?;
     }
     let run = RunId::unique(RUN_LABEL);
-    // The children load exactly the scenario the launcher validated, fault flags included.
+    // The children load exactly the scenario the launcher validated, fault flags and the
+    // threats it placed on the nominal paths included.
     let scenario_file = std::env::temp_dir().join(format!("hawk-{run}.scenario.toml"));
     let written = scenario_toml(&spec.scenario).and_then(|text| {
         std::fs::write(&scenario_file, text)
