@@ -7,6 +7,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use hawk::engine::{run_in_process, run_in_process_timed, NullRecorder, RunSpec};
+use hawk::pilot::resolve_threats;
 use hawk_model::scenario::Scenario;
 use std::hint::black_box;
 
@@ -14,6 +15,8 @@ fn spec(file: &str) -> RunSpec {
     let path = format!("{}/../configs/{file}", env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(&path).unwrap();
     let scenario = Scenario::from_toml_str(&text, &path).unwrap();
+    // Placed once here, outside the timed runs, as `hawk run` places them before playing.
+    let scenario = resolve_threats(&scenario, scenario.seed).unwrap();
     RunSpec {
         seed: scenario.seed,
         method: scenario.safety,

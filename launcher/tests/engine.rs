@@ -2,6 +2,7 @@
 
 use hawk::engine::{run_in_process, MemoryRecorder, NullRecorder, Recorder, RunSpec};
 use hawk::output::csv::{write_agents_csv, write_world_csv};
+use hawk::pilot::resolve_threats;
 use hawk_model::msg::{Telemetry, WorldRow};
 use hawk_model::scenario::Scenario;
 use hawk_model::SafetyMethod;
@@ -14,10 +15,13 @@ fn scenario(file: &str) -> Scenario {
     s
 }
 
+/// The run of `file` for `seed`, its nominal-path threats placed (as `hawk run` does).
 fn spec(file: &str, method: SafetyMethod, seed: Option<u64>) -> RunSpec {
     let scenario = scenario(file);
+    let seed = seed.unwrap_or(scenario.seed);
+    let scenario = resolve_threats(&scenario, seed).unwrap();
     RunSpec {
-        seed: seed.unwrap_or(scenario.seed),
+        seed,
         method,
         duration: scenario.duration,
         scenario,
@@ -134,8 +138,12 @@ fn paper_scenarios_succeed_with_the_proposed_method() {
         let world = run_in_process(&s, &mut NullRecorder).unwrap();
         let statuses: Vec<_> = world.uavs().iter().map(|u| u.status).collect();
         assert!(world.success(), "{file}: {statuses:?}");
+        // Synchronised: the UAVs start 18–24 km out at 300–380 m/s, tens of seconds apart
+        // unsynchronised. This was < 1 s with threats aimed at the target centre's line;
+        // with threats on the flown paths (placement = "nominal-path") UAV 5 of paper-4.1's
+        // demo seed arrives 0.9 s after the rest (spread 1.84 s; paper-4.2: 0.42 s).
         let spread = world.arrival_spread().unwrap();
-        assert!(spread < 1.0, "{file}: arrival spread {spread} s");
+        assert!(spread < 2.0, "{file}: arrival spread {spread} s");
     }
 }
 

@@ -2,6 +2,7 @@
 
 use hawk::engine::{run_in_process, Recorder, RunSpec};
 use hawk::output::csv::{write_agents_csv, write_world_csv};
+use hawk::pilot::resolve_threats;
 use hawk::run::{parse_kill, parse_stall};
 use hawk::summary::Summary;
 use hawk_model::msg::{PeerMessage, Telemetry, WorldRow};
@@ -20,6 +21,8 @@ fn spec(file: &str, sets: &[&str]) -> RunSpec {
         })
         .collect();
     let scenario = Scenario::with_overrides(&text, &path, &overrides).unwrap();
+    // Nominal-path threats are placed on the fault-free flight: the same for every fault.
+    let scenario = resolve_threats(&scenario, scenario.seed).unwrap();
     RunSpec {
         seed: scenario.seed,
         method: scenario.safety,

@@ -81,6 +81,14 @@ fn paper_scenarios_are_byte_identical_in_both_modes_with_seven_processes() {
     ] {
         let (mp, ip) = both_modes(config, &[], name);
         assert_same_recordings(&mp, &ip);
+        // The world process writes the scenario it loaded: the launcher's, with the threats
+        // it placed on the nominal paths.
+        let effective = std::fs::read_to_string(mp.join("scenario.toml")).unwrap();
+        assert!(effective.contains("[[init.threat]]"), "{name}");
+        assert_eq!(
+            effective,
+            std::fs::read_to_string(ip.join("scenario.toml")).unwrap()
+        );
         let s = summary(&mp);
         assert_eq!(s["success"], true, "{name}");
         check_processes(&s, 6);

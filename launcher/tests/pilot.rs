@@ -211,11 +211,11 @@ fn run_ok(args: &[&str]) {
 fn hawk_run_writes_the_placed_threats_and_the_file_replays_to_the_same_bytes() {
     let first = out_dir("pilot-first");
     let again = out_dir("pilot-again");
+    // paper-4.1 places its threats on the nominal paths itself.
     let cfg = "configs/paper-4.1.toml";
-    let set = "init.threat_region.placement=nominal-path";
     let common = ["--in-process", "--no-plots", "--quiet", "--force"];
     let first_s = first.to_str().unwrap();
-    run_ok(&[&["run", cfg, "--set", set, "--out", first_s][..], &common].concat());
+    run_ok(&[&["run", cfg, "--out", first_s][..], &common].concat());
     let effective = first.join("scenario.toml");
     let text = std::fs::read_to_string(&effective).unwrap();
     assert!(

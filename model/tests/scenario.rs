@@ -1,6 +1,6 @@
 //! Scenario schema, validation, overrides and seeded initial states.
 
-use hawk_model::scenario::{predicted_intercept, ErrorKind, Scenario};
+use hawk_model::scenario::{predicted_intercept, ErrorKind, Placement, Scenario};
 use hawk_model::{UavState, Vec3};
 
 const P41: &str = include_str!("../../configs/paper-4.1.toml");
@@ -35,6 +35,8 @@ fn all_configs_parse_and_validate() {
     let s42 = load(P42);
     assert_eq!((s42.n_uavs, s42.n_targets, s42.n_threats), (6, 16, 12));
     for s in [&s41, &s42] {
+        assert_eq!(s.init.threat_region.placement, Placement::NominalPath);
+        assert!(s.needs_pilot());
         assert_eq!(s.dt, 0.01);
         assert_eq!(s.duration, 150.0);
         assert_eq!(s.params, hawk_model::Params::default());
@@ -162,7 +164,13 @@ fn comm_graph_connected_at_start() {
 
 #[test]
 fn threats_stand_between_uavs_and_targets() {
-    let s = load(P42);
+    // The centre-line rule (the paper configs place theirs on the nominal paths, which needs
+    // a flight: launcher/tests/pilot.rs).
+    let sets = [(
+        "init.threat_region.placement".to_string(),
+        "centre-line".to_string(),
+    )];
+    let s = Scenario::with_overrides(P42, "p42.toml", &sets).unwrap();
     for seed in 0..40 {
         let st = s.initial_state(seed);
         let c = s.target_centre(seed);

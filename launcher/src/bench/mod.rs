@@ -38,13 +38,16 @@ pub struct BenchArgs {
     pub repeat: Option<usize>,
 }
 
-/// The scenario overrides for N UAVs: targets and threats scale with N.
+/// The scenario overrides for N UAVs: targets and threats scale with N. The threats are
+/// centre-line ones: a bench run lasts seconds, far from any encounter, and placing them on
+/// the nominal paths would fly a whole mission of N UAVs first, inside the timed runtime leg.
 pub fn scaled_sets(n: usize) -> Vec<String> {
     let targets = if n == 6 { 16 } else { n + 4 };
     vec![
         format!("n_uavs={n}"),
         format!("n_targets={targets}"),
         format!("n_threats={n}"),
+        "init.threat_region.placement=centre-line".to_string(),
     ]
 }
 

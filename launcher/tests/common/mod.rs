@@ -13,12 +13,16 @@ use std::time::{Duration, Instant};
 pub const WATCHDOG: Duration = Duration::from_secs(180);
 
 /// A run long enough to be hit mid-flight (~15 000 ticks, a few seconds multi-process): the
-/// paper-4.1 swarm starting 50–60 km out. Its outcome does not matter to these tests.
-pub const LONG: [&str; 4] = [
+/// paper-4.1 swarm starting 50–60 km out. Its outcome does not matter to these tests. Its
+/// threats are centre-line ones: that far out the UAVs do not arrive within the duration, so
+/// there is no nominal arrival to place threats before (and no pilot flight to wait for).
+pub const LONG: [&str; 6] = [
     "--set",
     "init.uav_region.distance=[50000.0, 60000.0]",
     "--set",
     "params.D_com=60000",
+    "--set",
+    "init.threat_region.placement=centre-line",
 ];
 
 pub fn repo() -> PathBuf {
