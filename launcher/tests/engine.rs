@@ -162,3 +162,71 @@ fn without_safety_the_threats_kill_within_ten_seeds() {
         assert!(killed, "{file}: no UAV killed without safety in ten seeds");
     }
 }
+
+/// Seeds of paper-4.1 on which, without a threat layer, the nominal-path threats kill.
+const KILLING_SEEDS_41: [u64; 3] = [10, 12, 20];
+
+#[test]
+fn the_scenario_stays_adversarial_and_the_threat_layer_saves_every_uav() {
+    for seed in KILLING_SEEDS_41 {
+        for method in SafetyMethod::ALL {
+            let s = spec("paper-4.1.toml", method, Some(seed));
+            let world = run_in_process(&s, &mut NullRecorder).unwrap();
+            let killed = world
+                .uavs()
+                .iter()
+                .filter(|u| u.status == hawk_world::UavStatus::Killed)
+                .count();
+            match method {
+                SafetyMethod::None => {
+                    assert!(killed > 0, "seed {seed}: no UAV killed without safety")
+                }
+                SafetyMethod::Proposed | SafetyMethod::VoCbfHorizon => {
+                    assert_eq!(killed, 0, "seed {seed}: {method} lost a UAV")
+                }
+                _ => {}
+            }
+        }
+    }
+}
+
+/// Every UAV's target over the run, from its telemetry.
+#[derive(Default)]
+struct Targets {
+    rows: Vec<(f64, u32, i32, bool)>,
+}
+
+impl Recorder for Targets {
+    fn world_rows(&mut self, _rows: &[WorldRow]) {}
+    fn agent_row(&mut self, row: &Telemetry) {
+        self.rows
+            .push((row.t, row.id, row.target, row.cbba_converged));
+    }
+}
+
+#[test]
+fn freeze_selection_keeps_the_first_converged_target() {
+    // A kill at 10 s makes the survivors re-plan their anchors (N − 1 points) and re-select.
+    let switches = |freeze: bool| {
+        let mut s = spec("paper-4.1.toml", SafetyMethod::Proposed, None);
+        s.scenario.params.freeze_selection = freeze;
+        s.scenario.faults.kill.push(hawk_model::scenario::Kill {
+            agent: 2,
+            at_s: 10.0,
+        });
+        let mut rec = Targets::default();
+        run_in_process(&s, &mut rec).unwrap();
+        let mut last = vec![-1; s.scenario.n_uavs];
+        let mut n = 0;
+        for &(t, id, target, _) in &rec.rows {
+            let l = &mut last[id as usize];
+            if t > 12.0 && *l >= 0 && target != *l {
+                n += 1;
+            }
+            *l = target;
+        }
+        n
+    };
+    assert!(switches(false) > 0, "the re-plan must switch some target");
+    assert_eq!(switches(true), 0);
+}
