@@ -359,7 +359,14 @@ fn error_kinds_and_messages() {
         .unwrap_err();
     assert_eq!(e.kind, ErrorKind::Schema);
     let e = Scenario::from_toml_str(&format!("safety = \"magic\"\n{BASE}"), "a.toml").unwrap_err();
-    for name in ["proposed", "none", "apf", "distance-cbf", "vo-cbf-nothreat"] {
+    for name in [
+        "proposed",
+        "none",
+        "apf",
+        "distance-cbf",
+        "vo-cbf-nothreat",
+        "vo-cbf-horizon",
+    ] {
         assert!(e.reason.contains(name), "{e}");
     }
     let e =
@@ -488,4 +495,24 @@ fn scenario_round_trips_through_toml() {
     let far = load(FAR);
     let back = Scenario::from_toml_str(&toml::to_string(&far).unwrap(), "test.toml").unwrap();
     assert_eq!(back, far);
+}
+
+#[test]
+fn safety_extensions_are_validated() {
+    let with = |line: &str| Scenario::from_toml_str(&format!("{BASE}\n{line}"), "a.toml");
+    let e = with("[params]\nD_apf = 1500.0").unwrap_err();
+    assert_eq!(e.key, "params.D_apf", "{e}");
+    assert!(e.reason.contains("D_avoid_thr"), "{e}");
+    let e = with("[params]\nT_h = 0.0").unwrap_err();
+    assert_eq!(e.key, "params.T_h", "{e}");
+    let e = with("[params]\npeer_rule = \"closest\"").unwrap_err();
+    assert_eq!(e.kind, ErrorKind::Schema);
+    for name in ["lowest-psi", "nearest", "horizon"] {
+        assert!(e.reason.contains(name), "{e}");
+    }
+    let s =
+        with("[params]\npeer_rule = \"nearest\"\nfreeze_selection = true\nD_apf = 100.0").unwrap();
+    assert_eq!(s.params.peer_rule, hawk_model::PeerRule::Nearest);
+    assert!(s.params.freeze_selection);
+    assert_eq!(s.params.D_apf, 100.0);
 }

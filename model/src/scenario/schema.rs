@@ -38,7 +38,8 @@ pub struct Scenario {
     pub dt: f64,
     /// Simulated duration (s).
     pub duration: f64,
-    /// Lower-layer safety method (`proposed`, `none`, `apf`, `distance-cbf`, `vo-cbf-nothreat`).
+    /// Lower-layer safety method (`proposed`, `none`, `apf`, `distance-cbf`, `vo-cbf-nothreat`,
+    /// `vo-cbf-horizon`).
     #[serde(default)]
     pub safety: SafetyMethod,
     /// Number of UAVs (≥ 1).
