@@ -163,14 +163,21 @@ fn without_safety_the_threats_kill_within_ten_seeds() {
     }
 }
 
-/// Seeds of paper-4.1 on which, without a threat layer, the nominal-path threats kill.
-const KILLING_SEEDS_41: [u64; 3] = [10, 12, 20];
+/// Seeds on which, without a threat layer, the nominal-path threats kill (RESULTS.md).
+const KILLING_SEEDS: [(&str, u64); 6] = [
+    ("paper-4.1.toml", 10),
+    ("paper-4.1.toml", 12),
+    ("paper-4.1.toml", 20),
+    ("paper-4.2.toml", 10),
+    ("paper-4.2.toml", 28),
+    ("paper-4.2.toml", 33),
+];
 
 #[test]
 fn the_scenario_stays_adversarial_and_the_threat_layer_saves_every_uav() {
-    for seed in KILLING_SEEDS_41 {
+    for (file, seed) in KILLING_SEEDS {
         for method in SafetyMethod::ALL {
-            let s = spec("paper-4.1.toml", method, Some(seed));
+            let s = spec(file, method, Some(seed));
             let world = run_in_process(&s, &mut NullRecorder).unwrap();
             let killed = world
                 .uavs()
@@ -179,10 +186,13 @@ fn the_scenario_stays_adversarial_and_the_threat_layer_saves_every_uav() {
                 .count();
             match method {
                 SafetyMethod::None => {
-                    assert!(killed > 0, "seed {seed}: no UAV killed without safety")
+                    assert!(
+                        killed > 0,
+                        "{file} seed {seed}: no UAV killed without safety"
+                    )
                 }
                 SafetyMethod::Proposed | SafetyMethod::VoCbfHorizon => {
-                    assert_eq!(killed, 0, "seed {seed}: {method} lost a UAV")
+                    assert_eq!(killed, 0, "{file} seed {seed}: {method} lost a UAV")
                 }
                 _ => {}
             }
