@@ -11,7 +11,7 @@ pub mod referee;
 pub mod world;
 
 pub use medium::{Delivery, Medium, MessageCounts};
-pub use referee::{Outcome, UavStatus};
+pub use referee::{FailureCause, Failures, Outcome, UavStatus};
 pub use world::{
     TickResult, World, WorldConfig, WorldEvent, WorldEventKind, LOST_AFTER_MISSED_DEFAULT,
 };

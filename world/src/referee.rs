@@ -33,6 +33,133 @@ impl UavStatus {
     }
 }
 
+/// Why a UAV did not complete the mission, judged at the end of a run. One UAV has at most
+/// one cause; a run has every cause one of its UAVs has.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FailureCause {
+    /// Killed by a threat.
+    Killed,
+    /// Collided with another UAV.
+    Collided,
+    /// Alive but never arrived: still flying when the duration ran out, or lost (the world
+    /// stopped hearing from its agent). A lost UAV is counted here rather than as a cause of
+    /// its own because the mission lacks it exactly as it lacks a UAV that flew past: it was
+    /// neither shot down nor in a collision, and its airframe is not refereed any more.
+    Missed,
+    /// Arrived, but at a target another UAV also arrived at: the encirclement needs
+    /// distinct targets (the paper's Table 2). Every UAV of such a target counts, not only
+    /// the later ones — the allocation, not the arrival order, is at fault.
+    Duplicate,
+}
+
+impl FailureCause {
+    /// Every cause, in the order the labels list them.
+    pub const ALL: [FailureCause; 4] = [
+        FailureCause::Killed,
+        FailureCause::Collided,
+        FailureCause::Missed,
+        FailureCause::Duplicate,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            FailureCause::Killed => "killed",
+            FailureCause::Collided => "collided",
+            FailureCause::Missed => "missed",
+            FailureCause::Duplicate => "duplicate",
+        }
+    }
+
+    /// The cause of a UAV with this final status, before duplicates are known (`None` for an
+    /// arrival).
+    fn of_status(s: UavStatus) -> Option<FailureCause> {
+        match s {
+            UavStatus::Arrived => None,
+            UavStatus::Killed => Some(FailureCause::Killed),
+            UavStatus::Collided => Some(FailureCause::Collided),
+            UavStatus::Flying | UavStatus::Lost => Some(FailureCause::Missed),
+        }
+    }
+}
+
+impl std::fmt::Display for FailureCause {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for FailureCause {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        FailureCause::ALL
+            .into_iter()
+            .find(|c| c.name() == s)
+            .ok_or_else(|| format!("unknown failure cause `{s}`"))
+    }
+}
+
+/// UAVs per failure cause in one run. The run succeeded exactly when every count is zero.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct Failures {
+    pub killed: u32,
+    pub collided: u32,
+    pub missed: u32,
+    pub duplicate: u32,
+}
+
+impl Failures {
+    /// Classifies the UAVs of a finished run from each one's (final status, selected target).
+    pub fn classify(uavs: impl IntoIterator<Item = (UavStatus, i32)>) -> Failures {
+        let mut out = Failures::default();
+        let mut arrived_at: std::collections::BTreeMap<i32, u32> = Default::default();
+        for (status, target) in uavs {
+            match FailureCause::of_status(status) {
+                Some(c) => *out.count_mut(c) += 1,
+                None => *arrived_at.entry(target).or_default() += 1,
+            }
+        }
+        out.duplicate = arrived_at.values().filter(|&&n| n > 1).sum();
+        out
+    }
+
+    /// UAVs with cause `c`.
+    pub fn count(&self, c: FailureCause) -> u32 {
+        match c {
+            FailureCause::Killed => self.killed,
+            FailureCause::Collided => self.collided,
+            FailureCause::Missed => self.missed,
+            FailureCause::Duplicate => self.duplicate,
+        }
+    }
+
+    fn count_mut(&mut self, c: FailureCause) -> &mut u32 {
+        match c {
+            FailureCause::Killed => &mut self.killed,
+            FailureCause::Collided => &mut self.collided,
+            FailureCause::Missed => &mut self.missed,
+            FailureCause::Duplicate => &mut self.duplicate,
+        }
+    }
+
+    /// The causes present (count > 0), in [`FailureCause::ALL`] order.
+    pub fn causes(&self) -> impl Iterator<Item = FailureCause> + '_ {
+        FailureCause::ALL.into_iter().filter(|&c| self.count(c) > 0)
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.causes().next().is_none()
+    }
+
+    /// The causes joined by `+` (`killed+missed`); empty for a successful run.
+    pub fn label(&self) -> String {
+        self.causes()
+            .map(FailureCause::name)
+            .collect::<Vec<_>>()
+            .join("+")
+    }
+}
+
 /// Outcome radii (m) from the scenario's `[outcome]` table.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Outcome {
@@ -75,6 +202,57 @@ mod tests {
         assert!((d - 1.0).abs() < 1e-12, "{d}");
         // Endpoint distances are both > 4 m.
         assert!((b0 - a0).norm() > 4.0 && (b1 - a1).norm() > 4.0);
+    }
+
+    #[test]
+    fn every_status_has_its_cause() {
+        use UavStatus::*;
+        let f = Failures::classify([
+            (Killed, 0),
+            (Collided, 1),
+            (Collided, 2),
+            (Flying, 3),
+            (Lost, -1),
+            (Arrived, 5),
+        ]);
+        let want = Failures {
+            killed: 1,
+            collided: 2,
+            missed: 2,
+            duplicate: 0,
+        };
+        assert_eq!(f, want);
+        assert_eq!(f.label(), "killed+collided+missed");
+    }
+
+    #[test]
+    fn every_uav_on_a_shared_target_is_a_duplicate() {
+        use UavStatus::*;
+        // Three on target 4, two on 7, one alone on 9; a killed UAV whose last choice was 9
+        // does not make the arrival on 9 a duplicate.
+        let f = Failures::classify([
+            (Arrived, 4),
+            (Arrived, 7),
+            (Arrived, 4),
+            (Arrived, 9),
+            (Arrived, 7),
+            (Arrived, 4),
+            (Killed, 9),
+        ]);
+        assert_eq!((f.duplicate, f.killed, f.missed), (5, 1, 0));
+        assert_eq!(f.label(), "killed+duplicate");
+    }
+
+    #[test]
+    fn a_clean_run_has_no_cause_and_an_empty_label() {
+        let f = Failures::classify([(UavStatus::Arrived, 0), (UavStatus::Arrived, 1)]);
+        assert!(f.is_empty());
+        assert_eq!(f.label(), "");
+        assert!(!Failures::classify([(UavStatus::Flying, 0)]).is_empty());
+        for c in FailureCause::ALL {
+            assert_eq!(c.name().parse::<FailureCause>(), Ok(c));
+        }
+        assert!("late".parse::<FailureCause>().is_err());
     }
 
     #[test]

@@ -21,7 +21,7 @@
 //! node state) and mark it lost through the same path ([`World::mark_lost`]).
 
 use crate::medium::{Medium, MessageCounts};
-use crate::referee::{closest_approach_at, Outcome, UavStatus};
+use crate::referee::{closest_approach_at, Failures, Outcome, UavStatus};
 use hawk_model::dynamics;
 use hawk_model::frame::arr;
 use hawk_model::msg::{AgentReport, AgentTick, ObjectKind, Track, WorldRow};
@@ -554,9 +554,18 @@ impl World {
 
     /// Mission success: every UAV arrived (none killed, collided or lost), each at its own
     /// target — an encirclement needs distinct targets (the paper's Table 2), and two UAVs on
-    /// one target meet there at one instant.
+    /// one target meet there at one instant. Defined as "no failure cause", so that
+    /// [`World::failures`] names a cause for every failed run and none for a successful one.
     pub fn success(&self) -> bool {
-        self.uavs.iter().all(|u| u.status == UavStatus::Arrived) && self.shared_targets().is_empty()
+        self.failures().is_empty()
+    }
+
+    /// Why the run failed, UAVs per cause (all zero on success); see [`FailureCause`]. Meant
+    /// for the end of a run: a UAV still flying counts as missed.
+    ///
+    /// [`FailureCause`]: crate::referee::FailureCause
+    pub fn failures(&self) -> Failures {
+        Failures::classify(self.uavs.iter().map(|u| (u.status, u.target)))
     }
 
     /// Targets captured by more than one UAV: (target, the UAVs that arrived at it).
