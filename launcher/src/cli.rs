@@ -25,10 +25,12 @@ pub enum Command {
     /// One UAV's process of a multi-process run (started by `hawk run`).
     #[command(hide = true)]
     Agent(crate::runtime::AgentArgs),
-    /// The paper's method against its baselines over many seeds: a table with 95% intervals,
-    /// compare.csv / compare.json / compare.png.
+    /// The paper's method against its baselines over many seeds: a table with 95% intervals
+    /// and the causes of the failures, compare.csv / compare.json / compare.png.
+    #[command(after_help = crate::campaign::RESULTS_HELP)]
     Compare(crate::campaign::CompareArgs),
     /// The same table for each value of one scenario key, and success against the value.
+    #[command(after_help = crate::campaign::RESULTS_HELP)]
     Sweep(crate::campaign::SweepArgs),
     /// The iceoryx2 floor, the multi-process runtime and the in-process engine for each N,
     /// side by side: bench.json, bench.md and a table.

@@ -8,7 +8,9 @@ use hawk::campaign::record::{from_line, header, to_line, RunRecord};
 use hawk::campaign::stats::{median, quantile, wilson, Z95};
 use hawk::campaign::{run_campaign, runner, CampaignError, Finished, Options};
 use hawk::cli::{Cli, Command};
+use hawk::engine::{run_in_process, MemoryRecorder};
 use hawk_model::SafetyMethod;
+use hawk_world::FailureCause;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -127,7 +129,12 @@ fn csv_lines_round_trip_exactly() {
         n_arrived: 4,
         n_killed: 1,
         n_collided: 0,
+        n_missed: 2,
+        n_duplicate: 2,
         n_flying: 1,
+        n_lost: 1,
+        anchor_changes: 7,
+        target_switches: 11,
         arrival_spread_s: Some(0.1 + 0.2),
         min_threat_distance_m: None,
         end_time_s: 150.0,
@@ -392,4 +399,190 @@ fn a_sweep_has_rows_for_every_value_and_outputs_that_parse() {
     assert_eq!(methods, ["proposed", "none", "apf", "distance-cbf"]);
     assert_eq!(json["seeds"]["first"], 3);
     assert!(std::fs::metadata(cdir.join("compare.png")).unwrap().len() > 1000);
+}
+
+/// A compare of the smoke scenario with extra `--set`s, as parsed arguments.
+fn smoke_with(sets: &[&str], extra: &[&str]) -> Vec<String> {
+    let mut v = compare_args(&[]);
+    for s in sets {
+        v.push("--set".into());
+        v.push(s.to_string());
+    }
+    v.extend(extra.iter().map(|s| s.to_string()));
+    v
+}
+
+#[test]
+fn every_failed_run_names_its_cause() {
+    // Scenarios in which every run fails for one known reason, whatever the guidance does.
+    let cases: [(&[&str], FailureCause); 4] = [
+        // One second: nobody can reach targets 3–4 km away.
+        (&["duration=1"], FailureCause::Missed),
+        // A kill sphere that holds every UAV at the first tick.
+        (&["outcome.kill_radius=1e6"], FailureCause::Killed),
+        (&["outcome.collision_radius=1e6"], FailureCause::Collided),
+        // One target, no threats, a 500 m capture sphere: both UAVs arrive at target 0.
+        (
+            &["n_targets=1", "n_threats=0", "outcome.capture_radius=500"],
+            FailureCause::Duplicate,
+        ),
+    ];
+    for (sets, cause) in cases {
+        let dir = tmp(&format!("cause-{cause}"));
+        let plan = plan_of(&smoke_with(
+            sets,
+            &["--seeds", "2", "--methods", "proposed,none"],
+        ));
+        let f = run(&plan, &opts(&dir, 2));
+        assert_eq!(f.records.len(), 4);
+        for r in &f.records {
+            assert!(!r.success, "{cause}: {r:?}");
+            assert_eq!(r.failure(), cause.name(), "{r:?}");
+            let n = r.failures().count(cause);
+            assert!(n >= 1 && n <= r.n_uavs(), "{r:?}");
+            assert_eq!(r.n_uavs(), 2, "{r:?}");
+        }
+        if cause == FailureCause::Missed {
+            assert!(f.records.iter().all(|r| r.n_missed == 2 && r.n_flying == 2));
+        }
+        if cause == FailureCause::Duplicate {
+            assert!(f
+                .records
+                .iter()
+                .all(|r| r.n_duplicate == 2 && r.n_arrived == 2));
+        }
+        // The table: every run failed for this cause and no other.
+        for m in &f.table[0].methods {
+            assert_eq!((m.runs, m.failed_runs), (2, 2), "{m:?}");
+            for c in FailureCause::ALL {
+                let got = m.failures.get(c);
+                if c == cause {
+                    assert_eq!(got.runs, 2, "{m:?}");
+                    assert!(got.uavs >= 2, "{m:?}");
+                } else {
+                    assert_eq!((got.runs, got.uavs), (0, 0), "{c} in {m:?}");
+                }
+            }
+        }
+        // The CSV row and the JSON say the same.
+        let csv = std::fs::read_to_string(dir.join("compare.csv")).unwrap();
+        let head: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+        let col = head.iter().position(|&c| c == "failure").unwrap();
+        for line in csv.lines().skip(1) {
+            assert_eq!(line.split(',').nth(col), Some(cause.name()), "{line}");
+        }
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("compare.json")).unwrap())
+                .unwrap();
+        let m = &json["table"][0];
+        assert_eq!(m["failed_runs"], 2);
+        assert_eq!(m["failures"][cause.name()]["runs"], 2, "{m}");
+    }
+}
+
+#[test]
+fn a_successful_run_has_an_empty_failure() {
+    // Seeds of the smoke scenario end in several ways; whichever succeed say nothing.
+    let plan = plan_of(&compare_args(&["--seeds", "6", "--methods", "none"]));
+    let f = run(&plan, &opts(&tmp("success"), 2));
+    assert!(f.records.iter().any(|r| r.success), "{:?}", f.records);
+    for r in &f.records {
+        assert_eq!(r.success, r.failure().is_empty(), "{r:?}");
+        assert_eq!(r.success, r.failures().is_empty(), "{r:?}");
+    }
+}
+
+/// Anchor changes and target switches counted the slow way, from every telemetry row.
+fn recount(rows: &[hawk_model::msg::Telemetry]) -> (u64, u64) {
+    let mut ids: Vec<u32> = rows.iter().map(|r| r.id).collect();
+    ids.sort_unstable();
+    ids.dedup();
+    let changes = |pick: &dyn Fn(&hawk_model::msg::Telemetry) -> i32| -> u64 {
+        ids.iter()
+            .map(|&id| {
+                let mut mine: Vec<_> = rows.iter().filter(|r| r.id == id).collect();
+                mine.sort_by_key(|r| r.tick);
+                let seq: Vec<i32> = mine.iter().map(|r| pick(r)).filter(|&a| a >= 0).collect();
+                seq.windows(2).filter(|w| w[0] != w[1]).count() as u64
+            })
+            .sum()
+    };
+    (changes(&|r| r.anchor), changes(&|r| r.target))
+}
+
+#[test]
+fn churn_is_counted_from_the_telemetry() {
+    let plan = plan_of(&compare_args(&[
+        "--seeds",
+        "4",
+        "--methods",
+        "proposed,none",
+    ]));
+    let mut total = (0, 0);
+    for job in plan.jobs() {
+        let r = runner::play(&plan, job).unwrap();
+        let mut rec = MemoryRecorder::default();
+        run_in_process(&plan.spec(job), &mut rec).unwrap();
+        let want = recount(&rec.agents);
+        assert_eq!(
+            (r.anchor_changes, r.target_switches),
+            want,
+            "seed {}",
+            job.seed
+        );
+        total = (total.0 + want.0, total.1 + want.1);
+    }
+    // The runs do change their minds, so the equality is not between zeros.
+    assert!(total.0 > 0 && total.1 > 0, "{total:?}");
+}
+
+#[test]
+fn rows_that_disagree_with_themselves_are_refused() {
+    let plan = plan_of(&smoke_with(
+        &["duration=1"],
+        &["--seeds", "1", "--methods", "none"],
+    ));
+    let r = runner::play(&plan, plan.jobs()[0]).unwrap();
+    let line = to_line(&r, false);
+    assert!(line.contains(",false,missed,"), "{line}");
+    assert_eq!(from_line(&line, false).unwrap(), r);
+    for (from, to, why) in [
+        (
+            ",false,missed,",
+            ",false,killed,",
+            "disagrees with the counts",
+        ),
+        (",false,missed,", ",true,,", "disagrees with the counts"),
+        (
+            ",false,missed,",
+            ",false,late,",
+            "disagrees with the counts",
+        ),
+    ] {
+        let bad = line.replacen(from, to, 1);
+        let e = from_line(&bad, false).unwrap_err();
+        assert!(e.contains(why), "{bad}: {e}");
+    }
+}
+
+#[test]
+fn resume_refuses_a_csv_of_the_earlier_format() {
+    let dir = tmp("legacy");
+    let plan = plan_of(&compare_args(&["--seeds", "1", "--methods", "none"]));
+    run(&plan, &opts(&dir, 1));
+    std::fs::write(
+        dir.join("compare.csv"),
+        "method,seed,success,n_arrived,n_killed,n_collided,n_flying,arrival_spread_s,min_threat_distance_m,end_time_s,wall_s\n\
+         none,3,true,2,0,0,0,0.01,80.5,10.8,0.02\n",
+    )
+    .unwrap();
+    let mut o = opts(&dir, 1);
+    o.resume = true;
+    match run_campaign(&plan, &o, &AtomicBool::new(false)) {
+        Err(CampaignError::BadInput(e)) => {
+            let e = e.to_string();
+            assert!(e.contains("earlier hawk") && e.contains("--force"), "{e}");
+        }
+        r => panic!("expected a refusal, got {r:?}"),
+    }
 }

@@ -2,7 +2,7 @@
 //! runs finish, so an interrupted campaign keeps them), and the final JSON and PNG.
 
 use super::plan::Plan;
-use super::record::{from_line, header, to_line, RunRecord};
+use super::record::{from_line, header, is_legacy_header, to_line, RunRecord};
 use anyhow::{anyhow, bail, Context};
 use serde_json::{json, Value};
 use std::fs::{self, File, OpenOptions};
@@ -76,6 +76,10 @@ pub fn read_rows(path: &Path, sweep: bool) -> anyhow::Result<Vec<RunRecord>> {
     let mut lines = text.split('\n').enumerate().peekable();
     match lines.next() {
         Some((_, h)) if h.trim_end_matches('\r') == header(sweep) => {}
+        Some((_, h)) if is_legacy_header(h.trim_end_matches('\r'), sweep) => bail!(
+            "{}: written by an earlier hawk, without the failure-cause and churn columns; its runs cannot be resumed exactly (start over with --force, or use another --out)",
+            path.display()
+        ),
         _ => bail!(
             "{}: not a {} results file (unexpected header)",
             path.display(),

@@ -13,9 +13,11 @@
 //!   and `--resume` continues from it.
 //! - Exit codes: 0 the campaign ran to the end (whatever the success rates), 2 bad input,
 //!   3 a run failed, 130 interrupted.
-//! - Statistics: see [`report`].
+//! - Statistics: see [`report`]; why runs failed: [`record`] (per run) and [`report`] (per
+//!   method); allocation churn: [`churn`].
 
 pub mod args;
+pub mod churn;
 pub mod folder;
 pub mod plan;
 pub mod plot;
@@ -37,6 +39,25 @@ use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Once;
 use std::time::Instant;
+
+/// The results, as `--help` of `compare` and `sweep` explains them.
+pub const RESULTS_HELP: &str = "\
+Why runs fail (per UAV; a run can have several causes):
+  killed     killed by a threat
+  collided   collided with another UAV
+  missed     alive but never arrived: still flying at the end, or lost (its agent went silent)
+  duplicate  arrived at a target another UAV also arrived at (every UAV of that target counts)
+
+CSV columns (one row per run): method, seed, success, failure (the causes present, joined by
++, e.g. killed+missed; empty on success), n_arrived, n_killed, n_collided, n_missed,
+n_duplicate (UAVs per cause), n_flying, n_lost (final statuses; n_missed = n_flying +
+n_lost), anchor_changes, target_switches (changes after each UAV's first anchor / target,
+summed over the UAVs), arrival_spread_s, min_threat_distance_m, end_time_s, wall_s. A sweep's
+rows start with the swept value.
+
+The table and the JSON give per method the failed runs, for each cause the runs with at least
+one such UAV and the UAVs over all runs, and the mean churn per run. --resume refuses a CSV
+of the format before failure causes (start over with --force).";
 
 /// Failures, by exit code.
 #[derive(Debug, thiserror::Error)]

@@ -2,9 +2,22 @@
 //!
 //! Floats are written in Rust's shortest round-trip form, so a row read back (by `--resume`)
 //! is bit-identical to the one computed: a resumed campaign aggregates exactly like a fresh one.
+//!
+//! Each row says why its run failed, twice: UAVs per cause (`n_killed`, `n_collided`,
+//! `n_missed`, `n_duplicate`; [`FailureCause`]) and the `failure` column naming the causes
+//! present (`killed+missed`, empty on success). The final statuses partition the UAVs
+//! (`n_arrived + n_killed + n_collided + n_flying + n_lost`); `n_missed = n_flying + n_lost`.
+//! A row read back must agree with itself on all of this, so a hand-edited or garbled row is
+//! refused rather than aggregated.
+//!
+//! Rows of the earlier format (11 columns, before the causes and the churn) are refused by
+//! `--resume` with a message saying so ([`is_legacy_header`]): their lost UAVs, duplicates
+//! and churn were never recorded, and guessing them would break the promise that a resumed
+//! campaign gives the table of a fresh one.
 
+use super::churn::Churn;
 use hawk_model::SafetyMethod;
-use hawk_world::referee::UavStatus;
+use hawk_world::referee::{FailureCause, Failures, UavStatus};
 use hawk_world::World;
 use std::fmt::Write as _;
 
@@ -19,7 +32,19 @@ pub struct RunRecord {
     pub n_arrived: u32,
     pub n_killed: u32,
     pub n_collided: u32,
+    /// Alive and not arrived at the end: `n_flying + n_lost` ([`FailureCause::Missed`]).
+    pub n_missed: u32,
+    /// Arrived at a target another UAV also arrived at ([`FailureCause::Duplicate`]).
+    pub n_duplicate: u32,
+    /// Still flying when the duration ran out.
     pub n_flying: u32,
+    /// Lost at the end: the world stopped hearing from the agent (an injected kill or a
+    /// stall that outlasted the run).
+    pub n_lost: u32,
+    /// Anchor changes after each UAV's first anchor, summed over the UAVs ([`Churn`]).
+    pub anchor_changes: u64,
+    /// Target switches after each UAV's first target, summed over the UAVs.
+    pub target_switches: u64,
     /// Last − first arrival time (s); `None` when no UAV arrived.
     pub arrival_spread_s: Option<f64>,
     /// Closest any UAV came to any threat (m); `None` without threats.
@@ -30,14 +55,16 @@ pub struct RunRecord {
 }
 
 impl RunRecord {
-    /// The record of a finished run.
+    /// The record of a finished run, with the allocation churn counted while it played.
     pub fn from_world(
         value: Option<String>,
         method: SafetyMethod,
         seed: u64,
         world: &World,
+        churn: Churn,
         wall_s: f64,
     ) -> RunRecord {
+        let failures = world.failures();
         let count = |s: UavStatus| world.uavs().iter().filter(|u| u.status == s).count() as u32;
         let min_threat = world
             .uavs()
@@ -48,11 +75,16 @@ impl RunRecord {
             value,
             method,
             seed,
-            success: world.success(),
+            success: failures.is_empty(),
             n_arrived: count(UavStatus::Arrived),
-            n_killed: count(UavStatus::Killed),
-            n_collided: count(UavStatus::Collided),
+            n_killed: failures.killed,
+            n_collided: failures.collided,
+            n_missed: failures.missed,
+            n_duplicate: failures.duplicate,
             n_flying: count(UavStatus::Flying),
+            n_lost: count(UavStatus::Lost),
+            anchor_changes: churn.anchor_changes,
+            target_switches: churn.target_switches,
             arrival_spread_s: world.arrival_spread(),
             // The world keeps f64::MAX until a threat is seen: no threats, no distance.
             min_threat_distance_m: (min_threat < f64::MAX).then_some(min_threat),
@@ -61,17 +93,93 @@ impl RunRecord {
         }
     }
 
+    /// Every UAV of the run, whatever its final status.
     pub fn n_uavs(&self) -> u32 {
-        self.n_arrived + self.n_killed + self.n_collided + self.n_flying
+        self.n_arrived + self.n_killed + self.n_collided + self.n_flying + self.n_lost
     }
 
-    /// UAVs neither killed nor collided.
+    /// UAVs neither killed nor collided (arrived, flying or lost).
     pub fn n_survived(&self) -> u32 {
-        self.n_arrived + self.n_flying
+        self.n_uavs() - self.n_killed - self.n_collided
+    }
+
+    /// UAVs per failure cause.
+    pub fn failures(&self) -> Failures {
+        Failures {
+            killed: self.n_killed,
+            collided: self.n_collided,
+            missed: self.n_missed,
+            duplicate: self.n_duplicate,
+        }
+    }
+
+    /// The `failure` column: the causes present, `+`-joined; empty on success.
+    pub fn failure(&self) -> String {
+        self.failures().label()
+    }
+
+    /// The row agrees with itself: statuses and causes, `success` and `failure`.
+    fn check(&self, failure: &str) -> Result<(), String> {
+        if self.n_missed != self.n_flying + self.n_lost {
+            return Err(format!(
+                "n_missed {} is not n_flying + n_lost ({} + {})",
+                self.n_missed, self.n_flying, self.n_lost
+            ));
+        }
+        if self.n_duplicate > self.n_arrived {
+            return Err(format!(
+                "n_duplicate {} exceeds n_arrived {}",
+                self.n_duplicate, self.n_arrived
+            ));
+        }
+        let label = self.failure();
+        if failure != label {
+            return Err(format!(
+                "failure `{failure}` disagrees with the counts (they say `{label}`)"
+            ));
+        }
+        if self.success != label.is_empty() {
+            return Err(format!(
+                "success {} disagrees with failure `{label}`",
+                self.success
+            ));
+        }
+        Ok(())
     }
 }
 
-const COLUMNS: [&str; 11] = [
+/// The UAV count of each cause, by column: `n_<cause>`.
+pub fn cause_column(c: FailureCause) -> &'static str {
+    match c {
+        FailureCause::Killed => "n_killed",
+        FailureCause::Collided => "n_collided",
+        FailureCause::Missed => "n_missed",
+        FailureCause::Duplicate => "n_duplicate",
+    }
+}
+
+const COLUMNS: [&str; 17] = [
+    "method",
+    "seed",
+    "success",
+    "failure",
+    "n_arrived",
+    "n_killed",
+    "n_collided",
+    "n_missed",
+    "n_duplicate",
+    "n_flying",
+    "n_lost",
+    "anchor_changes",
+    "target_switches",
+    "arrival_spread_s",
+    "min_threat_distance_m",
+    "end_time_s",
+    "wall_s",
+];
+
+/// The columns of the format before failure causes and churn.
+const LEGACY_COLUMNS: [&str; 11] = [
     "method",
     "seed",
     "success",
@@ -95,6 +203,18 @@ pub fn header(sweep: bool) -> String {
     cols.join(",")
 }
 
+/// `line` is the header of the earlier format (no failure causes, no churn), which
+/// `--resume` refuses (see the module docs).
+pub fn is_legacy_header(line: &str, sweep: bool) -> bool {
+    let cols = line.split(',');
+    if sweep {
+        let mut cols = cols;
+        cols.next() == Some("value") && cols.eq(LEGACY_COLUMNS)
+    } else {
+        cols.eq(LEGACY_COLUMNS)
+    }
+}
+
 fn opt(x: Option<f64>) -> String {
     x.map(|v| v.to_string()).unwrap_or_default()
 }
@@ -116,14 +236,20 @@ pub fn to_line(r: &RunRecord, sweep: bool) -> String {
     }
     let _ = write!(
         s,
-        "{},{},{},{},{},{},{},{},{},{},{}",
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
         r.method.name(),
         r.seed,
         r.success,
+        r.failure(),
         r.n_arrived,
         r.n_killed,
         r.n_collided,
+        r.n_missed,
+        r.n_duplicate,
         r.n_flying,
+        r.n_lost,
+        r.anchor_changes,
+        r.target_switches,
         opt(r.arrival_spread_s),
         opt(r.min_threat_distance_m),
         r.end_time_s,
@@ -157,7 +283,8 @@ fn split(line: &str) -> Result<Vec<String>, String> {
     Ok(fields)
 }
 
-/// Parses a line written by [`to_line`].
+/// Parses a line written by [`to_line`]; a row that disagrees with itself (see the module
+/// docs) is an error.
 pub fn from_line(line: &str, sweep: bool) -> Result<RunRecord, String> {
     let f = split(line)?;
     let want = COLUMNS.len() + usize::from(sweep);
@@ -184,7 +311,11 @@ pub fn from_line(line: &str, sweep: bool) -> Result<RunRecord, String> {
         f[i].parse::<u32>()
             .map_err(|_| format!("{}: not a count: `{}`", COLUMNS[i], f[i]))
     };
-    Ok(RunRecord {
+    let total = |i: usize| -> Result<u64, String> {
+        f[i].parse::<u64>()
+            .map_err(|_| format!("{}: not a count: `{}`", COLUMNS[i], f[i]))
+    };
+    let r = RunRecord {
         value,
         method: f[0].parse::<SafetyMethod>()?,
         seed: f[1]
@@ -193,13 +324,20 @@ pub fn from_line(line: &str, sweep: bool) -> Result<RunRecord, String> {
         success: f[2]
             .parse::<bool>()
             .map_err(|_| format!("success: not true/false: `{}`", f[2]))?,
-        n_arrived: count(3)?,
-        n_killed: count(4)?,
-        n_collided: count(5)?,
-        n_flying: count(6)?,
-        arrival_spread_s: opt_num(7)?,
-        min_threat_distance_m: opt_num(8)?,
-        end_time_s: num(9)?,
-        wall_s: num(10)?,
-    })
+        n_arrived: count(4)?,
+        n_killed: count(5)?,
+        n_collided: count(6)?,
+        n_missed: count(7)?,
+        n_duplicate: count(8)?,
+        n_flying: count(9)?,
+        n_lost: count(10)?,
+        anchor_changes: total(11)?,
+        target_switches: total(12)?,
+        arrival_spread_s: opt_num(13)?,
+        min_threat_distance_m: opt_num(14)?,
+        end_time_s: num(15)?,
+        wall_s: num(16)?,
+    };
+    r.check(&f[3])?;
+    Ok(r)
 }

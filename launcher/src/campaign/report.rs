@@ -10,15 +10,74 @@
 //!   the survivors of a failed run measures something else and would flatter a method that
 //!   loses the late UAVs;
 //! - minimum threat distance: each run's closest UAV–threat approach, median over runs;
-//! - mean sim time: mean of the runs' end times (s).
+//! - mean sim time: mean of the runs' end times (s);
+//! - failure causes ([`FailureCause`]): for each cause, the runs with at least one UAV of
+//!   that cause, and the UAVs of that cause over all runs. A run can have several causes, so
+//!   the runs of the causes add up to the failed runs or more;
+//! - churn: anchor changes and target switches per run (summed over its UAVs), mean over
+//!   all runs (see [`super::churn`]).
 //!
 //! Wall-clock times never enter the table, so the same runs give the same table.
 
 use super::plan::Plan;
 use super::record::RunRecord;
 use super::stats::{mean, median, quantile, wilson, Z95};
+use hawk_world::referee::FailureCause;
 use serde::Serialize;
 use std::fmt::Write as _;
+
+/// One failure cause over a method's runs.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct CauseCount {
+    /// Runs with at least one UAV of this cause.
+    pub runs: u64,
+    /// UAVs of this cause, over all runs.
+    pub uavs: u64,
+}
+
+/// The failure causes of a method's runs; in the JSON an object keyed by cause name.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct ByCause {
+    pub killed: CauseCount,
+    pub collided: CauseCount,
+    pub missed: CauseCount,
+    pub duplicate: CauseCount,
+}
+
+impl ByCause {
+    pub fn get(&self, c: FailureCause) -> CauseCount {
+        match c {
+            FailureCause::Killed => self.killed,
+            FailureCause::Collided => self.collided,
+            FailureCause::Missed => self.missed,
+            FailureCause::Duplicate => self.duplicate,
+        }
+    }
+
+    fn get_mut(&mut self, c: FailureCause) -> &mut CauseCount {
+        match c {
+            FailureCause::Killed => &mut self.killed,
+            FailureCause::Collided => &mut self.collided,
+            FailureCause::Missed => &mut self.missed,
+            FailureCause::Duplicate => &mut self.duplicate,
+        }
+    }
+
+    /// Counts the causes of `records`.
+    pub fn of<'a>(records: impl IntoIterator<Item = &'a RunRecord>) -> ByCause {
+        let mut out = ByCause::default();
+        for r in records {
+            let f = r.failures();
+            for c in FailureCause::ALL {
+                let n = u64::from(f.count(c));
+                let slot = out.get_mut(c);
+                slot.runs += u64::from(n > 0);
+                slot.uavs += n;
+            }
+        }
+        out
+    }
+}
 
 /// Aggregate of one method's runs at one point.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -38,6 +97,14 @@ pub struct MethodStats {
     pub arrival_spread_p90_s: Option<f64>,
     pub min_threat_distance_median_m: Option<f64>,
     pub mean_sim_time_s: Option<f64>,
+    /// Runs that failed (`runs − successes`).
+    pub failed_runs: u64,
+    /// Why they failed, runs and UAVs per cause.
+    pub failures: ByCause,
+    /// Anchor changes per run, summed over its UAVs: mean over the runs.
+    pub mean_anchor_changes: Option<f64>,
+    /// Target switches per run, summed over its UAVs: mean over the runs.
+    pub mean_target_switches: Option<f64>,
 }
 
 /// The table rows of one point (a compare has one point, with `value = None`).
@@ -64,6 +131,8 @@ pub fn aggregate(method: &str, records: &[&RunRecord]) -> MethodStats {
         .filter_map(|r| r.min_threat_distance_m)
         .collect();
     let times: Vec<f64> = records.iter().map(|r| r.end_time_s).collect();
+    let anchors: Vec<f64> = records.iter().map(|r| r.anchor_changes as f64).collect();
+    let targets: Vec<f64> = records.iter().map(|r| r.target_switches as f64).collect();
     let (lo, hi) = wilson(successes, runs, Z95);
     let ratio = |a: u64, b: u64| (b > 0).then(|| a as f64 / b as f64);
     MethodStats {
@@ -80,6 +149,10 @@ pub fn aggregate(method: &str, records: &[&RunRecord]) -> MethodStats {
         arrival_spread_p90_s: quantile(&spreads, 0.9),
         min_threat_distance_median_m: median(&threat),
         mean_sim_time_s: mean(&times),
+        failed_runs: runs - successes,
+        failures: ByCause::of(records.iter().copied()),
+        mean_anchor_changes: mean(&anchors),
+        mean_target_switches: mean(&targets),
     }
 }
 
@@ -122,7 +195,42 @@ fn num(x: Option<f64>, prec: usize) -> String {
         .unwrap_or_else(|| "–".into())
 }
 
-/// The table as text, one block per point.
+/// `cells` as aligned columns under `head` and a rule: the first column left-aligned, the
+/// others right-aligned; each line ends in a newline.
+fn grid(head: &[&str], rows: &[Vec<String>]) -> String {
+    let width = |c: usize| {
+        rows.iter()
+            .map(|r| r[c].chars().count())
+            .chain([head[c].chars().count()])
+            .max()
+            .unwrap_or(0)
+    };
+    let widths: Vec<usize> = (0..head.len()).map(width).collect();
+    let line = |cells: &[String]| {
+        let mut l = String::new();
+        for (c, cell) in cells.iter().enumerate() {
+            let pad = widths[c] - cell.chars().count();
+            if c == 0 {
+                let _ = write!(l, "{cell}{}", " ".repeat(pad));
+            } else {
+                let _ = write!(l, "  {}{cell}", " ".repeat(pad));
+            }
+        }
+        l.trim_end().to_string() + "\n"
+    };
+    let mut out = line(&head.iter().map(|s| s.to_string()).collect::<Vec<_>>());
+    out += &line(&widths.iter().map(|&w| "-".repeat(w)).collect::<Vec<_>>());
+    for r in rows {
+        out += &line(r);
+    }
+    out
+}
+
+/// What the failure-cause cells of [`render`] mean (printed under the second table).
+pub const CAUSES_NOTE: &str = "causes: runs with at least one such UAV (UAVs over all runs); a run may have several. churn: per run, summed over its UAVs.";
+
+/// The table as text, one block per point: the outcome table, then the failure causes and
+/// the churn.
 pub fn render(kind_key: Option<&str>, points: &[PointStats]) -> String {
     let head = [
         "method",
@@ -133,16 +241,19 @@ pub fn render(kind_key: Option<&str>, points: &[PointStats]) -> String {
         "min thr dist med (m)",
         "mean sim t (s)",
     ];
+    let mut causes_head = vec!["method", "failed"];
+    causes_head.extend(FailureCause::ALL.iter().map(|c| c.name()));
+    causes_head.extend(["anchor changes", "target switches"]);
     let mut out = String::new();
     for p in points {
         if let (Some(k), Some(v)) = (kind_key, &p.value) {
             let _ = writeln!(out, "{k} = {v}");
         }
-        let rows: Vec<[String; 7]> = p
+        let rows: Vec<Vec<String>> = p
             .methods
             .iter()
             .map(|m| {
-                [
+                vec![
                     m.method.clone(),
                     m.runs.to_string(),
                     format!(
@@ -164,34 +275,103 @@ pub fn render(kind_key: Option<&str>, points: &[PointStats]) -> String {
                 ]
             })
             .collect();
-        let width = |c: usize| {
-            rows.iter()
-                .map(|r| r[c].chars().count())
-                .chain([head[c].chars().count()])
-                .max()
-                .unwrap_or(0)
-        };
-        let widths: Vec<usize> = (0..head.len()).map(width).collect();
-        let line = |cells: &[String]| {
-            let mut l = String::new();
-            for (c, cell) in cells.iter().enumerate() {
-                let pad = widths[c] - cell.chars().count();
-                if c == 0 {
-                    let _ = write!(l, "{cell}{}", " ".repeat(pad));
-                } else {
-                    let _ = write!(l, "  {}{cell}", " ".repeat(pad));
-                }
-            }
-            l.trim_end().to_string()
-        };
-        let heads: Vec<String> = head.iter().map(|s| s.to_string()).collect();
-        let _ = writeln!(out, "{}", line(&heads));
-        let rule: Vec<String> = widths.iter().map(|&w| "-".repeat(w)).collect();
-        let _ = writeln!(out, "{}", line(&rule));
-        for r in &rows {
-            let _ = writeln!(out, "{}", line(r));
-        }
+        out += &grid(&head, &rows);
+        out.push('\n');
+        let rows: Vec<Vec<String>> = p
+            .methods
+            .iter()
+            .map(|m| {
+                let mut row = vec![m.method.clone(), m.failed_runs.to_string()];
+                row.extend(FailureCause::ALL.iter().map(|&c| {
+                    let n = m.failures.get(c);
+                    format!("{} ({})", n.runs, n.uavs)
+                }));
+                row.push(num(m.mean_anchor_changes, 2));
+                row.push(num(m.mean_target_switches, 2));
+                row
+            })
+            .collect();
+        out += &grid(&causes_head, &rows);
+        let _ = writeln!(out, "{CAUSES_NOTE}");
         out.push('\n');
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hawk_model::SafetyMethod;
+
+    fn record(seed: u64, killed: u32, missed: u32, duplicate: u32, churn: (u64, u64)) -> RunRecord {
+        let (n_killed, n_flying) = (killed, missed);
+        let n_arrived = 4 - killed - missed;
+        let success = killed + missed + duplicate == 0;
+        RunRecord {
+            value: None,
+            method: SafetyMethod::Proposed,
+            seed,
+            success,
+            n_arrived,
+            n_killed,
+            n_collided: 0,
+            n_missed: missed,
+            n_duplicate: duplicate,
+            n_flying,
+            n_lost: 0,
+            anchor_changes: churn.0,
+            target_switches: churn.1,
+            arrival_spread_s: (n_arrived > 0).then_some(1.0),
+            min_threat_distance_m: Some(50.0),
+            end_time_s: 100.0,
+            wall_s: 0.0,
+        }
+    }
+
+    #[test]
+    fn causes_count_runs_and_uavs_separately() {
+        let rs = [
+            record(1, 0, 0, 0, (0, 1)),
+            record(2, 2, 1, 0, (2, 3)),
+            record(3, 1, 0, 2, (1, 0)),
+            record(4, 0, 3, 0, (5, 8)),
+        ];
+        let m = aggregate("proposed", &rs.iter().collect::<Vec<_>>());
+        assert_eq!((m.runs, m.successes, m.failed_runs), (4, 1, 3));
+        let k = m.failures.get(FailureCause::Killed);
+        let mi = m.failures.get(FailureCause::Missed);
+        let d = m.failures.get(FailureCause::Duplicate);
+        assert_eq!((k.runs, k.uavs), (2, 3));
+        assert_eq!((mi.runs, mi.uavs), (2, 4));
+        assert_eq!((d.runs, d.uavs), (1, 2));
+        assert_eq!(m.failures.collided, CauseCount::default());
+        assert_eq!(m.mean_anchor_changes, Some(2.0));
+        assert_eq!(m.mean_target_switches, Some(3.0));
+        // Survival counts the missed UAVs as survivors: 16 UAVs, 3 killed.
+        assert_eq!((m.uavs, m.uavs_survived), (16, 13));
+
+        let text = render(
+            None,
+            &[PointStats {
+                value: None,
+                methods: vec![m.clone()],
+            }],
+        );
+        let line = text
+            .lines()
+            .find(|l| l.starts_with("proposed") && l.contains("2 (3)"))
+            .unwrap_or_else(|| panic!("no cause row in\n{text}"));
+        let cells: Vec<&str> = line.split("  ").filter(|c| !c.trim().is_empty()).collect();
+        let cells: Vec<&str> = cells.iter().map(|c| c.trim()).collect();
+        assert_eq!(
+            cells,
+            ["proposed", "3", "2 (3)", "0 (0)", "2 (4)", "1 (2)", "2.00", "3.00"],
+            "{text}"
+        );
+
+        let json = serde_json::to_value(&m).unwrap();
+        assert_eq!(json["failures"]["missed"]["uavs"], 4);
+        assert_eq!(json["failures"]["duplicate"]["runs"], 1);
+        assert_eq!(json["failed_runs"], 3);
+    }
 }

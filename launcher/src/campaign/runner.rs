@@ -6,9 +6,10 @@
 //! at once) and can stop the pool through `stop`: no new job is started after it is set, the
 //! running ones finish.
 
+use super::churn::ChurnRecorder;
 use super::plan::{Job, Plan};
 use super::record::RunRecord;
-use crate::engine::{run_in_process, NullRecorder};
+use crate::engine::run_in_process;
 use anyhow::anyhow;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
@@ -23,11 +24,12 @@ pub struct PoolOutcome {
     pub stopped: bool,
 }
 
-/// Plays one job in this thread.
+/// Plays one job in this thread, counting its allocation churn on the way.
 pub fn play(plan: &Plan, job: Job) -> anyhow::Result<RunRecord> {
     let spec = plan.spec(job);
     let started = Instant::now();
-    let world = run_in_process(&spec, &mut NullRecorder).map_err(|e| {
+    let mut churn = ChurnRecorder::default();
+    let world = run_in_process(&spec, &mut churn).map_err(|e| {
         anyhow!(
             "{} seed {}: {e:#}",
             plan.methods[job.method].name(),
@@ -40,6 +42,7 @@ pub fn play(plan: &Plan, job: Job) -> anyhow::Result<RunRecord> {
         spec.method,
         job.seed,
         &world,
+        churn.churn(),
         wall,
     ))
 }
