@@ -26,7 +26,8 @@ pub enum Command {
     #[command(hide = true)]
     Agent(crate::runtime::AgentArgs),
     /// The paper's method against its baselines over many seeds: a table with 95% intervals
-    /// and the causes of the failures, compare.csv / compare.json / compare.png.
+    /// and the causes of the failures, compare.csv / compare.json / compare.png; or, with
+    /// --figure SEED, the paper's Figure 5 for one seed.
     #[command(after_help = crate::campaign::RESULTS_HELP)]
     Compare(crate::campaign::CompareArgs),
     /// The same table for each value of one scenario key, and success against the value.

@@ -9,6 +9,7 @@ use hawk::campaign::stats::{median, quantile, wilson, Z95};
 use hawk::campaign::{run_campaign, runner, CampaignError, Finished, Options};
 use hawk::cli::{Cli, Command};
 use hawk::engine::{run_in_process, MemoryRecorder};
+use hawk::output::plots::fig5_size;
 use hawk_model::SafetyMethod;
 use hawk_world::FailureCause;
 use std::path::{Path, PathBuf};
@@ -585,4 +586,67 @@ fn resume_refuses_a_csv_of_the_earlier_format() {
         }
         r => panic!("expected a refusal, got {r:?}"),
     }
+}
+
+/// Width and height of a PNG file, from its IHDR chunk; `None` if it is not a PNG.
+fn png_size(path: &Path) -> Option<(u32, u32)> {
+    let b = std::fs::read(path).ok()?;
+    let be = |i: usize| u32::from_be_bytes(b[i..i + 4].try_into().unwrap());
+    (b.len() > 33 && b[..8] == *b"\x89PNG\r\n\x1a\n" && &b[12..16] == b"IHDR")
+        .then(|| (be(16), be(20)))
+}
+
+#[test]
+fn figure_5_draws_one_panel_per_method_and_runs_no_campaign() {
+    let bin = env!("CARGO_BIN_EXE_hawk");
+    let cfg = config("smoke.toml");
+    let dir = tmp("fig5");
+    let d = dir.display().to_string();
+    let hawk = |args: &[&str]| std::process::Command::new(bin).args(args).output().unwrap();
+    let base = ["compare", &cfg, "--set", "duration=30", "--out", &d];
+    let with = |extra: &[&str]| -> Vec<String> {
+        base.iter().chain(extra).map(|s| s.to_string()).collect()
+    };
+    let argv = with(&["--figure", "4", "--methods", "proposed,none,apf"]);
+    let out = hawk(&argv.iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(out.status.code(), Some(0), "{out:?}");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("fig5_4.png"), "{stdout}");
+    let png = dir.join("fig5_4.png");
+    assert_eq!(png_size(&png), Some(fig5_size(3)));
+    assert_eq!(fig5_size(3), (3 * 760 + 140, 700 + 50));
+    // Only the figure: no campaign files, no temporary file left.
+    let names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names, ["fig5_4.png"]);
+
+    for (extra, says) in [
+        (&["--figure", "four"][..], "--figure"),
+        (&["--figure=-1"][..], "--figure"),
+        (&["--figure", "4", "--resume"][..], "--resume"),
+        (&["--figure", "4", "--seeds", "3"][..], "--seeds"),
+        (&["--figure", "4", "--methods", "proposed,nope"][..], "nope"),
+    ] {
+        let argv = with(extra);
+        let out = hawk(&argv.iter().map(String::as_str).collect::<Vec<_>>());
+        assert_eq!(out.status.code(), Some(2), "{extra:?}: {out:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(says), "{extra:?}: {err}");
+    }
+    // --out naming a file is refused, with the path.
+    let file = dir.join("fig5_4.png").display().to_string();
+    let out = hawk(&[
+        "compare",
+        &cfg,
+        "--figure",
+        "4",
+        "--out",
+        &file,
+        "--methods",
+        "none",
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not a folder"));
 }

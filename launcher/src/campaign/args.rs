@@ -69,6 +69,20 @@ pub struct CompareArgs {
     /// Override a scenario key for every run, e.g. --set params.D_com=4000.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+    // clap prints this text as --help; rustdoc would read <SEED> as an HTML tag.
+    #[allow(rustdoc::invalid_html_tags)]
+    /// Instead of a campaign, draw the paper's Figure 5 for one seed: play SEED with every
+    /// method of --methods and write the top views side by side, one panel per method
+    /// titled with its outcome (trajectories, threats, targets; arrivals, kills and
+    /// collisions marked) to fig5_<SEED>.png in the campaign folder (--out, default
+    /// runs/<scenario>-compare, next to that campaign's results). Nothing else in the folder
+    /// is touched; an earlier figure of the seed is replaced.
+    #[arg(
+        long,
+        value_name = "SEED",
+        conflicts_with_all = ["seeds", "first_seed", "resume", "force", "no_plots"]
+    )]
+    pub figure: Option<u64>,
 }
 
 /// `hawk sweep`.

@@ -15,9 +15,12 @@
 //!   3 a run failed, 130 interrupted.
 //! - Statistics: see [`report`]; why runs failed: [`record`] (per run) and [`report`] (per
 //!   method); allocation churn: [`churn`].
+//! - `hawk compare --figure SEED` draws the paper's Figure 5 for one seed instead of running a
+//!   campaign ([`figure`]).
 
 pub mod args;
 pub mod churn;
+pub mod figure;
 pub mod folder;
 pub mod plan;
 pub mod plot;
@@ -357,7 +360,52 @@ fn print_result(plan: &Plan, opts: &Options, f: &Finished) {
 
 /// `hawk compare`; returns the process exit code.
 pub fn compare_main(args: &CompareArgs) -> ExitCode {
-    main_of(args::compare_plan(args), &args.campaign)
+    match args.figure {
+        Some(seed) => figure_main(args, seed),
+        None => main_of(args::compare_plan(args), &args.campaign),
+    }
+}
+
+/// `hawk compare --figure SEED`: exit 0 the figure is written, 2 bad input, 3 a run or the
+/// drawing failed.
+fn figure_main(args: &CompareArgs, seed: u64) -> ExitCode {
+    let a = &args.campaign;
+    let bad = |e: anyhow::Error| {
+        eprintln!("hawk: error: {e:#}");
+        ExitCode::from(2)
+    };
+    let plan = match args::compare_plan(args) {
+        Ok(p) => p,
+        Err(e) => return bad(e),
+    };
+    let opts = match options(a, &plan) {
+        Ok(o) => o,
+        Err(e) => return bad(e),
+    };
+    // The folder of this scenario's campaign, not a fresh numbered one: the figure goes
+    // next to the results it illustrates.
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| folder::default_dir(&plan, true));
+    match figure::figure(&plan, seed, &out, opts.jobs) {
+        Ok(f) => {
+            if !a.quiet {
+                let name = &plan.points[0].scenario.name;
+                println!("{name} · figure 5 · seed {seed}");
+                for (m, w) in &f.runs {
+                    println!("{:<16} {}", m.name(), figure::outcome(w));
+                }
+                println!("figure: {}", f.path.display());
+            }
+            ExitCode::from(0)
+        }
+        Err(CampaignError::BadInput(e)) => bad(e),
+        Err(CampaignError::Runtime(e)) => {
+            eprintln!("hawk: runtime failure: {e:#}");
+            ExitCode::from(3)
+        }
+    }
 }
 
 /// `hawk sweep`; returns the process exit code.

@@ -1,14 +1,17 @@
-//! The run's figures, after the paper's Figures 6–9, as PNG files.
+//! The run's figures, after the paper's Figures 6–9, as PNG files; and Figure 5 (one run per
+//! safety method, side by side) for `hawk compare --figure`.
 //!
 //! Text is drawn with DejaVu Sans compiled into the binary (the `dejavu` crate through
 //! plotters' `ab_glyph` feature), so rendering needs no system font packages.
 
 mod data;
+mod fig5;
 mod fig6;
 mod latency;
 pub(crate) mod legend;
 pub(crate) mod style;
 mod timeseries;
+mod top;
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -18,6 +21,7 @@ use plotters::prelude::*;
 use plotters::style::register_font;
 
 use data::RunData;
+pub use fig5::{fig5_size, render_fig5, Fig5Panel, Mark, MarkKind};
 pub use latency::{render_latency, LATENCY_FILE};
 
 /// File names [`render_all`] writes, in order.

@@ -14,6 +14,12 @@ pub(crate) enum Swatch {
     Dashed(RGBColor),
     Dot(RGBColor),
     Triangle(RGBColor),
+    /// The markers of Figure 5's events.
+    Cross(RGBColor),
+    Ring(RGBColor),
+    DoubleRing(RGBColor),
+    Square(RGBColor),
+    Plus(RGBColor),
 }
 
 pub(crate) struct Entry {
@@ -56,6 +62,30 @@ pub(crate) fn draw<DB: DrawingBackend>(
             Swatch::Dot(c) => area.draw(&Circle::new(((x0 + x1) / 2, y), 4, c.filled()))?,
             Swatch::Triangle(c) => {
                 area.draw(&TriangleMarker::new(((x0 + x1) / 2, y), 7, c.filled()))?
+            }
+            Swatch::Cross(c) => area.draw(&Cross::new(((x0 + x1) / 2, y), 6, c.stroke_width(3)))?,
+            Swatch::Ring(c) => area.draw(&Circle::new(((x0 + x1) / 2, y), 6, c.stroke_width(2)))?,
+            Swatch::DoubleRing(c) => {
+                area.draw(&Circle::new(((x0 + x1) / 2, y), 4, c.stroke_width(2)))?;
+                area.draw(&Circle::new(((x0 + x1) / 2, y), 9, c.stroke_width(2)))?
+            }
+            Swatch::Square(c) => {
+                let (cx, s) = ((x0 + x1) / 2, 6);
+                area.draw(&Rectangle::new(
+                    [(cx - s, y - s), (cx + s, y + s)],
+                    c.stroke_width(2),
+                ))?
+            }
+            Swatch::Plus(c) => {
+                let (cx, s) = ((x0 + x1) / 2, 7);
+                area.draw(&PathElement::new(
+                    vec![(cx - s, y), (cx + s, y)],
+                    c.stroke_width(3),
+                ))?;
+                area.draw(&PathElement::new(
+                    vec![(cx, y - s), (cx, y + s)],
+                    c.stroke_width(3),
+                ))?
             }
         }
         area.draw(&Text::new(
