@@ -4,7 +4,7 @@
 //! is bit-identical to the one computed: a resumed campaign aggregates exactly like a fresh one.
 //!
 //! Each row says why its run failed, twice: UAVs per cause (`n_killed`, `n_collided`,
-//! `n_missed`, `n_duplicate`; [`FailureCause`]) and the `failure` column naming the causes
+//! `n_missed`, `n_duplicate`; [`FailureCause`](hawk_world::FailureCause)) and the `failure` column naming the causes
 //! present (`killed+missed`, empty on success). The final statuses partition the UAVs
 //! (`n_arrived + n_killed + n_collided + n_flying + n_lost`); `n_missed = n_flying + n_lost`.
 //! A row read back must agree with itself on all of this, so a hand-edited or garbled row is
@@ -17,7 +17,7 @@
 
 use super::churn::Churn;
 use hawk_model::SafetyMethod;
-use hawk_world::referee::{FailureCause, Failures, UavStatus};
+use hawk_world::referee::{Failures, UavStatus};
 use hawk_world::World;
 use std::fmt::Write as _;
 
@@ -32,9 +32,9 @@ pub struct RunRecord {
     pub n_arrived: u32,
     pub n_killed: u32,
     pub n_collided: u32,
-    /// Alive and not arrived at the end: `n_flying + n_lost` ([`FailureCause::Missed`]).
+    /// Alive and not arrived at the end: `n_flying + n_lost` ([`FailureCause::Missed`](hawk_world::FailureCause::Missed)).
     pub n_missed: u32,
-    /// Arrived at a target another UAV also arrived at ([`FailureCause::Duplicate`]).
+    /// Arrived at a target another UAV also arrived at ([`FailureCause::Duplicate`](hawk_world::FailureCause::Duplicate)).
     pub n_duplicate: u32,
     /// Still flying when the duration ran out.
     pub n_flying: u32,
@@ -145,16 +145,6 @@ impl RunRecord {
             ));
         }
         Ok(())
-    }
-}
-
-/// The UAV count of each cause, by column: `n_<cause>`.
-pub fn cause_column(c: FailureCause) -> &'static str {
-    match c {
-        FailureCause::Killed => "n_killed",
-        FailureCause::Collided => "n_collided",
-        FailureCause::Missed => "n_missed",
-        FailureCause::Duplicate => "n_duplicate",
     }
 }
 
