@@ -7,12 +7,13 @@ use clap::Args;
 use hawk_model::SafetyMethod;
 use std::path::PathBuf;
 
-/// The default methods: the paper's and its three baselines (§4.2).
-pub const DEFAULT_METHODS: [SafetyMethod; 4] = [
+/// The default methods: the paper's, its three baselines (§4.2) and hawk's `vo-cbf-horizon`.
+pub const DEFAULT_METHODS: [SafetyMethod; 5] = [
     SafetyMethod::Proposed,
     SafetyMethod::None,
     SafetyMethod::Apf,
     SafetyMethod::DistanceCbf,
+    SafetyMethod::VoCbfHorizon,
 ];
 
 /// Flags shared by `compare` and `sweep`.
@@ -27,12 +28,13 @@ pub struct CampaignArgs {
     #[arg(long, value_name = "S")]
     pub first_seed: Option<u64>,
     /// Safety methods, comma-separated, in table order: proposed, none, apf, distance-cbf,
-    /// vo-cbf-nothreat (the ablation without the threat-acceleration term).
+    /// vo-cbf-nothreat (the ablation without the threat-acceleration term), vo-cbf-horizon
+    /// (the term only for threats that can arrive within T_h).
     #[arg(
         long,
         value_delimiter = ',',
         value_name = "M,M,…",
-        default_value = "proposed,none,apf,distance-cbf"
+        default_value = "proposed,none,apf,distance-cbf,vo-cbf-horizon"
     )]
     pub methods: Vec<String>,
     /// Worker threads, each playing whole runs (default: all cores). The table does not
@@ -69,6 +71,20 @@ pub struct CompareArgs {
     /// Override a scenario key for every run, e.g. --set params.D_com=4000.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+    // clap prints this text as --help; rustdoc would read <SEED> as an HTML tag.
+    #[allow(rustdoc::invalid_html_tags)]
+    /// Instead of a campaign, draw the paper's Figure 5 for one seed: play SEED with every
+    /// method of --methods and write the top views side by side, one panel per method
+    /// titled with its outcome (trajectories, threats, targets; arrivals, kills and
+    /// collisions marked) to fig5_<SEED>.png in the campaign folder (--out, default
+    /// runs/<scenario>-compare, next to that campaign's results). Nothing else in the folder
+    /// is touched; an earlier figure of the seed is replaced.
+    #[arg(
+        long,
+        value_name = "SEED",
+        conflicts_with_all = ["seeds", "first_seed", "resume", "force", "no_plots"]
+    )]
+    pub figure: Option<u64>,
 }
 
 /// `hawk sweep`.

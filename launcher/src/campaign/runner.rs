@@ -7,9 +7,10 @@
 //! ready (to write it to disk at once) and can stop the pool through `stop`: no new job is
 //! started after it is set, the running ones finish.
 
+use super::churn::ChurnRecorder;
 use super::plan::{Job, Pilots, Plan};
 use super::record::RunRecord;
-use crate::engine::{run_in_process, NullRecorder};
+use crate::engine::run_in_process;
 use anyhow::anyhow;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
@@ -24,11 +25,13 @@ pub struct PoolOutcome {
     pub stopped: bool,
 }
 
-/// Plays one job in this thread; `pilots` places its seed's nominal-path threats.
+/// Plays one job in this thread, counting its allocation churn on the way; `pilots` places
+/// its seed's nominal-path threats.
 pub fn play(plan: &Plan, pilots: &Pilots, job: Job) -> anyhow::Result<RunRecord> {
     let spec = pilots.spec(plan, job)?;
     let started = Instant::now();
-    let world = run_in_process(&spec, &mut NullRecorder).map_err(|e| {
+    let mut churn = ChurnRecorder::default();
+    let world = run_in_process(&spec, &mut churn).map_err(|e| {
         anyhow!(
             "{} seed {}: {e:#}",
             plan.methods[job.method].name(),
@@ -41,6 +44,7 @@ pub fn play(plan: &Plan, pilots: &Pilots, job: Job) -> anyhow::Result<RunRecord>
         spec.method,
         job.seed,
         &world,
+        churn.churn(),
         wall,
     ))
 }
