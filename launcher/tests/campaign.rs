@@ -3,7 +3,7 @@
 
 use clap::Parser;
 use hawk::campaign::args::{compare_plan, parse_methods, split_values, sweep_plan, sweep_sets};
-use hawk::campaign::plan::Plan;
+use hawk::campaign::plan::{Pilots, Plan};
 use hawk::campaign::record::{from_line, header, to_line, RunRecord};
 use hawk::campaign::stats::{median, quantile, wilson, Z95};
 use hawk::campaign::{run_campaign, runner, CampaignError, Finished, Options};
@@ -522,11 +522,12 @@ fn churn_is_counted_from_the_telemetry() {
         "--methods",
         "proposed,none",
     ]));
+    let pilots = Pilots::new(&plan);
     let mut total = (0, 0);
     for job in plan.jobs() {
-        let r = runner::play(&plan, job).unwrap();
+        let r = runner::play(&plan, &pilots, job).unwrap();
         let mut rec = MemoryRecorder::default();
-        run_in_process(&plan.spec(job), &mut rec).unwrap();
+        run_in_process(&pilots.spec(&plan, job).unwrap(), &mut rec).unwrap();
         let want = recount(&rec.agents);
         assert_eq!(
             (r.anchor_changes, r.target_switches),
@@ -546,7 +547,7 @@ fn rows_that_disagree_with_themselves_are_refused() {
         &["duration=1"],
         &["--seeds", "1", "--methods", "none"],
     ));
-    let r = runner::play(&plan, plan.jobs()[0]).unwrap();
+    let r = runner::play(&plan, &Pilots::new(&plan), plan.jobs()[0]).unwrap();
     let line = to_line(&r, false);
     assert!(line.contains(",false,missed,"), "{line}");
     assert_eq!(from_line(&line, false).unwrap(), r);
