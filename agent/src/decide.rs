@@ -40,6 +40,8 @@ pub struct Memory {
     /// With `Params::freeze_selection`: the target chosen at the first locally converged
     /// allocation, kept from then on.
     frozen: Option<u32>,
+    /// Each peer's latest heard (tick sent, position, velocity), for [`PEER_HOLD_S`].
+    heard: Vec<Option<(u64, Vec3, Vec3)>>,
     scratch: Scratch,
 }
 
@@ -68,6 +70,13 @@ fn recycle<T, U>(mut v: Vec<T>) -> Vec<U> {
     v.into_iter().filter_map(|_| None).collect()
 }
 
+/// How long (s) the safety layer keeps avoiding a peer whose messages stopped arriving: its
+/// last heard state, carried at constant velocity. A dropped message must not take a peer out
+/// of the UAV–UAV constraint (under 20 % loss two UAVs in the synchronised final approach
+/// collided for want of it: RESULTS.md); beyond 1 s the straight-line guess of a manoeuvring
+/// peer is worth less than nothing.
+pub const PEER_HOLD_S: f64 = 1.0;
+
 /// Final-approach commitment (s of t_go): closer than this, the UAV keeps its target whatever
 /// the allocation or the selection would say now. At 400 m/s and 30 m/s² a fixed-wing UAV
 /// turns on a ~5 km radius: a target switch in the last seconds is a miss, never a gain.
@@ -76,6 +85,7 @@ pub const COMMIT_T_GO_S: f64 = 10.0;
 impl Memory {
     pub fn new(cfg: AgentConfig, initial: UavState) -> Memory {
         Memory {
+            heard: vec![None; cfg.n_agents],
             allocator: Allocator::new(cfg.id, cfg.n_agents),
             cfg,
             state: initial,
@@ -234,15 +244,31 @@ pub fn decide_timed<S: Stopwatch + ?Sized>(
 
     // Lower layer: the safety filter against the nearest observed threat and the peers.
     sc.peers.clear();
-    sc.peers.extend(inbox.iter().map(|m| {
-        // The peer's state was sent at its tick; bring it to now at constant velocity.
-        let age = (now - m.tick as f64 * mem.cfg.dt).max(0.0);
-        PeerTrack {
-            id: m.sender,
-            pos: v3(m.pos) + v3(m.vel) * age,
-            vel: v3(m.vel),
+    for m in inbox {
+        let newer = mem
+            .heard
+            .get(m.sender as usize)
+            .is_some_and(|h| h.is_none_or(|(t, _, _)| m.tick >= t));
+        if newer && m.sender != mem.cfg.id {
+            mem.heard[m.sender as usize] = Some((m.tick, v3(m.pos), v3(m.vel)));
         }
-    }));
+    }
+    let dt = mem.cfg.dt;
+    sc.peers.extend(
+        mem.heard
+            .iter()
+            .enumerate()
+            .filter_map(|(k, h)| h.map(|h| (k as u32, h)))
+            .filter_map(|(id, (tick, pos, vel))| {
+                // The peer's state was sent at its tick; bring it to now at constant velocity.
+                let age = (now - tick as f64 * dt).max(0.0);
+                (age <= PEER_HOLD_S).then(|| PeerTrack {
+                    id,
+                    pos: pos + vel * age,
+                    vel,
+                })
+            }),
+    );
     let safe = filter(
         mem.cfg.method,
         &SafetyInput {

@@ -168,3 +168,64 @@ fn stopwatch_hears_each_layer_in_order() {
     );
     assert_eq!(timed, plain);
 }
+
+/// A peer on a collision course whose message is lost for a tick is still avoided (its last
+/// heard state carried forward), and forgotten after `PEER_HOLD_S`.
+#[test]
+fn a_dropped_message_does_not_hide_a_conflicting_peer() {
+    use hawk_agent::decide::PEER_HOLD_S;
+    let p = Params::default();
+    let n = 2;
+    let cfg = AgentConfig {
+        id: 0,
+        n_agents: n,
+        dt: 0.01,
+        params: p.clone(),
+        method: SafetyMethod::Proposed,
+    };
+    // Flying +x at 300 m/s toward a target 20 km ahead; the peer 600 m ahead, head-on.
+    let state = UavState {
+        pos: Vec3::zeros(),
+        speed: 300.0,
+        chi: 0.0,
+        gamma: 0.0,
+    };
+    let targets = vec![Track {
+        id: 0,
+        pos: [20_000.0, 0.0, 0.0],
+        vel: [0.0; 3],
+    }];
+    let peer = |tick: u64| PeerMessage {
+        sender: 1,
+        tick,
+        pos: [600.0 - 600.0 * tick as f64 * 0.01, 2.0, 0.0],
+        vel: [-300.0, 0.0, 0.0],
+        t_go: 60.0,
+        target: 0,
+        target_claim: 0.0,
+        cbba: CbbaTables {
+            generation: 0,
+            winners: vec![-1; n],
+            bids: vec![0.0; n],
+            stamps: vec![0.0; n],
+        },
+    };
+    let obs = |k: u64| Observation {
+        tick: k,
+        t: k as f64 * 0.01,
+        agent: 0,
+        targets: targets.clone(),
+        threats: vec![],
+    };
+    let mut mem = Memory::new(cfg, state);
+    let heard = decide(&obs(1), &[peer(0)], &mut mem);
+    assert_eq!(heard.telemetry.peer, 1);
+    // Tick 2: the message of tick 1 is lost; the peer is still in the constraint.
+    let lost = decide(&obs(2), &[], &mut mem.clone());
+    assert_eq!(lost.telemetry.peer, 1, "{:?}", lost.telemetry);
+    assert!(lost.telemetry.peer_active);
+    // Silent for longer than the hold: forgotten.
+    let late = (PEER_HOLD_S / 0.01) as u64 + 2;
+    let gone = decide(&obs(late), &[], &mut mem);
+    assert_eq!(gone.telemetry.peer, -1);
+}

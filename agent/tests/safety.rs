@@ -962,4 +962,9 @@ fn peer_rules_differ_on_a_conflict_after_arrival() {
     let later = run(PeerRule::Horizon, 30.0);
     assert_eq!(later.peer, Some(7));
     assert!(later.peer_active);
+    // And at arrival: two UAVs on one target meet when they get there (t_cpa ≈ t_go).
+    let at_arrival = run(PeerRule::Horizon, 19.5);
+    assert_eq!(at_arrival.peer, Some(7));
+    let after = run(PeerRule::Horizon, 20.0 - 1.0 - 1e-6);
+    assert_eq!(after.peer, None);
 }

@@ -87,7 +87,9 @@ pub struct Params {
     /// *Extension*, an experiment knob: once the anchor auction has converged locally and a
     /// target is chosen, keep that target for the rest of the run (no re-selection after
     /// anchor re-openings or hysteresis switches). Default false: the online allocation
-    /// re-plans as the paper's "online" suggests (`hawk_agent::decide`).
+    /// re-plans as the paper's "online" suggests (`hawk_agent::decide`). Measured harmful
+    /// (RESULTS.md §6): local convergence holds after ~0.02 s, before the auction has settled,
+    /// and the frozen choices duplicate.
     pub freeze_selection: bool,
 }
 
@@ -102,7 +104,7 @@ pub enum PeerRule {
     /// The nearest peer within D_det,uav, like the nearest threat of (56).
     Nearest,
     /// The lowest ψ_peer among the peers within D_det,uav whose closest approach at constant
-    /// velocities comes before the own arrival (0 ≤ t_cpa ≤ t_go): a conflict that cannot
+    /// velocities comes before the own arrival (0 ≤ t_cpa ≤ t_go + 1 s): a conflict that cannot
     /// happen before arrival does not steer.
     #[default]
     Horizon,

@@ -15,7 +15,7 @@
 //! Of several peers one is enforced, like the nearest threat of (56); which one is
 //! [`PeerRule`] (a `[params]` extension, `peer_rule`). The default, `horizon`, takes the
 //! lowest ψ_peer among the peers within D_det,uav whose closest approach at constant velocity
-//! lies ahead and before the own arrival (0 ≤ t_cpa ≤ t_go). Why: with the lowest ψ over every
+//! lies ahead and before the own arrival (0 ≤ t_cpa ≤ t_go + [`T_GO_SLACK_S`]). Why: with the lowest ψ over every
 //! peer heard within D_com (10 km), some conflict is always predicted in the synchronised final
 //! approach — UAVs converging on one target group meet, at constant velocity, around or after
 //! the moment they arrive — and its correction competes with the threat's for the 30 m/s²
@@ -30,6 +30,13 @@ use hawk_model::{PeerRule, Vec3};
 /// one-tick-old peer message would then eat into D_safe,uav itself. 25 % is a few ticks of
 /// closing speed at the tangent point.
 pub const PEER_MARGIN: f64 = 1.25;
+
+/// Slack (s) of the `horizon` rule: a conflict predicted up to this long after the own t_go
+/// still counts. Two UAVs that ended up on one target (possible under message loss, when the
+/// target claims do not get through) meet exactly at arrival, t_cpa ≈ t_go; without the slack
+/// the rule let them collide (paper-4.1 seed 14 at 20 % loss). One second past arrival is
+/// ~350 m beyond the target, where conflicts between UAVs on distinct targets begin.
+pub const T_GO_SLACK_S: f64 = 1.0;
 
 /// A peer as the safety layer sees it: its id and its state brought to now.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -126,7 +133,7 @@ pub fn choose(
             .filter(in_range)
             .filter(|p| {
                 let t = t_cpa(own_pos, own_vel, p);
-                t >= 0.0 && (ctx.t_go.is_nan() || t <= ctx.t_go)
+                t >= 0.0 && (ctx.t_go.is_nan() || t <= ctx.t_go + T_GO_SLACK_S)
             })
             .map(with)
             .filter(finite_psi)
