@@ -280,7 +280,7 @@ fn an_interrupted_campaign_writes_what_finished() {
     let plan = plan_of(&compare_args(&["--seeds", "2"]));
     let f = run_campaign(&plan, &opts(&dir, 2), &AtomicBool::new(true)).unwrap();
     assert!(f.interrupted);
-    assert_eq!((f.executed, f.planned), (0, 8));
+    assert_eq!((f.executed, f.planned), (0, 10));
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("compare.json")).unwrap()).unwrap();
     assert_eq!(json["complete"], false);
