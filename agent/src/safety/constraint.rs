@@ -4,7 +4,7 @@
 use hawk_model::Vec3;
 
 /// Below this ‖a‖² the command cannot move ψ: the constraint is left alone.
-const A2_MIN: f64 = 1e-24;
+pub(crate) const A2_MIN: f64 = 1e-24;
 
 /// ψ(u) = a·u + c ≥ 0, with a = L_g h^i and c everything that does not depend on u_i
 /// (L_f h, the threat term, κh).
@@ -95,17 +95,24 @@ pub fn bound(u: &Vec3, keep: Option<&Constraint>, a_max: f64) -> Bounded {
             };
         }
     }
-    let a_hat = k.a / a2.sqrt();
+    Bounded {
+        u: circle_nearest(u, k, a_max).unwrap_or_else(|| k.a / a2.sqrt() * a_max),
+        saturated: true,
+    }
+}
+
+/// The point of the circle {ψ = 0, ‖u‖ = a_max} nearest `u` (from the plane's point nearest
+/// the origin when `u` is not finite); `None` when the plane misses the sphere. `k.a` must
+/// not be ≈ 0.
+pub(crate) fn circle_nearest(u: &Vec3, k: &Constraint, a_max: f64) -> Option<Vec3> {
+    let a2 = k.a.norm_squared();
     // Plane ψ = 0: its point nearest the origin and the radius of its circle on the sphere.
     let centre = -k.a * (k.c / a2);
     let r2 = a_max * a_max - centre.norm_squared();
     if r2.is_nan() || r2 < 0.0 {
-        return Bounded {
-            u: a_hat * a_max,
-            saturated: true,
-        };
+        return None;
     }
-    let on_plane = if n.is_finite() {
+    let on_plane = if u.norm().is_finite() {
         u - k.a * (k.psi(u) / a2)
     } else {
         centre
@@ -114,12 +121,9 @@ pub fn bound(u: &Vec3, keep: Option<&Constraint>, a_max: f64) -> Bounded {
     let dir = if dir.norm() > 1e-12 * a_max.max(1.0) {
         dir.normalize()
     } else {
-        any_perpendicular(&a_hat)
+        any_perpendicular(&(k.a / a2.sqrt()))
     };
-    Bounded {
-        u: centre + dir * r2.sqrt(),
-        saturated: true,
-    }
+    Some(centre + dir * r2.sqrt())
 }
 
 /// A unit vector perpendicular to the unit vector `n` (deterministic).

@@ -15,11 +15,8 @@
 //! tolerance to tune beyond round-off. `None` when the set is empty (the caller then falls back
 //! to the threat constraint alone, [`crate::safety::constraint::bound`]).
 
-use crate::safety::constraint::Constraint;
+use crate::safety::constraint::{circle_nearest, Constraint, A2_MIN};
 use hawk_model::Vec3;
-
-/// Below this ‖a‖² a constraint cannot be moved by the command: it is left out.
-const A2_MIN: f64 = 1e-24;
 
 /// Relative round-off accepted when checking a candidate.
 const REL_TOL: f64 = 1e-9;
@@ -107,25 +104,6 @@ pub fn solve(u_ref: &Vec3, cons: [Option<&Constraint>; 2], a_max: f64) -> Option
     best.map(|(_, s)| s)
 }
 
-/// The point of the circle {a·u + c = 0, ‖u‖ = a_max} nearest `u`; `None` when the plane
-/// misses the sphere.
-fn circle_nearest(u: &Vec3, k: &Constraint, a_max: f64) -> Option<Vec3> {
-    let a2 = k.a.norm_squared();
-    let centre = -k.a * (k.c / a2);
-    let r2 = a_max * a_max - centre.norm_squared();
-    if r2.is_nan() || r2 < 0.0 {
-        return None;
-    }
-    let on_plane = u - k.a * (k.psi(u) / a2);
-    let dir = on_plane - centre;
-    let dir = if dir.norm() > 1e-12 * a_max.max(1.0) {
-        dir.normalize()
-    } else {
-        any_perpendicular(&(k.a / a2.sqrt()))
-    };
-    Some(centre + dir * r2.sqrt())
-}
-
 /// The line where the two planes meet: its point nearest the origin and its unit direction.
 /// `None` when the planes are (nearly) parallel — then at most one of them is active at the
 /// solution, which the single-plane candidates cover.
@@ -143,16 +121,6 @@ fn line(c1: &Constraint, c2: &Constraint) -> Option<(Vec3, Vec3)> {
     let l2 = (-c2.c * g11 + c1.c * g12) / det;
     let q0 = c1.a * l1 + c2.a * l2;
     Some((q0, cross.normalize()))
-}
-
-/// A unit vector perpendicular to the unit vector `n` (deterministic).
-pub(crate) fn any_perpendicular(n: &Vec3) -> Vec3 {
-    let helper = if n.x.abs() < 0.9 {
-        Vec3::x()
-    } else {
-        Vec3::y()
-    };
-    n.cross(&helper).normalize()
 }
 
 #[cfg(test)]
