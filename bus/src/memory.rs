@@ -140,24 +140,6 @@ pub struct MemoryAgent {
     wanted: Vec<(u32, u64)>,
 }
 
-impl MemoryWorld {
-    /// [`WorldPort::collect`] into `out` (cleared first), reusing its allocation.
-    pub fn collect_into(&mut self, tick: u64, expected: &[u32], out: &mut Vec<AgentReport>) {
-        let mut sh = self.shared.borrow_mut();
-        out.clear();
-        for &id in expected {
-            if let Some(slot) = sh.reports.get_mut(id as usize) {
-                if let Some(r) = slot.take() {
-                    if r.tick == tick {
-                        out.push(r);
-                    }
-                }
-            }
-        }
-        out.sort_by_key(|r| r.agent);
-    }
-}
-
 impl WorldPort for MemoryWorld {
     fn publish(&mut self, ticks: &[AgentTick]) -> Result<(), TransportError> {
         let mut sh = self.shared.borrow_mut();
@@ -173,15 +155,26 @@ impl WorldPort for MemoryWorld {
         Ok(())
     }
 
-    fn collect(
+    /// Takes what is there: one thread drives the world and the agents, so every report of
+    /// the tick was sent before the world collects; nothing more can arrive by waiting.
+    fn collect_into(
         &mut self,
         tick: u64,
         expected: &[u32],
         _deadline: Duration,
-    ) -> Result<Vec<AgentReport>, TransportError> {
-        let mut out = Vec::with_capacity(expected.len());
-        self.collect_into(tick, expected, &mut out);
-        Ok(out)
+        out: &mut Vec<AgentReport>,
+    ) -> Result<(), TransportError> {
+        let mut sh = self.shared.borrow_mut();
+        for &id in expected {
+            if let Some(slot) = sh.reports.get_mut(id as usize) {
+                if let Some(r) = slot.take() {
+                    if r.tick == tick {
+                        out.push(r);
+                    }
+                }
+            }
+        }
+        Ok(())
     }
 }
 

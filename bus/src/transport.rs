@@ -1,4 +1,5 @@
-//! The transport interface between the world and the agents (DESIGN.md §4, one lockstep tick).
+//! The transport interface between the world and the agents (one lockstep tick,
+//! ARCHITECTURE.md "One tick").
 //!
 //! Tick k: the world publishes, per agent, its [`AgentTick`] (observation + which senders'
 //! peer messages of tick k−1 the radio delivers to it). Each agent reads its tick, is handed
@@ -16,6 +17,16 @@ pub enum TransportError {
     Timeout(Duration),
     #[error("the world ended the run")]
     Closed,
+    /// The other side's frames carry another protocol version: it is another build of hawk,
+    /// and nothing it sends can be read. Returned when a wait ends without what was awaited
+    /// and frames of another version arrived during it.
+    #[error("protocol version mismatch: the other side speaks version {found}, this build {ours}")]
+    VersionMismatch {
+        /// The version the refused frames carried.
+        found: u32,
+        /// This build's [`hawk_model::msg::PROTOCOL_VERSION`].
+        ours: u32,
+    },
     #[error("transport failure: {0}")]
     Other(String),
 }
@@ -24,15 +35,39 @@ pub enum TransportError {
 pub trait WorldPort {
     /// Publish tick data to every agent listed (and wake them).
     fn publish(&mut self, ticks: &[AgentTick]) -> Result<(), TransportError>;
-    /// Collect the reports of tick `tick` from the agents in `expected`, waiting at most
-    /// `deadline`. Agents that did not answer in time are simply absent from the result;
-    /// reports are returned sorted by agent id.
+    /// Append to `out` the reports of tick `tick` from the agents in `expected`, waiting at
+    /// most `deadline` (zero: take what is there). Agents that did not answer in time are
+    /// simply absent; the appended reports are in no particular order. `out` is the caller's,
+    /// reused from tick to tick.
+    fn collect_into(
+        &mut self,
+        tick: u64,
+        expected: &[u32],
+        deadline: Duration,
+        out: &mut Vec<AgentReport>,
+    ) -> Result<(), TransportError>;
+    /// [`WorldPort::collect_into`] into a new vector, sorted by agent id.
     fn collect(
         &mut self,
         tick: u64,
         expected: &[u32],
         deadline: Duration,
-    ) -> Result<Vec<AgentReport>, TransportError>;
+    ) -> Result<Vec<AgentReport>, TransportError> {
+        let mut got = Vec::with_capacity(expected.len());
+        self.collect_into(tick, expected, deadline, &mut got)?;
+        got.sort_by_key(|r| r.agent);
+        Ok(got)
+    }
+    /// The agents whose process the transport knows to have died, ascending. A transport
+    /// without processes (in memory) knows of none.
+    fn dead_agents(&mut self) -> Result<Vec<u32>, TransportError> {
+        Ok(Vec::new())
+    }
+    /// Release what dead agents left in the transport (their shared memory); true when all
+    /// of it was released.
+    fn release_dead(&mut self) -> Result<bool, TransportError> {
+        Ok(true)
+    }
 }
 
 /// An agent's side of a transport.
@@ -56,4 +91,9 @@ pub trait AgentPort {
     }
     /// Send the report to the world and the peer message to the radio.
     fn send(&mut self, report: &AgentReport, peer: &PeerMessage) -> Result<(), TransportError>;
+    /// Whether the world is still there (asked after a wait for a tick timed out). A
+    /// transport that cannot lose its world (in memory) always says yes.
+    fn world_alive(&mut self) -> bool {
+        true
+    }
 }

@@ -1,13 +1,13 @@
 //! One whole paper-4.1 / paper-4.2 run in-process (release, plots and files off): wall time
-//! per run and per agent-tick. `cargo bench -p hawk --bench run`.
+//! per run and per agent-tick. `cargo bench -p hawk-launcher --bench run`.
 //!
 //! `<file>` is [`run_in_process`] (no clock read); `<file>/timed` is
 //! [`run_in_process_timed`], what `hawk run --in-process` does: the same run plus the clock
 //! reads and histogram records of the latency section.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use hawk::engine::{run_in_process, run_in_process_timed, NullRecorder, RunSpec};
-use hawk::pilot::resolve_threats;
+use hawk_launcher::engine::{run_in_process, run_in_process_timed, NullRecorder, RunSpec};
+use hawk_launcher::pilot::resolve_threats;
 use hawk_model::scenario::Scenario;
 use std::hint::black_box;
 

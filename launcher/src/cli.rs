@@ -1,7 +1,9 @@
 //! Command-line interface of `hawk`.
 
+use crate::run::{run_command, RunError};
 use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
+use std::process::ExitCode;
 
 #[derive(Debug, Parser)]
 #[command(
@@ -107,4 +109,31 @@ pub struct RunArgs {
     /// Print nothing but errors.
     #[arg(long, short)]
     pub quiet: bool,
+}
+
+/// The `hawk` executable: parses the command line, runs the command, maps its outcome to the
+/// exit code (0 success, 1 mission failed, 2 bad input, 3 runtime failure).
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run(args) => run_command(&args),
+        Command::World(args) => crate::runtime::world_main(&args),
+        Command::Agent(args) => crate::runtime::agent_main(&args).map(|()| true),
+        Command::Compare(args) => return crate::campaign::compare_main(&args),
+        Command::Sweep(args) => return crate::campaign::sweep_main(&args),
+        Command::Bench(args) => crate::bench::bench_main(&args),
+        Command::FloorAgent(args) => crate::bench::floor_agent_main(&args).map(|()| true),
+    };
+    match result {
+        Ok(true) => ExitCode::from(0),
+        Ok(false) => ExitCode::from(1),
+        Err(RunError::BadInput(e)) => {
+            eprintln!("hawk: error: {e:#}");
+            ExitCode::from(2)
+        }
+        Err(RunError::Runtime(e)) => {
+            eprintln!("hawk: runtime failure: {e:#}");
+            ExitCode::from(3)
+        }
+    }
 }

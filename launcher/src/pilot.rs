@@ -107,7 +107,7 @@ pub fn resolve_threats(scenario: &Scenario, seed: u64) -> anyhow::Result<Scenari
 pub fn ensure_resolved(scenario: &Scenario) -> anyhow::Result<()> {
     if scenario.needs_pilot() {
         bail!(
-            "{}: key `init.threat_region.placement`: \"nominal-path\" threats are placed on the seed's no-threat flight, which has not been flown: resolve the scenario first (hawk::pilot::resolve_threats)",
+            "{}: key `init.threat_region.placement`: \"nominal-path\" threats are placed on the seed's no-threat flight, which has not been flown: resolve the scenario first (hawk_launcher::pilot::resolve_threats)",
             scenario.origin
         );
     }

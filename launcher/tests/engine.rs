@@ -1,8 +1,8 @@
 //! The in-process engine end to end: determinism, limited communication, finite outputs.
 
-use hawk::engine::{run_in_process, MemoryRecorder, NullRecorder, Recorder, RunSpec};
-use hawk::output::csv::{write_agents_csv, write_world_csv};
-use hawk::pilot::resolve_threats;
+use hawk_launcher::engine::{run_in_process, MemoryRecorder, NullRecorder, Recorder, RunSpec};
+use hawk_launcher::output::csv::{write_agents_csv, write_world_csv};
+use hawk_launcher::pilot::resolve_threats;
 use hawk_model::msg::{Telemetry, WorldRow};
 use hawk_model::scenario::Scenario;
 use hawk_model::SafetyMethod;

@@ -1,10 +1,10 @@
 //! Faults in-process: lossy, bursty and late radio; killed and stalled agents; total loss.
 
-use hawk::engine::{run_in_process, Recorder, RunSpec};
-use hawk::output::csv::{write_agents_csv, write_world_csv};
-use hawk::pilot::resolve_threats;
-use hawk::run::{parse_kill, parse_stall};
-use hawk::summary::Summary;
+use hawk_launcher::engine::{run_in_process_tapped, Recorder, RunSpec, Tap};
+use hawk_launcher::output::csv::{write_agents_csv, write_world_csv};
+use hawk_launcher::pilot::resolve_threats;
+use hawk_launcher::run::{parse_kill, parse_stall};
+use hawk_launcher::summary::Summary;
 use hawk_model::msg::{PeerMessage, Telemetry, WorldRow};
 use hawk_model::scenario::Scenario;
 use hawk_world::{UavStatus, World, WorldEventKind, LOST_AFTER_MISSED_DEFAULT};
@@ -59,6 +59,16 @@ impl Recorder for Rec {
     fn late_deliveries(&mut self, tick: u64, receiver: u32, late: &[(u32, u64)]) {
         self.late.insert((tick, receiver), late.to_vec());
     }
+}
+
+/// What the in-process agents heard and sent.
+#[derive(Default)]
+struct Heard {
+    inbox: BTreeMap<(u64, u32), Vec<(u32, u64)>>,
+    sent: BTreeMap<(u64, u32), (u32, Vec<i32>)>,
+}
+
+impl Tap for Heard {
     fn inbox(&mut self, tick: u64, receiver: u32, inbox: &[PeerMessage]) {
         let got = inbox.iter().map(|m| (m.sender, m.tick)).collect();
         self.inbox.insert((tick, receiver), got);
@@ -73,7 +83,10 @@ impl Recorder for Rec {
 
 fn run(s: &RunSpec) -> (World, Rec) {
     let mut rec = Rec::default();
-    let world = run_in_process(s, &mut rec).unwrap();
+    let mut heard = Heard::default();
+    let world = run_in_process_tapped(s, &mut rec, &mut heard).unwrap();
+    rec.inbox = heard.inbox;
+    rec.sent = heard.sent;
     (world, rec)
 }
 

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use hawk::output::{
+use hawk_launcher::output::{
     render_all, write_agents_csv, write_world_csv, AgentsCsv, PlotOptions, AGENT_COLUMNS,
     WORLD_COLUMNS,
 };

@@ -3,7 +3,7 @@
 use super::config::other;
 use super::*;
 use crate::codec;
-use crate::transport::{AgentPort, AgentTick};
+use crate::transport::{AgentPort, AgentTick, TransportError};
 use hawk_model::msg::{AgentFinal, AgentReport, PeerMessage};
 use iceoryx2::config::Config;
 use iceoryx2::identifiers::{UniqueNodeId, UniquePublisherId};
@@ -32,10 +32,10 @@ pub struct AgentStats {
     pub lost_wakeups: u64,
 }
 
-struct Peer {
-    id: u32,
+pub(super) struct Peer {
+    pub(super) id: u32,
     service: PubSub,
-    subscriber: Subscriber<Ipc, [u8], ()>,
+    pub(super) subscriber: Subscriber<Ipc, [u8], ()>,
     /// The publisher on this service already proven to belong to node `hawk-agent-{id}`.
     trusted: Option<UniquePublisherId>,
     /// Authentic frames heard from this peer, ascending by tick, still encoded. A fast peer
@@ -53,30 +53,22 @@ struct Peer {
 
 /// One encoded peer frame, filed by its tick.
 struct Heard {
-    tick: u64,
+    pub(super) tick: u64,
     frame: Vec<u8>,
-}
-
-/// One of an agent's own publishing services (see [`IpcAgent::send_raw`]).
-#[doc(hidden)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum OwnService {
-    Radio,
-    Report,
 }
 
 /// Agent `id`'s ports.
 pub struct IpcAgent {
-    node: Node<Ipc>,
-    config: Config,
+    pub(super) node: Node<Ipc>,
+    pub(super) config: Config,
     id: u32,
-    n_agents: usize,
-    tick: Subscriber<Ipc, [u8], ()>,
-    report: Publisher<Ipc, [u8], ()>,
-    radio: Publisher<Ipc, [u8], ()>,
-    peers: Vec<Peer>,
-    wake_world: Notifier<Ipc>,
-    wake_me: Listener<Ipc>,
+    pub(super) n_agents: usize,
+    pub(super) tick: Subscriber<Ipc, [u8], ()>,
+    pub(super) report: Publisher<Ipc, [u8], ()>,
+    pub(super) radio: Publisher<Ipc, [u8], ()>,
+    pub(super) peers: Vec<Peer>,
+    pub(super) wake_world: Notifier<Ipc>,
+    pub(super) wake_me: Listener<Ipc>,
     last_tick: Option<u64>,
     world_gone: bool,
     frame: Vec<u8>,
@@ -96,7 +88,9 @@ pub struct IpcAgent {
     /// (sender, tick) of the messages a tick delivers.
     wanted: Vec<(u32, u64)>,
     /// Wake-ups still to be withheld (see [`IpcAgent::lose_wakeups`]).
-    withheld: u32,
+    pub(super) withheld: u32,
+    /// The protocol version of a tick frame refused during the current wait.
+    other_version: Option<u32>,
 }
 
 /// Open (or create) agent `id`'s ports in run `run` of `n_agents` UAVs, without message
@@ -169,6 +163,7 @@ pub fn agent_port_with(
         spare_messages: Vec::new(),
         wanted: Vec::new(),
         withheld: 0,
+        other_version: None,
         node,
         config,
     })
@@ -245,21 +240,6 @@ impl IpcAgent {
         self.wake_world()
     }
 
-    /// Publishes `frame` as it is — no encoding, no validation — on one of this agent's own
-    /// services (and wakes the world after a report): the bytes a broken or hostile agent
-    /// process could send, and what `hawk bench`'s floor sends. The runtime never calls it.
-    /// A frame larger than the service's samples is refused here, as iceoryx2 would.
-    #[doc(hidden)]
-    pub fn send_raw(&mut self, to: OwnService, frame: &[u8]) -> Result<(), TransportError> {
-        match to {
-            OwnService::Radio => send_frame(&self.radio, frame),
-            OwnService::Report => {
-                send_frame(&self.report, frame)?;
-                self.wake_world()
-            }
-        }
-    }
-
     /// One wait for the world's wake-up, after the caller found no tick, of at most
     /// [`RECHECK`]: Ok(true) if a notification (or a signal) ended it, Ok(false) if the slice
     /// ran out; Err(Closed) once the world has left, Err(Timeout) when `timeout`
@@ -299,7 +279,7 @@ impl IpcAgent {
 
     /// Call `drain` until it finds a tick, sleeping on the world's wake-up between looks; a
     /// tick that only the re-check found counts as a lost wake-up.
-    fn await_tick(
+    pub(super) fn await_tick(
         &mut self,
         timeout: Duration,
         mut drain: impl FnMut(&mut Self) -> Result<bool, TransportError>,
@@ -313,13 +293,6 @@ impl IpcAgent {
             self.stats.lost_wakeups += 1;
         }
         Ok(())
-    }
-
-    /// Test hook: the next `n` wake-ups of the world this agent would send are not sent, as
-    /// if iceoryx2 had lost them (the frames themselves are published).
-    #[doc(hidden)]
-    pub fn lose_wakeups(&mut self, n: u32) {
-        self.withheld = n;
     }
 
     /// Encodes `msg` into the reused frame buffer and publishes it on `to`.
@@ -338,7 +311,7 @@ impl IpcAgent {
         send_frame(service, &self.frame)
     }
 
-    fn wake_world(&mut self) -> Result<(), TransportError> {
+    pub(super) fn wake_world(&mut self) -> Result<(), TransportError> {
         if self.withheld > 0 {
             self.withheld -= 1;
             return Ok(());
@@ -360,7 +333,12 @@ impl IpcAgent {
         {
             let t = &mut self.tick_scratch;
             match codec::decode_into(sample.payload(), self.n_agents, t) {
-                Err(e) => count(&mut self.stats.rejected, e.label()),
+                Err(e) => {
+                    if let codec::CodecError::Version { found } = e {
+                        self.other_version = Some(found);
+                    }
+                    count(&mut self.stats.rejected, e.label())
+                }
                 Ok(()) if t.observation.agent != self.id => {
                     count(&mut self.stats.rejected, "misaddressed")
                 }
@@ -521,7 +499,16 @@ impl AgentPort for IpcAgent {
         tick: &mut AgentTick,
         inbox: &mut Vec<PeerMessage>,
     ) -> Result<(), TransportError> {
-        self.await_tick(timeout, |me| me.drain_ticks(tick))?;
+        self.other_version = None;
+        match self.await_tick(timeout, |me| me.drain_ticks(tick)) {
+            Err(TransportError::Timeout(_)) if self.other_version.is_some() => {
+                return Err(TransportError::VersionMismatch {
+                    found: self.other_version.unwrap_or_default(),
+                    ours: hawk_model::msg::PROTOCOL_VERSION,
+                })
+            }
+            other => other?,
+        }
         let k = tick.observation.tick;
         self.last_tick = Some(k);
         // (sender, tick) of what this tick delivers, sorted: the radio drain keeps those.
@@ -551,39 +538,10 @@ impl AgentPort for IpcAgent {
         self.encode_and_send(OwnService::Report, report, "encoding report")?;
         self.wake_world()
     }
-}
 
-/// The agent side of `hawk bench`'s floor (see [`IpcWorld::publish_raw`](super::IpcWorld)):
-/// the same ports and wake-ups as [`AgentPort`], with opaque frames.
-impl IpcAgent {
-    /// Wait for a tick frame and hand each pending one's bytes to `on_tick` (oldest first).
-    /// Err(Closed) once the world has left and no tick is waiting.
-    pub fn next_raw(
-        &mut self,
-        timeout: Duration,
-        mut on_tick: impl FnMut(&[u8]),
-    ) -> Result<(), TransportError> {
-        self.await_tick(timeout, |me| {
-            let mut got = false;
-            while let Some(sample) = me.tick.receive().map_err(|e| other("receiving tick", e))? {
-                on_tick(sample.payload());
-                got = true;
-            }
-            Ok(got)
-        })
-    }
-
-    /// Drain the pending frames of the peers `ids` unread, as the runtime drains the peers a
-    /// tick delivers from (ids that are not a peer are ignored).
-    pub fn drain_peers_raw(&mut self, ids: &[u32]) -> Result<(), TransportError> {
-        for peer in self.peers.iter_mut().filter(|p| ids.contains(&p.id)) {
-            while peer
-                .subscriber
-                .receive()
-                .map_err(|e| other("receiving peer message", e))?
-                .is_some()
-            {}
-        }
-        Ok(())
+    /// The world's node is alive in the run's iceoryx2 registry.
+    fn world_alive(&mut self) -> bool {
+        super::config::node_names(&self.config, true)
+            .is_ok_and(|names| names.iter().any(|n| *n == node_name_world()))
     }
 }

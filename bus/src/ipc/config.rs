@@ -139,9 +139,13 @@ pub struct CleanupReport {
 /// Safe to call while the run is going on: live nodes are left alone. This is what lets a
 /// replacement agent reuse the services of one that was killed.
 pub fn clean_dead_nodes(run: &RunId) -> Result<CleanupReport, TransportError> {
-    let config = run_config(run)?;
+    clean_dead_nodes_of(&run_config(run)?)
+}
+
+/// [`clean_dead_nodes`] for the run whose iceoryx2 config is `config`.
+pub(crate) fn clean_dead_nodes_of(config: &Config) -> Result<CleanupReport, TransportError> {
     let mut report = CleanupReport::default();
-    Node::<ipc::Service>::list(&config, |state| {
+    Node::<ipc::Service>::list(config, |state| {
         match state {
             NodeState::Alive(_) => report.alive += 1,
             NodeState::Dead(dead) => match dead.try_remove_stale_resources() {

@@ -27,11 +27,13 @@
 //! subscriber keeps what a later tick may still deliver (`max_delay + 2` frames).
 
 pub mod agent;
+pub mod bare;
 pub mod config;
 pub mod frames;
 pub mod world;
 
-pub use agent::{agent_port, agent_port_with, AgentStats, IpcAgent, OwnService};
+pub use agent::{agent_port, agent_port_with, AgentStats, IpcAgent};
+pub use bare::OwnService;
 pub use config::{
     alive_node_names, clean_dead_nodes, dead_node_names, leftover_files, remove_run, run_config,
     CleanupReport, RunId,

@@ -30,28 +30,30 @@ pub struct WorldStats {
 /// The world's ports: one tick publisher and one report subscriber per agent, the agents'
 /// wake notifier and the world's wake listener.
 pub struct IpcWorld {
-    node: Node<Ipc>,
-    n_agents: usize,
-    tick_services: Vec<PubSub>,
-    report_services: Vec<PubSub>,
-    radio_services: Vec<PubSub>,
-    wake_agents_service: EventService,
-    ticks: Vec<Publisher<Ipc, [u8], ()>>,
-    reports: Vec<Subscriber<Ipc, [u8], ()>>,
+    pub(super) node: Node<Ipc>,
+    pub(super) n_agents: usize,
+    pub(super) tick_services: Vec<PubSub>,
+    pub(super) report_services: Vec<PubSub>,
+    pub(super) radio_services: Vec<PubSub>,
+    pub(super) wake_agents_service: EventService,
+    pub(super) ticks: Vec<Publisher<Ipc, [u8], ()>>,
+    pub(super) reports: Vec<Subscriber<Ipc, [u8], ()>>,
     /// `None` once [`IpcWorld::end_ticks`] dropped it: the agents see the run's end.
-    wake_agents: Option<Notifier<Ipc>>,
-    wake_me: Listener<Ipc>,
+    pub(super) wake_agents: Option<Notifier<Ipc>>,
+    pub(super) wake_me: Listener<Ipc>,
     /// Per agent: an end-of-run account that arrived while the world was still collecting the
     /// last tick's reports (an agent sends it right after its stop tick's report, so both can
     /// be queued in one drain), kept for [`IpcWorld::collect_finals`].
-    early_finals: Vec<Option<AgentFinal>>,
-    ready: bool,
-    ready_timeout: Duration,
-    frame: Vec<u8>,
+    pub(super) early_finals: Vec<Option<AgentFinal>>,
+    pub(super) ready: bool,
+    pub(super) ready_timeout: Duration,
+    pub(super) frame: Vec<u8>,
     /// The agents `gather` still waits for.
-    pending: Vec<u32>,
+    pub(super) pending: Vec<u32>,
     /// Wake-ups of the agents still to be withheld (see [`IpcWorld::lose_wakeups`]).
-    withheld: u32,
+    pub(super) withheld: u32,
+    /// The protocol version of a report frame refused during the current collect.
+    other_version: Option<u32>,
     stats: WorldStats,
 }
 
@@ -143,6 +145,7 @@ fn open_world(
         frame: Vec::with_capacity(INITIAL_SLICE),
         pending: Vec::with_capacity(n_agents),
         withheld: 0,
+        other_version: None,
         stats: WorldStats::default(),
     })
 }
@@ -159,13 +162,6 @@ impl IpcWorld {
     /// The iceoryx2 node (for node-state queries by the caller).
     pub fn node(&self) -> &Node<Ipc> {
         &self.node
-    }
-
-    /// Test hook: the next `n` wake-ups of the agents [`WorldPort::publish`] would send are
-    /// not sent, as if iceoryx2 had lost them (the ticks themselves are published).
-    #[doc(hidden)]
-    pub fn lose_wakeups(&mut self, n: u32) {
-        self.withheld = n;
     }
 
     pub fn set_ready_timeout(&mut self, timeout: Duration) {
@@ -222,17 +218,6 @@ impl IpcWorld {
             .collect()
     }
 
-    /// Agents of this run whose process died with its node registered.
-    fn dead_agents(&self) -> Vec<u32> {
-        let mut dead: Vec<u32> = super::config::node_names(self.node.config(), false)
-            .unwrap_or_default()
-            .iter()
-            .filter_map(|name| agent_of_node_name(name))
-            .collect();
-        dead.sort_unstable();
-        dead
-    }
-
     /// Block until [`Self::agents_connected`], polling the service registry every 1 ms (this
     /// runs once per run, before tick 0; there is no event for "a port appeared"). Fails at
     /// once, naming it, when an agent's process dies meanwhile (looked for every 50 ms): a
@@ -244,7 +229,7 @@ impl IpcWorld {
         while !self.agents_connected() {
             if looked.elapsed() >= Duration::from_millis(50) {
                 looked = Instant::now();
-                let dead = self.dead_agents();
+                let dead = self.dead_agents().unwrap_or_default();
                 if !dead.is_empty() {
                     return Err(TransportError::Other(format!(
                         "agent process(es) {dead:?} died before the run started"
@@ -309,7 +294,7 @@ impl IpcWorld {
     /// one item (appended to `got`) or `deadline` passed, sleeping on the world's wake-up
     /// event in between (wakes collapse: after any wake every pending agent is drained
     /// again). Returns how many agents gave none.
-    fn gather<T>(
+    pub(super) fn gather<T>(
         &mut self,
         expected: &[u32],
         deadline: Duration,
@@ -410,7 +395,12 @@ impl IpcWorld {
                         self.early_finals[i] = Some(f);
                     }
                 }
-                Err(e) => count(&mut self.stats.rejected, e.label()),
+                Err(e) => {
+                    if let codec::CodecError::Version { found } = e {
+                        self.other_version = Some(found);
+                    }
+                    count(&mut self.stats.rejected, e.label())
+                }
                 // The service is agent i's; a report naming another agent is forged or broken.
                 Ok(r) if r.agent as usize != i => count(&mut self.stats.rejected, "impostor"),
                 Ok(r) if r.tick == tick => found = Some(r),
@@ -453,75 +443,45 @@ impl WorldPort for IpcWorld {
         Ok(())
     }
 
-    fn collect(
-        &mut self,
-        tick: u64,
-        expected: &[u32],
-        deadline: Duration,
-    ) -> Result<Vec<AgentReport>, TransportError> {
-        let mut got = Vec::with_capacity(expected.len());
-        self.collect_into(tick, expected, deadline, &mut got)?;
-        got.sort_by_key(|r| r.agent);
-        Ok(got)
-    }
-}
-
-impl IpcWorld {
-    /// [`WorldPort::collect`] appending to `out` (unsorted), which the caller reuses from
-    /// tick to tick.
-    pub fn collect_into(
+    /// Waits on the world's wake-up event until every expected report is in or `deadline`
+    /// passed (see `gather`). An agent still missing at the end whose frames were refused
+    /// for their protocol version during the wait makes this a
+    /// [`TransportError::VersionMismatch`]: it speaks another protocol and will never answer.
+    fn collect_into(
         &mut self,
         tick: u64,
         expected: &[u32],
         deadline: Duration,
         out: &mut Vec<AgentReport>,
     ) -> Result<(), TransportError> {
+        self.other_version = None;
         let missing = self.gather(expected, deadline, "waiting for reports", out, |w, i| {
             w.drain(i, tick)
         })?;
         self.stats.missed += missing as u64;
-        Ok(())
-    }
-}
-
-/// The bare barrier of `hawk bench`'s floor: the same ports and wake-ups as
-/// [`WorldPort::publish`] / [`WorldPort::collect`], but opaque frames — no encoding,
-/// decoding or validation — so it costs what iceoryx2 and the lockstep cost and nothing else.
-impl IpcWorld {
-    /// Send `frames[i]` to agent i (as a tick would be) and wake the agents.
-    pub fn publish_raw(&mut self, frames: &[Vec<u8>]) -> Result<(), TransportError> {
-        if !self.ready {
-            self.wait_for_agents(self.ready_timeout)?;
+        match self.other_version.take() {
+            Some(found) if missing > 0 => Err(TransportError::VersionMismatch {
+                found,
+                ours: hawk_model::msg::PROTOCOL_VERSION,
+            }),
+            _ => Ok(()),
         }
-        for (publisher, frame) in self.ticks.iter().zip(frames) {
-            send_frame(publisher, frame)?;
-        }
-        let Some(wake) = &self.wake_agents else {
-            return Err(TransportError::Other(
-                "publish after end_ticks: the run's ticks are over".into(),
-            ));
-        };
-        wake.notify().map_err(|e| other("waking agents", e))?;
-        Ok(())
     }
 
-    /// Wait until every agent has sent at least one report frame since the last call (their
-    /// bytes are dropped unread); false when `deadline` passed first. The same barrier as
-    /// [`IpcWorld::collect_into`] (`gather`), with a drain that reads nothing.
-    pub fn collect_raw(&mut self, deadline: Duration) -> Result<bool, TransportError> {
-        let all: Vec<u32> = (0..self.n_agents as u32).collect();
-        let mut got: Vec<()> = Vec::new();
-        let missing = self.gather(&all, deadline, "waiting for reports", &mut got, |w, i| {
-            let mut any = false;
-            while w.reports[i]
-                .receive()
-                .map_err(|e| other("receiving report", e))?
-                .is_some()
-            {
-                any = true;
-            }
-            Ok(any.then_some(()))
-        })?;
-        Ok(missing == 0)
+    /// The agents of this run whose process died with its node registered (iceoryx2's node
+    /// registry: a node whose owner is gone is dead).
+    fn dead_agents(&mut self) -> Result<Vec<u32>, TransportError> {
+        let mut dead: Vec<u32> = super::config::node_names(self.node.config(), false)?
+            .iter()
+            .filter_map(|name| agent_of_node_name(name))
+            .collect();
+        dead.sort_unstable();
+        Ok(dead)
+    }
+
+    /// Removes the stale resources of the run's dead nodes, so a dead agent's shared memory
+    /// does not outlive it (and a replacement could reuse its services).
+    fn release_dead(&mut self) -> Result<bool, TransportError> {
+        super::config::clean_dead_nodes_of(self.node.config()).map(|r| r.dead_failed == 0)
     }
 }

@@ -1,7 +1,7 @@
 //! The runtime and in-process legs of `hawk bench`, and what they report.
 
 use super::probe::RssSampler;
-use crate::engine::{run_in_process, NullRecorder, Recorder, RunSpec};
+use crate::engine::{run_in_process, run_in_process_tapped, NullRecorder, Recorder, RunSpec, Tap};
 use anyhow::{anyhow, Context};
 use hawk_bus::codec;
 use hawk_model::msg::{AgentReport, PeerMessage, StateMsg, Telemetry, WorldRow};
@@ -80,10 +80,19 @@ impl Recorder for Capture {
         reads.sort_unstable();
         reads.dedup();
     }
+}
+
+/// The largest peer message an agent sent (encoded), sampled every `SIZE_EVERY` ticks.
+struct RadioSize {
+    n: usize,
+    bytes: usize,
+}
+
+impl Tap for RadioSize {
     fn peer_message(&mut self, msg: &PeerMessage) {
         if msg.tick.is_multiple_of(SIZE_EVERY) {
             if let Ok(f) = codec::encode(msg, self.n) {
-                self.radio_bytes = self.radio_bytes.max(f.len());
+                self.bytes = self.bytes.max(f.len());
             }
         }
     }
@@ -130,7 +139,9 @@ pub fn in_process(spec: &RunSpec, repeat: usize) -> anyhow::Result<InProcess> {
         deliver_from: vec![0; n],
         reads: Vec::new(),
     };
-    let world = run_in_process(spec, &mut cap)?;
+    let mut radio = RadioSize { n, bytes: 0 };
+    let world = run_in_process_tapped(spec, &mut cap, &mut radio)?;
+    cap.radio_bytes = radio.bytes;
     cap.close_tick();
     let ticks = world.tick();
     let mut wall_s = Vec::with_capacity(repeat);

@@ -2,21 +2,23 @@
 //! interruption, input errors and the output files.
 
 use clap::Parser;
-use hawk::campaign::args::{compare_plan, parse_methods, split_values, sweep_plan, sweep_sets};
-use hawk::campaign::plan::{Pilots, Plan};
-use hawk::campaign::record::{from_line, header, to_line, RunRecord};
-use hawk::campaign::stats::{median, quantile, wilson, Z95};
-use hawk::campaign::{run_campaign, runner, CampaignError, Finished, Options};
-use hawk::cli::{Cli, Command};
-use hawk::engine::{run_in_process, MemoryRecorder};
-use hawk::output::plots::fig5_size;
+use hawk_launcher::campaign::args::{
+    compare_plan, parse_methods, split_values, sweep_plan, sweep_sets,
+};
+use hawk_launcher::campaign::plan::{Pilots, Plan};
+use hawk_launcher::campaign::record::{from_line, header, to_line, RunRecord};
+use hawk_launcher::campaign::stats::{median, quantile, wilson, Z95};
+use hawk_launcher::campaign::{run_campaign, runner, CampaignError, Finished, Options};
+use hawk_launcher::cli::{Cli, Command};
+use hawk_launcher::engine::{run_in_process, MemoryRecorder};
+use hawk_launcher::output::plots::fig5_size;
 use hawk_model::SafetyMethod;
 use hawk_world::FailureCause;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 fn config(file: &str) -> String {
-    format!("{}/../configs/{file}", env!("CARGO_MANIFEST_DIR"))
+    format!("{}/configs/{file}", env!("CARGO_MANIFEST_DIR"))
 }
 
 fn tmp(name: &str) -> PathBuf {

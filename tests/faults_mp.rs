@@ -8,7 +8,7 @@
 mod common;
 
 use common::{out_dir, repo, summary, Group};
-use hawk::summary::WALL_CLOCK_FIELDS;
+use hawk_launcher::summary::WALL_CLOCK_FIELDS;
 use hawk_model::scenario::Scenario;
 use serde_json::Value;
 use std::collections::{BTreeMap, BTreeSet};
@@ -325,7 +325,7 @@ fn the_effective_scenario_round_trips_through_its_toml() {
             ),
         ];
         let scn = Scenario::with_overrides(&text, "x", &overrides).unwrap();
-        let written = hawk::run::scenario_toml(&scn).unwrap();
+        let written = hawk_launcher::run::scenario_toml(&scn).unwrap();
         let back = Scenario::from_toml_str(&written, "x").unwrap();
         assert_eq!(back, scn, "{}", path.display());
     }

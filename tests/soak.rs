@@ -7,16 +7,16 @@
 mod common;
 
 use common::*;
-use hawk::engine::{run_in_process, MemoryRecorder, RunSpec};
-use hawk::output::csv::{write_agents_csv, write_world_csv};
-use hawk::summary::Summary;
 use hawk_bus::ipc::{self, RunId};
+use hawk_launcher::engine::{run_in_process, MemoryRecorder, RunSpec};
+use hawk_launcher::output::csv::{write_agents_csv, write_world_csv};
+use hawk_launcher::summary::Summary;
 use hawk_model::scenario::Scenario;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::Instant;
 
-const BASE: &str = include_str!("../../configs/smoke.toml");
+const BASE: &str = include_str!("../configs/smoke.toml");
 const METHODS: [&str; 6] = [
     "proposed",
     "none",

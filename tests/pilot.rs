@@ -6,14 +6,14 @@
 mod common;
 
 use common::{hawk, out_dir};
-use hawk::campaign::plan::{Kind, Pilots, Plan, Point};
-use hawk::engine::{run_in_process, NullRecorder, RunSpec};
-use hawk::pilot::{fly_nominal, resolve_threats};
+use hawk_launcher::campaign::plan::{Kind, Pilots, Plan, Point};
+use hawk_launcher::engine::{run_in_process, NullRecorder, RunSpec};
+use hawk_launcher::pilot::{fly_nominal, resolve_threats};
 use hawk_model::scenario::{NominalFlight, Placement, Scenario};
 use hawk_model::{SafetyMethod, ThreatState, Vec3};
 
 fn scenario(file: &str, sets: &[(&str, &str)]) -> Scenario {
-    let path = format!("{}/../configs/{file}", env!("CARGO_MANIFEST_DIR"));
+    let path = format!("{}/configs/{file}", env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(&path).unwrap();
     let sets: Vec<(String, String)> = sets
         .iter()

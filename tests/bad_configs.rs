@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 use std::process::Command;
 
-const BASE: &str = include_str!("../../configs/smoke.toml");
+const BASE: &str = include_str!("../configs/smoke.toml");
 
 /// (case name, file text, the key the message must name, a word of the reason, line expected)
 fn cases() -> Vec<(&'static str, String, &'static str, &'static str, bool)> {

@@ -26,7 +26,7 @@ pub const LONG: [&str; 6] = [
 ];
 
 pub fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
 /// A fresh path under the temp dir, unique to this test process and `name`.

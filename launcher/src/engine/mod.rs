@@ -1,0 +1,169 @@
+//! The engine: one lockstep loop ([`lockstep::play`]) that plays a scenario with the agents
+//! behind any transport, the one agent step ([`step::AgentStep`]) every agent runs, and the
+//! in-process transport ([`in_process::InProcess`]) that puts every agent in this thread.
+//! The multi-process runtime ([`crate::runtime`]) drives the same loop over iceoryx2 with a
+//! supervisor of its processes; both write the same bytes for the same scenario and seed.
+
+pub mod in_process;
+pub mod lockstep;
+pub mod recorder;
+pub mod step;
+
+pub use in_process::{InProcess, NoTap, Tap};
+pub use lockstep::{play, Pace, Played, Supervisor, Unsupervised};
+pub use recorder::{MemoryRecorder, NullRecorder, Recorder};
+
+use crate::latency::{stats, AgentTimings};
+use crate::pace::Pacer;
+use crate::summary::{AgentLatency, LatencySection};
+use anyhow::Result;
+use hawk_agent::decide::{AgentConfig, Memory};
+use hawk_model::scenario::Scenario;
+use hawk_model::SafetyMethod;
+use hawk_world::referee::Outcome;
+use hawk_world::{World, WorldConfig, LOST_AFTER_MISSED_DEFAULT};
+use hdrhistogram::Histogram;
+
+/// Everything a run is defined by.
+#[derive(Debug, Clone)]
+pub struct RunSpec {
+    pub scenario: Scenario,
+    pub seed: u64,
+    pub method: SafetyMethod,
+    pub duration: f64,
+}
+
+impl RunSpec {
+    pub fn world_config(&self) -> WorldConfig {
+        let s = &self.scenario;
+        WorldConfig {
+            params: s.params.clone(),
+            outcome: Outcome {
+                kill_radius: s.outcome.kill_radius,
+                capture_radius: s.outcome.capture_radius,
+                collision_radius: s.outcome.collision_radius,
+            },
+            dt: s.dt,
+            duration: self.duration,
+            faults: s.faults.clone(),
+            seed: self.seed,
+            lost_after_missed: LOST_AFTER_MISSED_DEFAULT,
+        }
+    }
+
+    pub fn agent_config(&self, id: u32, n_agents: usize) -> AgentConfig {
+        AgentConfig {
+            id,
+            n_agents,
+            dt: self.scenario.dt,
+            params: self.scenario.params.clone(),
+            method: self.method,
+        }
+    }
+}
+
+/// What the in-process engine timed (wall clock).
+#[derive(Debug, Clone)]
+pub struct EngineTimings {
+    /// Each tick's critical path: ticks built and published, every agent decided and
+    /// reported, the world stepped.
+    pub world_tick: Histogram<u64>,
+    /// Agent i's timings at index i.
+    pub agents: Vec<AgentTimings>,
+    /// With a pacer: ticks the engine started later than due.
+    pub late_ticks: u64,
+}
+
+impl EngineTimings {
+    /// The summary's `latency` section of an in-process run (no deadline misses: the agents
+    /// run in the world's own thread; no RSS: one process holds everything).
+    pub fn section(&self) -> LatencySection {
+        LatencySection {
+            unit: "us",
+            world_tick: stats(&self.world_tick),
+            agents: self
+                .agents
+                .iter()
+                .enumerate()
+                .map(|(i, t)| {
+                    let a = t.account(i as u32, None);
+                    AgentLatency {
+                        id: i as u32,
+                        allocation: a.allocation,
+                        selection: a.selection,
+                        guidance: a.guidance,
+                        safety: a.safety,
+                        decide: a.decide,
+                        decide_cpu: a.decide_cpu,
+                        observe_to_publish: a.observe_to_publish,
+                        deadline_misses: 0,
+                        peak_rss_kib: None,
+                    }
+                })
+                .collect(),
+            world_peak_rss_kib: None,
+            cpu: None,
+        }
+    }
+}
+
+/// Runs one scenario in this process; returns the final world. Reads no clock per agent
+/// (nobody would see the timings): the same bytes as [`run_in_process_timed`], without its
+/// ~8 clock reads and histogram records per agent-tick. A scenario whose threats are still
+/// to be placed on the nominal paths is an error: resolve it first
+/// ([`crate::pilot::resolve_threats`]).
+pub fn run_in_process(spec: &RunSpec, rec: &mut dyn Recorder) -> Result<World> {
+    run_in_process_tapped(spec, rec, &mut NoTap)
+}
+
+/// [`run_in_process`], showing `tap` what every agent heard and sent.
+pub fn run_in_process_tapped(
+    spec: &RunSpec,
+    rec: &mut dyn Recorder,
+    tap: &mut dyn Tap,
+) -> Result<World> {
+    run(spec, rec, tap, None, false).map(|(world, _)| world)
+}
+
+/// [`run_in_process`], timing every tick and decision; with `pacer`, on the wall clock
+/// (`--realtime`).
+pub fn run_in_process_timed(
+    spec: &RunSpec,
+    rec: &mut dyn Recorder,
+    pacer: Option<Pacer>,
+) -> Result<(World, EngineTimings)> {
+    run(spec, rec, &mut NoTap, pacer, true)
+}
+
+fn run(
+    spec: &RunSpec,
+    rec: &mut dyn Recorder,
+    tap: &mut dyn Tap,
+    pacer: Option<Pacer>,
+    timed: bool,
+) -> Result<(World, EngineTimings)> {
+    crate::pilot::ensure_resolved(&spec.scenario)?;
+    let init = spec.scenario.initial_state(spec.seed);
+    let n = init.uavs.len();
+    let hold = pacer.is_some();
+    let mut port = InProcess::new(
+        &init,
+        spec.scenario.faults.max_delay(),
+        |id, s| Memory::new(spec.agent_config(id, n), *s),
+        hold,
+        timed,
+        tap,
+    );
+    let pace = Pace {
+        deadline: std::time::Duration::ZERO,
+        pacer,
+        timed,
+    };
+    let played = play(spec, &mut port, &mut Unsupervised, rec, pace)?;
+    let timings = EngineTimings {
+        world_tick: played.world_tick,
+        agents: port.timings(),
+        late_ticks: played.pacer.map_or(0, |p| p.late_ticks),
+    };
+    Ok((played.world, timings))
+}
