@@ -4,7 +4,8 @@
 //! relative position is taken as linear in time within one tick, so two vehicles closing at
 //! 800 m/s (8 m per 10 ms tick) cannot slip through a 10 m radius between samples.
 
-use hawk_model::Vec3;
+use crate::world::UavTruth;
+use hawk_model::{TargetState, ThreatState, UavState, Vec3};
 use serde::Serialize;
 
 /// Status of a UAV (at the end of a run: its outcome).
@@ -166,6 +167,161 @@ pub struct Outcome {
     pub kill_radius: f64,
     pub capture_radius: f64,
     pub collision_radius: f64,
+}
+
+/// The segment [t_k, t_{k+1}] of one tick as the referee sees it: every vehicle at both ends.
+/// Indices are the world's (UAV ids, threat ids, target ids).
+#[derive(Debug, Clone, Copy)]
+pub struct Segment<'a> {
+    /// t_k (s).
+    pub t0: f64,
+    /// Tick length dt (s).
+    pub dt: f64,
+    /// The UAVs to judge: flying at the end of the tick's bookkeeping (a lost UAV is not
+    /// refereed: nobody knows what its airframe does).
+    pub flying: &'a [usize],
+    /// Every UAV's state at t_k.
+    pub uavs_before: &'a [UavState],
+    /// Every UAV's state at t_{k+1} (reported, or flown by the world).
+    pub uavs_after: &'a [UavState],
+    /// The threats alive at t_k, ascending.
+    pub live_threats: &'a [usize],
+    /// Every threat at t_k.
+    pub threats_before: &'a [ThreatState],
+    /// Every threat at t_{k+1}.
+    pub threats_after: &'a [ThreatState],
+    /// Every target at t_k.
+    pub targets_before: &'a [TargetState],
+    /// Every target at t_{k+1}.
+    pub targets_after: &'a [TargetState],
+}
+
+/// Judges one segment: for each flying UAV `i`, `verdicts[i]` (resized to `uavs.len()`)
+/// becomes its new status and the time it took effect, or `None` if it flies on.
+///
+/// In order of precedence, each on the closest approach within the tick
+/// ([`closest_approach_at`]) and timed at that instant:
+/// 1. killed: a live threat came within [`Outcome::kill_radius`]; the nearest such threat is
+///    the killer and is expended (`threat_alive[j] = false`) — an interceptor. A threat that
+///    kills still counts for the other UAVs of this tick: they were judged against the same
+///    picture.
+/// 2. collided: another flying UAV came within [`Outcome::collision_radius`]. Both sides of
+///    the pair are judged with the same (symmetric) distance, so both collide — unless a
+///    threat killed one of them in the same tick.
+/// 3. arrived: the UAV's reported target came within [`Outcome::capture_radius`].
+///
+/// Along the way each UAV's closest distances to any threat and to any other UAV are kept
+/// ([`UavTruth::min_threat_distance`], [`UavTruth::min_uav_distance`]); a killed UAV's
+/// UAV–UAV distance is not updated for the tick it dies in.
+pub fn judge(
+    seg: &Segment<'_>,
+    oc: &Outcome,
+    uavs: &mut [UavTruth],
+    threat_alive: &mut [bool],
+    verdicts: &mut Vec<Option<(UavStatus, f64)>>,
+) {
+    let (t0, dt) = (seg.t0, seg.dt);
+    verdicts.clear();
+    verdicts.resize(uavs.len(), None);
+    for &i in seg.flying {
+        let (a0, a1) = (seg.uavs_before[i].pos, seg.uavs_after[i].pos);
+        let mut nearest: Option<(f64, f64, usize)> = None;
+        for &j in seg.live_threats {
+            let (d, s) = closest_approach_at(
+                &a0,
+                &a1,
+                &seg.threats_before[j].pos,
+                &seg.threats_after[j].pos,
+            );
+            let u = &mut uavs[i];
+            u.min_threat_distance = u.min_threat_distance.min(d);
+            if d <= oc.kill_radius && nearest.is_none_or(|(nd, _, _)| d < nd) {
+                nearest = Some((d, s, j));
+            }
+        }
+        if let Some((_, s, j)) = nearest {
+            verdicts[i] = Some((UavStatus::Killed, t0 + s * dt));
+            uavs[i].killed_by = Some(j as u32);
+            threat_alive[j] = false;
+            continue;
+        }
+        for &k in seg.flying {
+            if k == i {
+                continue;
+            }
+            let (d, s) =
+                closest_approach_at(&a0, &a1, &seg.uavs_before[k].pos, &seg.uavs_after[k].pos);
+            let u = &mut uavs[i];
+            u.min_uav_distance = u.min_uav_distance.min(d);
+            // The first partner in id order is the one recorded; the distances of the
+            // rest still count towards the minimum.
+            if d <= oc.collision_radius && verdicts[i].is_none() {
+                verdicts[i] = Some((UavStatus::Collided, t0 + s * dt));
+                uavs[i].collided_with = Some(k as u32);
+            }
+        }
+        if verdicts[i].is_some() {
+            continue;
+        }
+        let tg = uavs[i].target;
+        if tg >= 0 && (tg as usize) < seg.targets_after.len() {
+            let j = tg as usize;
+            let (d, s) = closest_approach_at(
+                &a0,
+                &a1,
+                &seg.targets_before[j].pos,
+                &seg.targets_after[j].pos,
+            );
+            if d <= oc.capture_radius {
+                verdicts[i] = Some((UavStatus::Arrived, t0 + s * dt));
+            }
+        }
+    }
+}
+
+/// Puts the verdicts of [`judge`] into effect: status, end time (and arrival time), and one
+/// `(agent, new status)` per change appended to `events`, in the order of `flying`.
+pub fn apply_verdicts(
+    flying: &[usize],
+    verdicts: &[Option<(UavStatus, f64)>],
+    uavs: &mut [UavTruth],
+    events: &mut Vec<(u32, UavStatus)>,
+) {
+    for &i in flying {
+        if let Some((st, t)) = verdicts[i] {
+            let u = &mut uavs[i];
+            u.status = st;
+            u.end_time = Some(t);
+            if st == UavStatus::Arrived {
+                u.arrival_time = Some(t);
+            }
+            events.push((i as u32, st));
+        }
+    }
+}
+
+/// Arrival spread = last arrival − first arrival (s) over `uavs`, if any arrived: how well
+/// the time-to-go consensus (40)–(46) synchronised the encirclement.
+pub fn arrival_spread(uavs: &[UavTruth]) -> Option<f64> {
+    let times: Vec<f64> = uavs.iter().filter_map(|u| u.arrival_time).collect();
+    if times.is_empty() {
+        return None;
+    }
+    let lo = times.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = times.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    Some(hi - lo)
+}
+
+/// Targets captured by more than one UAV: (target, the UAVs that arrived at it), ascending.
+pub fn shared_targets(uavs: &[UavTruth]) -> Vec<(i32, Vec<u32>)> {
+    let mut by_target: std::collections::BTreeMap<i32, Vec<u32>> = Default::default();
+    for u in uavs.iter().filter(|u| u.status == UavStatus::Arrived) {
+        by_target.entry(u.target).or_default().push(u.id);
+    }
+    by_target
+        .into_iter()
+        .filter(|(_, ids)| ids.len() > 1)
+        .collect()
 }
 
 /// Minimum distance between two points moving linearly from (a0 → a1) and (b0 → b1) over one

@@ -21,7 +21,7 @@
 //! node state) and mark it lost through the same path ([`World::mark_lost`]).
 
 use crate::medium::{Medium, MessageCounts};
-use crate::referee::{closest_approach_at, Failures, Outcome, UavStatus};
+use crate::referee::{self, Failures, Outcome, Segment, UavStatus};
 use hawk_model::dynamics;
 use hawk_model::frame::arr;
 use hawk_model::msg::{AgentReport, AgentTick, ObjectKind, Track, WorldRow};
@@ -122,7 +122,9 @@ struct Scratch {
     live_idx: Vec<usize>,
     threats_before: Vec<ThreatState>,
     targets_before: Vec<TargetState>,
-    new_status: Vec<Option<(UavStatus, f64)>>,
+    /// Per UAV: it reported this tick.
+    heard: Vec<bool>,
+    verdicts: Vec<Option<(UavStatus, f64)>>,
 }
 
 #[derive(Debug, Clone)]
@@ -359,177 +361,28 @@ impl World {
         out.extend(targets.chain(threats));
     }
 
-    /// Tick k, step 3: take the agents' reports, step threats and targets, judge the tick.
+    /// Tick k, step 3 of ARCHITECTURE.md's tick protocol: take the agents' reports, fly the
+    /// silent ones, keep the missed-report count, step threats and targets, and let the
+    /// referee judge the segment [t_k, t_{k+1}]. Advances the world to tick k + 1.
+    ///
+    /// `reports` may come in any order and may lack agents; a report whose state is not
+    /// finite counts as missing (a NaN must not reach the referee or the threats).
     pub fn end_tick(&mut self, reports: &[AgentReport]) -> TickResult {
-        let p = &self.cfg.params;
-        let dt = self.cfg.dt;
-        let t0 = self.time();
-        let tick = self.tick;
-        let m_lost = self.cfg.lost_after_missed.max(1);
         let mut events = Vec::new();
+        // Taken out of `self` so that the phases can borrow the world and the buffers apart.
         let mut sc = std::mem::take(&mut self.scratch);
-        let Scratch {
-            before,
-            after,
-            senders,
-            flying,
-            uav_pv,
-            live_threats,
-            live_idx,
-            threats_before,
-            targets_before,
-            new_status,
-            ..
-        } = &mut sc;
-
-        // UAV states at t_k and t_{k+1}; missed reports, losses and re-admissions.
-        before.clear();
-        before.extend(self.uavs.iter().map(|u| u.state));
-        after.clone_from(before);
-        senders.clear();
-        for i in 0..self.uavs.len() {
-            if !on_air(self.uavs[i].status) {
-                continue;
-            }
-            let report = reports
-                .iter()
-                .find(|r| r.agent as usize == i && state_is_finite(&r.next));
-            let u = &mut self.uavs[i];
-            match report {
-                Some(r) => {
-                    after[i] = UavState::from(&r.next);
-                    u.anchor = r.telemetry.anchor;
-                    u.target = r.telemetry.target;
-                    u.missed = 0;
-                    u.last_u = Vec3::from(r.telemetry.u);
-                    senders.push((i as u32, after[i].pos));
-                    if u.status == UavStatus::Lost {
-                        u.status = UavStatus::Flying;
-                        u.end_time = None;
-                        self.events.push(WorldEvent {
-                            tick,
-                            t: t0,
-                            agent: i as u32,
-                            kind: WorldEventKind::Readmitted,
-                        });
-                        events.push((i as u32, UavStatus::Flying));
-                    }
-                }
-                None => {
-                    let held = if self.hold_missing {
-                        u.last_u
-                    } else {
-                        Vec3::zeros()
-                    };
-                    after[i] = dynamics::step(&before[i], &held, dt, p);
-                    if u.status == UavStatus::Flying {
-                        u.missed = u.missed.saturating_add(1);
-                        if u.missed >= m_lost {
-                            lose(u, &mut self.events, tick, t0 + dt);
-                            events.push((i as u32, UavStatus::Lost));
-                        }
-                    }
-                }
-            }
-        }
-        flying.clear();
-        flying.extend((0..self.uavs.len()).filter(|&i| self.uavs[i].status == UavStatus::Flying));
-
-        // Threats: attack law from the UAVs at t_k.
-        uav_pv.clear();
-        uav_pv.extend(
-            flying
-                .iter()
-                .map(|&i| (before[i].pos, before[i].velocity())),
-        );
-        live_threats.clear();
-        live_threats.extend(
-            self.threats
-                .iter()
-                .enumerate()
-                .filter(|(j, _)| self.threat_alive[*j])
-                .map(|(_, s)| *s),
-        );
-        live_idx.clear();
-        live_idx.extend((0..self.threats.len()).filter(|&j| self.threat_alive[j]));
-        threats_before.clone_from(&self.threats);
-        for (k, &j) in live_idx.iter().enumerate() {
-            let u = threat_accel(k, live_threats, uav_pv, p);
-            self.threats[j] = step_threat(&self.threats[j], &u, dt, p);
-        }
-        targets_before.clone_from(&self.targets);
-        for s in &mut self.targets {
-            *s = step_target(s, dt);
-        }
-
-        // Referee over [t_k, t_{k+1}].
-        let oc = self.cfg.outcome;
-        new_status.clear();
-        new_status.resize(self.uavs.len(), None);
-        for &i in flying.iter() {
-            let (a0, a1) = (before[i].pos, after[i].pos);
-            // Threats.
-            let mut nearest: Option<(f64, f64, usize)> = None;
-            for &j in live_idx.iter() {
-                let (d, s) =
-                    closest_approach_at(&a0, &a1, &threats_before[j].pos, &self.threats[j].pos);
-                let u = &mut self.uavs[i];
-                u.min_threat_distance = u.min_threat_distance.min(d);
-                if d <= oc.kill_radius && nearest.is_none_or(|(nd, _, _)| d < nd) {
-                    nearest = Some((d, s, j));
-                }
-            }
-            if let Some((_, s, j)) = nearest {
-                new_status[i] = Some((UavStatus::Killed, t0 + s * dt));
-                self.uavs[i].killed_by = Some(j as u32);
-                self.threat_alive[j] = false;
-                continue;
-            }
-            // Other UAVs.
-            for &k in flying.iter() {
-                if k == i {
-                    continue;
-                }
-                let (d, s) = closest_approach_at(&a0, &a1, &before[k].pos, &after[k].pos);
-                let u = &mut self.uavs[i];
-                u.min_uav_distance = u.min_uav_distance.min(d);
-                if d <= oc.collision_radius && new_status[i].is_none() {
-                    new_status[i] = Some((UavStatus::Collided, t0 + s * dt));
-                    self.uavs[i].collided_with = Some(k as u32);
-                }
-            }
-            if new_status[i].is_some() {
-                continue;
-            }
-            // Its selected target.
-            let tg = self.uavs[i].target;
-            if tg >= 0 && (tg as usize) < self.targets.len() {
-                let j = tg as usize;
-                let (d, s) =
-                    closest_approach_at(&a0, &a1, &targets_before[j].pos, &self.targets[j].pos);
-                if d <= oc.capture_radius {
-                    new_status[i] = Some((UavStatus::Arrived, t0 + s * dt));
-                }
-            }
-        }
-        for (i, u) in self.uavs.iter_mut().enumerate() {
-            if on_air(u.status) {
-                u.state = after[i];
-            }
-        }
-        for &i in flying.iter() {
-            if let Some((st, t)) = new_status[i] {
-                let u = &mut self.uavs[i];
-                u.status = st;
-                u.end_time = Some(t);
-                if st == UavStatus::Arrived {
-                    u.arrival_time = Some(t);
-                }
-                events.push((i as u32, st));
-            }
-        }
-        senders.retain(|(id, _)| self.uavs[*id as usize].status == UavStatus::Flying);
-        std::mem::swap(&mut self.senders, senders);
+        self.ingest_reports(reports, &mut sc);
+        self.fly_silent(&mut sc);
+        self.count_missed(&sc.heard, &mut events);
+        sc.flying.clear();
+        sc.flying
+            .extend((0..self.uavs.len()).filter(|&i| self.uavs[i].status == UavStatus::Flying));
+        self.step_threats(&mut sc);
+        self.step_targets(&mut sc);
+        self.judge(&mut sc, &mut events);
+        sc.senders
+            .retain(|(id, _)| self.uavs[*id as usize].status == UavStatus::Flying);
+        std::mem::swap(&mut self.senders, &mut sc.senders);
         self.scratch = sc;
         self.tick += 1;
         // A lost agent alone keeps nothing going: nobody waits for it.
@@ -541,15 +394,160 @@ impl World {
         }
     }
 
-    /// Arrival spread = last arrival − first arrival (s), if any UAV arrived.
-    pub fn arrival_spread(&self) -> Option<f64> {
-        let times: Vec<f64> = self.uavs.iter().filter_map(|u| u.arrival_time).collect();
-        if times.is_empty() {
-            return None;
+    /// The UAV states at t_k (`before`) and, for every agent on the air that reported, its
+    /// own state at t_{k+1} (`after`); which ones were heard, and the senders of this tick's
+    /// peer messages. Everything else about the report (anchor, target, command) is kept
+    /// in the UAV's truth for the referee and for [`World::hold_missing_commands`].
+    fn ingest_reports(&mut self, reports: &[AgentReport], sc: &mut Scratch) {
+        sc.before.clear();
+        sc.before.extend(self.uavs.iter().map(|u| u.state));
+        sc.after.clone_from(&sc.before);
+        sc.heard.clear();
+        sc.heard.resize(self.uavs.len(), false);
+        sc.senders.clear();
+        for (i, u) in self.uavs.iter_mut().enumerate() {
+            if !on_air(u.status) {
+                continue;
+            }
+            let Some(r) = reports
+                .iter()
+                .find(|r| r.agent as usize == i && state_is_finite(&r.next))
+            else {
+                continue;
+            };
+            sc.heard[i] = true;
+            sc.after[i] = UavState::from(&r.next);
+            u.anchor = r.telemetry.anchor;
+            u.target = r.telemetry.target;
+            u.last_u = Vec3::from(r.telemetry.u);
+            sc.senders.push((i as u32, sc.after[i].pos));
         }
-        let lo = times.iter().copied().fold(f64::INFINITY, f64::min);
-        let hi = times.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        Some(hi - lo)
+    }
+
+    /// Advances every agent on the air that sent no report over dt with dynamics (1): on a
+    /// zero command (straight flight), or on its last reported one in a real-time run.
+    fn fly_silent(&self, sc: &mut Scratch) {
+        let (p, dt) = (&self.cfg.params, self.cfg.dt);
+        for (i, u) in self.uavs.iter().enumerate() {
+            if !on_air(u.status) || sc.heard[i] {
+                continue;
+            }
+            let held = if self.hold_missing {
+                u.last_u
+            } else {
+                Vec3::zeros()
+            };
+            sc.after[i] = dynamics::step(&sc.before[i], &held, dt, p);
+        }
+    }
+
+    /// Missed → lost bookkeeping: a report resets the agent's count of missed ticks and
+    /// re-admits it if it was lost; a flying agent that stays silent for M =
+    /// [`WorldConfig::lost_after_missed`] ticks in a row is lost at the end of this tick.
+    /// One pass in id order, so the events come in the same order as the agents.
+    fn count_missed(&mut self, heard: &[bool], events: &mut Vec<(u32, UavStatus)>) {
+        let (tick, t0, dt) = (self.tick, self.time(), self.cfg.dt);
+        let m_lost = self.cfg.lost_after_missed.max(1);
+        for (i, u) in self.uavs.iter_mut().enumerate() {
+            if !on_air(u.status) {
+                continue;
+            }
+            if heard[i] {
+                u.missed = 0;
+                if u.status == UavStatus::Lost {
+                    u.status = UavStatus::Flying;
+                    u.end_time = None;
+                    self.events.push(WorldEvent {
+                        tick,
+                        t: t0,
+                        agent: i as u32,
+                        kind: WorldEventKind::Readmitted,
+                    });
+                    events.push((i as u32, UavStatus::Flying));
+                }
+            } else if u.status == UavStatus::Flying {
+                u.missed = u.missed.saturating_add(1);
+                if u.missed >= m_lost {
+                    lose(u, &mut self.events, tick, t0 + dt);
+                    events.push((i as u32, UavStatus::Lost));
+                }
+            }
+        }
+    }
+
+    /// Steps every live threat over dt by its attack law (8)–(12), which sees the flying
+    /// UAVs at t_k (`sc.before`) and the other live threats; keeps the threats at t_k in
+    /// `sc.threats_before` for the referee.
+    fn step_threats(&mut self, sc: &mut Scratch) {
+        let (p, dt) = (&self.cfg.params, self.cfg.dt);
+        sc.uav_pv.clear();
+        sc.uav_pv.extend(
+            sc.flying
+                .iter()
+                .map(|&i| (sc.before[i].pos, sc.before[i].velocity())),
+        );
+        sc.live_threats.clear();
+        sc.live_threats.extend(
+            self.threats
+                .iter()
+                .enumerate()
+                .filter(|(j, _)| self.threat_alive[*j])
+                .map(|(_, s)| *s),
+        );
+        sc.live_idx.clear();
+        sc.live_idx
+            .extend((0..self.threats.len()).filter(|&j| self.threat_alive[j]));
+        sc.threats_before.clone_from(&self.threats);
+        for (k, &j) in sc.live_idx.iter().enumerate() {
+            let u = threat_accel(k, &sc.live_threats, &sc.uav_pv, p);
+            self.threats[j] = step_threat(&self.threats[j], &u, dt, p);
+        }
+    }
+
+    /// Moves every target one tick along its straight line; keeps the targets at t_k in
+    /// `sc.targets_before` for the referee.
+    fn step_targets(&mut self, sc: &mut Scratch) {
+        sc.targets_before.clone_from(&self.targets);
+        for s in &mut self.targets {
+            *s = step_target(s, self.cfg.dt);
+        }
+    }
+
+    /// The referee over [t_k, t_{k+1}] ([`referee::judge`]), then the UAVs on the air take
+    /// their states at t_{k+1} and the verdicts take effect. The states are committed before
+    /// the verdicts: a UAV killed, collided or arrived this tick still ends at t_{k+1}.
+    fn judge(&mut self, sc: &mut Scratch, events: &mut Vec<(u32, UavStatus)>) {
+        let segment = Segment {
+            t0: self.time(),
+            dt: self.cfg.dt,
+            flying: &sc.flying,
+            uavs_before: &sc.before,
+            uavs_after: &sc.after,
+            live_threats: &sc.live_idx,
+            threats_before: &sc.threats_before,
+            threats_after: &self.threats,
+            targets_before: &sc.targets_before,
+            targets_after: &self.targets,
+        };
+        referee::judge(
+            &segment,
+            &self.cfg.outcome,
+            &mut self.uavs,
+            &mut self.threat_alive,
+            &mut sc.verdicts,
+        );
+        for (i, u) in self.uavs.iter_mut().enumerate() {
+            if on_air(u.status) {
+                u.state = sc.after[i];
+            }
+        }
+        referee::apply_verdicts(&sc.flying, &sc.verdicts, &mut self.uavs, events);
+    }
+
+    /// Arrival spread = last arrival − first arrival (s), if any UAV arrived
+    /// ([`referee::arrival_spread`]).
+    pub fn arrival_spread(&self) -> Option<f64> {
+        referee::arrival_spread(&self.uavs)
     }
 
     /// Mission success: every UAV arrived (none killed, collided or lost), each at its own
@@ -568,16 +566,10 @@ impl World {
         Failures::classify(self.uavs.iter().map(|u| (u.status, u.target)))
     }
 
-    /// Targets captured by more than one UAV: (target, the UAVs that arrived at it).
+    /// Targets captured by more than one UAV: (target, the UAVs that arrived at it)
+    /// ([`referee::shared_targets`]).
     pub fn shared_targets(&self) -> Vec<(i32, Vec<u32>)> {
-        let mut by_target: std::collections::BTreeMap<i32, Vec<u32>> = Default::default();
-        for u in self.uavs.iter().filter(|u| u.status == UavStatus::Arrived) {
-            by_target.entry(u.target).or_default().push(u.id);
-        }
-        by_target
-            .into_iter()
-            .filter(|(_, ids)| ids.len() > 1)
-            .collect()
+        referee::shared_targets(&self.uavs)
     }
 }
 
