@@ -4,15 +4,17 @@
 //! agent's [`Memory`]; [`tick`] adds the integration of the UAV's own dynamics over dt, which
 //! the agent owns (DESIGN.md §4).
 
-use crate::allocation::online::Allocator;
+use crate::allocation::online::{AllocationStep, Allocator};
 use crate::allocation::selection::{select_target_with, Claim, SelectionInput, SelectionScratch};
 use crate::guidance::pursuit::pursuit;
-use crate::guidance::timesync::{nominal, sync_step, TimeSync};
-use crate::safety::{filter, PeerTrack, SafetyInput};
+use crate::guidance::timesync::{self, nominal, sync_step, TimeSync};
+use crate::safety::{filter, PeerTrack, SafetyInput, SafetyOutput};
 use hawk_model::dynamics;
 use hawk_model::frame::{arr, v3};
-use hawk_model::msg::{AgentReport, CbbaTables, Observation, PeerMessage, StateMsg, Telemetry};
-use hawk_model::{Params, SafetyMethod, UavState, Vec3};
+use hawk_model::msg::{
+    AgentReport, CbbaTables, Observation, PeerMessage, StateMsg, Telemetry, Track,
+};
+use hawk_model::{Loads, Params, SafetyMethod, UavState, Vec3};
 
 /// Static configuration of one agent.
 #[derive(Debug, Clone, PartialEq)]
@@ -144,29 +146,99 @@ pub fn decide(obs: &Observation, inbox: &[PeerMessage], mem: &mut Memory) -> Dec
     decide_timed(obs, inbox, mem, &mut ())
 }
 
-/// [`decide`], telling `sw` as each stage finishes.
+/// [`decide`], telling `sw` as each stage finishes: the layers of paper Fig. 2 top-down, then
+/// the telemetry and the peer message.
 pub fn decide_timed<S: Stopwatch + ?Sized>(
     obs: &Observation,
     inbox: &[PeerMessage],
     mem: &mut Memory,
     sw: &mut S,
 ) -> Decision {
-    let p = &mem.cfg.params;
-    let s = mem.state;
-    let pos = s.pos;
-    let vel = s.velocity();
-    let now = obs.t;
-
+    let own = Own::of(&mem.state);
+    // Taken out of `mem` so that the layers can borrow the memory and the buffers apart.
     let mut sc = std::mem::take(&mut mem.scratch);
+    let alloc = allocate(obs, inbox, &own, mem, &mut sc);
+    sw.lap(Layer::Allocation);
+    let selection = select(obs, inbox, &own, &alloc, mem, &mut sc);
+    let track = selection.and_then(|id| obs.targets.iter().find(|t| t.id == id));
+    sw.lap(Layer::Selection);
+    let nominal = guide(track, inbox, &own, mem, &mut sc);
+    sw.lap(Layer::Guidance);
+    let safe = protect(obs, inbox, &own, &nominal, mem, &mut sc);
+    sw.lap(Layer::Safety);
+    let decision = report(
+        obs, inbox, &own, &alloc, selection, track, &nominal, &safe, mem, &mut sc,
+    );
+    mem.scratch = sc;
+    decision
+}
 
-    // Upper layer: anchors by CBBA, then the hawk target choice near the own anchor.
+/// The own state at the start of the tick, as every layer reads it.
+struct Own {
+    state: UavState,
+    pos: Vec3,
+    vel: Vec3,
+}
+
+impl Own {
+    fn of(state: &UavState) -> Own {
+        Own {
+            state: *state,
+            pos: state.pos,
+            vel: state.velocity(),
+        }
+    }
+}
+
+/// What the middle layer commands: the pursuit and time-sync terms and their sum u_nom
+/// (46); all zero, and no time-sync step, when no target is selected.
+struct Nominal {
+    sync: Option<timesync::Sync>,
+    u_pn: Vec3,
+    u_pp: Vec3,
+    u_t: Vec3,
+    u_nom: Vec3,
+}
+
+/// What the lower layer makes of u_nom: the filter's output and the loads (4)–(5) of the
+/// final command.
+struct Safe {
+    out: SafetyOutput,
+    loads: Loads,
+}
+
+/// Upper layer, anchors: one tick of the CBBA anchor allocation (21)–(23) on the tables
+/// heard ([`Allocator::step`]).
+fn allocate(
+    obs: &Observation,
+    inbox: &[PeerMessage],
+    own: &Own,
+    mem: &mut Memory,
+    sc: &mut Scratch,
+) -> AllocationStep {
     sc.target_pos.clear();
     sc.target_pos.extend(obs.targets.iter().map(|t| v3(t.pos)));
     let mut tables: Vec<(u32, &CbbaTables)> = recycle(std::mem::take(&mut sc.tables));
     tables.extend(inbox.iter().map(|m| (m.sender, &m.cbba)));
-    let alloc = mem.allocator.step(now, &pos, &sc.target_pos, &tables, p);
+    let alloc = mem
+        .allocator
+        .step(obs.t, &own.pos, &sc.target_pos, &tables, &mem.cfg.params);
     sc.tables = recycle(tables);
-    sw.lap(Layer::Allocation);
+    alloc
+}
+
+/// Upper layer, target: the hawk choice (24)–(31) near the own anchor, against the peers'
+/// claims — or the committed target (final approach, or a frozen selection), which
+/// overrides it.
+fn select(
+    obs: &Observation,
+    inbox: &[PeerMessage],
+    own: &Own,
+    alloc: &AllocationStep,
+    mem: &mut Memory,
+    sc: &mut Scratch,
+) -> Option<u32> {
+    let p = &mem.cfg.params;
     // A new anchor (e.g. a re-plan over survivors) is a new situation: the selection's
     // hysteresis, which compares targets from the UAV alone, would keep a target near the old
     // anchor until a late switch; let the choice start afresh near the new one.
@@ -192,8 +264,8 @@ pub fn decide_timed<S: Stopwatch + ?Sized>(
             select_target_with(
                 &SelectionInput {
                     id: mem.cfg.id,
-                    pos,
-                    vel,
+                    pos: own.pos,
+                    vel: own.vel,
                     anchor,
                     targets: &obs.targets,
                     d_env: sphere.d_env,
@@ -212,19 +284,29 @@ pub fn decide_timed<S: Stopwatch + ?Sized>(
     if p.freeze_selection && alloc.converged && mem.frozen.is_none() {
         mem.frozen = selection;
     }
-    let track = selection.and_then(|id| obs.targets.iter().find(|t| t.id == id));
-    sw.lap(Layer::Selection);
+    selection
+}
 
-    // Middle layer: PN+PP pursuit and the time-to-go consensus.
+/// Middle layer: PN+PP pursuit (32)–(39) of the selected target and the time-to-go
+/// consensus (40)–(45) over the neighbours' t_go, combined into u_nom (46).
+fn guide(
+    track: Option<&Track>,
+    inbox: &[PeerMessage],
+    own: &Own,
+    mem: &mut Memory,
+    sc: &mut Scratch,
+) -> Nominal {
+    let p = &mem.cfg.params;
+    let (pos, vel) = (&own.pos, &own.vel);
     sc.neighbours.clear();
     sc.neighbours.extend(inbox.iter().map(|m| m.t_go));
     let (pur, sync) = match track {
         Some(t) => {
             let (pt, vt) = (v3(t.pos), v3(t.vel));
-            let pur = pursuit(&pos, &vel, &pt, &vt, p);
+            let pur = pursuit(pos, vel, &pt, &vt, p);
             let sync = sync_step(
-                &pos,
-                &vel,
+                pos,
+                vel,
                 &pt,
                 &vt,
                 &sc.neighbours,
@@ -239,10 +321,28 @@ pub fn decide_timed<S: Stopwatch + ?Sized>(
     let u_pn = pur.map_or_else(Vec3::zeros, |x| x.u_pn);
     let u_pp = pur.map_or_else(Vec3::zeros, |x| x.u_pp);
     let u_t = sync.map_or_else(Vec3::zeros, |x| x.u_t);
-    let u_nom = nominal(&(u_pn + u_pp), &u_t, &vel, p.a_uav_max);
-    sw.lap(Layer::Guidance);
+    let u_nom = nominal(&(u_pn + u_pp), &u_t, vel, p.a_uav_max);
+    Nominal {
+        sync,
+        u_pn,
+        u_pp,
+        u_t,
+        u_nom,
+    }
+}
 
-    // Lower layer: the safety filter against the nearest observed threat and the peers.
+/// Lower layer: the safety filter (47)–(58) of u_nom against the nearest observed threat and
+/// the peers heard within [`PEER_HOLD_S`], then the loads (4)–(5) of the result.
+fn protect(
+    obs: &Observation,
+    inbox: &[PeerMessage],
+    own: &Own,
+    nominal: &Nominal,
+    mem: &mut Memory,
+    sc: &mut Scratch,
+) -> Safe {
+    let p = &mem.cfg.params;
+    let now = obs.t;
     sc.peers.clear();
     for m in inbox {
         let newer = mem
@@ -269,22 +369,41 @@ pub fn decide_timed<S: Stopwatch + ?Sized>(
                 })
             }),
     );
-    let safe = filter(
+    let out = filter(
         mem.cfg.method,
         &SafetyInput {
-            own_pos: &pos,
-            own_vel: &vel,
-            u_nom: &u_nom,
+            own_pos: &own.pos,
+            own_vel: &own.vel,
+            u_nom: &nominal.u_nom,
             threats: &obs.threats,
             peers: &sc.peers,
-            t_go: sync.map_or(f64::INFINITY, |x| x.t_go),
+            t_go: nominal.sync.map_or(f64::INFINITY, |x| x.t_go),
         },
         p,
     );
-    let u = safe.u;
-    let loads = dynamics::loads_from_accel(&s, &u, p.g);
-    sw.lap(Layer::Safety);
+    let loads = dynamics::loads_from_accel(&own.state, &out.u, p.g);
+    Safe { out, loads }
+}
 
+/// Telemetry and the peer message of the tick: every intermediate of the three layers for
+/// `agents.csv`, and what the peers need (own state, t_go, target claim, CBBA tables).
+#[allow(clippy::too_many_arguments)]
+fn report(
+    obs: &Observation,
+    inbox: &[PeerMessage],
+    own: &Own,
+    alloc: &AllocationStep,
+    selection: Option<u32>,
+    track: Option<&Track>,
+    nominal: &Nominal,
+    safe: &Safe,
+    mem: &mut Memory,
+    sc: &mut Scratch,
+) -> Decision {
+    let (s, pos, vel) = (&own.state, &own.pos, &own.vel);
+    let sync = nominal.sync;
+    let (out, loads) = (&safe.out, &safe.loads);
+    let u = out.u;
     let t_go = sync.map_or(0.0, |x| x.t_go);
     mem.last_t_go = sync.map_or(f64::INFINITY, |x| x.t_go);
     let t_go_hat = sync.map_or(0.0, |x| x.t_go_hat);
@@ -295,10 +414,10 @@ pub fn decide_timed<S: Stopwatch + ?Sized>(
     let converged = inbox.iter().all(|m| m.cbba.winners == tables.winners);
     let telemetry = Telemetry {
         tick: obs.tick,
-        t: now,
+        t: obs.t,
         id: mem.cfg.id,
-        pos: arr(&pos),
-        vel: arr(&vel),
+        pos: arr(pos),
+        vel: arr(vel),
         speed: s.speed,
         chi: s.chi,
         gamma: s.gamma,
@@ -306,39 +425,38 @@ pub fn decide_timed<S: Stopwatch + ?Sized>(
         target,
         target_pos: track.map_or([0.0; 3], |t| t.pos),
         target_vel: track.map_or([0.0; 3], |t| t.vel),
-        u_pn: arr(&u_pn),
-        u_pp: arr(&u_pp),
-        u_t: arr(&u_t),
-        u_nom: arr(&u_nom),
-        u_safe: arr(&safe.u_safe),
+        u_pn: arr(&nominal.u_pn),
+        u_pp: arr(&nominal.u_pp),
+        u_t: arr(&nominal.u_t),
+        u_nom: arr(&nominal.u_nom),
+        u_safe: arr(&out.u_safe),
         u: arr(&u),
         n_x: loads.n_x,
         n_f: loads.n_f,
         mu: loads.mu,
-        h: safe.h,
-        psi: safe.psi,
-        threat: safe.threat.map_or(-1, |t| t as i32),
-        threat_weight: safe.threat_weight,
-        peer: safe.peer.map_or(-1, |t| t as i32),
+        h: out.h,
+        psi: out.psi,
+        threat: out.threat.map_or(-1, |t| t as i32),
+        threat_weight: out.threat_weight,
+        peer: out.peer.map_or(-1, |t| t as i32),
         t_go,
         t_go_hat,
-        safety_active: safe.active,
-        threat_active: safe.threat_active,
-        peer_active: safe.peer_active,
-        safety_saturated: safe.saturated,
+        safety_active: out.active,
+        threat_active: out.threat_active,
+        peer_active: out.peer_active,
+        safety_saturated: out.saturated,
         cbba_converged: converged,
     };
     let message = PeerMessage {
         sender: mem.cfg.id,
         tick: obs.tick,
-        pos: arr(&pos),
-        vel: arr(&vel),
+        pos: arr(pos),
+        vel: arr(vel),
         t_go,
         target,
         target_claim: alloc.bid,
         cbba: tables,
     };
-    mem.scratch = sc;
     Decision {
         u,
         telemetry,
