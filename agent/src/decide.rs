@@ -4,7 +4,7 @@
 //! agent's [`Memory`]; [`tick`] adds the integration of the UAV's own dynamics over dt, which
 //! the agent owns (DESIGN.md §4).
 
-use crate::allocation::online::{AllocationStep, Allocator};
+use crate::allocation::replan::{AllocationStep, Allocator};
 use crate::allocation::selection::{select_target_with, Claim, SelectionInput, SelectionScratch};
 use crate::guidance::pursuit::pursuit;
 use crate::guidance::timesync::{self, nominal, sync_step, TimeSync};

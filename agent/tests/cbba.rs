@@ -1,8 +1,9 @@
-//! CBBA and the online anchor allocation, exercised over message exchanges on graphs built
-//! here (each agent hears exactly its neighbours' tables from the previous round).
+//! CBBA and its re-planning rounds (`allocation::replan`), exercised over message exchanges
+//! on graphs built here (each agent hears exactly its neighbours' tables from the previous
+//! round).
 
 use hawk_agent::allocation::cbba::Cbba;
-use hawk_agent::allocation::online::{Allocator, T_LOSS_DEFAULT};
+use hawk_agent::allocation::replan::{Allocator, T_LOSS_DEFAULT};
 use hawk_agent::allocation::sphere::{anchor_points, anchor_score, task_sphere, EMPTY_ANCHOR_EPS};
 use hawk_model::msg::CbbaTables;
 use hawk_model::{Params, Vec3};
@@ -264,7 +265,7 @@ fn anchors_identical_across_agents_and_on_sphere() {
     assert_eq!(sy.anchor_pos.unwrap(), a1[sy.anchor.unwrap()]);
 }
 
-// ---------- online ----------
+// ---------- replan ----------
 
 /// Agents on a radio graph: each step every live agent hears the tables its live neighbours
 /// broadcast on the previous step.

@@ -1,15 +1,19 @@
-//! The online anchor allocation an agent runs every tick: task sphere and anchors (21)–(22),
-//! scores (23), and one CBBA round per message exchange.
+//! Re-planning of the anchor allocation: the CBBA auction (`super::cbba`) that every agent
+//! runs every tick, wrapped in *rounds* that hold their result and re-open only when the
+//! situation materially changed. [`Allocator::step`] is the one call per tick: task sphere
+//! and anchors (21)–(22), scores (23), one CBBA consensus and bundle building per message
+//! exchange, and the anchor to fly for.
 //!
-//! The paper calls the allocation online but gives no re-planning rule (DESIGN.md §2). CBBA
-//! converges only for static scores, and (23) changes every tick (targets and UAVs move), so
-//! bidding on live scores would keep re-auctioning and could chatter between anchors. Instead
-//! an auction *round* freezes this agent's scores when it opens, runs CBBA to agreement and then
-//! HOLDS the result. A round re-opens only on a material change:
+//! The paper calls the allocation online but gives no re-planning rule (docs/errata.md,
+//! (21)–(23)). CBBA converges only for static scores (docs/cbba.md), and (23) changes every
+//! tick (targets and UAVs move), so bidding on live scores would keep re-auctioning and could
+//! chatter between anchors. Instead an auction *round* freezes this agent's scores when it
+//! opens, runs CBBA to agreement and then HOLDS the result. A round re-opens only on a
+//! material change:
 //! - a peer is newly heard, or lost: no news of it (directly or relayed through the CBBA time
-//!   stamps) for [`OnlineConfig::t_loss`] seconds;
+//!   stamps) for [`ReplanConfig::t_loss`] seconds;
 //! - the number of targets changed (a capture, a new track);
-//! - the sphere changed size: D_task changed by more than [`OnlineConfig::sphere_shift`]·D_task
+//! - the sphere changed size: D_task changed by more than [`ReplanConfig::sphere_shift`]·D_task
 //!   (at least [`MIN_SPHERE_SHIFT`]) since the round opened. Anchors are fixed in direction
 //!   (see [`anchor_points`]) and follow the sphere's centre, so an anchor index keeps meaning
 //!   the same sector while the group translates; a drifting centre is not a material change.
@@ -33,7 +37,7 @@
 //! sides, so they agree again within the generation.
 //!
 //! Hysteresis: when a round opens, the anchor this agent held in the previous round scores
-//! (1 + [`OnlineConfig::hold_bonus`]) times its value, so a re-plan only moves a UAV when
+//! (1 + [`ReplanConfig::hold_bonus`]) times its value, so a re-plan only moves a UAV when
 //! another anchor is clearly better. When the anchor count changed (a re-plan over survivors),
 //! indices mean other points, so the bonus goes to the new anchor nearest to the old one's
 //! point instead: a UAV keeps its sector of the sphere where it can.
@@ -63,7 +67,7 @@ pub const HOLD_BONUS_DEFAULT: f64 = 0.1;
 
 /// Tuning of the re-planning rule (none of it is in the paper).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct OnlineConfig {
+pub struct ReplanConfig {
     /// T_loss (s).
     pub t_loss: f64,
     /// Sphere move that re-opens, as a fraction of D_task.
@@ -72,9 +76,9 @@ pub struct OnlineConfig {
     pub hold_bonus: f64,
 }
 
-impl Default for OnlineConfig {
+impl Default for ReplanConfig {
     fn default() -> Self {
-        OnlineConfig {
+        ReplanConfig {
             t_loss: T_LOSS_DEFAULT,
             sphere_shift: SPHERE_SHIFT_DEFAULT,
             hold_bonus: HOLD_BONUS_DEFAULT,
@@ -108,12 +112,12 @@ struct Snapshot {
     sphere: Option<TaskSphere>,
 }
 
-/// One agent's online anchor allocator.
+/// One agent's anchor allocator: CBBA in rounds, re-opened on a material change.
 #[derive(Debug, Clone)]
 pub struct Allocator {
     id: u32,
     n_agents: usize,
-    cfg: OnlineConfig,
+    cfg: ReplanConfig,
     cbba: Cbba,
     /// Latest time of any news of each agent, from any generation.
     last_news: Vec<f64>,
@@ -134,12 +138,12 @@ pub struct Allocator {
 
 impl Allocator {
     /// Allocator of agent `id` among `n_agents` (ids 0..n_agents), with N = n_agents anchors
-    /// and the default [`OnlineConfig`].
+    /// and the default [`ReplanConfig`].
     pub fn new(id: u32, n_agents: usize) -> Allocator {
-        Allocator::with_config(id, n_agents, OnlineConfig::default())
+        Allocator::with_config(id, n_agents, ReplanConfig::default())
     }
 
-    pub fn with_config(id: u32, n_agents: usize, cfg: OnlineConfig) -> Allocator {
+    pub fn with_config(id: u32, n_agents: usize, cfg: ReplanConfig) -> Allocator {
         let cbba = Cbba::new(id, n_agents, n_agents.max(id as usize + 1));
         let n_agents = cbba.n_agents();
         Allocator {
