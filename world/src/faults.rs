@@ -62,10 +62,16 @@ pub fn delay(seed: u64, lo: u64, hi: u64, tick: u64, sender: u32, receiver: u32)
     lo + ((r * span) >> 64) as u64
 }
 
-/// State of one Gilbert–Elliott link.
+/// State of one directed Gilbert–Elliott link: a two-state Markov chain stepped once per
+/// tick, each state with its own loss probability ([`GilbertElliott::loss_good`],
+/// [`GilbertElliott::loss_bad`]), so that losses come in bursts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum GeState {
+    /// The usual state: few losses; left with probability [`GilbertElliott::p_good_to_bad`]
+    /// per tick.
     Good,
+    /// A fade: most messages lost; left with probability [`GilbertElliott::p_bad_to_good`]
+    /// per tick (mean burst 1/p_BG ticks).
     Bad,
 }
 
@@ -117,8 +123,11 @@ pub fn ge_loss(
 pub enum Fate {
     /// Lost by the fault model.
     Dropped,
-    /// Delivered `delay` ticks later than normal (0 = at the next tick).
-    Delivered { delay: u64 },
+    /// Delivered, possibly late.
+    Delivered {
+        /// Ticks later than normal: 0 = at the tick after it was sent.
+        delay: u64,
+    },
 }
 
 /// The radio's fault model of one run: the scenario's link faults, the seed, and the lazily
@@ -134,6 +143,9 @@ pub struct FaultModel {
 }
 
 impl FaultModel {
+    /// The fault model of `faults`' link faults (i.i.d. drop, Gilbert–Elliott, delay), every
+    /// decision drawn under `seed` (the run's seed). The agent faults (kill, stall) are not
+    /// the radio's and are ignored here.
     pub fn new(faults: &Faults, seed: u64) -> FaultModel {
         FaultModel {
             seed,

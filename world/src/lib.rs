@@ -5,6 +5,8 @@
 //! next. The in-process engine and the world process drive the same code, so both produce
 //! the same bits for the same scenario and seed.
 
+#![warn(missing_docs)]
+
 pub mod faults;
 pub mod medium;
 pub mod referee;

@@ -46,6 +46,9 @@ pub struct Delivery {
     pub late: Vec<(u32, u64)>,
 }
 
+/// The radio of one run: decides, tick by tick, which broadcasts reach which receiver — by
+/// range D_com at send time (6), then the fault model — holds the delayed ones until they
+/// are due, and counts every message's fate ([`MessageCounts`]).
 #[derive(Debug, Clone)]
 pub struct Medium {
     d_com: f64,
@@ -56,12 +59,13 @@ pub struct Medium {
 }
 
 impl Medium {
-    /// A medium with range only (no faults).
+    /// A medium with range only (no faults): D_com `d_com` (m), eq. (6).
     pub fn new(d_com: f64) -> Self {
         Self::with_faults(d_com, &Faults::default(), 0)
     }
 
-    /// A medium with range and the link faults of `faults`, decided under `seed`.
+    /// A medium with range D_com `d_com` (m) and the link faults of `faults`, decided under
+    /// `seed`.
     pub fn with_faults(d_com: f64, faults: &Faults, seed: u64) -> Self {
         Medium {
             d_com,
@@ -71,6 +75,7 @@ impl Medium {
         }
     }
 
+    /// Every message's fate so far; see [`MessageCounts`] for the identity they satisfy.
     pub fn counts(&self) -> MessageCounts {
         self.counts
     }

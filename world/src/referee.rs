@@ -1,4 +1,8 @@
-//! The referee: kills, collisions, arrivals.
+//! The referee: kills, collisions, arrivals, and the verdict on a run.
+//!
+//! [`judge`] decides one tick's segment; [`Failures`] classifies a finished run. None of it
+//! is in the paper, which reports outcomes without defining them: the radii come from the
+//! scenario's `[outcome]` table ([`Outcome`]).
 //!
 //! Encounters are judged on the closest approach over the tick, not only at its end: the
 //! relative position is taken as linear in time within one tick, so two vehicles closing at
@@ -12,9 +16,13 @@ use serde::Serialize;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum UavStatus {
+    /// In flight, refereed every tick (the initial status).
     Flying,
+    /// Came within [`Outcome::capture_radius`] of its selected target. Final.
     Arrived,
+    /// Came within [`Outcome::kill_radius`] of a live threat. Final.
     Killed,
+    /// Came within [`Outcome::collision_radius`] of another flying UAV. Final.
     Collided,
     /// The world stopped hearing from the agent (no report for
     /// [`crate::world::WorldConfig::lost_after_missed`] ticks in a row). Not final: an agent
@@ -23,6 +31,7 @@ pub enum UavStatus {
 }
 
 impl UavStatus {
+    /// Its lower-case name, as in `summary.json` and the CSV files.
     pub fn name(self) -> &'static str {
         match self {
             UavStatus::Flying => "flying",
@@ -63,6 +72,8 @@ impl FailureCause {
         FailureCause::Duplicate,
     ];
 
+    /// Its lower-case name, as in failure labels ([`Failures::label`]) and on the command
+    /// line ([`std::str::FromStr`]).
     pub fn name(self) -> &'static str {
         match self {
             FailureCause::Killed => "killed",
@@ -103,9 +114,14 @@ impl std::str::FromStr for FailureCause {
 /// UAVs per failure cause in one run. The run succeeded exactly when every count is zero.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
 pub struct Failures {
+    /// UAVs killed by a threat ([`FailureCause::Killed`]).
     pub killed: u32,
+    /// UAVs in a UAV–UAV collision ([`FailureCause::Collided`]).
     pub collided: u32,
+    /// UAVs that never arrived: still flying or lost ([`FailureCause::Missed`]).
     pub missed: u32,
+    /// UAVs that arrived at a target another UAV also arrived at
+    /// ([`FailureCause::Duplicate`]).
     pub duplicate: u32,
 }
 
@@ -148,6 +164,7 @@ impl Failures {
         FailureCause::ALL.into_iter().filter(|&c| self.count(c) > 0)
     }
 
+    /// No cause at all: the run succeeded.
     pub fn is_empty(&self) -> bool {
         self.causes().next().is_none()
     }
@@ -161,11 +178,16 @@ impl Failures {
     }
 }
 
-/// Outcome radii (m) from the scenario's `[outcome]` table.
+/// Outcome radii (m) from the scenario's `[outcome]` table, each compared with the closest
+/// approach within a tick ([`closest_approach_at`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Outcome {
+    /// A live threat this close kills the UAV (m). The paper-4.1 scenario uses D_safe,uav =
+    /// 40 m, the radius the safety layer (47)–(58) keeps threats out of.
     pub kill_radius: f64,
+    /// The UAV's selected target this close counts as captured: the UAV arrived (m).
     pub capture_radius: f64,
+    /// Two flying UAVs this close collide (m).
     pub collision_radius: f64,
 }
 

@@ -1,9 +1,13 @@
 //! The world: ground truth of UAVs (as reported by their agents), threats and targets, stepped
-//! in lockstep with the agents (DESIGN.md §4).
+//! in lockstep with the agents (the tick protocol of ARCHITECTURE.md).
 //!
 //! Within one tick k every vehicle is advanced from the states at t_k: the threats' attack law
 //! (8)–(12) sees the UAVs at t_k, the agents decided from their states at t_k. The referee
 //! then judges the segment [t_k, t_{k+1}].
+//!
+//! [`World::end_tick`] runs the phases of step 3 in order: ingest the reports, fly the
+//! silent agents, keep the missed-report count (lost / re-admitted), step the threats, step
+//! the targets, judge ([`crate::referee::judge`]).
 //!
 //! Choices where the paper is silent: a threat that kills a UAV is expended (`alive = false`,
 //! no longer observed or stepped) — it is an interceptor; targets are never removed. A flying
@@ -35,9 +39,14 @@ use serde::Serialize;
 /// What the world needs from a scenario.
 #[derive(Debug, Clone)]
 pub struct WorldConfig {
+    /// The model's parameters (Table 1): the threats' law (7)–(12), D_det,uav of the
+    /// observations, D_com of the radio (6), and the dynamics (1) of silent agents.
     pub params: Params,
+    /// The referee's radii.
     pub outcome: Outcome,
+    /// Tick length dt (s).
     pub dt: f64,
+    /// Simulated duration (s): the run is over at the first tick with t ≥ duration.
     pub duration: f64,
     /// Injected faults: the link faults act in the medium; the agent faults are executed by
     /// the engine / launcher and only listed here for the summary.
@@ -66,30 +75,49 @@ pub enum WorldEventKind {
 /// Something the world noticed about an agent.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct WorldEvent {
+    /// The tick during which the world noticed (its `end_tick`, or the tick of a
+    /// [`World::mark_lost`]).
     pub tick: u64,
     /// Time of the event (s): for `lost`, the end of the tick whose deadline completed the
-    /// count; for `readmitted`, the start of the tick it reported for.
+    /// count (the current time for [`World::mark_lost`]); for `readmitted`, the start of the
+    /// tick it reported for.
     pub t: f64,
+    /// The agent (UAV id).
     pub agent: u32,
+    /// What happened.
     pub kind: WorldEventKind,
 }
 
 /// Ground truth and referee bookkeeping of one UAV.
 #[derive(Debug, Clone)]
 pub struct UavTruth {
+    /// The UAV's id (its index in the scenario; its agent's id).
     pub id: u32,
+    /// State (1) at the start of the current tick: the agent's last report, or where the
+    /// world flew it when it was silent. Frozen once the UAV stops (arrived, killed,
+    /// collided).
     pub state: UavState,
+    /// Where it stands; see [`UavStatus`].
     pub status: UavStatus,
-    /// Last anchor / target the agent reported (−1 none).
+    /// Last anchor the agent reported (−1 none): its CBBA allocation (21)–(23).
     pub anchor: i32,
+    /// Last target the agent reported (−1 none): its selection (24)–(31), the only target
+    /// it can arrive at.
     pub target: i32,
     /// Time of arrival (s), interpolated within the tick.
     pub arrival_time: Option<f64>,
-    /// Time the UAV stopped flying (arrived, killed, collided).
+    /// Time the UAV stopped flying (s): arrived, killed or collided (interpolated within the
+    /// tick), or lost (detection time; cleared again on re-admission).
     pub end_time: Option<f64>,
+    /// The threat that killed it.
     pub killed_by: Option<u32>,
+    /// The UAV it collided with (the lowest id, if several in one tick).
     pub collided_with: Option<u32>,
+    /// Closest approach to any live threat over the ticks it was refereed (m; `f64::MAX`
+    /// before any).
     pub min_threat_distance: f64,
+    /// Closest approach to any other flying UAV over the ticks it was refereed (m;
+    /// `f64::MAX` before any).
     pub min_uav_distance: f64,
     /// Consecutive ticks without a report.
     pub missed: u32,
@@ -127,6 +155,10 @@ struct Scratch {
     verdicts: Vec<Option<(UavStatus, f64)>>,
 }
 
+/// The ground truth of one run and its referee: UAVs as their agents report them, threats
+/// (7)–(12) and targets stepped by the world itself, and the radio medium. Stepped by
+/// [`World::begin_tick`] / [`World::end_tick`] pairs, one per tick; pure (no clock, no I/O),
+/// so a scenario, a seed and the same reports give the same bits.
 #[derive(Debug, Clone)]
 pub struct World {
     cfg: WorldConfig,
@@ -148,6 +180,8 @@ pub struct World {
 }
 
 impl World {
+    /// The world at tick 0: every UAV flying from its initial state, every threat alive,
+    /// the radio with the configuration's link faults under its seed.
     pub fn new(cfg: WorldConfig, init: &InitialState) -> World {
         let uavs = init
             .uavs
@@ -185,35 +219,44 @@ impl World {
         }
     }
 
+    /// The current tick k: the one the next [`World::begin_tick`] hands out.
     pub fn tick(&self) -> u64 {
         self.tick
     }
 
-    /// Simulation time of the current tick.
+    /// Simulation time t_k = k·dt of the current tick (s).
     pub fn time(&self) -> f64 {
         self.tick as f64 * self.cfg.dt
     }
 
+    /// The run is over: every UAV stopped flying, or the duration is reached (as the last
+    /// [`TickResult::done`] said).
     pub fn is_done(&self) -> bool {
         self.done
     }
 
+    /// The configuration the world was made with.
     pub fn config(&self) -> &WorldConfig {
         &self.cfg
     }
 
+    /// Every UAV's truth, by id.
     pub fn uavs(&self) -> &[UavTruth] {
         &self.uavs
     }
 
+    /// Every target at t_k, by id.
     pub fn targets(&self) -> &[TargetState] {
         &self.targets
     }
 
+    /// Every threat at t_k, by id, expended ones included (frozen where they struck; see
+    /// [`World::world_rows`] for which are alive).
     pub fn threats(&self) -> &[ThreatState] {
         &self.threats
     }
 
+    /// The radio's message counts so far.
     pub fn counts(&self) -> MessageCounts {
         self.medium.counts()
     }
@@ -261,7 +304,7 @@ impl World {
         }
     }
 
-    /// Tick k, step 1 of DESIGN.md §4: what every agent on the air gets — its observation
+    /// Tick k, step 1 of ARCHITECTURE.md's tick protocol: what every agent on the air gets — its observation
     /// (all targets; only the threats within D_det,uav) and the radio deliveries: messages of
     /// tick k−1 in `deliver_from`, delayed older ones in `late`.
     pub fn begin_tick(&mut self) -> Vec<AgentTick> {
