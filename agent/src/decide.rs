@@ -2,7 +2,11 @@
 //!
 //! [`decide`] is a pure function of the observation, the delivered peer messages and the
 //! agent's [`Memory`]; [`tick`] adds the integration of the UAV's own dynamics over dt, which
-//! the agent owns (DESIGN.md §4).
+//! the agent owns (ARCHITECTURE.md, one tick's protocol).
+//!
+//! [`decide_timed`] is the layers in order, one function each: `allocate` and `select`
+//! (upper layer), `guide` (middle), `protect` (lower), then `report` (telemetry and the peer
+//! message); [`decide`] is the same path with no stopwatch.
 
 use crate::allocation::replan::{AllocationStep, Allocator};
 use crate::allocation::selection::{select_target_with, Claim, SelectionInput, SelectionScratch};
@@ -19,16 +23,22 @@ use hawk_model::{Loads, Params, SafetyMethod, UavState, Vec3};
 /// Static configuration of one agent.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AgentConfig {
+    /// This agent's (and its UAV's) id, in 0..n_agents.
     pub id: u32,
+    /// N_uav: how many agents the swarm started with (the CBBA tables' width).
     pub n_agents: usize,
+    /// Tick length dt (s): the integration step of (1) and of the time-sync filter (44).
     pub dt: f64,
+    /// The model's parameters (Table 1 and hawk's extensions).
     pub params: Params,
+    /// Which lower layer runs: the paper's VO-CBF or a baseline.
     pub method: SafetyMethod,
 }
 
 /// What an agent carries from one tick to the next.
 #[derive(Debug, Clone)]
 pub struct Memory {
+    /// The agent's static configuration.
     pub cfg: AgentConfig,
     /// Own state at the start of the next tick (the agent integrates its own dynamics).
     pub state: UavState,
@@ -85,6 +95,8 @@ pub const PEER_HOLD_S: f64 = 1.0;
 pub const COMMIT_T_GO_S: f64 = 10.0;
 
 impl Memory {
+    /// The memory before the first tick: the UAV at `initial`, nothing heard, no anchor, no
+    /// target.
     pub fn new(cfg: AgentConfig, initial: UavState) -> Memory {
         Memory {
             heard: vec![None; cfg.n_agents],
@@ -113,7 +125,9 @@ impl Memory {
 pub struct Decision {
     /// The final acceleration command (after the safety filter and ‖u‖ ≤ a_max).
     pub u: Vec3,
+    /// Every intermediate of the tick: one row of `agents.csv`.
     pub telemetry: Telemetry,
+    /// What the peers get over the radio: own state, t_go (40), target claim, CBBA tables.
     pub message: PeerMessage,
 }
 
@@ -133,6 +147,7 @@ pub enum Layer {
 /// Told when each stage of [`decide_timed`] finishes. The library never reads a clock; a
 /// process shell that wants per-layer latency passes one that does.
 pub trait Stopwatch {
+    /// Stage `finished` is done (the next one starts now).
     fn lap(&mut self, finished: Layer);
 }
 

@@ -143,6 +143,7 @@ impl Allocator {
         Allocator::with_config(id, n_agents, ReplanConfig::default())
     }
 
+    /// [`Allocator::new`] with explicit re-planning tuning.
     pub fn with_config(id: u32, n_agents: usize, cfg: ReplanConfig) -> Allocator {
         let cbba = Cbba::new(id, n_agents, n_agents.max(id as usize + 1));
         let n_agents = cbba.n_agents();
