@@ -1,9 +1,13 @@
 //! The world: ground truth of UAVs (as reported by their agents), threats and targets, stepped
-//! in lockstep with the agents (DESIGN.md §4).
+//! in lockstep with the agents (the tick protocol of ARCHITECTURE.md).
 //!
 //! Within one tick k every vehicle is advanced from the states at t_k: the threats' attack law
 //! (8)–(12) sees the UAVs at t_k, the agents decided from their states at t_k. The referee
 //! then judges the segment [t_k, t_{k+1}].
+//!
+//! [`World::end_tick`] runs the phases of step 3 in order: ingest the reports, fly the
+//! silent agents, keep the missed-report count (lost / re-admitted), step the threats, step
+//! the targets, judge ([`crate::referee::judge`]).
 //!
 //! Choices where the paper is silent: a threat that kills a UAV is expended (`alive = false`,
 //! no longer observed or stepped) — it is an interceptor; targets are never removed. A flying
@@ -21,7 +25,7 @@
 //! node state) and mark it lost through the same path ([`World::mark_lost`]).
 
 use crate::medium::{Medium, MessageCounts};
-use crate::referee::{closest_approach_at, Failures, Outcome, UavStatus};
+use crate::referee::{self, Failures, Outcome, Segment, UavStatus};
 use hawk_model::dynamics;
 use hawk_model::frame::arr;
 use hawk_model::msg::{AgentReport, AgentTick, ObjectKind, Track, WorldRow};
@@ -35,9 +39,14 @@ use serde::Serialize;
 /// What the world needs from a scenario.
 #[derive(Debug, Clone)]
 pub struct WorldConfig {
+    /// The model's parameters (Table 1): the threats' law (7)–(12), D_det,uav of the
+    /// observations, D_com of the radio (6), and the dynamics (1) of silent agents.
     pub params: Params,
+    /// The referee's radii.
     pub outcome: Outcome,
+    /// Tick length dt (s).
     pub dt: f64,
+    /// Simulated duration (s): the run is over at the first tick with t ≥ duration.
     pub duration: f64,
     /// Injected faults: the link faults act in the medium; the agent faults are executed by
     /// the engine / launcher and only listed here for the summary.
@@ -66,30 +75,49 @@ pub enum WorldEventKind {
 /// Something the world noticed about an agent.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct WorldEvent {
+    /// The tick during which the world noticed (its `end_tick`, or the tick of a
+    /// [`World::mark_lost`]).
     pub tick: u64,
     /// Time of the event (s): for `lost`, the end of the tick whose deadline completed the
-    /// count; for `readmitted`, the start of the tick it reported for.
+    /// count (the current time for [`World::mark_lost`]); for `readmitted`, the start of the
+    /// tick it reported for.
     pub t: f64,
+    /// The agent (UAV id).
     pub agent: u32,
+    /// What happened.
     pub kind: WorldEventKind,
 }
 
 /// Ground truth and referee bookkeeping of one UAV.
 #[derive(Debug, Clone)]
 pub struct UavTruth {
+    /// The UAV's id (its index in the scenario; its agent's id).
     pub id: u32,
+    /// State (1) at the start of the current tick: the agent's last report, or where the
+    /// world flew it when it was silent. Frozen once the UAV stops (arrived, killed,
+    /// collided).
     pub state: UavState,
+    /// Where it stands; see [`UavStatus`].
     pub status: UavStatus,
-    /// Last anchor / target the agent reported (−1 none).
+    /// Last anchor the agent reported (−1 none): its CBBA allocation (21)–(23).
     pub anchor: i32,
+    /// Last target the agent reported (−1 none): its selection (24)–(31), the only target
+    /// it can arrive at.
     pub target: i32,
     /// Time of arrival (s), interpolated within the tick.
     pub arrival_time: Option<f64>,
-    /// Time the UAV stopped flying (arrived, killed, collided).
+    /// Time the UAV stopped flying (s): arrived, killed or collided (interpolated within the
+    /// tick), or lost (detection time; cleared again on re-admission).
     pub end_time: Option<f64>,
+    /// The threat that killed it.
     pub killed_by: Option<u32>,
+    /// The UAV it collided with (the lowest id, if several in one tick).
     pub collided_with: Option<u32>,
+    /// Closest approach to any live threat over the ticks it was refereed (m; `f64::MAX`
+    /// before any).
     pub min_threat_distance: f64,
+    /// Closest approach to any other flying UAV over the ticks it was refereed (m;
+    /// `f64::MAX` before any).
     pub min_uav_distance: f64,
     /// Consecutive ticks without a report.
     pub missed: u32,
@@ -122,9 +150,15 @@ struct Scratch {
     live_idx: Vec<usize>,
     threats_before: Vec<ThreatState>,
     targets_before: Vec<TargetState>,
-    new_status: Vec<Option<(UavStatus, f64)>>,
+    /// Per UAV: it reported this tick.
+    heard: Vec<bool>,
+    verdicts: Vec<Option<(UavStatus, f64)>>,
 }
 
+/// The ground truth of one run and its referee: UAVs as their agents report them, threats
+/// (7)–(12) and targets stepped by the world itself, and the radio medium. Stepped by
+/// [`World::begin_tick`] / [`World::end_tick`] pairs, one per tick; pure (no clock, no I/O),
+/// so a scenario, a seed and the same reports give the same bits.
 #[derive(Debug, Clone)]
 pub struct World {
     cfg: WorldConfig,
@@ -146,6 +180,8 @@ pub struct World {
 }
 
 impl World {
+    /// The world at tick 0: every UAV flying from its initial state, every threat alive,
+    /// the radio with the configuration's link faults under its seed.
     pub fn new(cfg: WorldConfig, init: &InitialState) -> World {
         let uavs = init
             .uavs
@@ -183,35 +219,44 @@ impl World {
         }
     }
 
+    /// The current tick k: the one the next [`World::begin_tick`] hands out.
     pub fn tick(&self) -> u64 {
         self.tick
     }
 
-    /// Simulation time of the current tick.
+    /// Simulation time t_k = k·dt of the current tick (s).
     pub fn time(&self) -> f64 {
         self.tick as f64 * self.cfg.dt
     }
 
+    /// The run is over: every UAV stopped flying, or the duration is reached (as the last
+    /// [`TickResult::done`] said).
     pub fn is_done(&self) -> bool {
         self.done
     }
 
+    /// The configuration the world was made with.
     pub fn config(&self) -> &WorldConfig {
         &self.cfg
     }
 
+    /// Every UAV's truth, by id.
     pub fn uavs(&self) -> &[UavTruth] {
         &self.uavs
     }
 
+    /// Every target at t_k, by id.
     pub fn targets(&self) -> &[TargetState] {
         &self.targets
     }
 
+    /// Every threat at t_k, by id, expended ones included (frozen where they struck; see
+    /// [`World::world_rows`] for which are alive).
     pub fn threats(&self) -> &[ThreatState] {
         &self.threats
     }
 
+    /// The radio's message counts so far.
     pub fn counts(&self) -> MessageCounts {
         self.medium.counts()
     }
@@ -259,7 +304,7 @@ impl World {
         }
     }
 
-    /// Tick k, step 1 of DESIGN.md §4: what every agent on the air gets — its observation
+    /// Tick k, step 1 of ARCHITECTURE.md's tick protocol: what every agent on the air gets — its observation
     /// (all targets; only the threats within D_det,uav) and the radio deliveries: messages of
     /// tick k−1 in `deliver_from`, delayed older ones in `late`.
     pub fn begin_tick(&mut self) -> Vec<AgentTick> {
@@ -359,177 +404,28 @@ impl World {
         out.extend(targets.chain(threats));
     }
 
-    /// Tick k, step 3: take the agents' reports, step threats and targets, judge the tick.
+    /// Tick k, step 3 of ARCHITECTURE.md's tick protocol: take the agents' reports, fly the
+    /// silent ones, keep the missed-report count, step threats and targets, and let the
+    /// referee judge the segment [t_k, t_{k+1}]. Advances the world to tick k + 1.
+    ///
+    /// `reports` may come in any order and may lack agents; a report whose state is not
+    /// finite counts as missing (a NaN must not reach the referee or the threats).
     pub fn end_tick(&mut self, reports: &[AgentReport]) -> TickResult {
-        let p = &self.cfg.params;
-        let dt = self.cfg.dt;
-        let t0 = self.time();
-        let tick = self.tick;
-        let m_lost = self.cfg.lost_after_missed.max(1);
         let mut events = Vec::new();
+        // Taken out of `self` so that the phases can borrow the world and the buffers apart.
         let mut sc = std::mem::take(&mut self.scratch);
-        let Scratch {
-            before,
-            after,
-            senders,
-            flying,
-            uav_pv,
-            live_threats,
-            live_idx,
-            threats_before,
-            targets_before,
-            new_status,
-            ..
-        } = &mut sc;
-
-        // UAV states at t_k and t_{k+1}; missed reports, losses and re-admissions.
-        before.clear();
-        before.extend(self.uavs.iter().map(|u| u.state));
-        after.clone_from(before);
-        senders.clear();
-        for i in 0..self.uavs.len() {
-            if !on_air(self.uavs[i].status) {
-                continue;
-            }
-            let report = reports
-                .iter()
-                .find(|r| r.agent as usize == i && state_is_finite(&r.next));
-            let u = &mut self.uavs[i];
-            match report {
-                Some(r) => {
-                    after[i] = UavState::from(&r.next);
-                    u.anchor = r.telemetry.anchor;
-                    u.target = r.telemetry.target;
-                    u.missed = 0;
-                    u.last_u = Vec3::from(r.telemetry.u);
-                    senders.push((i as u32, after[i].pos));
-                    if u.status == UavStatus::Lost {
-                        u.status = UavStatus::Flying;
-                        u.end_time = None;
-                        self.events.push(WorldEvent {
-                            tick,
-                            t: t0,
-                            agent: i as u32,
-                            kind: WorldEventKind::Readmitted,
-                        });
-                        events.push((i as u32, UavStatus::Flying));
-                    }
-                }
-                None => {
-                    let held = if self.hold_missing {
-                        u.last_u
-                    } else {
-                        Vec3::zeros()
-                    };
-                    after[i] = dynamics::step(&before[i], &held, dt, p);
-                    if u.status == UavStatus::Flying {
-                        u.missed = u.missed.saturating_add(1);
-                        if u.missed >= m_lost {
-                            lose(u, &mut self.events, tick, t0 + dt);
-                            events.push((i as u32, UavStatus::Lost));
-                        }
-                    }
-                }
-            }
-        }
-        flying.clear();
-        flying.extend((0..self.uavs.len()).filter(|&i| self.uavs[i].status == UavStatus::Flying));
-
-        // Threats: attack law from the UAVs at t_k.
-        uav_pv.clear();
-        uav_pv.extend(
-            flying
-                .iter()
-                .map(|&i| (before[i].pos, before[i].velocity())),
-        );
-        live_threats.clear();
-        live_threats.extend(
-            self.threats
-                .iter()
-                .enumerate()
-                .filter(|(j, _)| self.threat_alive[*j])
-                .map(|(_, s)| *s),
-        );
-        live_idx.clear();
-        live_idx.extend((0..self.threats.len()).filter(|&j| self.threat_alive[j]));
-        threats_before.clone_from(&self.threats);
-        for (k, &j) in live_idx.iter().enumerate() {
-            let u = threat_accel(k, live_threats, uav_pv, p);
-            self.threats[j] = step_threat(&self.threats[j], &u, dt, p);
-        }
-        targets_before.clone_from(&self.targets);
-        for s in &mut self.targets {
-            *s = step_target(s, dt);
-        }
-
-        // Referee over [t_k, t_{k+1}].
-        let oc = self.cfg.outcome;
-        new_status.clear();
-        new_status.resize(self.uavs.len(), None);
-        for &i in flying.iter() {
-            let (a0, a1) = (before[i].pos, after[i].pos);
-            // Threats.
-            let mut nearest: Option<(f64, f64, usize)> = None;
-            for &j in live_idx.iter() {
-                let (d, s) =
-                    closest_approach_at(&a0, &a1, &threats_before[j].pos, &self.threats[j].pos);
-                let u = &mut self.uavs[i];
-                u.min_threat_distance = u.min_threat_distance.min(d);
-                if d <= oc.kill_radius && nearest.is_none_or(|(nd, _, _)| d < nd) {
-                    nearest = Some((d, s, j));
-                }
-            }
-            if let Some((_, s, j)) = nearest {
-                new_status[i] = Some((UavStatus::Killed, t0 + s * dt));
-                self.uavs[i].killed_by = Some(j as u32);
-                self.threat_alive[j] = false;
-                continue;
-            }
-            // Other UAVs.
-            for &k in flying.iter() {
-                if k == i {
-                    continue;
-                }
-                let (d, s) = closest_approach_at(&a0, &a1, &before[k].pos, &after[k].pos);
-                let u = &mut self.uavs[i];
-                u.min_uav_distance = u.min_uav_distance.min(d);
-                if d <= oc.collision_radius && new_status[i].is_none() {
-                    new_status[i] = Some((UavStatus::Collided, t0 + s * dt));
-                    self.uavs[i].collided_with = Some(k as u32);
-                }
-            }
-            if new_status[i].is_some() {
-                continue;
-            }
-            // Its selected target.
-            let tg = self.uavs[i].target;
-            if tg >= 0 && (tg as usize) < self.targets.len() {
-                let j = tg as usize;
-                let (d, s) =
-                    closest_approach_at(&a0, &a1, &targets_before[j].pos, &self.targets[j].pos);
-                if d <= oc.capture_radius {
-                    new_status[i] = Some((UavStatus::Arrived, t0 + s * dt));
-                }
-            }
-        }
-        for (i, u) in self.uavs.iter_mut().enumerate() {
-            if on_air(u.status) {
-                u.state = after[i];
-            }
-        }
-        for &i in flying.iter() {
-            if let Some((st, t)) = new_status[i] {
-                let u = &mut self.uavs[i];
-                u.status = st;
-                u.end_time = Some(t);
-                if st == UavStatus::Arrived {
-                    u.arrival_time = Some(t);
-                }
-                events.push((i as u32, st));
-            }
-        }
-        senders.retain(|(id, _)| self.uavs[*id as usize].status == UavStatus::Flying);
-        std::mem::swap(&mut self.senders, senders);
+        self.ingest_reports(reports, &mut sc);
+        self.fly_silent(&mut sc);
+        self.count_missed(&sc.heard, &mut events);
+        sc.flying.clear();
+        sc.flying
+            .extend((0..self.uavs.len()).filter(|&i| self.uavs[i].status == UavStatus::Flying));
+        self.step_threats(&mut sc);
+        self.step_targets(&mut sc);
+        self.judge(&mut sc, &mut events);
+        sc.senders
+            .retain(|(id, _)| self.uavs[*id as usize].status == UavStatus::Flying);
+        std::mem::swap(&mut self.senders, &mut sc.senders);
         self.scratch = sc;
         self.tick += 1;
         // A lost agent alone keeps nothing going: nobody waits for it.
@@ -541,15 +437,160 @@ impl World {
         }
     }
 
-    /// Arrival spread = last arrival − first arrival (s), if any UAV arrived.
-    pub fn arrival_spread(&self) -> Option<f64> {
-        let times: Vec<f64> = self.uavs.iter().filter_map(|u| u.arrival_time).collect();
-        if times.is_empty() {
-            return None;
+    /// The UAV states at t_k (`before`) and, for every agent on the air that reported, its
+    /// own state at t_{k+1} (`after`); which ones were heard, and the senders of this tick's
+    /// peer messages. Everything else about the report (anchor, target, command) is kept
+    /// in the UAV's truth for the referee and for [`World::hold_missing_commands`].
+    fn ingest_reports(&mut self, reports: &[AgentReport], sc: &mut Scratch) {
+        sc.before.clear();
+        sc.before.extend(self.uavs.iter().map(|u| u.state));
+        sc.after.clone_from(&sc.before);
+        sc.heard.clear();
+        sc.heard.resize(self.uavs.len(), false);
+        sc.senders.clear();
+        for (i, u) in self.uavs.iter_mut().enumerate() {
+            if !on_air(u.status) {
+                continue;
+            }
+            let Some(r) = reports
+                .iter()
+                .find(|r| r.agent as usize == i && state_is_finite(&r.next))
+            else {
+                continue;
+            };
+            sc.heard[i] = true;
+            sc.after[i] = UavState::from(&r.next);
+            u.anchor = r.telemetry.anchor;
+            u.target = r.telemetry.target;
+            u.last_u = Vec3::from(r.telemetry.u);
+            sc.senders.push((i as u32, sc.after[i].pos));
         }
-        let lo = times.iter().copied().fold(f64::INFINITY, f64::min);
-        let hi = times.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        Some(hi - lo)
+    }
+
+    /// Advances every agent on the air that sent no report over dt with dynamics (1): on a
+    /// zero command (straight flight), or on its last reported one in a real-time run.
+    fn fly_silent(&self, sc: &mut Scratch) {
+        let (p, dt) = (&self.cfg.params, self.cfg.dt);
+        for (i, u) in self.uavs.iter().enumerate() {
+            if !on_air(u.status) || sc.heard[i] {
+                continue;
+            }
+            let held = if self.hold_missing {
+                u.last_u
+            } else {
+                Vec3::zeros()
+            };
+            sc.after[i] = dynamics::step(&sc.before[i], &held, dt, p);
+        }
+    }
+
+    /// Missed → lost bookkeeping: a report resets the agent's count of missed ticks and
+    /// re-admits it if it was lost; a flying agent that stays silent for M =
+    /// [`WorldConfig::lost_after_missed`] ticks in a row is lost at the end of this tick.
+    /// One pass in id order, so the events come in the same order as the agents.
+    fn count_missed(&mut self, heard: &[bool], events: &mut Vec<(u32, UavStatus)>) {
+        let (tick, t0, dt) = (self.tick, self.time(), self.cfg.dt);
+        let m_lost = self.cfg.lost_after_missed.max(1);
+        for (i, u) in self.uavs.iter_mut().enumerate() {
+            if !on_air(u.status) {
+                continue;
+            }
+            if heard[i] {
+                u.missed = 0;
+                if u.status == UavStatus::Lost {
+                    u.status = UavStatus::Flying;
+                    u.end_time = None;
+                    self.events.push(WorldEvent {
+                        tick,
+                        t: t0,
+                        agent: i as u32,
+                        kind: WorldEventKind::Readmitted,
+                    });
+                    events.push((i as u32, UavStatus::Flying));
+                }
+            } else if u.status == UavStatus::Flying {
+                u.missed = u.missed.saturating_add(1);
+                if u.missed >= m_lost {
+                    lose(u, &mut self.events, tick, t0 + dt);
+                    events.push((i as u32, UavStatus::Lost));
+                }
+            }
+        }
+    }
+
+    /// Steps every live threat over dt by its attack law (8)–(12), which sees the flying
+    /// UAVs at t_k (`sc.before`) and the other live threats; keeps the threats at t_k in
+    /// `sc.threats_before` for the referee.
+    fn step_threats(&mut self, sc: &mut Scratch) {
+        let (p, dt) = (&self.cfg.params, self.cfg.dt);
+        sc.uav_pv.clear();
+        sc.uav_pv.extend(
+            sc.flying
+                .iter()
+                .map(|&i| (sc.before[i].pos, sc.before[i].velocity())),
+        );
+        sc.live_threats.clear();
+        sc.live_threats.extend(
+            self.threats
+                .iter()
+                .enumerate()
+                .filter(|(j, _)| self.threat_alive[*j])
+                .map(|(_, s)| *s),
+        );
+        sc.live_idx.clear();
+        sc.live_idx
+            .extend((0..self.threats.len()).filter(|&j| self.threat_alive[j]));
+        sc.threats_before.clone_from(&self.threats);
+        for (k, &j) in sc.live_idx.iter().enumerate() {
+            let u = threat_accel(k, &sc.live_threats, &sc.uav_pv, p);
+            self.threats[j] = step_threat(&self.threats[j], &u, dt, p);
+        }
+    }
+
+    /// Moves every target one tick along its straight line; keeps the targets at t_k in
+    /// `sc.targets_before` for the referee.
+    fn step_targets(&mut self, sc: &mut Scratch) {
+        sc.targets_before.clone_from(&self.targets);
+        for s in &mut self.targets {
+            *s = step_target(s, self.cfg.dt);
+        }
+    }
+
+    /// The referee over [t_k, t_{k+1}] ([`referee::judge`]), then the UAVs on the air take
+    /// their states at t_{k+1} and the verdicts take effect. The states are committed before
+    /// the verdicts: a UAV killed, collided or arrived this tick still ends at t_{k+1}.
+    fn judge(&mut self, sc: &mut Scratch, events: &mut Vec<(u32, UavStatus)>) {
+        let segment = Segment {
+            t0: self.time(),
+            dt: self.cfg.dt,
+            flying: &sc.flying,
+            uavs_before: &sc.before,
+            uavs_after: &sc.after,
+            live_threats: &sc.live_idx,
+            threats_before: &sc.threats_before,
+            threats_after: &self.threats,
+            targets_before: &sc.targets_before,
+            targets_after: &self.targets,
+        };
+        referee::judge(
+            &segment,
+            &self.cfg.outcome,
+            &mut self.uavs,
+            &mut self.threat_alive,
+            &mut sc.verdicts,
+        );
+        for (i, u) in self.uavs.iter_mut().enumerate() {
+            if on_air(u.status) {
+                u.state = sc.after[i];
+            }
+        }
+        referee::apply_verdicts(&sc.flying, &sc.verdicts, &mut self.uavs, events);
+    }
+
+    /// Arrival spread = last arrival − first arrival (s), if any UAV arrived
+    /// ([`referee::arrival_spread`]).
+    pub fn arrival_spread(&self) -> Option<f64> {
+        referee::arrival_spread(&self.uavs)
     }
 
     /// Mission success: every UAV arrived (none killed, collided or lost), each at its own
@@ -568,16 +609,10 @@ impl World {
         Failures::classify(self.uavs.iter().map(|u| (u.status, u.target)))
     }
 
-    /// Targets captured by more than one UAV: (target, the UAVs that arrived at it).
+    /// Targets captured by more than one UAV: (target, the UAVs that arrived at it)
+    /// ([`referee::shared_targets`]).
     pub fn shared_targets(&self) -> Vec<(i32, Vec<u32>)> {
-        let mut by_target: std::collections::BTreeMap<i32, Vec<u32>> = Default::default();
-        for u in self.uavs.iter().filter(|u| u.status == UavStatus::Arrived) {
-            by_target.entry(u.target).or_default().push(u.id);
-        }
-        by_target
-            .into_iter()
-            .filter(|(_, ids)| ids.len() > 1)
-            .collect()
+        referee::shared_targets(&self.uavs)
     }
 }
 
