@@ -69,7 +69,7 @@ pub fn is_connected(adj: &[Vec<bool>]) -> bool {
 
 /// The diameter: the largest shortest-path hop count between two nodes, or `None` when the
 /// graph is not connected. 0 for zero or one node. It bounds CBBA's convergence
-/// (N_tasks·D rounds, DESIGN.md §8).
+/// (N_tasks·D rounds, docs/cbba.md).
 pub fn diameter(adj: &[Vec<bool>]) -> Option<usize> {
     let mut d = 0;
     for src in 0..adj.len() {

@@ -4,7 +4,7 @@
 //! kinematic acceleration); the aircraft is flown through the real loads (n_x, n_f, μ) of (1).
 //! (3) maps loads to u and (4)–(5) invert it exactly.
 //!
-//! Errata applied (DESIGN.md §2):
+//! Errata applied (docs/errata.md, (1)–(4)):
 //! - (3): the constant vector is g·\[0,0,1\]ᵀ (the paper drops the factor g). Differentiating the
 //!   first three rows of (1) gives exactly this, so gravity enters only through (3)–(5); u = 0
 //!   is straight, unaccelerated flight (n_x = sin γ, n_f = cos γ, μ = 0).
@@ -48,7 +48,7 @@ fn wind_axes(chi: f64, gamma: f64) -> [Vec3; 3] {
 /// u = g·R·[n_x, n_f sin μ, −n_f cos μ]ᵀ + g·\[0,0,1\]ᵀ.
 ///
 /// Erratum: the printed (3) adds \[0,0,1\]ᵀ without the factor g; g·\[0,0,1\]ᵀ is what
-/// differentiating (1) gives (DESIGN.md §2).
+/// differentiating (1) gives (docs/errata.md, (2)–(3)).
 pub fn accel_from_loads(s: &UavState, l: &Loads, g: f64) -> Vec3 {
     let [ev, ey, ez] = wind_axes(s.chi, s.gamma);
     let (sm, cm) = l.mu.sin_cos();

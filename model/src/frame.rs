@@ -1,6 +1,6 @@
 //! The inertial frame and vector helpers.
 //!
-//! Erratum (DESIGN.md §2, eq. (1)): (1) has ż = −V sin γ and gravity acts as +g on z, so the
+//! Erratum (docs/errata.md, (1)): (1) has ż = −V sin γ and gravity acts as +g on z, so the
 //! inertial frame is **z-down** (north-east-down style). Every position, velocity and
 //! acceleration in hawk uses this one frame; altitude = −z.
 

@@ -3,7 +3,7 @@
 //! These are values, not a wire format: bus/ encodes them (and rejects malformed bytes). The
 //! agent and world libraries use them without ever seeing a transport. Vectors are plain
 //! `[f64; 3]` in the z-down inertial frame. "None" is encoded as `-1` in id fields so that a
-//! row of telemetry is a fixed set of numbers (never agent 0 — DESIGN.md §8).
+//! row of telemetry is a fixed set of numbers (never agent 0 — docs/cbba.md).
 
 use serde::{Deserialize, Serialize};
 
@@ -18,7 +18,7 @@ pub struct Track {
     pub vel: [f64; 3],
 }
 
-/// What the world tells agent `agent` at tick `tick` (DESIGN.md §4 step 1).
+/// What the world tells agent `agent` at tick `tick` (step 1 of a tick, ARCHITECTURE.md).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Observation {
     pub tick: u64,
@@ -198,8 +198,8 @@ impl From<&StateMsg> for crate::state::UavState {
     }
 }
 
-/// What an agent sends the world after deciding tick `tick` (DESIGN.md §4 step 2): its
-/// telemetry for the tick and its state after integrating its own dynamics over dt.
+/// What an agent sends the world after deciding tick `tick` (step 2 of a tick, ARCHITECTURE.md):
+/// its telemetry for the tick and its state after integrating its own dynamics over dt.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AgentReport {
     pub agent: u32,

@@ -14,7 +14,7 @@ pub struct Params {
     /// Maximum UAV speed V_uav,max (m/s). Table 1: 400.
     pub V_uav_max: f64,
     /// *Extension*: stall speed V_min (m/s). (1) divides by V, so a lower bound is needed
-    /// (DESIGN.md §2). Default 150.
+    /// (docs/errata.md, (1)). Default 150.
     pub V_uav_min: f64,
     /// Maximum UAV acceleration a_uav,max (m/s²), bound on ‖u‖. Table 1: 30.
     pub a_uav_max: f64,
@@ -75,7 +75,7 @@ pub struct Params {
     // --- safety-layer extensions (not in the paper) ---
     /// *Extension*: the `apf` baseline's gain, as the distance D_apf (m) at which the
     /// repulsion of one threat alone reaches a_uav,max (the paper gives no gain). Default 250;
-    /// DESIGN.md §7's implementation used 100 (`safety::apf`).
+    /// the reference implementation of docs/reference-figures.md used 100 (`safety::apf`).
     pub D_apf: f64,
     /// *Extension*: horizon T_h (s) of `vo-cbf-horizon`: the worst-case threat term counts a
     /// threat only while it could reach the danger zone within T_h (`safety::horizon`).

@@ -4,7 +4,7 @@
 //! (9)–(10) and a repulsion from the other threats close to it (11)–(12), u_th = u_att + u_avo
 //! (8), bounded by a_thr,max; its speed is bounded by V_thr,max.
 //!
-//! Errata applied (DESIGN.md §2):
+//! Errata applied (docs/errata.md, (10) and (11)):
 //! - (10): the printed exponent +(1+d²)/D_det,thr² makes the attraction grow with distance;
 //!   the text says threats are "accelerated by the attraction of UAVs", so the exponent is
 //!   negative: k = K·exp(−(1+d²)/D_det,thr²), strongest up close.

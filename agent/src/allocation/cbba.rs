@@ -16,7 +16,7 @@ use hawk_model::msg::CbbaTables;
 /// no infinities) and below every real time.
 pub const NEVER: f64 = f64::MIN;
 
-/// What agent i does with its entry for one task after reading agent k's (DESIGN.md §8).
+/// What agent i does with its entry for one task after reading agent k's (docs/cbba.md).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Action {
     /// Copy z_kj, y_kj.
@@ -185,7 +185,7 @@ impl Cbba {
         }
     }
 
-    /// The decision table of Choi, Brunet & How 2009, Table I (DESIGN.md §8), for task j of the
+    /// The decision table of Choi, Brunet & How 2009, Table I (docs/cbba.md), for task j of the
     /// message from k. `sk` are k's stamps; `self.stamps` are still the pre-round stamps.
     fn decide(&self, k: u32, sk: &[f64], zk: Option<u32>, yk: f64, j: usize) -> Action {
         use Action::*;

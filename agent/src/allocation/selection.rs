@@ -2,9 +2,9 @@
 //!
 //! Three hawk criteria — proximity (24), margin (25)–(26), density (27)–(28) — each propose one
 //! target near the UAV's own anchor; the evaluation J = J_d·J_o (29)–(31) picks one of the
-//! three. On top of the paper (DESIGN.md §2: nothing in (24)–(31) stops two UAVs choosing the
-//! same target) targets claimed by a stronger peer are taken out first, and a hysteresis keeps
-//! the current target so the choice does not flip from tick to tick.
+//! three. On top of the paper (docs/errata.md, (24)–(31): nothing in (24)–(31) stops two UAVs
+//! choosing the same target) targets claimed by a stronger peer are taken out first, and a
+//! hysteresis keeps the current target so the choice does not flip from tick to tick.
 //!
 //! The procedure, in order:
 //! 1. **Available targets.** A target claimed by a peer with a higher claim strength (equal
@@ -219,7 +219,7 @@ fn margin_from(j: usize, all: &[Tg], p_uav: &Vec3, sums: &NeighbourSums) -> f64 
 
 /// Density score of target j, the quantity maximised in (27): ‖p_j − p̄_j‖ / (1 + e^(−|N_nei,j|)).
 ///
-/// Erratum (DESIGN.md §2, (28)): p̄_j is read as the mean neighbour *position* (the printed
+/// Erratum (docs/errata.md, (27)–(28)): p̄_j is read as the mean neighbour *position* (the printed
 /// mean of unit position vectors subtracted from a position is dimensionally wrong). The score
 /// is high for a target at the edge of a crowded neighbourhood, facing the largest blank area.
 /// A target with no neighbour has no neighbourhood to be off-centre in: score 0.
@@ -234,7 +234,7 @@ fn density_from(j: usize, all: &[Tg], sums: &NeighbourSums) -> f64 {
 
 /// Orientation factor J_o,ij of (30) for a target at `pt`.
 ///
-/// Erratum (DESIGN.md §2, (30)): δ_i, δ_ij are undefined. ⟨·,·⟩ is the inner product as in
+/// Erratum (docs/errata.md, (30)): δ_i, δ_ij are undefined. ⟨·,·⟩ is the inner product as in
 /// (25), taken between the unit velocity v̂_i and the unit LOS to candidate j, i.e. cos δ_ij
 /// with δ_ij the deviation angle: J_o = 1 − cos δ_ij / π ∈ [1 − 1/π, 1 + 1/π]. It grows with
 /// the deviation, so J = J_d·J_o is a cost (the reading "1 − δ_ij/π" would shrink with the

@@ -8,7 +8,7 @@
 
 use hawk_model::Vec3;
 
-/// Erratum of (23) (DESIGN.md §2): the count |N_em| is raised by this ε so an anchor with no
+/// Erratum (docs/errata.md, (23)): the count |N_em| is raised by this ε so an anchor with no
 /// target within D_env still has a positive score. Without it such an anchor could never be won
 /// and a UAV whose only winnable anchors are empty would get none; with it, empty anchors are
 /// ranked by distance alone (ε/‖p_i − p_anchor‖), and any real target outweighs ε.
@@ -125,7 +125,7 @@ pub fn anchor_point(s: &TaskSphere, n: usize, m: usize) -> Option<Vec3> {
 /// N_em = { targets within D_env of the anchor }.
 ///
 /// The paper's radius in (23) is printed D_env and called D_e in the text; we use the sphere's
-/// D_env. Erratum (DESIGN.md §2): |N_em| + [`EMPTY_ANCHOR_EPS`], so every anchor scores > 0
+/// D_env. Erratum (docs/errata.md, (23)): |N_em| + [`EMPTY_ANCHOR_EPS`], so every anchor scores > 0
 /// and every UAV can win one. The distance is floored at [`MIN_ANCHOR_DISTANCE`]. Returns 0 for
 /// a non-positive K_B (no bid) and never a NaN: a non-finite result is reported as 0.
 pub fn anchor_score(p_i: &Vec3, anchor: &Vec3, targets: &[Vec3], d_env: f64, k_bid: f64) -> f64 {

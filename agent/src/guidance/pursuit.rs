@@ -65,7 +65,7 @@ fn away_axis(v_hat: &Vec3) -> Vec3 {
 
 /// Deviation vector δ of eq. (34): angle ∠(r, v) times the unit axis (r × v)/‖r × v‖.
 ///
-/// Erratum (DESIGN.md §2, (34)): the axis is undefined when r × v = 0. Pointing at the target
+/// Erratum (docs/errata.md, (34)): the axis is undefined when r × v = 0. Pointing at the target
 /// gives δ = 0; pointing exactly away gives angle π about `away_axis` (a fixed axis ⊥ v). A
 /// zero r or v gives δ = 0. The angle is computed with atan2, exact near 0 and π where acos
 /// loses precision.

@@ -1,4 +1,4 @@
-//! Time synchronisation guidance, paper §3.2.2, eqs. (40)–(46), with the errata of DESIGN.md §2.
+//! Time synchronisation guidance, paper §3.2.2, eqs. (40)–(46), with the errata of docs/errata.md.
 //!
 //! Per tick: own time-to-go (40) → local average t̂_go (41) → speed error from the desired
 //! speed (42) → first-order low-pass (44) → axial acceleration along v (45) → composed with the
@@ -30,7 +30,7 @@ fn positive(x: f64) -> bool {
 
 /// Time-to-go t_go = r / c, eq. (40), with c = −ṙ the closing speed.
 ///
-/// Erratum (DESIGN.md §2, (40)): −r/ṙ is negative or infinite when not closing. The closing
+/// Erratum (docs/errata.md, (40)): −r/ṙ is negative or infinite when not closing. The closing
 /// speed is bounded below by max([`MIN_CLOSING_SPEED`], [`CLOSING_FLOOR_FRACTION`]·‖v − v_t‖),
 /// so t_go is finite and positive for every finite input (a receding target included).
 /// Coincident positions give t_go = 0.
@@ -59,7 +59,7 @@ pub fn time_to_go(p: &Vec3, v: &Vec3, p_t: &Vec3, v_t: &Vec3, _prm: &Params) -> 
 /// Desired time-to-go t̂_go, eq. (41): the mean over the own t_go (c_ii = 1) and the t_go of
 /// every neighbour heard this tick.
 ///
-/// Erratum (DESIGN.md §2, (41)): the sum runs over the neighbours' t_go,j (the text writes
+/// Erratum (docs/errata.md, (41)): the sum runs over the neighbours' t_go,j (the text writes
 /// t_go,i). A neighbour value that is not finite and positive is ignored (a corrupt message
 /// must not poison the average); so is a bad own value, and with nothing usable the own value
 /// is returned unchanged.
@@ -89,7 +89,7 @@ fn closing_cos(p: &Vec3, v: &Vec3, p_t: &Vec3, v_t: &Vec3) -> f64 {
 
 /// Desired speed V̂ for a time-to-go `t`, eq. (42): V̂ = r·cos∠(p_t − p, v − v_t) / t.
 ///
-/// Erratum (DESIGN.md §2, (42)): the printed (p − p_t)ᵀ(v − v_t) is negative while closing;
+/// Erratum (docs/errata.md, (42)): the printed (p − p_t)ᵀ(v − v_t) is negative while closing;
 /// the sign is flipped. The cosine is clipped at 0: when the relative velocity points away
 /// from the target the speed cannot shorten the time (pursuit turns the UAV first), so
 /// there is no speed demand rather than a reversed one. `t` not finite and positive gives 0.
@@ -108,7 +108,7 @@ pub fn desired_speed(p: &Vec3, v: &Vec3, p_t: &Vec3, v_t: &Vec3, t: f64) -> f64 
 
 /// Speed error e = V̂(t̂_go) − V̂(t_go,i), the input of the filter (44).
 ///
-/// Erratum (DESIGN.md §2, (42)–(43)): V̂ − V_i compares a closing-speed demand with the own
+/// Erratum (docs/errata.md, (42)–(43)): V̂ − V_i compares a closing-speed demand with the own
 /// speed and is not zero for a synchronised swarm. Both sides here are (42), evaluated at the
 /// desired and at the own time-to-go, so e = 0 exactly when t_go,i = t̂_go, e > 0 (speed up)
 /// when the UAV is late (t_go,i > t̂_go).
@@ -135,7 +135,7 @@ impl TimeSync {
 
     /// Advance the filter by `dt` with input `e` and return the axial acceleration a_t (m/s²).
     ///
-    /// Erratum (DESIGN.md §2, (44)): Ṡ = −τS + e, n = Ṡ/g pulls the speed back to its initial
+    /// Erratum (docs/errata.md, (44)): Ṡ = −τS + e, n = Ṡ/g pulls the speed back to its initial
     /// value; instead a first-order low-pass τṠ = −S + e with a_t = S/τ (a speed-error
     /// feedback of gain 1/τ without derivative kick). Integrated exactly for e held over the
     /// step: S ← e + (S − e)·e^(−dt/τ), stable for every dt. τ is bounded below by [`MIN_TAU`];
@@ -160,7 +160,7 @@ impl TimeSync {
 
 /// Time-sync acceleration u_t = a_t·v̂, eq. (45).
 ///
-/// Erratum (DESIGN.md §2, (45)): u is the net kinematic acceleration and gravity enters only
+/// Erratum (docs/errata.md, (45)): u is the net kinematic acceleration and gravity enters only
 /// through (3)–(5), so the printed g·[0,0,−1]ᵀ is not added. No velocity (or a non-finite
 /// a_t) gives zero.
 pub fn u_time(v: &Vec3, a_t: f64) -> Vec3 {
@@ -172,7 +172,7 @@ pub fn u_time(v: &Vec3, a_t: f64) -> Vec3 {
 
 /// Nominal command u_nom = u_p + u_t, eq. (46), bounded by ‖u_nom‖ ≤ a_max.
 ///
-/// Erratum (DESIGN.md §2, (46)): the lateral pursuit term is served first and the speed term
+/// Erratum (docs/errata.md, (46)): the lateral pursuit term is served first and the speed term
 /// gets what is left. "Lateral" is the part of u_p perpendicular to v; any part of u_p along v
 /// is counted with the speed term (pursuit's (36)–(37) are exactly lateral, so then this is
 /// u_p vs u_t). If the lateral part alone reaches a_max it is saturated and the axial part is

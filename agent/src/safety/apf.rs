@@ -13,8 +13,8 @@
 //! a_uav,max: η = a_uav,max·D_apf² / (1/D_apf − 1/r₀) ([`gain`]). hawk's default D_apf = 250 m
 //! (η = 6.25·10⁸ m⁴/s²) starts to push at ~1 km and saturates at 250 m — the head-on closing
 //! speed of ~500 m/s leaves 0.5 s from there to the kill radius, so a smaller D_apf reacts too
-//! late to turn; DESIGN.md §7's implementation used 100 m (η = 3.3·10⁷, ~19× weaker at equal
-//! range). RESULTS.md has both.
+//! late to turn; the reference implementation of docs/reference-figures.md used 100 m (η = 3.3·10⁷,
+//! ~19× weaker at equal range). RESULTS.md has both.
 
 use hawk_model::frame::unit_or_none;
 use hawk_model::msg::Track;

@@ -7,8 +7,9 @@
 //! issue 13 used the constant ρ = D_s; `d = 0` in `[params]` still gives it, for every method.)
 //!
 //! For the double integrator (2)/(50) h has relative degree 2 (ḣ does not contain u, so
-//! L_g h = 0): a first-order CBF as in (18) cannot act (DESIGN.md §2). We use the high-order
-//! form with a repeated root κ (Table 1's 0.25, the proposed filter's gain),
+//! L_g h = 0): a first-order CBF as in (18) cannot act (docs/errata.md, (18) the distance-CBF
+//! baseline). We use the high-order form with a repeated root κ (Table 1's 0.25, the proposed
+//! filter's gain),
 //!
 //! ψ = ḧ + 2κḣ + κ²h ≥ 0.
 //!

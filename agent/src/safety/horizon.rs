@@ -7,7 +7,7 @@
 //! ≈ a_thr,max/κ (80 m/s with Table 1) the constraint demands a dodge, closing or not — and the
 //! velocity matching of (9) drives every chasing threat into exactly that regime. A threat
 //! 3 km behind a 330 m/s UAV needs ~150 s to reach it, yet makes it dodge in the last seconds
-//! before arrival and miss its 20 m capture sphere (DESIGN.md §7).
+//! before arrival and miss its 20 m capture sphere (docs/reference-figures.md).
 //!
 //! ## The change (one term of (48))
 //! ψ_h(u_i) = L_f h + L_g h^i·u_i − w·a_thr,max‖L_g h^th‖ + κh ≥ 0,  w ∈ [0, 1],

@@ -1,4 +1,5 @@
-//! UAV–UAV conflicts. The paper requires them avoided but gives no law (DESIGN.md §2).
+//! UAV–UAV conflicts. The paper requires them avoided but gives no law (docs/errata.md, UAV–UAV
+//! conflicts).
 //!
 //! We reuse (47) with a constant radius (d = 0, ρ = [`PEER_MARGIN`]·D_safe,uav): the adaptive
 //! d = 0.5 cone is hundreds of metres wide at kilometres and would keep the swarm from

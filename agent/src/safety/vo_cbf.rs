@@ -127,7 +127,7 @@ pub fn lie(cbf: &VoCbf, v_r: &Vec3) -> Lie {
 /// Behaviour worth knowing (it is the paper's law, kept as is): ‖L_g h^th‖ ≈ ‖p_r‖ grows with
 /// distance like κh ≈ κ‖p_r‖‖v_r‖, so at relative speeds below ~a_thr,max/κ (≈ 80–110 m/s
 /// with Table 1) the filter acts at any range, e.g. against a slow threat chasing from behind
-/// (DESIGN.md §7). And exactly on the line of sight (v_r ∥ −p_r) ∂h/∂v_r ∥ p_r, so the
+/// (docs/reference-figures.md). And exactly on the line of sight (v_r ∥ −p_r) ∂h/∂v_r ∥ p_r, so the
 /// correction is pure braking — the usual CBF deadlock; any lateral offset (≥ ~1 m at 4 km in
 /// the tests) breaks it, and the exactly head-on case is left as the paper has it.
 pub fn threat_constraint(

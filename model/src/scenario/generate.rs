@@ -1,4 +1,4 @@
-//! Seeded initial states (DESIGN.md §7 geometry) and the explicit ones.
+//! Seeded initial states (the geometry of docs/reference-figures.md) and the explicit ones.
 //!
 //! Each kind draws from its own ChaCha8 stream of the seed (targets 1, UAVs 2, threats 3), so
 //! changing one count (e.g. `n_threats` in a sweep) leaves the other kinds' states unchanged.

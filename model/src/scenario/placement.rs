@@ -1,12 +1,12 @@
 //! Threat placement on the nominal path (`init.threat_region.placement = "nominal-path"`).
 //!
 //! A threat matters to a UAV that does not dodge only when it starts within ~45 m of that
-//! UAV's *flown* path (the threat law closes only ~15% of a head-on offset, DESIGN.md §7), and
-//! every UAV flies to its own allocated target, not to the group's centre. So this rule puts
-//! each threat on the path its UAV actually flies when nothing is in its way — its *nominal*
-//! flight: the same scenario and seed with no threats and no faults — and times it to be there
-//! when the UAV is. Flying that flight is the launcher's job (it needs the engine); this module
-//! is the pure rule from the recorded flight to the threats' initial states.
+//! UAV's *flown* path (the threat law closes only ~15% of a head-on offset,
+//! docs/reference-figures.md), and every UAV flies to its own allocated target, not to the group's
+//! centre. So this rule puts each threat on the path its UAV actually flies when nothing is in its
+//! way — its *nominal* flight: the same scenario and seed with no threats and no faults — and times
+//! it to be there when the UAV is. Flying that flight is the launcher's job (it needs the engine);
+//! this module is the pure rule from the recorded flight to the threats' initial states.
 //!
 //! The rule, for threat k guarding UAV k mod N, from the seed's threat stream (the stream and
 //! the order of draws of the centre-line rule: distance, offset radius, offset angle, speed):

@@ -235,8 +235,8 @@ pub enum Placement {
     /// group's centre extrapolated at the targets' velocity to the time the UAV, flying
     /// straight at its initial speed, can reach it — `distance` back from I, flying head-on
     /// toward the UAV. Every UAV flies to its own target, ~1.2 km from the centre on median,
-    /// so these threats miss the flown paths by ~350 m on median (DESIGN.md §7) and rarely
-    /// matter to a UAV that does not dodge.
+    /// so these threats miss the flown paths by ~350 m on median (docs/reference-figures.md) and
+    /// rarely matter to a UAV that does not dodge.
     #[default]
     CentreLine,
     /// On each UAV's nominal path — its flight in the same scenario and seed with no threats
