@@ -7,6 +7,8 @@
 //!
 //! Pure: no transport, no clock, no files. Peers are known only from the messages delivered.
 
+#![warn(missing_docs)]
+
 pub mod allocation;
 pub mod decide;
 pub mod guidance;

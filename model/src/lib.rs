@@ -5,6 +5,8 @@
 //! Nothing here touches a clock, a file, a process or a transport: every function is a pure
 //! function of its arguments, so the same inputs give the same bits.
 
+#![warn(missing_docs)]
+
 pub mod comm;
 pub mod dynamics;
 pub mod frame;

@@ -25,6 +25,8 @@ pub enum SafetyMethod {
 }
 
 impl SafetyMethod {
+    /// Every method, the paper's first. [`FromStr`] accepts exactly their
+    /// [`name`](SafetyMethod::name)s.
     pub const ALL: [SafetyMethod; 6] = [
         SafetyMethod::Proposed,
         SafetyMethod::None,
@@ -34,6 +36,8 @@ impl SafetyMethod {
         SafetyMethod::VoCbfHorizon,
     ];
 
+    /// The method's name in a scenario's `safety` key and for `--safety` (kebab-case, as
+    /// serialised).
     pub fn name(self) -> &'static str {
         match self {
             SafetyMethod::Proposed => "proposed",

@@ -13,17 +13,22 @@ pub const PROTOCOL_VERSION: u32 = 5;
 /// One tracked object (target or threat) as an agent observes it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Track {
+    /// Target or threat id: its index in the scenario's list, fixed for the run.
     pub id: u32,
+    /// Position (m, inertial z-down frame).
     pub pos: [f64; 3],
+    /// Velocity (m/s, inertial z-down frame).
     pub vel: [f64; 3],
 }
 
 /// What the world tells agent `agent` at tick `tick` (step 1 of a tick, ARCHITECTURE.md).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Observation {
+    /// Tick index k, counted from 0.
     pub tick: u64,
     /// Simulation time t = tick · dt (s).
     pub t: f64,
+    /// The agent (UAV id) the observation is for.
     pub agent: u32,
     /// Every live target (target tracks go to every agent).
     pub targets: Vec<Track>,
@@ -34,6 +39,7 @@ pub struct Observation {
 /// What the world publishes to one agent at one tick.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct AgentTick {
+    /// What the agent observes at this tick.
     pub observation: Observation,
     /// Senders whose peer message of the previous tick reach this agent (ascending ids).
     pub deliver_from: Vec<u32>,
@@ -63,10 +69,13 @@ pub struct CbbaTables {
 /// own state, target claim).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct PeerMessage {
+    /// The sending agent's id.
     pub sender: u32,
     /// Tick at which it was sent.
     pub tick: u64,
+    /// The sender's position (m, z-down) at the start of `tick`.
     pub pos: [f64; 3],
+    /// The sender's velocity (m/s, z-down) at the start of `tick`.
     pub vel: [f64; 3],
     /// The sender's time-to-go (40) (s), already bounded (finite).
     pub t_go: f64,
@@ -74,6 +83,7 @@ pub struct PeerMessage {
     pub target: i32,
     /// The sender's claim strength for that target (its winning anchor bid); higher wins.
     pub target_claim: f64,
+    /// The sender's CBBA tables after this tick's auction round (docs/cbba.md).
     pub cbba: CbbaTables,
 }
 
@@ -83,13 +93,21 @@ pub struct PeerMessage {
 /// When `threat` is −1 (no threat within D_det,uav) `h` and `psi` are 0 and carry no meaning.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct Telemetry {
+    /// Tick index k.
     pub tick: u64,
+    /// Simulation time t = k·dt (s).
     pub t: f64,
+    /// The UAV (agent id).
     pub id: u32,
+    /// Position p_i (m, z-down) at the start of the tick.
     pub pos: [f64; 3],
+    /// Velocity v_i (m/s, z-down) at the start of the tick, from (1).
     pub vel: [f64; 3],
+    /// Speed V (m/s) of (1).
     pub speed: f64,
+    /// Heading χ (rad) of (1), from +x toward +y.
     pub chi: f64,
+    /// Flight-path angle γ (rad) of (1), positive climbing.
     pub gamma: f64,
     /// Won anchor index, or −1.
     pub anchor: i32,
@@ -97,17 +115,31 @@ pub struct Telemetry {
     pub target: i32,
     /// The selected target as the agent observed it (zeros when none).
     pub target_pos: [f64; 3],
+    /// The selected target's observed velocity (m/s; zeros when none).
     pub target_vel: [f64; 3],
+    /// PN pursuit term u_PN (m/s²), eq. (36) with the gain of (39).
     pub u_pn: [f64; 3],
+    /// PP pursuit term u_PP (m/s²), eq. (37) with the gain of (39).
     pub u_pp: [f64; 3],
+    /// Time-synchronisation term u_t (m/s²), eq. (45), along the velocity.
     pub u_t: [f64; 3],
+    /// Nominal command u_nom (m/s²), eq. (46), within a_uav,max.
     pub u_nom: [f64; 3],
+    /// Everything the safety layer added, u − u_nom (m/s²); the u_safe of (57)–(58).
     pub u_safe: [f64; 3],
+    /// The command flown, u (m/s²) of (58), ‖u‖ ≤ a_uav,max: the virtual control of (2).
     pub u: [f64; 3],
+    /// Tangential load n_x (g) that flies `u`, from (4)–(5).
     pub n_x: f64,
+    /// Normal load n_f (g) that flies `u`, from (4)–(5).
     pub n_f: f64,
+    /// Bank angle μ (rad) that flies `u`, from (4)–(5).
     pub mu: f64,
+    /// h of the threat barrier the method enforces (VO-CBF (47) or the distance CBF; for
+    /// `none` and `apf` the proposed (47) as a diagnostic).
     pub h: f64,
+    /// ψ of that barrier, (57), at the reference command u_ref (u_nom; for `apf` with its
+    /// repulsion added): negative when the constraint has to correct it.
     pub psi: f64,
     /// Id of the threat the safety filter considered (nearest within D_det,uav), or −1.
     pub threat: i32,
@@ -116,7 +148,9 @@ pub struct Telemetry {
     pub threat_weight: f64,
     /// Id of the peer whose UAV–UAV constraint the safety filter enforced, or −1.
     pub peer: i32,
+    /// Own time-to-go t_go,i (s), eq. (40), bounded (finite).
     pub t_go: f64,
+    /// Desired time-to-go t̂_go,i (s), eq. (41): the mean over the own and the neighbours' t_go.
     pub t_go_hat: f64,
     /// The safety filter changed u_nom this tick.
     pub safety_active: bool,
@@ -170,9 +204,13 @@ impl Telemetry {
 /// Kinematic state of a UAV as it goes on the wire.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct StateMsg {
+    /// Position (m, z-down).
     pub pos: [f64; 3],
+    /// Speed V (m/s).
     pub speed: f64,
+    /// Heading χ (rad), from +x toward +y.
     pub chi: f64,
+    /// Flight-path angle γ (rad), positive climbing.
     pub gamma: f64,
 }
 
@@ -202,28 +240,41 @@ impl From<&StateMsg> for crate::state::UavState {
 /// its telemetry for the tick and its state after integrating its own dynamics over dt.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AgentReport {
+    /// The reporting agent (UAV id).
     pub agent: u32,
+    /// The tick decided.
     pub tick: u64,
+    /// The tick's telemetry row (state at the start of the tick, every intermediate).
     pub telemetry: Telemetry,
+    /// The UAV's state at the start of tick + 1, after one step of (1) over dt.
     pub next: StateMsg,
 }
 
 /// Kind of a ground-truth object in `world.csv`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum ObjectKind {
+    /// A target: a straight line at constant velocity (Table 1).
     Target,
+    /// A threat of the interception model (7)–(12).
     Threat,
 }
 
 /// One row of `world.csv`: a target or threat at the start of a tick.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct WorldRow {
+    /// Tick index k.
     pub tick: u64,
+    /// Simulation time t = k·dt (s).
     pub t: f64,
+    /// Target or threat.
     pub kind: ObjectKind,
+    /// Index of the object in its kind's list.
     pub id: u32,
+    /// Position (m, z-down).
     pub pos: [f64; 3],
+    /// Velocity (m/s, z-down).
     pub vel: [f64; 3],
+    /// False once a threat is expended (it killed a UAV); targets are never removed.
     pub alive: bool,
 }
 
@@ -231,11 +282,17 @@ pub struct WorldRow {
 /// microseconds, over `count` samples (all zero when there are none).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct LatencyStats {
+    /// Number of samples.
     pub count: u64,
+    /// Median (µs).
     pub p50: f64,
+    /// 90th percentile (µs).
     pub p90: f64,
+    /// 99th percentile (µs).
     pub p99: f64,
+    /// 99.9th percentile (µs).
     pub p999: f64,
+    /// Largest sample (µs).
     pub max: f64,
 }
 
@@ -244,6 +301,7 @@ pub struct LatencyStats {
 /// transport saw.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AgentFinal {
+    /// The reporting agent (UAV id).
     pub agent: u32,
     /// Upper layer, CBBA allocation.
     pub allocation: LatencyStats,

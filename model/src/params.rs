@@ -6,6 +6,11 @@
 
 use serde::{Deserialize, Serialize};
 
+/// The parameters of the paper's Table 1 (UAV performance, allocation, pursuit, threat and
+/// target values) plus hawk's *extensions*, with Table 1's values as [`Default`].
+///
+/// A scenario's `[params]` table deserialises into it; its keys are the field names, which are
+/// the paper's symbols (hence `non_snake_case`). Unknown keys are errors.
 #[allow(non_snake_case)]
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -18,7 +23,7 @@ pub struct Params {
     pub V_uav_min: f64,
     /// Maximum UAV acceleration a_uav,max (m/s²), bound on ‖u‖. Table 1: 30.
     pub a_uav_max: f64,
-    /// Communication range D_com (m), eq. (6). Table 1: 10000.
+    /// Communication range D_com (m), eq. (6) (Table 1's D_com,uav). Table 1: 10000.
     pub D_com: f64,
     /// UAV detection range D_det,uav (m): threats farther away are not observed. Table 1: 4000.
     pub D_det_uav: f64,
@@ -30,7 +35,7 @@ pub struct Params {
     pub D_bound: f64,
     /// Radius D_nei (m) that defines a target's neighbours (26)–(28). Table 1: 1600.
     pub D_nei: f64,
-    /// Score constant K_B of (23). Table 1: 1.
+    /// Score constant K_B of (23) (Table 1's K_Bid). Table 1: 1.
     pub K_bid: f64,
 
     // --- pursuit and time sync ---
@@ -54,11 +59,13 @@ pub struct Params {
     pub D_det_thr: f64,
     /// Threat avoidance range D_avoid,thr = D_safe,th (m), eqs. (11)–(12). Table 1: 1000.
     pub D_avoid_thr: f64,
-    /// Attack gain K_ap of (10). Table 1: 10.
+    /// Attack gain K_ap of (10) (Table 1's K_ap,thr), weighting the line of sight in (9).
+    /// Table 1: 10.
     pub K_ap: f64,
-    /// Attack gain K_av of (10). Table 1: 8.
+    /// Attack gain K_av of (10) (Table 1's K_av,thr), weighting the relative velocity in (9).
+    /// Table 1: 8.
     pub K_av: f64,
-    /// Avoidance gain K_sp of (12). Table 1: 5.
+    /// Avoidance gain K_sp of (12) (Table 1's K_sp,thr). Table 1: 5.
     pub K_sp: f64,
 
     // --- targets ---
@@ -111,6 +118,7 @@ pub enum PeerRule {
 }
 
 impl PeerRule {
+    /// The rule's value of the `peer_rule` key (kebab-case, as serialised).
     pub fn name(self) -> &'static str {
         match self {
             PeerRule::LowestPsi => "lowest-psi",

@@ -6,6 +6,7 @@ use crate::frame::Vec3;
 /// (the paper's "path angle") χ and flight-path angle γ, angles in radians.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct UavState {
+    /// Position p = [x, y, z] (m, z-down; altitude = −z).
     pub pos: Vec3,
     /// Speed V (m/s).
     pub speed: f64,
@@ -39,21 +40,28 @@ impl UavState {
 /// The real control inputs of (1): tangential load n_x, normal load n_f, bank angle μ (rad).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Loads {
+    /// Tangential load n_x (in units of g), along the velocity.
     pub n_x: f64,
+    /// Normal load n_f (in units of g), ≥ 0 as (4) returns it.
     pub n_f: f64,
+    /// Bank angle μ (rad), in (−π, π] as (4) returns it (with the atan2 erratum).
     pub mu: f64,
 }
 
 /// Threat state of the double integrator (7).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ThreatState {
+    /// Position p_th (m, z-down).
     pub pos: Vec3,
+    /// Velocity v_th (m/s, z-down); ‖v_th‖ ≤ V_thr,max.
     pub vel: Vec3,
 }
 
 /// Target state: a straight line at constant velocity (Table 1: 10 m/s, γ = 0, χ = −45°).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TargetState {
+    /// Position p_tg (m, z-down).
     pub pos: Vec3,
+    /// Velocity v_tg (m/s, z-down), constant.
     pub vel: Vec3,
 }

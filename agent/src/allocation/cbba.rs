@@ -91,15 +91,20 @@ impl Cbba {
         self.stamps[self.id as usize] = own;
     }
 
+    /// This agent's id i.
     pub fn id(&self) -> u32 {
         self.id
     }
+    /// Number of agents the tables have a slot for (ids 0..n_agents).
     pub fn n_agents(&self) -> usize {
         self.n_agents
     }
+    /// Number of tasks (anchor points) being auctioned.
     pub fn n_tasks(&self) -> usize {
         self.n_tasks
     }
+    /// The auction's generation ([`CbbaTables::generation`]): tables of another one are
+    /// ignored.
     pub fn generation(&self) -> u32 {
         self.generation
     }

@@ -38,7 +38,9 @@ pub const SWITCH_MARGIN: f64 = 0.2;
 /// A peer's claim on a target, as it told us.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Claim {
+    /// The claiming peer's id.
     pub sender: u32,
+    /// The target it pursues.
     pub target: u32,
     /// The peer's winning anchor bid; higher wins, a non-finite value never wins.
     pub strength: f64,
@@ -49,8 +51,9 @@ pub struct Claim {
 pub struct SelectionInput<'a> {
     /// Own agent id (the tie-break of equal claim strengths: lower id wins).
     pub id: u32,
-    /// Own position p_i and velocity v_i.
+    /// Own position p_i (m, z-down).
     pub pos: Vec3,
+    /// Own velocity v_i (m/s, z-down), for the orientation factor (30).
     pub vel: Vec3,
     /// Own anchor p̃_env,i (the anchor point won in the allocation).
     pub anchor: Vec3,

@@ -10,7 +10,9 @@ pub(crate) const A2_MIN: f64 = 1e-24;
 /// (L_f h, the threat term, κh).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Constraint {
+    /// The row a = L_g h^i that multiplies the UAV's command u_i.
     pub a: Vec3,
+    /// The part of ψ that does not depend on u_i: L_f h, the threat term and κh.
     pub c: f64,
 }
 
@@ -41,6 +43,7 @@ impl Constraint {
 /// Result of bounding a command.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Bounded {
+    /// The bounded command (m/s², z-down), ‖u‖ ≤ a_max.
     pub u: Vec3,
     /// ‖u‖ had to be reduced to a_max.
     pub saturated: bool,

@@ -65,8 +65,11 @@ pub struct SafetyOutput {
 /// Everything the filter reads besides the method and the parameters.
 #[derive(Debug, Clone, Copy)]
 pub struct SafetyInput<'a> {
+    /// Own position p_i (m, z-down).
     pub own_pos: &'a Vec3,
+    /// Own velocity v_i (m/s, z-down).
     pub own_vel: &'a Vec3,
+    /// The nominal command u_nom of (46) (m/s²), the reference the filter corrects.
     pub u_nom: &'a Vec3,
     /// The observed threat tracks (already within D_det,uav).
     pub threats: &'a [Track],

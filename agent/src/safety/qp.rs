@@ -24,6 +24,7 @@ const REL_TOL: f64 = 1e-9;
 /// The solution and which constraints hold with equality there.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Solution {
+    /// The command (m/s², z-down) nearest u_ref within the constraints and the ball.
     pub u: Vec3,
     /// Constraint k is active (the solution lies on its plane), in the order given.
     pub active: [bool; 2],

@@ -42,8 +42,11 @@ pub const T_GO_SLACK_S: f64 = 1.0;
 /// A peer as the safety layer sees it: its id and its state brought to now.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PeerTrack {
+    /// The peer's agent id.
     pub id: u32,
+    /// Its position (m, z-down), brought to now at constant velocity.
     pub pos: Vec3,
+    /// Its velocity (m/s, z-down) as last heard.
     pub vel: Vec3,
 }
 
@@ -81,8 +84,11 @@ pub fn t_cpa(own_pos: &Vec3, own_vel: &Vec3, peer: &PeerTrack) -> f64 {
 /// What the peer layer needs besides the peers.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PeerContext {
+    /// Which peer is enforced (the `peer_rule` extension).
     pub rule: PeerRule,
+    /// D_safe,uav (m); the peer cone's radius is [`PEER_MARGIN`] times it.
     pub d_safe: f64,
+    /// Class-K gain κ of (57), as for the threat constraint.
     pub kappa: f64,
     /// D_det,uav: the `nearest` and `horizon` rules look no farther.
     pub range: f64,

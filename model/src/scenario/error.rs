@@ -24,6 +24,7 @@ pub enum ErrorKind {
 #[derive(Debug, Clone, PartialEq, Error)]
 #[error("{origin}{}: key `{key}`: {reason}", Loc(*.line_col))]
 pub struct ScenarioError {
+    /// What kind of error it is.
     pub kind: ErrorKind,
     /// The scenario's origin, e.g. the file path.
     pub origin: String,
@@ -32,6 +33,7 @@ pub struct ScenarioError {
     pub key: String,
     /// 1-based line and column in the origin's text.
     pub line_col: Option<(usize, usize)>,
+    /// Why the value is refused, in words.
     pub reason: String,
 }
 

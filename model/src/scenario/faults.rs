@@ -40,9 +40,13 @@ pub struct Faults {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct GilbertElliott {
+    /// Probability per tick that a good link turns bad, in [0, 1].
     pub p_good_to_bad: f64,
+    /// Probability per tick that a bad link turns good again, in [0, 1].
     pub p_bad_to_good: f64,
+    /// Loss probability of a message sent while its link is good, in [0, 1].
     pub loss_good: f64,
+    /// Loss probability of a message sent while its link is bad, in [0, 1].
     pub loss_bad: f64,
 }
 
@@ -84,7 +88,10 @@ impl GilbertElliott {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(untagged)]
 pub enum DelayTicks {
+    /// Every delivered message is delayed by this many ticks.
     Fixed(u64),
+    /// Each delivered message is delayed by a number of ticks drawn uniformly from
+    /// `[min, max]` (inclusive).
     Uniform([u64; 2]),
 }
 
@@ -157,7 +164,9 @@ impl DelayTicks {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Kill {
+    /// The agent (UAV id) that dies.
     pub agent: u32,
+    /// Sim time (s) from which it no longer answers.
     pub at_s: f64,
 }
 
@@ -165,8 +174,11 @@ pub struct Kill {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Stall {
+    /// The agent (UAV id) that stalls.
     pub agent: u32,
+    /// Sim time (s) at which the stall begins.
     pub from_s: f64,
+    /// Length of the stall (s).
     pub duration_s: f64,
 }
 

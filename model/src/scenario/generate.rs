@@ -13,8 +13,11 @@ use crate::{TargetState, ThreatState, UavState};
 /// The states every vehicle starts a run in.
 #[derive(Debug, Clone, PartialEq)]
 pub struct InitialState {
+    /// One state of (1) per UAV, in id order.
     pub uavs: Vec<UavState>,
+    /// One state per target, in id order.
     pub targets: Vec<TargetState>,
+    /// One state of (7) per threat, in id order.
     pub threats: Vec<ThreatState>,
 }
 

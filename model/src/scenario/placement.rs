@@ -55,6 +55,7 @@ pub struct PathSample {
 /// they end earlier, the path ends at the last sample).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct NominalFlight {
+    /// The UAV's state at every recorded tick, in increasing time.
     pub samples: Vec<PathSample>,
     /// When the UAV arrived at its target (s), or `None` when it never did.
     pub arrival: Option<f64>,
@@ -66,17 +67,34 @@ pub struct NominalFlight {
 #[error("{}: {}", self.key(), self.reason())]
 pub enum PlacementError {
     /// There are threats but no UAV whose path they could guard.
-    NoUavs { n_threats: usize },
+    NoUavs {
+        /// The scenario's threat count.
+        n_threats: usize,
+    },
     /// The guarded UAV never arrived in its nominal flight: there is no arrival to measure the
     /// distance back from.
-    NoArrival { threat: usize, uav: usize },
+    NoArrival {
+        /// The threat to place.
+        threat: usize,
+        /// The UAV it guards (threat mod N_uav).
+        uav: usize,
+    },
     /// The guarded UAV's flight has no recorded state at all.
-    NoSamples { threat: usize, uav: usize },
+    NoSamples {
+        /// The threat to place.
+        threat: usize,
+        /// The UAV it guards (threat mod N_uav).
+        uav: usize,
+    },
     /// The guarded UAV flew less than the drawn distance before arriving.
     PathTooShort {
+        /// The threat to place.
         threat: usize,
+        /// The UAV it guards (threat mod N_uav).
         uav: usize,
+        /// Arc length (m) the UAV flew before its nominal arrival.
         length: f64,
+        /// The drawn distance (m) of flown path before arrival at which the threat should meet it.
         distance: f64,
     },
 }
