@@ -16,7 +16,7 @@ use hawk_model::msg::CbbaTables;
 /// no infinities) and below every real time.
 pub const NEVER: f64 = f64::MIN;
 
-/// What agent i does with its entry for one task after reading agent k's (DESIGN.md §8).
+/// What agent i does with its entry for one task after reading agent k's (docs/cbba.md).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Action {
     /// Copy z_kj, y_kj.
@@ -91,15 +91,20 @@ impl Cbba {
         self.stamps[self.id as usize] = own;
     }
 
+    /// This agent's id i.
     pub fn id(&self) -> u32 {
         self.id
     }
+    /// Number of agents the tables have a slot for (ids 0..n_agents).
     pub fn n_agents(&self) -> usize {
         self.n_agents
     }
+    /// Number of tasks (anchor points) being auctioned.
     pub fn n_tasks(&self) -> usize {
         self.n_tasks
     }
+    /// The auction's generation ([`CbbaTables::generation`]): tables of another one are
+    /// ignored.
     pub fn generation(&self) -> u32 {
         self.generation
     }
@@ -185,7 +190,7 @@ impl Cbba {
         }
     }
 
-    /// The decision table of Choi, Brunet & How 2009, Table I (DESIGN.md §8), for task j of the
+    /// The decision table of Choi, Brunet & How 2009, Table I (docs/cbba.md), for task j of the
     /// message from k. `sk` are k's stamps; `self.stamps` are still the pre-round stamps.
     fn decide(&self, k: u32, sk: &[f64], zk: Option<u32>, yk: f64, j: usize) -> Action {
         use Action::*;

@@ -1,4 +1,4 @@
-//! Seeded initial states (DESIGN.md §7 geometry) and the explicit ones.
+//! Seeded initial states (the geometry of docs/reference-figures.md) and the explicit ones.
 //!
 //! Each kind draws from its own ChaCha8 stream of the seed (targets 1, UAVs 2, threats 3), so
 //! changing one count (e.g. `n_threats` in a sweep) leaves the other kinds' states unchanged.
@@ -13,8 +13,11 @@ use crate::{TargetState, ThreatState, UavState};
 /// The states every vehicle starts a run in.
 #[derive(Debug, Clone, PartialEq)]
 pub struct InitialState {
+    /// One state of (1) per UAV, in id order.
     pub uavs: Vec<UavState>,
+    /// One state per target, in id order.
     pub targets: Vec<TargetState>,
+    /// One state of (7) per threat, in id order.
     pub threats: Vec<ThreatState>,
 }
 
