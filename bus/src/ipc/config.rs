@@ -3,7 +3,7 @@
 //! Every process of a run builds its iceoryx2 [`Config`] from the same [`RunId`]: the run id
 //! becomes `global.prefix`, so every shared-memory object and file of the run carries it, two
 //! runs (or two tests) on one machine never see each other, and a dead node's resources are
-//! cleaned with the same config that created them (DESIGN.md §5).
+//! cleaned with the same config that created them (ARCHITECTURE.md, "iceoryx2 facts").
 
 use crate::transport::TransportError;
 use iceoryx2::config::Config;
@@ -227,7 +227,7 @@ pub fn leftover_files(run: &RunId) -> Result<Vec<PathBuf>, TransportError> {
 
 /// End of a run: clean dead nodes, then — only when no node of the run is alive — remove the
 /// run's remaining files (after a clean exit that is the one `*.global_mgmt` segment per prefix
-/// iceoryx2 keeps on purpose, DESIGN.md §5).
+/// iceoryx2 keeps on purpose, ARCHITECTURE.md, "iceoryx2 facts").
 ///
 /// Refuses (returns an error) while a node of the run is alive, since removing the management
 /// segment under a live process would break it.

@@ -1,5 +1,5 @@
 //! The iceoryx2 transport: the world and every agent in their own process, lockstep
-//! (DESIGN.md §4), over shared memory.
+//! (ARCHITECTURE.md, "One tick"), over shared memory.
 //!
 //! Services of a run (all under the run's `global.prefix`, see [`config`]):
 //!
@@ -13,7 +13,7 @@
 //!
 //! Why one tick service per agent rather than one shared: an agent must only see its own
 //! observation (threats within its own detection range), and a shared service would make every
-//! agent receive and decode N ticks a step (N² receives — DESIGN.md §5 measured the same
+//! agent receive and decode N ticks a step (N² receives — ARCHITECTURE.md, "iceoryx2 facts", measured the same
 //! effect on the reply side). Reports: one service per agent for the same measured reason.
 //! Radio: one service per sender, so the service a sample arrives on *is* the sender's
 //! identity; each radio service admits a single publisher, and the agent side additionally

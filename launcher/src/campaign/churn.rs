@@ -1,6 +1,6 @@
 //! Allocation churn of one run: how often the UAVs changed their anchor and their target.
 //!
-//! The paper calls its allocation online but gives no re-planning rule (DESIGN.md §2), so
+//! The paper calls its allocation online but gives no re-planning rule (docs/errata.md, (21)–(23)), so
 //! how often a UAV changes its mind is a property of a method worth tabulating next to its
 //! success: a safety layer that makes UAVs dodge can make them re-bid and re-select.
 //!

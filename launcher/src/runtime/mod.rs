@@ -1,4 +1,4 @@
-//! The multi-process runtime (DESIGN.md §3–§4): every UAV in its own OS process, a world
+//! The multi-process runtime (ARCHITECTURE.md): every UAV in its own OS process, a world
 //! process that owns the ground truth, and the launcher that starts and watches them. They
 //! talk over iceoryx2 shared memory ([`hawk_bus::ipc`]) in lockstep.
 //!
