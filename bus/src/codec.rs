@@ -41,9 +41,13 @@ fn config() -> impl bincode::config::Config {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[repr(u8)]
 pub enum MessageKind {
+    /// An observation alone (tests and tools; the runtime sends it inside a tick).
     Observation = 1,
+    /// A UAV's broadcast to its peers: CBBA tables, t_go, own state.
     PeerMessage = 2,
+    /// A UAV's answer to a tick: its new state and telemetry.
     AgentReport = 3,
+    /// The world's tick for one agent: observation and the radio's delivery list.
     AgentTick = 4,
     /// An agent's end-of-run account (since protocol 2; with `decide_cpu` since 3, `lost_wakeups`
     /// since 4).
@@ -63,8 +67,11 @@ impl MessageKind {
     }
 }
 
-/// Why bytes were rejected (or a message could not be encoded).
+/// Why bytes were rejected (or a message could not be encoded). Each variant's message names
+/// its fields; [`CodecError::label`] is its counter name.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+// The fields are the numbers the messages print; a doc line on each would repeat them.
+#[allow(missing_docs)]
 pub enum CodecError {
     #[error("frame of {got} bytes is shorter than the {HEADER_LEN}-byte header")]
     ShortHeader { got: usize },
@@ -147,6 +154,7 @@ impl CodecError {
 /// `n_agents` is the run's UAV count: ids (agents, anchors = one per UAV, CBBA winners) must be
 /// below it.
 pub trait Wire: Sized {
+    /// The kind byte of this message's frames.
     const KIND: MessageKind;
     /// Semantic sanity of a value for a run of `n_agents` UAVs.
     fn validate(&self, n_agents: usize) -> Result<(), CodecError>;

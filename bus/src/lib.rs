@@ -4,6 +4,7 @@
 //! in-process engine) and iceoryx2 shared memory (between processes). Guidance code never sees
 //! a transport: the agent side of a transport hands it only the peer messages the radio
 //! medium delivered.
+#![warn(missing_docs)]
 
 pub mod codec;
 pub mod ipc;

@@ -112,12 +112,14 @@ impl MemoryBus {
         }
     }
 
+    /// The world's port on this bus.
     pub fn world(&self) -> MemoryWorld {
         MemoryWorld {
             shared: self.shared.clone(),
         }
     }
 
+    /// Agent `id`'s port on this bus.
     pub fn agent(&self, id: u32) -> MemoryAgent {
         MemoryAgent {
             id,
@@ -127,11 +129,13 @@ impl MemoryBus {
     }
 }
 
+/// The world's side of the in-memory bus.
 #[derive(Debug)]
 pub struct MemoryWorld {
     shared: Rc<RefCell<Shared>>,
 }
 
+/// One agent's side of the in-memory bus.
 #[derive(Debug)]
 pub struct MemoryAgent {
     id: u32,

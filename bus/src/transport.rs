@@ -13,8 +13,10 @@ use std::time::Duration;
 /// Errors a transport reports.
 #[derive(Debug, thiserror::Error)]
 pub enum TransportError {
+    /// Nothing arrived within the wait given.
     #[error("timed out after {0:?} waiting for the world")]
     Timeout(Duration),
+    /// The world ended the run (its side of the transport is gone).
     #[error("the world ended the run")]
     Closed,
     /// The other side's frames carry another protocol version: it is another build of hawk,
@@ -27,6 +29,7 @@ pub enum TransportError {
         /// This build's [`hawk_model::msg::PROTOCOL_VERSION`].
         ours: u32,
     },
+    /// Anything else the transport failed at, described.
     #[error("transport failure: {0}")]
     Other(String),
 }

@@ -215,14 +215,17 @@ fn publisher_is(
 }
 
 impl IpcAgent {
+    /// This agent's id (its UAV's index).
     pub fn id(&self) -> u32 {
         self.id
     }
 
+    /// What this side saw so far (rejections, skipped ticks, missing peers, lost wake-ups).
     pub fn stats(&self) -> &AgentStats {
         &self.stats
     }
 
+    /// The iceoryx2 node (for node-state queries by the caller).
     pub fn node(&self) -> &Node<Ipc> {
         &self.node
     }

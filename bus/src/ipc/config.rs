@@ -25,6 +25,8 @@ const MAX_RUN_ID: usize = 48;
 pub struct RunId(String);
 
 impl RunId {
+    /// A run id as given (e.g. passed to a child process); refused unless it is 1 to
+    /// `MAX_RUN_ID` characters of `[A-Za-z0-9_-]`.
     pub fn new(id: &str) -> Result<Self, TransportError> {
         let ok = !id.is_empty()
             && id.len() <= MAX_RUN_ID
@@ -61,6 +63,7 @@ impl RunId {
         ))
     }
 
+    /// The id as text.
     pub fn as_str(&self) -> &str {
         &self.0
     }

@@ -157,7 +157,9 @@ pub(crate) fn slice_service(
 /// Who of a run has all its ports: the world, and how many agents.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Connected {
+    /// The world's ports are up.
     pub world: bool,
+    /// How many agents have all their ports.
     pub agents: usize,
 }
 

@@ -151,10 +151,12 @@ fn open_world(
 }
 
 impl IpcWorld {
+    /// The run's number of agents.
     pub fn n_agents(&self) -> usize {
         self.n_agents
     }
 
+    /// What the world side saw so far (rejections, stale reports, misses, lost wake-ups).
     pub fn stats(&self) -> &WorldStats {
         &self.stats
     }
@@ -164,6 +166,7 @@ impl IpcWorld {
         &self.node
     }
 
+    /// How long the first publish waits for every agent to connect (10 s by default).
     pub fn set_ready_timeout(&mut self, timeout: Duration) {
         self.ready_timeout = timeout;
     }
