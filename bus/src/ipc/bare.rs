@@ -74,17 +74,24 @@ impl IpcWorld {
     pub fn collect_raw(&mut self, deadline: Duration) -> Result<bool, TransportError> {
         let all: Vec<u32> = (0..self.n_agents as u32).collect();
         let mut got: Vec<()> = Vec::new();
-        let missing = self.gather(&all, deadline, "waiting for reports", &mut got, |w, i| {
-            let mut any = false;
-            while w.reports[i]
-                .receive()
-                .map_err(|e| other("receiving report", e))?
-                .is_some()
-            {
-                any = true;
-            }
-            Ok(any.then_some(()))
-        })?;
+        let missing = self.gather(
+            &all,
+            deadline,
+            false,
+            "waiting for reports",
+            &mut got,
+            |w, i| {
+                let mut any = false;
+                while w.reports[i]
+                    .receive()
+                    .map_err(|e| other("receiving report", e))?
+                    .is_some()
+                {
+                    any = true;
+                }
+                Ok(any.then_some(()))
+            },
+        )?;
         Ok(missing == 0)
     }
 }

@@ -285,6 +285,7 @@ impl IpcWorld {
         self.gather(
             expected,
             deadline,
+            false,
             "waiting for final accounts",
             &mut got,
             |w, i| w.drain_final(i),
@@ -296,11 +297,14 @@ impl IpcWorld {
     /// Drains the agents in `expected` (deduplicated, in range) with `drain` until each gave
     /// one item (appended to `got`) or `deadline` passed, sleeping on the world's wake-up
     /// event in between (wakes collapse: after any wake every pending agent is drained
-    /// again). Returns how many agents gave none.
+    /// again). With `deaths`, every [`RECHECK`] of waiting it also looks for dead agents in
+    /// the node registry and stops waiting for them: a dead process never answers. Returns
+    /// how many agents gave none.
     pub(super) fn gather<T>(
         &mut self,
         expected: &[u32],
         deadline: Duration,
+        deaths: bool,
         waiting_for: &str,
         got: &mut Vec<T>,
         mut drain: impl FnMut(&mut Self, usize) -> Result<Option<T>, TransportError>,
@@ -318,6 +322,8 @@ impl IpcWorld {
         pending.sort_unstable();
         pending.dedup();
         let mut woken = true;
+        let mut looked = start;
+        let mut dead_dropped = 0;
         let result = loop {
             let mut at = 0;
             let before = pending.len();
@@ -339,7 +345,17 @@ impl IpcWorld {
             }
             let left = deadline.saturating_sub(start.elapsed());
             if pending.is_empty() || left.is_zero() {
-                break Ok(pending.len());
+                break Ok(pending.len() + dead_dropped);
+            }
+            if deaths && looked.elapsed() >= RECHECK {
+                looked = Instant::now();
+                let dead = WorldPort::dead_agents(self).unwrap_or_default();
+                let before = pending.len();
+                pending.retain(|id| dead.binary_search(id).is_err());
+                dead_dropped += before - pending.len();
+                if pending.is_empty() {
+                    break Ok(dead_dropped);
+                }
             }
             woken = false;
             match self.wake_me.timed_wait(|_| woken = true, left.min(RECHECK)) {
@@ -446,7 +462,8 @@ impl WorldPort for IpcWorld {
         Ok(())
     }
 
-    /// Waits on the world's wake-up event until every expected report is in or `deadline`
+    /// Waits on the world's wake-up event until every expected report is in, or the agents
+    /// still missing are dead (looked for every [`RECHECK`] of waiting), or `deadline`
     /// passed (see `gather`). An agent still missing at the end whose frames were refused
     /// for their protocol version during the wait makes this a
     /// [`TransportError::VersionMismatch`]: it speaks another protocol and will never answer.
@@ -458,9 +475,14 @@ impl WorldPort for IpcWorld {
         out: &mut Vec<AgentReport>,
     ) -> Result<(), TransportError> {
         self.other_version = None;
-        let missing = self.gather(expected, deadline, "waiting for reports", out, |w, i| {
-            w.drain(i, tick)
-        })?;
+        let missing = self.gather(
+            expected,
+            deadline,
+            true,
+            "waiting for reports",
+            out,
+            |w, i| w.drain(i, tick),
+        )?;
         self.stats.missed += missing as u64;
         match self.other_version.take() {
             Some(found) if missing > 0 => Err(TransportError::VersionMismatch {

@@ -20,8 +20,6 @@ use hawk_world::World;
 use hdrhistogram::Histogram;
 use std::time::{Duration, Instant};
 
-/// While reports are missing, how often the loop asks the transport for dead agents.
-const DEATH_CHECK: Duration = Duration::from_millis(100);
 /// How long the loop waits each tick for an agent that once let a whole deadline pass: long
 /// enough for an idle agent to answer, short enough that a hung one barely slows the run.
 const HUNG_WAIT: Duration = Duration::from_millis(2);
@@ -81,9 +79,10 @@ pub struct Played {
     pub pacer: Option<Pacer>,
 }
 
-/// The deadline policy: waits for the reports of a tick, looks for dead agents while some
-/// are missing, and stops waiting for an agent that let a whole deadline pass until it
-/// answers in time again.
+/// The deadline policy: how long to wait for the reports of a tick and for whom. It records
+/// the agents the transport reports dead, and stops waiting for an agent that let a whole
+/// deadline pass until it answers in time again. The waiting itself is the transport's
+/// (which also stops waiting for agents it sees die).
 pub struct Collector {
     deadline: Duration,
     /// Per agent: seen dead by the transport.
@@ -162,10 +161,11 @@ impl Collector {
         }
     }
 
-    /// The reports of tick `k` from `expected`, into `got` (replaced; sorted by agent): until
-    /// all are in or the deadline (lockstep: `deadline`; real time: the next tick's due
-    /// time) passes. While some are missing, dead agents are looked for every
-    /// [`DEATH_CHECK`] and no longer waited for.
+    /// The reports of tick `k` from `expected`, into `got` (replaced; sorted by agent). One
+    /// wait of the transport, until all are in, the missing ones are dead, or the deadline
+    /// (lockstep: `deadline`; real time: the next tick's due time) passes; then a short one
+    /// for the agents no longer waited for. An agent still missing is looked up among the
+    /// dead; if alive, it missed the tick.
     pub fn collect<P: WorldPort + ?Sized, S: Supervisor + ?Sized>(
         &mut self,
         port: &mut P,
@@ -177,14 +177,8 @@ impl Collector {
     ) -> Result<()> {
         got.clear();
         let deadline = pacer.map_or(self.deadline, |p| p.deadline_of(k));
-        if deadline.is_zero() {
-            // Nothing to wait for (in-process): no clock read on this path.
-            port.collect_into(k, expected, Duration::ZERO, got)?;
-            self.count_missing(k, expected, got, deadline, pacer.is_some());
-            got.sort_by_key(|r| r.agent);
-            return Ok(());
-        }
-        let until = Instant::now() + deadline;
+        // A zero deadline (in-process) reads no clock.
+        let until = (!deadline.is_zero()).then(|| Instant::now() + deadline);
         let mut pending = std::mem::take(&mut self.pending);
         pending.clear();
         pending.extend(
@@ -193,21 +187,14 @@ impl Collector {
                 .filter(|&&id| !self.unresponsive[id as usize]),
         );
         let hung = expected.len() > pending.len();
-        loop {
-            let left = until.saturating_duration_since(Instant::now());
-            let before = got.len();
-            port.collect_into(k, &pending, left.min(DEATH_CHECK), got)?;
-            let got_now = &got[before..];
-            pending.retain(|id| !got_now.iter().any(|r| r.agent == *id));
-            if pending.is_empty() {
-                break;
-            }
+        port.collect_into(k, &pending, deadline, got)?;
+        if got.len() < pending.len() {
+            pending.retain(|id| !got.iter().any(|r| r.agent == *id));
             if self.find_dead(port, sup, k, &pending.clone()) {
                 pending.retain(|&id| !self.dead[id as usize]);
             }
-            if pending.is_empty() || Instant::now() >= until {
-                break;
-            }
+        } else {
+            pending.clear();
         }
         if hung {
             let hung: Vec<u32> = expected
@@ -216,7 +203,9 @@ impl Collector {
                 .filter(|&id| self.unresponsive[id as usize])
                 .collect();
             // A short wait lets one that woke up again catch up with the lockstep.
-            let left = until.saturating_duration_since(Instant::now());
+            let left = until.map_or(Duration::ZERO, |u| {
+                u.saturating_duration_since(Instant::now())
+            });
             let before = got.len();
             port.collect_into(k, &hung, left.min(HUNG_WAIT), got)?;
             let late = &got[before..];
@@ -232,26 +221,6 @@ impl Collector {
         self.pending = pending;
         got.sort_by_key(|r| r.agent);
         Ok(())
-    }
-
-    /// After a single collect: the agents of `expected` without a report in `got` missed.
-    fn count_missing(
-        &mut self,
-        k: u64,
-        expected: &[u32],
-        got: &[AgentReport],
-        deadline: Duration,
-        realtime: bool,
-    ) {
-        if got.len() == expected.len() {
-            return;
-        }
-        let missing: Vec<u32> = expected
-            .iter()
-            .copied()
-            .filter(|id| !got.iter().any(|r| r.agent == *id))
-            .collect();
-        self.miss(k, &missing, deadline, realtime);
     }
 
     fn miss(&mut self, k: u64, missing: &[u32], deadline: Duration, realtime: bool) {
