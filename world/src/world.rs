@@ -30,7 +30,7 @@ use hawk_model::dynamics;
 use hawk_model::frame::arr;
 use hawk_model::msg::{AgentReport, AgentTick, ObjectKind, Track, WorldRow};
 use hawk_model::scenario::Faults;
-use hawk_model::scenario::InitialState;
+use hawk_model::scenario::{InitialState, Scenario};
 use hawk_model::target::step_target;
 use hawk_model::threat::{step_threat, threat_accel};
 use hawk_model::{Params, TargetState, ThreatState, UavState, Vec3};
@@ -55,6 +55,27 @@ pub struct WorldConfig {
     pub seed: u64,
     /// M: consecutive ticks without a report after which an agent is `lost`.
     pub lost_after_missed: u32,
+}
+
+impl WorldConfig {
+    /// The world of `scenario` played for `duration` seconds with fault seed `seed`, the
+    /// referee's radii from its `[outcome]`, and the default M
+    /// ([`LOST_AFTER_MISSED_DEFAULT`]): the world every mode of `hawk run` builds.
+    pub fn of_scenario(scenario: &Scenario, duration: f64, seed: u64) -> WorldConfig {
+        WorldConfig {
+            params: scenario.params.clone(),
+            outcome: Outcome {
+                kill_radius: scenario.outcome.kill_radius,
+                capture_radius: scenario.outcome.capture_radius,
+                collision_radius: scenario.outcome.collision_radius,
+            },
+            dt: scenario.dt,
+            duration,
+            faults: scenario.faults.clone(),
+            seed,
+            lost_after_missed: LOST_AFTER_MISSED_DEFAULT,
+        }
+    }
 }
 
 /// Default M of [`WorldConfig::lost_after_missed`]: 25 ticks (0.25 s at dt = 0.01). Well

@@ -8,7 +8,6 @@ use common::{report, straight, threat, uav, world, DT};
 use hawk_model::msg::{AgentReport, AgentTick};
 use hawk_model::scenario::Scenario;
 use hawk_model::{dynamics, Params, UavState, Vec3};
-use hawk_world::referee::Outcome;
 use hawk_world::{
     TickResult, UavStatus, World, WorldConfig, WorldEvent, WorldEventKind,
     LOST_AFTER_MISSED_DEFAULT,
@@ -187,22 +186,10 @@ fn a_silent_agent_holds_its_last_command_only_when_asked() {
 
 #[test]
 fn a_paper_scenario_whose_agents_all_fall_silent_ends_when_the_last_is_lost() {
-    // The world as the engine builds it (launcher `RunSpec::world_config`) from paper-4.1.
+    // The world as the engine builds it from paper-4.1.
     let text = include_str!("../../configs/paper-4.1.toml");
     let s = Scenario::from_toml_str(text, "configs/paper-4.1.toml").unwrap();
-    let cfg = WorldConfig {
-        params: s.params.clone(),
-        outcome: Outcome {
-            kill_radius: s.outcome.kill_radius,
-            capture_radius: s.outcome.capture_radius,
-            collision_radius: s.outcome.collision_radius,
-        },
-        dt: s.dt,
-        duration: s.duration,
-        faults: s.faults.clone(),
-        seed: s.seed,
-        lost_after_missed: LOST_AFTER_MISSED_DEFAULT,
-    };
+    let cfg = WorldConfig::of_scenario(&s, s.duration, s.seed);
     let mut w = World::new(cfg, &s.initial_state(s.seed));
     let n = w.uavs().len();
     for _ in 0..LOST_AFTER_MISSED_DEFAULT - 1 {

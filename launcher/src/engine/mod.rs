@@ -20,8 +20,7 @@ use anyhow::Result;
 use hawk_agent::decide::{AgentConfig, Memory};
 use hawk_model::scenario::Scenario;
 use hawk_model::SafetyMethod;
-use hawk_world::referee::Outcome;
-use hawk_world::{World, WorldConfig, LOST_AFTER_MISSED_DEFAULT};
+use hawk_world::{World, WorldConfig};
 use hdrhistogram::Histogram;
 
 /// Everything a run is defined by.
@@ -35,20 +34,7 @@ pub struct RunSpec {
 
 impl RunSpec {
     pub fn world_config(&self) -> WorldConfig {
-        let s = &self.scenario;
-        WorldConfig {
-            params: s.params.clone(),
-            outcome: Outcome {
-                kill_radius: s.outcome.kill_radius,
-                capture_radius: s.outcome.capture_radius,
-                collision_radius: s.outcome.collision_radius,
-            },
-            dt: s.dt,
-            duration: self.duration,
-            faults: s.faults.clone(),
-            seed: self.seed,
-            lost_after_missed: LOST_AFTER_MISSED_DEFAULT,
-        }
+        WorldConfig::of_scenario(&self.scenario, self.duration, self.seed)
     }
 
     pub fn agent_config(&self, id: u32, n_agents: usize) -> AgentConfig {
