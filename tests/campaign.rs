@@ -8,9 +8,10 @@ use hawk_launcher::campaign::args::{
 use hawk_launcher::campaign::plan::{Pilots, Plan};
 use hawk_launcher::campaign::record::{from_line, header, to_line, RunRecord};
 use hawk_launcher::campaign::stats::{median, quantile, wilson, Z95};
-use hawk_launcher::campaign::{run_campaign, runner, CampaignError, Finished, Options};
+use hawk_launcher::campaign::{run_campaign, runner, Finished, Options};
 use hawk_launcher::cli::{Cli, Command};
 use hawk_launcher::engine::{run_in_process, MemoryRecorder};
+use hawk_launcher::error::Failure;
 use hawk_launcher::output::plots::fig5_size;
 use hawk_model::SafetyMethod;
 use hawk_world::FailureCause;
@@ -238,7 +239,7 @@ fn resume_refuses_a_different_campaign() {
         ]),
     ] {
         match run_campaign(&plan_of(&other), &o, &AtomicBool::new(false)) {
-            Err(CampaignError::BadInput(e)) => {
+            Err(Failure::BadInput(e)) => {
                 assert!(e.to_string().contains("different campaign"), "{e}")
             }
             r => panic!("expected a refusal, got {r:?}"),
@@ -247,14 +248,14 @@ fn resume_refuses_a_different_campaign() {
     // Without --resume an existing campaign is not overwritten either.
     assert!(matches!(
         run_campaign(&a, &opts(&dir, 1), &AtomicBool::new(false)),
-        Err(CampaignError::BadInput(_))
+        Err(Failure::BadInput(_))
     ));
     // --resume into a folder without a campaign says so.
     let mut o = opts(&tmp("empty"), 1);
     o.resume = true;
     assert!(matches!(
         run_campaign(&a, &o, &AtomicBool::new(false)),
-        Err(CampaignError::BadInput(_))
+        Err(Failure::BadInput(_))
     ));
 }
 
@@ -586,7 +587,7 @@ fn resume_refuses_a_csv_of_the_earlier_format() {
     let mut o = opts(&dir, 1);
     o.resume = true;
     match run_campaign(&plan, &o, &AtomicBool::new(false)) {
-        Err(CampaignError::BadInput(e)) => {
+        Err(Failure::BadInput(e)) => {
             let e = e.to_string();
             assert!(e.contains("earlier hawk") && e.contains("--force"), "{e}");
         }

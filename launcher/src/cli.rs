@@ -1,6 +1,6 @@
 //! Command-line interface of `hawk`.
 
-use crate::run::{run_command, RunError};
+use crate::run::run_command;
 use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -127,13 +127,6 @@ pub fn main() -> ExitCode {
     match result {
         Ok(true) => ExitCode::from(0),
         Ok(false) => ExitCode::from(1),
-        Err(RunError::BadInput(e)) => {
-            eprintln!("hawk: error: {e:#}");
-            ExitCode::from(2)
-        }
-        Err(RunError::Runtime(e)) => {
-            eprintln!("hawk: runtime failure: {e:#}");
-            ExitCode::from(3)
-        }
+        Err(failure) => failure.report(),
     }
 }

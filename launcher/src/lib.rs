@@ -5,6 +5,7 @@ pub mod campaign;
 pub mod cli;
 pub mod diagnose;
 pub mod engine;
+pub mod error;
 pub mod latency;
 pub mod output;
 pub mod pace;

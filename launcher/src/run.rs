@@ -10,6 +10,7 @@
 
 use crate::cli::RunArgs;
 use crate::engine::{run_in_process_timed, MemoryRecorder, Recorder, RunSpec};
+use crate::error::{Classify, Failure};
 use crate::output::csv::{write_agents_csv, write_world_csv};
 use crate::output::plots::{render_all, render_latency, PlotOptions};
 use crate::output::table::{outcome_table, UavOutcomeRow};
@@ -23,15 +24,6 @@ use std::fs;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-
-/// Failures, by exit code.
-#[derive(Debug)]
-pub enum RunError {
-    /// Exit 2: the config, a flag or the output folder is wrong.
-    BadInput(anyhow::Error),
-    /// Exit 3: the run itself failed.
-    Runtime(anyhow::Error),
-}
 
 /// The fault flags as `--set` overrides (`--drop`, `--delay`), in the order they apply: after
 /// the explicit `--set`s, so a flag wins over a `--set` of the same key.
@@ -234,14 +226,13 @@ impl FolderOptions {
 /// Checks the flags, loads the scenario, picks the run folder and places nominal-path threats
 /// (flying the seed's pilot, [`crate::pilot`]): everything a run needs before it starts,
 /// whichever mode plays it.
-pub fn prepare(args: &RunArgs) -> Result<(RunSpec, PathBuf), RunError> {
-    let bad = RunError::BadInput;
-    let scn = load_run_scenario(args).map_err(bad)?;
-    let mut spec = spec_from_args(scn, args).map_err(RunError::BadInput)?;
-    realtime_speed(args).map_err(RunError::BadInput)?;
+pub fn prepare(args: &RunArgs) -> Result<(RunSpec, PathBuf), Failure> {
+    let scn = load_run_scenario(args).bad_input()?;
+    let mut spec = spec_from_args(scn, args).bad_input()?;
+    realtime_speed(args).bad_input()?;
     let out = match &args.out {
         Some(o) if o.exists() && !args.force => {
-            return Err(RunError::BadInput(anyhow!(
+            return Err(Failure::BadInput(anyhow!(
                 "--out {}: folder exists (use --force to replace it)",
                 o.display()
             )))
@@ -251,7 +242,7 @@ pub fn prepare(args: &RunArgs) -> Result<(RunSpec, PathBuf), RunError> {
     };
     // Once, here: the run (in-process, or every process of a multi-process one, which load
     // the effective scenario written from this) plays the explicit threats it resolved to.
-    spec.scenario = crate::pilot::resolve_threats(&spec.scenario, spec.seed).map_err(bad)?;
+    spec.scenario = crate::pilot::resolve_threats(&spec.scenario, spec.seed).bad_input()?;
     Ok((spec, out))
 }
 
@@ -278,24 +269,24 @@ pub fn realtime_record(pacer: &Pacer, speed: f64, held_commands: u64) -> Realtim
 }
 
 /// Runs `hawk run`; Ok(true) when the mission succeeded.
-pub fn run_command(args: &RunArgs) -> Result<bool, RunError> {
+pub fn run_command(args: &RunArgs) -> Result<bool, Failure> {
     let (spec, out) = prepare(args)?;
     let folder = FolderOptions::from_args(args, out);
     if !args.in_process {
         return crate::runtime::launch(args, &spec, &folder);
     }
-    let speed = realtime_speed(args).map_err(RunError::BadInput)?;
+    let speed = realtime_speed(args).bad_input()?;
     let pacer = match speed {
         Some(x) => Some(
             Pacer::new(spec.scenario.dt, x)
-                .ok_or_else(|| RunError::BadInput(anyhow!("--speed {x}: no usable tick period")))?,
+                .ok_or_else(|| anyhow!("--speed {x}: no usable tick period"))
+                .bad_input()?,
         ),
         None => None,
     };
     let started = Instant::now();
     let mut rec = FolderRecorder::new(args.log_deliveries);
-    let (world, timings) =
-        run_in_process_timed(&spec, &mut rec, pacer.clone()).map_err(RunError::Runtime)?;
+    let (world, timings) = run_in_process_timed(&spec, &mut rec, pacer.clone()).runtime()?;
     let wall = started.elapsed().as_secs_f64();
     let mut summary = Summary::from_world(
         &spec.scenario.name,
@@ -312,7 +303,7 @@ pub fn run_command(args: &RunArgs) -> Result<bool, RunError> {
         p.late_ticks = timings.late_ticks;
         summary.realtime = Some(realtime_record(&p, x, 0));
     }
-    finish_run(&folder, &summary, &rec, &spec.scenario).map_err(RunError::Runtime)?;
+    finish_run(&folder, &summary, &rec, &spec.scenario).runtime()?;
     Ok(summary.success)
 }
 

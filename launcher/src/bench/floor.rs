@@ -8,8 +8,8 @@
 //! little endian — and the floor agent reads them back ([`read_reads`]).
 
 use super::probe::RssSampler;
+use crate::error::{Classify, Failure};
 use crate::latency::CpuMeter;
-use crate::run::RunError;
 use crate::summary::CpuSection;
 use anyhow::{anyhow, Context};
 use clap::Args;
@@ -40,12 +40,15 @@ pub struct FloorAgentArgs {
 }
 
 /// Answers every tick with a report and a radio frame until the world leaves.
-pub fn floor_agent_main(args: &FloorAgentArgs) -> Result<(), RunError> {
-    set_pdeathsig(Signal::SIGKILL).map_err(|e| RunError::Runtime(anyhow!("pdeathsig: {e}")))?;
+pub fn floor_agent_main(args: &FloorAgentArgs) -> Result<(), Failure> {
+    set_pdeathsig(Signal::SIGKILL)
+        .map_err(|e| anyhow!("pdeathsig: {e}"))
+        .runtime()?;
     crate::runtime::child::raise_open_files();
-    let run = RunId::new(&args.run_id).map_err(|e| RunError::BadInput(e.into()))?;
+    let run = RunId::new(&args.run_id).bad_input()?;
     let mut port = ipc::agent_port(&run, args.id, args.n)
-        .map_err(|e| RunError::Runtime(anyhow!("floor agent {}: {e}", args.id)))?;
+        .map_err(|e| anyhow!("floor agent {}: {e}", args.id))
+        .runtime()?;
     let report = vec![0u8; args.report_bytes];
     let radio = vec![0u8; args.radio_bytes];
     let mut reads = Vec::with_capacity(args.n);
@@ -57,9 +60,9 @@ pub fn floor_agent_main(args: &FloorAgentArgs) -> Result<(), RunError> {
                 .drain_peers_raw(&reads)
                 .and_then(|()| port.send_raw(OwnService::Radio, &radio))
                 .and_then(|()| port.send_raw(OwnService::Report, &report))
-                .map_err(|e| RunError::Runtime(e.into()))?,
+                .runtime()?,
             Err(TransportError::Closed) => return Ok(()),
-            Err(e) => return Err(RunError::Runtime(anyhow!("floor agent {}: {e}", args.id))),
+            Err(e) => return Err(Failure::Runtime(anyhow!("floor agent {}: {e}", args.id))),
         }
     }
 }

@@ -8,7 +8,8 @@ pub mod probe;
 pub mod report;
 
 use crate::engine::RunSpec;
-use crate::run::{load_scenario, RunError};
+use crate::error::{Classify, Failure};
+use crate::run::load_scenario;
 use anyhow::{anyhow, Context};
 use clap::Args;
 use hawk_model::SafetyMethod;
@@ -51,31 +52,32 @@ pub fn scaled_sets(n: usize) -> Vec<String> {
     ]
 }
 
-pub fn bench_main(args: &BenchArgs) -> Result<bool, RunError> {
-    let bad = RunError::BadInput;
+pub fn bench_main(args: &BenchArgs) -> Result<bool, Failure> {
     if args.n.is_empty() || args.n.contains(&0) {
-        return Err(bad(anyhow!("--n: every swarm size must be at least 1")));
+        return Err(Failure::BadInput(anyhow!(
+            "--n: every swarm size must be at least 1"
+        )));
     }
     let duration = args.duration.unwrap_or(if args.quick { 0.5 } else { 3.0 });
     if !(duration.is_finite() && duration > 0.0) {
-        return Err(bad(anyhow!("--duration must be positive")));
+        return Err(Failure::BadInput(anyhow!("--duration must be positive")));
     }
     let repeat = args.repeat.unwrap_or(if args.quick { 1 } else { 3 });
     if repeat == 0 {
-        return Err(bad(anyhow!("--repeat must be at least 1")));
+        return Err(Failure::BadInput(anyhow!("--repeat must be at least 1")));
     }
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))
-        .map_err(bad)?;
+        .bad_input()?;
     let config = args.out.join("paper-4.1.toml");
     std::fs::write(&config, PAPER_41)
         .with_context(|| format!("writing {}", config.display()))
-        .map_err(bad)?;
+        .bad_input()?;
     let mut machine = probe::Machine::probe();
     let mut rows = Vec::with_capacity(args.n.len());
     for &n in &args.n {
         eprintln!("hawk bench: N = {n} …");
-        let row = bench_n(&config, &args.out, n, duration, repeat).map_err(RunError::Runtime)?;
+        let row = bench_n(&config, &args.out, n, duration, repeat).runtime()?;
         rows.push(row);
     }
     machine.load_end = probe::load_average();
@@ -86,7 +88,7 @@ pub fn bench_main(args: &BenchArgs) -> Result<bool, RunError> {
         rows,
     };
     print!("{}", report::table(&bench));
-    report::write(&bench, &args.out).map_err(RunError::Runtime)?;
+    report::write(&bench, &args.out).runtime()?;
     Ok(true)
 }
 

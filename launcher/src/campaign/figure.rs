@@ -10,8 +10,8 @@
 //! 150 s run would hold ~300 MB.
 
 use super::plan::Plan;
-use super::CampaignError;
 use crate::engine::{run_in_process, Recorder, RunSpec};
+use crate::error::{Classify, Failure};
 use crate::output::plots::{render_fig5, Fig5Panel, Mark, MarkKind, PlotOptions};
 use anyhow::{anyhow, Context};
 use hawk_model::msg::{Telemetry, WorldRow};
@@ -159,32 +159,28 @@ fn play(spec: &RunSpec, samples: u64) -> anyhow::Result<Played> {
 /// Plays `seed` with every method of `plan` (its first point) on up to `jobs` threads and
 /// writes Figure 5 into `dir` (created if missing; an earlier figure of the seed is
 /// replaced).
-pub fn figure(
-    plan: &Plan,
-    seed: u64,
-    dir: &Path,
-    jobs: usize,
-) -> Result<FigureOutcome, CampaignError> {
-    let bad = CampaignError::BadInput;
+pub fn figure(plan: &Plan, seed: u64, dir: &Path, jobs: usize) -> Result<FigureOutcome, Failure> {
     let point = plan
         .points
         .first()
-        .ok_or_else(|| bad(anyhow!("--figure: the plan has no scenario")))?;
+        .ok_or_else(|| anyhow!("--figure: the plan has no scenario"))
+        .bad_input()?;
     if dir.exists() && !dir.is_dir() {
-        return Err(bad(anyhow!(
+        return Err(Failure::BadInput(anyhow!(
             "--out {}: exists and is not a folder",
             dir.display()
         )));
     }
     std::fs::create_dir_all(dir)
         .with_context(|| format!("cannot create {}", dir.display()))
-        .map_err(bad)?;
+        .bad_input()?;
 
     let opts = PlotOptions::default();
     // One pilot flight places the seed's nominal-path threats for every method, as in a
     // campaign.
     let scenario = crate::pilot::resolve_threats(&point.scenario, seed)
-        .map_err(|e| bad(e.context(format!("--figure {seed}"))))?;
+        .with_context(|| format!("--figure {seed}"))
+        .bad_input()?;
     let specs: Vec<RunSpec> = plan
         .methods
         .iter()
@@ -212,11 +208,12 @@ pub fn figure(
     });
     let runs = done
         .into_inner()
-        .map_err(|_| CampaignError::Runtime(anyhow!("a figure run panicked")))?
+        .map_err(|_| anyhow!("a figure run panicked"))
+        .runtime()?
         .into_iter()
         .map(|r| r.unwrap_or_else(|| Err(anyhow!("a figure run did not finish"))))
         .collect::<anyhow::Result<Vec<Played>>>()
-        .map_err(CampaignError::Runtime)?;
+        .runtime()?;
 
     let mut worlds = Vec::with_capacity(runs.len());
     let panels: Vec<Fig5Panel> = runs
@@ -247,7 +244,7 @@ pub fn figure(
         })
         .map_err(|e| {
             let _ = std::fs::remove_file(&tmp);
-            CampaignError::Runtime(e)
+            Failure::Runtime(e)
         })?;
     Ok(FigureOutcome { path, runs: worlds })
 }

@@ -32,6 +32,7 @@ pub mod stats;
 
 pub use args::{CampaignArgs, CompareArgs, SweepArgs};
 
+use crate::error::{Classify, Failure};
 use plan::{Job, Kind, Plan};
 use record::RunRecord;
 use report::PointStats;
@@ -61,17 +62,6 @@ rows start with the swept value.
 The table and the JSON give per method the failed runs, for each cause the runs with at least
 one such UAV and the UAVs over all runs, and the mean churn per run. --resume refuses a CSV
 of the format before failure causes (start over with --force).";
-
-/// Failures, by exit code.
-#[derive(Debug, thiserror::Error)]
-pub enum CampaignError {
-    /// Exit 2: the config, a flag or the folder is wrong.
-    #[error("{0:#}")]
-    BadInput(anyhow::Error),
-    /// Exit 3: a run or writing the results failed.
-    #[error("{0:#}")]
-    Runtime(anyhow::Error),
-}
 
 /// How a campaign is carried out (none of it changes the results).
 #[derive(Debug, Clone)]
@@ -108,15 +98,10 @@ fn key_of(plan: &Plan, r: &RunRecord) -> Option<Job> {
 
 /// Runs the plan into `opts.out`: resumes, plays what is missing on `opts.jobs` threads
 /// (stopping early once `stop` is set), writes `<kind>.csv`, `<kind>.json` and `<kind>.png`.
-pub fn run_campaign(
-    plan: &Plan,
-    opts: &Options,
-    stop: &AtomicBool,
-) -> Result<Finished, CampaignError> {
+pub fn run_campaign(plan: &Plan, opts: &Options, stop: &AtomicBool) -> Result<Finished, Failure> {
     let started = Instant::now();
     let dir = &opts.out;
-    let old =
-        folder::prepare(dir, plan, opts.resume, opts.force).map_err(CampaignError::BadInput)?;
+    let old = folder::prepare(dir, plan, opts.resume, opts.force).bad_input()?;
 
     let all = plan.jobs();
     let mut done: HashSet<Job> = HashSet::new();
@@ -143,7 +128,7 @@ pub fn run_campaign(
     for r in &records {
         bar.record(r, false);
     }
-    let mut out = folder::Appender::open(dir, plan).map_err(CampaignError::Runtime)?;
+    let mut out = folder::Appender::open(dir, plan).runtime()?;
     let pool = runner::execute(plan, &todo, opts.jobs, stop, |r| {
         out.push(&r)?;
         bar.record(&r, true);
@@ -167,8 +152,8 @@ pub fn run_campaign(
     };
     // Whatever happened to the pool, the finished runs are written.
     let written = write_outputs(plan, opts, &finished, &foreign);
-    pool.map_err(CampaignError::Runtime)?;
-    written.map_err(CampaignError::Runtime)?;
+    pool.runtime()?;
+    written.runtime()?;
     Ok(finished)
 }
 
@@ -292,10 +277,7 @@ fn options(a: &CampaignArgs, plan: &Plan) -> anyhow::Result<Options> {
 }
 
 fn main_of(plan: anyhow::Result<Plan>, a: &CampaignArgs) -> ExitCode {
-    let bad = |e: anyhow::Error| {
-        eprintln!("hawk: error: {e:#}");
-        ExitCode::from(2)
-    };
+    let bad = |e: anyhow::Error| Failure::BadInput(e).report();
     let plan = match plan {
         Ok(p) => p,
         Err(e) => return bad(e),
@@ -323,11 +305,7 @@ fn main_of(plan: anyhow::Result<Plan>, a: &CampaignArgs) -> ExitCode {
                 ExitCode::from(0)
             }
         }
-        Err(CampaignError::BadInput(e)) => bad(e),
-        Err(CampaignError::Runtime(e)) => {
-            eprintln!("hawk: runtime failure: {e:#}");
-            ExitCode::from(3)
-        }
+        Err(failure) => failure.report(),
     }
 }
 
@@ -370,10 +348,7 @@ pub fn compare_main(args: &CompareArgs) -> ExitCode {
 /// drawing failed.
 fn figure_main(args: &CompareArgs, seed: u64) -> ExitCode {
     let a = &args.campaign;
-    let bad = |e: anyhow::Error| {
-        eprintln!("hawk: error: {e:#}");
-        ExitCode::from(2)
-    };
+    let bad = |e: anyhow::Error| Failure::BadInput(e).report();
     let plan = match args::compare_plan(args) {
         Ok(p) => p,
         Err(e) => return bad(e),
@@ -400,11 +375,7 @@ fn figure_main(args: &CompareArgs, seed: u64) -> ExitCode {
             }
             ExitCode::from(0)
         }
-        Err(CampaignError::BadInput(e)) => bad(e),
-        Err(CampaignError::Runtime(e)) => {
-            eprintln!("hawk: runtime failure: {e:#}");
-            ExitCode::from(3)
-        }
+        Err(failure) => failure.report(),
     }
 }
 

@@ -7,8 +7,8 @@
 use super::args::{seconds, AgentArgs};
 use super::child::start_child;
 use crate::engine::step::AgentStep;
+use crate::error::{Classify, Failure};
 use crate::latency::{peak_rss_kib, AgentTimings};
-use crate::run::RunError;
 use anyhow::{anyhow, bail, Context};
 use hawk_agent::decide::Memory;
 use hawk_bus::ipc::{self, IpcAgent, RunId};
@@ -29,25 +29,25 @@ pub enum AgentEnd {
     WorldLeft,
 }
 
-pub fn agent_main(args: &AgentArgs) -> Result<(), RunError> {
+pub fn agent_main(args: &AgentArgs) -> Result<(), Failure> {
     start_child(&args.child)?;
-    let spec = args.child.spec().map_err(RunError::BadInput)?;
-    let run = RunId::new(&args.child.run_id).map_err(|e| RunError::BadInput(e.into()))?;
+    let spec = args.child.spec().bad_input()?;
+    let run = RunId::new(&args.child.run_id).bad_input()?;
     let init = spec.scenario.initial_state(spec.seed);
     let n = init.uavs.len();
     let id = args.id;
     let Some(initial) = init.uavs.get(id as usize) else {
-        return Err(RunError::BadInput(anyhow!("agent id {id} in a run of {n}")));
+        return Err(Failure::BadInput(anyhow!("agent id {id} in a run of {n}")));
     };
     let mem = Memory::new(spec.agent_config(id, n), *initial);
     let mut port = ipc::agent_port_with(&run, id, n, spec.scenario.faults.max_delay())
         .with_context(|| format!("agent {id}: opening ports"))
-        .map_err(RunError::Runtime)?;
+        .runtime()?;
     let hold = args.child.realtime_speed.is_some();
     let mut step = AgentStep::new(mem, hold, true);
     serve(&mut port, &mut step, seconds(args.startup_timeout))
         .with_context(|| format!("agent {id}"))
-        .map_err(RunError::Runtime)?;
+        .runtime()?;
     let timings = step.timings().cloned().unwrap_or_default();
     // The world may have gone already; an account nobody reads is no failure.
     let _ = port.send_final(&final_account(&port, &timings));

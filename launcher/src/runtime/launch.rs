@@ -6,7 +6,8 @@ use super::args::ChildArgs;
 use super::stale::{clean_stale_runs, RUN_LABEL};
 use crate::cli::RunArgs;
 use crate::engine::RunSpec;
-use crate::run::{partial_name, realtime_speed, scenario_toml, FolderOptions, RunError};
+use crate::error::{Classify, Failure};
+use crate::run::{partial_name, realtime_speed, scenario_toml, FolderOptions};
 use anyhow::{anyhow, Context};
 use hawk_bus::ipc::{self, RunId};
 use hawk_model::msg::PROTOCOL_VERSION;
@@ -107,8 +108,7 @@ fn describe(status: ExitStatus) -> String {
 
 /// Plays `spec` with the world and every UAV in their own processes; Ok(true) on mission
 /// success. The world process writes `folder`.
-pub fn launch(args: &RunArgs, spec: &RunSpec, folder: &FolderOptions) -> Result<bool, RunError> {
-    let runtime = RunError::Runtime;
+pub fn launch(args: &RunArgs, spec: &RunSpec, folder: &FolderOptions) -> Result<bool, Failure> {
     for (id, report) in clean_stale_runs() {
         tracing::info!(run = %id, ?report, "removed a stale run");
     }
@@ -116,7 +116,7 @@ pub fn launch(args: &RunArgs, spec: &RunSpec, folder: &FolderOptions) -> Result<
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(sig, stop.clone())
             .context("installing signal handlers")
-            .map_err(runtime)?;
+            .runtime()?;
     }
     let run = RunId::unique(RUN_LABEL);
     // The children load exactly the scenario the launcher validated, fault flags and the
@@ -128,7 +128,7 @@ pub fn launch(args: &RunArgs, spec: &RunSpec, folder: &FolderOptions) -> Result<
     });
     let result = match written {
         Ok(()) => supervise(args, spec, folder, &run, &scenario_file, &stop),
-        Err(e) => Err(RunError::Runtime(e)),
+        Err(e) => Err(Failure::Runtime(e)),
     };
     let _ = std::fs::remove_file(&scenario_file);
     // Every child has been reaped by now (Family's drop), so no node of the run is alive.
@@ -136,7 +136,7 @@ pub fn launch(args: &RunArgs, spec: &RunSpec, folder: &FolderOptions) -> Result<
         ipc::remove_run(&run).map_err(|e| anyhow!("cleaning the run's shared memory: {e}"));
     match (result, cleaned) {
         (Err(e), _) => Err(e),
-        (Ok(_), Err(e)) => Err(RunError::Runtime(e)),
+        (Ok(_), Err(e)) => Err(Failure::Runtime(e)),
         (Ok(ok), Ok(_)) => Ok(ok),
     }
 }
@@ -148,10 +148,9 @@ fn supervise(
     run: &RunId,
     scenario_file: &std::path::Path,
     stop: &AtomicBool,
-) -> Result<bool, RunError> {
-    let runtime = RunError::Runtime;
+) -> Result<bool, Failure> {
     let n = spec.scenario.n_uavs;
-    let speed = realtime_speed(args).map_err(RunError::BadInput)?;
+    let speed = realtime_speed(args).bad_input()?;
     let child = ChildArgs::for_run(scenario_file, spec, run.as_str(), PROTOCOL_VERSION, speed);
     let common = child.to_args();
     let mut family = Family {
@@ -164,7 +163,7 @@ fn supervise(
         a.extend(common.iter().cloned());
         family
             .procs
-            .push(spawn(&format!("agent {id}"), &a).map_err(runtime)?);
+            .push(spawn(&format!("agent {id}"), &a).runtime()?);
     }
     let pids: Vec<String> = (0..n).map(|i| family.pid(i).to_string()).collect();
     let mut w: Vec<std::ffi::OsString> = vec![
@@ -185,7 +184,7 @@ fn supervise(
         }
     }
     w.extend(common.iter().cloned());
-    family.procs.push(spawn("world", &w).map_err(runtime)?);
+    family.procs.push(spawn("world", &w).runtime()?);
     let world = n;
     let world_pid = family.pid(world);
 
@@ -202,12 +201,12 @@ fn supervise(
 /// world plays is the world's business — a scheduled kill, or a crash it records as a lost
 /// UAV — and is only reported here; the world failing, an agent failing after the world
 /// ended, or a signal to the launcher fails the run.
-fn watch(family: &mut Family, world: usize, stop: &AtomicBool) -> Result<bool, RunError> {
-    let err = |e: std::io::Error| RunError::Runtime(anyhow!("watching the children: {e}"));
+fn watch(family: &mut Family, world: usize, stop: &AtomicBool) -> Result<bool, Failure> {
+    let err = |e: std::io::Error| Failure::Runtime(anyhow!("watching the children: {e}"));
     let mut ended_early = vec![false; world];
     let world_status = loop {
         if stop.load(Ordering::SeqCst) {
-            return Err(RunError::Runtime(anyhow!(
+            return Err(Failure::Runtime(anyhow!(
                 "interrupted by a signal; stopped every process of the run"
             )));
         }
@@ -226,10 +225,10 @@ fn watch(family: &mut Family, world: usize, stop: &AtomicBool) -> Result<bool, R
     let verdict = match world_status.code() {
         Some(0) => Ok(true),
         Some(1) => Ok(false),
-        Some(2) => Err(RunError::BadInput(anyhow!(
+        Some(2) => Err(Failure::BadInput(anyhow!(
             "the world process rejected its input"
         ))),
-        _ => Err(RunError::Runtime(anyhow!(
+        _ => Err(Failure::Runtime(anyhow!(
             "the world process failed ({})",
             describe(world_status)
         ))),
@@ -237,7 +236,7 @@ fn watch(family: &mut Family, world: usize, stop: &AtomicBool) -> Result<bool, R
     let until = Instant::now() + AGENTS_EXIT;
     loop {
         if stop.load(Ordering::SeqCst) {
-            return Err(RunError::Runtime(anyhow!(
+            return Err(Failure::Runtime(anyhow!(
                 "interrupted by a signal; stopped every process of the run"
             )));
         }
@@ -246,7 +245,7 @@ fn watch(family: &mut Family, world: usize, stop: &AtomicBool) -> Result<bool, R
             match p.poll().map_err(err)? {
                 None => running += 1,
                 Some(s) if !s.success() && verdict.is_ok() && !ended_early[i] => {
-                    return Err(RunError::Runtime(anyhow!(
+                    return Err(Failure::Runtime(anyhow!(
                         "{} failed ({})",
                         p.name,
                         describe(s)
@@ -259,7 +258,7 @@ fn watch(family: &mut Family, world: usize, stop: &AtomicBool) -> Result<bool, R
             return verdict;
         }
         if Instant::now() >= until {
-            return Err(RunError::Runtime(anyhow!(
+            return Err(Failure::Runtime(anyhow!(
                 "{running} agent process(es) did not exit after the world ended"
             )));
         }

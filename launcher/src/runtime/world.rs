@@ -18,9 +18,10 @@
 use super::args::{seconds, WorldArgs};
 use super::child::start_child;
 use crate::engine::{play, Pace, Played, RunSpec, Supervisor};
+use crate::error::{Classify, Failure};
 use crate::latency::{peak_rss_kib, stats, CpuMeter, CpuUse};
 use crate::pace::Pacer;
-use crate::run::{finish_run, realtime_record, FolderOptions, FolderRecorder, RunError};
+use crate::run::{finish_run, realtime_record, FolderOptions, FolderRecorder};
 use crate::summary::{
     AgentBus, AgentLatency, BusSection, CpuSection, LatencySection, ProcessDeath, Processes,
     Summary, WorldBus,
@@ -36,13 +37,13 @@ use std::time::{Duration, Instant};
 const FINALS_DEADLINE: Duration = Duration::from_secs(5);
 
 /// Runs the world process; Ok(true) when the mission succeeded.
-pub fn world_main(args: &WorldArgs) -> Result<bool, RunError> {
+pub fn world_main(args: &WorldArgs) -> Result<bool, Failure> {
     start_child(&args.child)?;
-    let spec = args.child.spec().map_err(RunError::BadInput)?;
-    let run = RunId::new(&args.child.run_id).map_err(|e| RunError::BadInput(e.into()))?;
+    let spec = args.child.spec().bad_input()?;
+    let run = RunId::new(&args.child.run_id).bad_input()?;
     let n = spec.scenario.n_uavs;
     if args.agent_pids.len() != n {
-        return Err(RunError::BadInput(anyhow!(
+        return Err(Failure::BadInput(anyhow!(
             "{} agent pids for {n} UAVs",
             args.agent_pids.len()
         )));
@@ -50,11 +51,11 @@ pub fn world_main(args: &WorldArgs) -> Result<bool, RunError> {
     let pacer = match args.child.realtime_speed {
         Some(x) => Some(
             Pacer::new(spec.scenario.dt, x)
-                .ok_or_else(|| RunError::BadInput(anyhow!("--realtime-speed {x}: no period")))?,
+                .ok_or_else(|| anyhow!("--realtime-speed {x}: no period"))
+                .bad_input()?,
         ),
         None => None,
     };
-    let runtime = |e: anyhow::Error| RunError::Runtime(e);
     let started = Instant::now();
     let limits = ipc::TickLimits {
         targets: spec.scenario.n_targets,
@@ -63,10 +64,10 @@ pub fn world_main(args: &WorldArgs) -> Result<bool, RunError> {
     };
     let mut port = ipc::world_port_with(&run, n, &limits)
         .context("opening the world's ports")
-        .map_err(runtime)?;
+        .runtime()?;
     port.wait_for_agents(seconds(args.ready_timeout))
         .context("waiting for every agent to connect")
-        .map_err(runtime)?;
+        .runtime()?;
     let startup = started.elapsed().as_secs_f64();
     let mut rec = FolderRecorder::new(args.log_deliveries);
     let looped = Instant::now();
@@ -76,7 +77,7 @@ pub fn world_main(args: &WorldArgs) -> Result<bool, RunError> {
         pacer,
         timed: true,
     };
-    let played = play(&spec, &mut port, &mut procs, &mut rec, pace).map_err(runtime)?;
+    let played = play(&spec, &mut port, &mut procs, &mut rec, pace).runtime()?;
     let world = &played.world;
     let wall = looped.elapsed().as_secs_f64();
     // The end of the ticks tells every agent still waiting (landed or lost UAVs) that the run
@@ -88,7 +89,7 @@ pub fn world_main(args: &WorldArgs) -> Result<bool, RunError> {
     let finals = port
         .collect_finals(&alive, FINALS_DEADLINE)
         .context("collecting the agents' accounts")
-        .map_err(runtime)?;
+        .runtime()?;
     let world_stats = port.stats().clone();
     drop(port);
     let mut summary = Summary::from_world(
@@ -144,7 +145,7 @@ pub fn world_main(args: &WorldArgs) -> Result<bool, RunError> {
         force: args.force,
         quiet: args.quiet,
     };
-    finish_run(&folder, &summary, &rec, &spec.scenario).map_err(runtime)?;
+    finish_run(&folder, &summary, &rec, &spec.scenario).runtime()?;
     Ok(summary.success)
 }
 
