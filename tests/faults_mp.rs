@@ -325,7 +325,7 @@ fn the_effective_scenario_round_trips_through_its_toml() {
             ),
         ];
         let scn = Scenario::with_overrides(&text, "x", &overrides).unwrap();
-        let written = hawk_launcher::run::scenario_toml(&scn).unwrap();
+        let written = hawk_launcher::output::folder::scenario_toml(&scn).unwrap();
         let back = Scenario::from_toml_str(&written, "x").unwrap();
         assert_eq!(back, scn, "{}", path.display());
     }

@@ -3,13 +3,16 @@
 pub mod bench;
 pub mod campaign;
 pub mod cli;
+pub mod command;
 pub mod diagnose;
 pub mod engine;
 pub mod error;
+pub mod input;
 pub mod latency;
 pub mod output;
 pub mod pace;
 pub mod pilot;
-pub mod run;
+pub mod placement;
+pub mod process;
 pub mod runtime;
 pub mod summary;

@@ -7,7 +7,7 @@
 //! `scenario.toml`, and the file every process of a multi-process run loads), so nothing is
 //! flown twice and every process starts from the same states; a campaign flies one pilot per
 //! (scenario point, seed) and shares it between the methods of that seed. The engines refuse an
-//! unresolved scenario ([`ensure_resolved`]) rather than play it with other threats.
+//! unresolved scenario ([`crate::placement::ensure_resolved`]) rather than play it with other threats.
 //!
 //! Those explicit states hold for one seed only. A resolved scenario therefore carries that
 //! seed as its `seed`, and [`resolve_threats`] refuses to play it for another one.
@@ -100,31 +100,4 @@ pub fn resolve_threats(scenario: &Scenario, seed: u64) -> anyhow::Result<Scenari
         )
     })?;
     Ok(scenario.with_nominal_threats(seed, &flights)?)
-}
-
-/// Refuses a scenario whose threats still have to be placed on the nominal paths: playing
-/// it would need threats nobody placed.
-pub fn ensure_resolved(scenario: &Scenario) -> anyhow::Result<()> {
-    if scenario.needs_pilot() {
-        bail!(
-            "{}: key `init.threat_region.placement`: \"nominal-path\" threats are placed on the seed's no-threat flight, which has not been flown: resolve the scenario first (hawk_launcher::pilot::resolve_threats)",
-            scenario.origin
-        );
-    }
-    Ok(())
-}
-
-/// The comment the effective scenario file starts with when its threats were placed on a
-/// pilot flight (`None` otherwise): the states below hold for its `seed` only.
-pub fn resolved_note(scenario: &Scenario) -> Option<String> {
-    let placed = scenario.init.threat.is_some()
-        && scenario.init.threat_region.placement == Placement::NominalPath;
-    placed.then(|| {
-        format!(
-            "# The [[init.threat]] states below were placed on the no-threat flight of seed {} \
-             (init.threat_region.placement = \"nominal-path\"): they hold for that seed only,\n\
-             # and hawk refuses to play them for another.\n",
-            scenario.seed
-        )
-    })
 }

@@ -5,6 +5,7 @@
 //! is timing), `processes` (pids, startup time, when a dead process was seen) and
 //! `realtime`. Compare summaries without those ([`WALL_CLOCK_FIELDS`]).
 
+use crate::pace::Pacer;
 use hawk_model::msg::LatencyStats;
 use hawk_model::scenario::{Faults, GilbertElliott};
 use hawk_world::{MessageCounts, World, WorldEvent, WorldEventKind};
@@ -206,6 +207,19 @@ pub struct Realtime {
     /// Agent-ticks flown on the agent's last reported command because its report missed the
     /// deadline (the per-agent counts are `latency.agents[].deadline_misses`).
     pub held_commands: u64,
+}
+
+impl Realtime {
+    /// The section of a run paced by `pacer` at `speed`, with `held_commands` agent-ticks
+    /// flown on a held command.
+    pub fn from_pacer(pacer: &Pacer, speed: f64, held_commands: u64) -> Realtime {
+        Realtime {
+            speed,
+            tick_period_s: pacer.period().as_secs_f64(),
+            late_ticks: pacer.late_ticks,
+            held_commands,
+        }
+    }
 }
 
 /// Who took part in a multi-process run.

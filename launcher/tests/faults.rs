@@ -1,9 +1,9 @@
 //! Faults in-process: lossy, bursty and late radio; killed and stalled agents; total loss.
 
 use hawk_launcher::engine::{run_in_process_tapped, Recorder, RunSpec, Tap};
+use hawk_launcher::input::{parse_kill, parse_stall};
 use hawk_launcher::output::csv::{write_agents_csv, write_world_csv};
 use hawk_launcher::pilot::resolve_threats;
-use hawk_launcher::run::{parse_kill, parse_stall};
 use hawk_launcher::summary::Summary;
 use hawk_model::msg::{PeerMessage, Telemetry, WorldRow};
 use hawk_model::scenario::Scenario;

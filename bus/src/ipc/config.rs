@@ -14,6 +14,10 @@ use std::path::{Path, PathBuf};
 use std::str::FromStr;
 use std::sync::atomic::{AtomicU64, Ordering};
 
+/// What the name of every shared-memory object and file of every run starts with, before
+/// the run id ([`RunId::prefix`]).
+pub const RUN_PREFIX: &str = "hawk_";
+
 /// Longest run id accepted; iceoryx2 prefixes every file name with it, and file names are
 /// limited to 255 bytes.
 const MAX_RUN_ID: usize = 48;
@@ -65,9 +69,9 @@ impl RunId {
         &self.0
     }
 
-    /// The iceoryx2 `global.prefix` of the run.
+    /// The iceoryx2 `global.prefix` of the run: [`RUN_PREFIX`], the id, `_`.
     pub fn prefix(&self) -> String {
-        format!("hawk_{}_", self.0)
+        format!("{RUN_PREFIX}{}_", self.0)
     }
 }
 
@@ -211,6 +215,32 @@ fn prefixed_files(dir: &Path, prefix: &str, out: &mut Vec<PathBuf>) {
             out.push(path);
         }
     }
+}
+
+/// The ids of the runs that have objects on this machine (shared memory, iceoryx2's root
+/// path), as far as a file name tells them: an id is read up to the first `_` after
+/// [`RUN_PREFIX`], so an id with `_` in it is listed by its head only (the ids of
+/// [`RunId::unique`] with a label without `_` are listed whole).
+pub fn runs_on_disk() -> Vec<String> {
+    let dirs = match RunId::new("probe").and_then(|r| run_config(&r)) {
+        Ok(config) => run_dirs(&config),
+        Err(_) => vec![PathBuf::from("/dev/shm")],
+    };
+    let mut files = Vec::new();
+    for dir in dirs {
+        prefixed_files(&dir, RUN_PREFIX, &mut files);
+    }
+    let mut ids: Vec<String> = files
+        .iter()
+        .filter_map(|f| {
+            let name = f.file_name()?.to_string_lossy();
+            let (id, _) = name.strip_prefix(RUN_PREFIX)?.split_once('_')?;
+            Some(id.to_owned())
+        })
+        .collect();
+    ids.sort();
+    ids.dedup();
+    ids
 }
 
 /// Every file of the run still on disk or in shared memory.

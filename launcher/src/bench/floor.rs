@@ -10,6 +10,7 @@
 use super::probe::RssSampler;
 use crate::error::{Classify, Failure};
 use crate::latency::CpuMeter;
+use crate::process::Children;
 use crate::summary::CpuSection;
 use anyhow::{anyhow, Context};
 use clap::Args;
@@ -17,7 +18,7 @@ use hawk_bus::ipc::{self, OwnService, RunId};
 use hawk_bus::transport::TransportError;
 use nix::sys::prctl::set_pdeathsig;
 use nix::sys::signal::Signal;
-use std::process::{Child, Command, Stdio};
+use std::ffi::OsString;
 use std::time::{Duration, Instant};
 
 const WAIT: Duration = Duration::from_secs(30);
@@ -44,7 +45,7 @@ pub fn floor_agent_main(args: &FloorAgentArgs) -> Result<(), Failure> {
     set_pdeathsig(Signal::SIGKILL)
         .map_err(|e| anyhow!("pdeathsig: {e}"))
         .runtime()?;
-    crate::runtime::child::raise_open_files();
+    crate::process::raise_open_files();
     let run = RunId::new(&args.run_id).bad_input()?;
     let mut port = ipc::agent_port(&run, args.id, args.n)
         .map_err(|e| anyhow!("floor agent {}: {e}", args.id))
@@ -124,19 +125,6 @@ pub struct FloorRun {
     pub agent_peak_rss_kib: Option<u64>,
 }
 
-struct Kids(Vec<Child>);
-
-impl Drop for Kids {
-    fn drop(&mut self) {
-        for c in &mut self.0 {
-            if c.try_wait().ok().flatten().is_none() {
-                let _ = c.kill();
-            }
-            let _ = c.wait();
-        }
-    }
-}
-
 /// Plays `ticks` lockstep ticks with `n` floor-agent processes.
 pub fn run_floor(n: usize, ticks: u64, frames: &Frames) -> anyhow::Result<FloorRun> {
     let run = RunId::unique("floor");
@@ -148,27 +136,34 @@ pub fn run_floor(n: usize, ticks: u64, frames: &Frames) -> anyhow::Result<FloorR
 }
 
 fn play(run: &RunId, n: usize, ticks: u64, frames: &Frames) -> anyhow::Result<FloorRun> {
-    let exe = std::env::current_exe().context("locating the hawk executable")?;
     let sampler = RssSampler::start(std::process::id());
     let mut world =
         ipc::world_port_with(run, n, &frames.limits).context("opening the floor world's ports")?;
-    let mut kids = Kids(Vec::with_capacity(n));
+    let mut kids = Children::with_capacity(n);
     for id in 0..n {
-        let child = Command::new(&exe)
-            .args(["floor-agent", "--run-id", run.as_str()])
-            .args(["--id", &id.to_string(), "--n", &n.to_string()])
-            .args(["--report-bytes", &frames.report_bytes.to_string()])
-            .args(["--radio-bytes", &frames.radio_bytes.to_string()])
-            .stdin(Stdio::null())
-            .spawn()
-            .context("starting a floor agent")?;
-        kids.0.push(child);
+        let args: Vec<OsString> = [
+            "floor-agent".to_owned(),
+            "--run-id".to_owned(),
+            run.as_str().to_owned(),
+            "--id".to_owned(),
+            id.to_string(),
+            "--n".to_owned(),
+            n.to_string(),
+            "--report-bytes".to_owned(),
+            frames.report_bytes.to_string(),
+            "--radio-bytes".to_owned(),
+            frames.radio_bytes.to_string(),
+        ]
+        .into_iter()
+        .map(OsString::from)
+        .collect();
+        kids.spawn(&format!("floor agent {id}"), &args)?;
     }
     world
         .wait_for_agents(WAIT)
         .context("floor agents connecting")?;
     let mut tick_us = Vec::with_capacity(ticks as usize);
-    let pids: Vec<u32> = kids.0.iter().map(Child::id).collect();
+    let pids = kids.pids();
     let cpu = CpuMeter::start(&pids);
     let looped = Instant::now();
     let mut sent = frames.ticks.clone();
@@ -192,7 +187,7 @@ fn play(run: &RunId, n: usize, ticks: u64, frames: &Frames) -> anyhow::Result<Fl
         .filter(|c| c.others_read == n)
         .and_then(|c| CpuSection::new(&c, ticks));
     drop(world);
-    for c in &mut kids.0 {
+    for c in kids.iter_mut() {
         let s = c.wait().context("waiting for a floor agent")?;
         if !s.success() {
             return Err(anyhow!("a floor agent failed ({s})"));

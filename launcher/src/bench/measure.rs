@@ -246,7 +246,7 @@ pub fn runtime(
 mod tests {
     use super::in_process;
     use crate::engine::{run_in_process, Recorder, RunSpec};
-    use crate::run::load_scenario;
+    use crate::input::load_scenario;
     use hawk_model::msg::{Telemetry, WorldRow};
     use std::path::Path;
 

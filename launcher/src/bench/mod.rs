@@ -9,7 +9,7 @@ pub mod report;
 
 use crate::engine::RunSpec;
 use crate::error::{Classify, Failure};
-use crate::run::load_scenario;
+use crate::input::load_scenario;
 use anyhow::{anyhow, Context};
 use clap::Args;
 use hawk_model::SafetyMethod;

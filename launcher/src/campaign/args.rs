@@ -1,7 +1,7 @@
 //! The flags of `hawk compare` and `hawk sweep`, and how they become a [`Plan`].
 
 use super::plan::{Kind, Plan, Point};
-use crate::run::load_scenario;
+use crate::input::load_scenario;
 use anyhow::{anyhow, bail, Context};
 use clap::Args;
 use hawk_model::SafetyMethod;

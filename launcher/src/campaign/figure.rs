@@ -12,6 +12,7 @@
 use super::plan::Plan;
 use crate::engine::{run_in_process, Recorder, RunSpec};
 use crate::error::{Classify, Failure};
+use crate::output::atomic::create_atomic;
 use crate::output::plots::{render_fig5, Fig5Panel, Mark, MarkKind, PlotOptions};
 use anyhow::{anyhow, Context};
 use hawk_model::msg::{Telemetry, WorldRow};
@@ -237,15 +238,10 @@ pub fn figure(plan: &Plan, seed: u64, dir: &Path, jobs: usize) -> Result<FigureO
     let path = dir.join(file_name(seed));
     // plotters picks the format by the extension, so the temporary name keeps `.png`.
     let tmp = dir.join(format!(".{}.partial.png", file_name(seed)));
-    render_fig5(&tmp, &title, &panels, &opts)
-        .map_err(anyhow::Error::from)
-        .and_then(|()| {
-            std::fs::rename(&tmp, &path).with_context(|| format!("cannot write {}", path.display()))
-        })
-        .map_err(|e| {
-            let _ = std::fs::remove_file(&tmp);
-            Failure::Runtime(e)
-        })?;
+    create_atomic(&path, &tmp, |tmp| {
+        Ok(render_fig5(tmp, &title, &panels, &opts)?)
+    })
+    .runtime()?;
     Ok(FigureOutcome { path, runs: worlds })
 }
 

@@ -3,6 +3,7 @@
 
 use super::plan::Plan;
 use super::record::{from_line, header, is_legacy_header, to_line, RunRecord};
+use crate::output::atomic::write_atomic;
 use anyhow::{anyhow, bail, Context};
 use serde_json::{json, Value};
 use std::fs::{self, File, OpenOptions};
@@ -102,13 +103,6 @@ pub fn read_rows(path: &Path, sweep: bool) -> anyhow::Result<Vec<RunRecord>> {
     Ok(rows)
 }
 
-/// Writes `text` to `path` through a temporary file and a rename, so readers never see half.
-pub fn write_atomic(path: &Path, text: &str) -> anyhow::Result<()> {
-    let tmp = path.with_extension("tmp");
-    fs::write(&tmp, text).with_context(|| format!("cannot write {}", tmp.display()))?;
-    fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
-}
-
 /// The CSV with `rows` in the given order.
 pub fn csv_text(rows: &[RunRecord], sweep: bool) -> String {
     let mut s = header(sweep);
@@ -171,7 +165,7 @@ pub fn prepare(
             Vec::new()
         };
         // Rewrite without a cut-off last line, so appending starts on a fresh line.
-        write_atomic(&csv, &csv_text(&rows, sweep))?;
+        write_atomic(&csv, csv_text(&rows, sweep))?;
         return Ok(rows);
     }
     if manifest_path.exists() && !force {
@@ -205,7 +199,7 @@ pub fn prepare(
         &manifest_path,
         &(serde_json::to_string_pretty(&ours)? + "\n"),
     )?;
-    write_atomic(&csv_path(dir, plan), &csv_text(&[], sweep))?;
+    write_atomic(&csv_path(dir, plan), csv_text(&[], sweep))?;
     Ok(Vec::new())
 }
 

@@ -33,9 +33,12 @@ pub mod stats;
 pub use args::{CampaignArgs, CompareArgs, SweepArgs};
 
 use crate::error::{Classify, Failure};
+use crate::output::atomic::write_atomic;
 use plan::{Job, Kind, Plan};
 use record::RunRecord;
 use report::PointStats;
+use signal_hook::consts::SIGINT;
+use signal_hook::iterator::Signals;
 use std::collections::HashSet;
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -167,10 +170,7 @@ fn write_outputs(
     let dir = &opts.out;
     let mut rows = f.records.clone();
     rows.extend_from_slice(foreign);
-    folder::write_atomic(
-        &folder::csv_path(dir, plan),
-        &folder::csv_text(&rows, sweep),
-    )?;
+    write_atomic(&folder::csv_path(dir, plan), folder::csv_text(&rows, sweep))?;
 
     let scenario = plan
         .points
@@ -212,7 +212,7 @@ fn write_outputs(
             doc["table"] = serde_json::to_value(&f.table)?;
         }
     }
-    folder::write_atomic(
+    write_atomic(
         &folder::json_path(dir, plan),
         &(serde_json::to_string_pretty(&doc)? + "\n"),
     )?;
@@ -243,12 +243,18 @@ static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 fn install_interrupt_handler() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
-        let installed = ctrlc::set_handler(|| {
-            if INTERRUPTED.swap(true, Ordering::SeqCst) {
-                eprintln!("hawk: interrupted again: abandoning the running runs (the CSV has every finished one)");
-                std::process::exit(130);
-            }
-            eprintln!("hawk: interrupted: finishing the running runs, then writing what finished (Ctrl-C again to abandon them)");
+        // The messages and the exit happen on a thread of their own, not in the signal
+        // handler, where neither is allowed.
+        let installed = Signals::new([SIGINT]).map(|mut signals| {
+            std::thread::spawn(move || {
+                for _ in signals.forever() {
+                    if INTERRUPTED.swap(true, Ordering::SeqCst) {
+                        eprintln!("hawk: interrupted again: abandoning the running runs (the CSV has every finished one)");
+                        std::process::exit(130);
+                    }
+                    eprintln!("hawk: interrupted: finishing the running runs, then writing what finished (Ctrl-C again to abandon them)");
+                }
+            })
         });
         if let Err(e) = installed {
             eprintln!("hawk: warning: cannot catch Ctrl-C ({e}); an interrupted campaign keeps only its CSV");

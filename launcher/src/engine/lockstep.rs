@@ -279,7 +279,7 @@ pub fn play<P: WorldPort + ?Sized, S: Supervisor + ?Sized>(
     rec: &mut dyn Recorder,
     pace: Pace,
 ) -> Result<Played> {
-    crate::pilot::ensure_resolved(&spec.scenario)?;
+    crate::placement::ensure_resolved(&spec.scenario)?;
     let Pace {
         deadline,
         mut pacer,

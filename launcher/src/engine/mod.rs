@@ -142,7 +142,7 @@ fn run(
     pacer: Option<Pacer>,
     timed: bool,
 ) -> Result<(World, EngineTimings)> {
-    crate::pilot::ensure_resolved(&spec.scenario)?;
+    crate::placement::ensure_resolved(&spec.scenario)?;
     let init = spec.scenario.initial_state(spec.seed);
     let n = init.uavs.len();
     let hold = pacer.is_some();

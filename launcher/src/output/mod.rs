@@ -1,8 +1,13 @@
-//! What a run leaves behind for a person to read: telemetry CSVs, the paper-style figures
-//! (Figures 6–9) and the terminal outcome table.
+//! What a run leaves behind for a person to read: the run folder ([`folder`]) with its
+//! telemetry CSVs and the paper-style figures (Figures 6–9), the report printed at the end of
+//! a run ([`report`]) with its outcome table, and files that appear whole or not at all
+//! ([`atomic`]).
 
+pub mod atomic;
 pub mod csv;
+pub mod folder;
 pub mod plots;
+pub mod report;
 pub mod table;
 
 pub use csv::{

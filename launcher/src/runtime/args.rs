@@ -5,7 +5,7 @@
 //! itself.
 
 use crate::engine::RunSpec;
-use crate::run::load_scenario;
+use crate::input::load_scenario;
 use clap::Args;
 use hawk_model::SafetyMethod;
 use std::ffi::OsString;
@@ -82,7 +82,7 @@ pub struct AgentArgs {
 
 impl ChildArgs {
     /// The launcher's view of a run, to hand to its children; `config` is the effective
-    /// scenario's file ([`crate::run::scenario_toml`]).
+    /// scenario's file ([`crate::output::folder::scenario_toml`]).
     pub fn for_run(
         config: &Path,
         spec: &RunSpec,
@@ -135,7 +135,7 @@ impl ChildArgs {
     pub fn spec(&self) -> anyhow::Result<RunSpec> {
         let scenario = load_scenario(&self.config, &self.set)?;
         // The launcher placed any nominal-path threats before writing the file.
-        crate::pilot::ensure_resolved(&scenario)?;
+        crate::placement::ensure_resolved(&scenario)?;
         let method = self
             .safety
             .parse::<SafetyMethod>()

@@ -1,12 +1,13 @@
-//! What every child process does first: agree on the protocol, tie its life to the
-//! launcher's, and make room for the run's shared-memory file descriptors.
+//! What every child process of a run (`hawk world`, `hawk agent`) does first: agree on the
+//! protocol, tie its life to the launcher's, and make room for the run's shared-memory file
+//! descriptors.
 
 use super::args::ChildArgs;
 use crate::error::{Classify, Failure};
+use crate::process::raise_open_files;
 use anyhow::anyhow;
 use hawk_model::msg::PROTOCOL_VERSION;
 use nix::sys::prctl::set_pdeathsig;
-use nix::sys::resource::{getrlimit, setrlimit, Resource};
 use nix::sys::signal::Signal;
 use nix::unistd::getppid;
 
@@ -33,15 +34,4 @@ pub fn start_child(args: &ChildArgs) -> Result<(), Failure> {
     }
     raise_open_files();
     Ok(())
-}
-
-/// Soft RLIMIT_NOFILE up to the hard limit: every iceoryx2 port maps shared-memory segments,
-/// and the world of a 64-UAV run holds a few hundred of them. Failing to raise is not fatal:
-/// small runs fit the default.
-pub fn raise_open_files() {
-    if let Ok((soft, hard)) = getrlimit(Resource::RLIMIT_NOFILE) {
-        if soft < hard {
-            let _ = setrlimit(Resource::RLIMIT_NOFILE, hard, hard);
-        }
-    }
 }

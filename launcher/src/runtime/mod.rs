@@ -21,5 +21,5 @@ pub mod world;
 
 pub use agent::agent_main;
 pub use args::{AgentArgs, ChildArgs, WorldArgs};
-pub use launch::launch;
+pub use launch::{launch, LaunchOptions};
 pub use world::world_main;

@@ -20,11 +20,11 @@ use super::child::start_child;
 use crate::engine::{play, Pace, Played, RunSpec, Supervisor};
 use crate::error::{Classify, Failure};
 use crate::latency::{peak_rss_kib, stats, CpuMeter, CpuUse};
+use crate::output::folder::{finish_run, FolderOptions, FolderRecorder};
 use crate::pace::Pacer;
-use crate::run::{finish_run, realtime_record, FolderOptions, FolderRecorder};
 use crate::summary::{
     AgentBus, AgentLatency, BusSection, CpuSection, LatencySection, ProcessDeath, Processes,
-    Summary, WorldBus,
+    Realtime, Summary, WorldBus,
 };
 use anyhow::{anyhow, Context};
 use hawk_bus::ipc::{self, RunId};
@@ -129,7 +129,7 @@ pub fn world_main(args: &WorldArgs) -> Result<bool, Failure> {
             .collect(),
     });
     if let (Some(p), Some(x)) = (&played.pacer, args.child.realtime_speed) {
-        summary.realtime = Some(realtime_record(p, x, played.misses.iter().sum()));
+        summary.realtime = Some(Realtime::from_pacer(p, x, played.misses.iter().sum()));
     }
     summary.processes = Some(Processes {
         run_id: run.to_string(),

@@ -1,0 +1,176 @@
+//! The shell's dealings with operating-system processes, wherever it has them: whether a pid
+//! is alive ([`pid_alive`]), room for the shared-memory file descriptors of a run
+//! ([`raise_open_files`]), and the one supervisor of the `hawk` processes a command starts
+//! ([`Children`]: the world and agents of `hawk run`, the floor agents of `hawk bench`).
+
+use anyhow::Context;
+use nix::errno::Errno;
+use nix::sys::resource::{getrlimit, setrlimit, Resource};
+use nix::sys::signal::{kill, Signal};
+use nix::unistd::Pid;
+use std::ffi::OsString;
+use std::process::{Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+/// Whether process `pid` exists (under any user). A pid no process can have is not alive.
+pub fn pid_alive(pid: u32) -> bool {
+    let Ok(raw) = i32::try_from(pid) else {
+        return false;
+    };
+    // Signal 0 only checks; EPERM means it exists under another user.
+    !matches!(kill(Pid::from_raw(raw), None), Err(Errno::ESRCH))
+}
+
+/// Soft RLIMIT_NOFILE up to the hard limit: every iceoryx2 port maps shared-memory segments,
+/// and the world of a 64-UAV run holds a few hundred of them. Failing to raise is not fatal:
+/// small runs fit the default.
+pub fn raise_open_files() {
+    if let Ok((soft, hard)) = getrlimit(Resource::RLIMIT_NOFILE) {
+        if soft < hard {
+            let _ = setrlimit(Resource::RLIMIT_NOFILE, hard, hard);
+        }
+    }
+}
+
+/// After SIGTERM: how long a child may take before SIGKILL.
+const TERM_GRACE: Duration = Duration::from_secs(2);
+/// How often [`Children::stop_all`] looks whether the children have gone.
+const POLL: Duration = Duration::from_millis(10);
+
+/// One started `hawk` process, with its exit status once it has been seen.
+pub struct ChildProcess {
+    name: String,
+    child: std::process::Child,
+    status: Option<ExitStatus>,
+}
+
+impl ChildProcess {
+    /// What it is, for messages (`agent 3`, `world`).
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Its exit status if it has ended (reaped once, remembered after).
+    pub fn poll(&mut self) -> std::io::Result<Option<ExitStatus>> {
+        if self.status.is_none() {
+            self.status = self.child.try_wait()?;
+        }
+        Ok(self.status)
+    }
+
+    /// Blocks until it ends.
+    pub fn wait(&mut self) -> std::io::Result<ExitStatus> {
+        if let Some(s) = self.status {
+            return Ok(s);
+        }
+        let s = self.child.wait()?;
+        self.status = Some(s);
+        Ok(s)
+    }
+}
+
+/// The processes one command started, stopped and reaped on drop if still running, so no
+/// child outlives a command that fails or panics.
+#[derive(Default)]
+pub struct Children {
+    procs: Vec<ChildProcess>,
+}
+
+impl Children {
+    /// Room for `n` children.
+    pub fn with_capacity(n: usize) -> Children {
+        Children {
+            procs: Vec::with_capacity(n),
+        }
+    }
+
+    /// Starts this same executable with `args` (stdin closed) as child `name`; returns its
+    /// index.
+    pub fn spawn(&mut self, name: &str, args: &[OsString]) -> anyhow::Result<usize> {
+        let exe = std::env::current_exe().context("finding the hawk executable")?;
+        let child = Command::new(exe)
+            .args(args)
+            .stdin(Stdio::null())
+            .spawn()
+            .with_context(|| format!("starting the {name} process"))?;
+        self.procs.push(ChildProcess {
+            name: name.to_owned(),
+            child,
+            status: None,
+        });
+        Ok(self.procs.len() - 1)
+    }
+
+    /// The pid of child `i`.
+    pub fn pid(&self, i: usize) -> u32 {
+        self.procs[i].child.id()
+    }
+
+    /// The pids of every child, in start order.
+    pub fn pids(&self) -> Vec<u32> {
+        self.procs.iter().map(|p| p.child.id()).collect()
+    }
+
+    /// Child `i`.
+    pub fn get_mut(&mut self, i: usize) -> &mut ChildProcess {
+        &mut self.procs[i]
+    }
+
+    /// Every child, in start order.
+    pub fn iter_mut(&mut self) -> impl Iterator<Item = &mut ChildProcess> {
+        self.procs.iter_mut()
+    }
+
+    /// SIGTERM to every running child, SIGKILL after the grace time, reap all.
+    pub fn stop_all(&mut self) {
+        for p in &mut self.procs {
+            if p.poll().ok().flatten().is_none() {
+                if let Ok(pid) = i32::try_from(p.child.id()) {
+                    let _ = kill(Pid::from_raw(pid), Signal::SIGTERM);
+                }
+            }
+        }
+        let until = Instant::now() + TERM_GRACE;
+        while Instant::now() < until
+            && self
+                .procs
+                .iter_mut()
+                .any(|p| p.poll().ok().flatten().is_none())
+        {
+            std::thread::sleep(POLL);
+        }
+        for p in &mut self.procs {
+            if p.poll().ok().flatten().is_none() {
+                let _ = p.child.kill();
+                p.status = p.child.wait().ok();
+            }
+        }
+    }
+}
+
+impl Drop for Children {
+    fn drop(&mut self) {
+        self.stop_all();
+    }
+}
+
+/// An exit status in words: `exit code 2`, `signal 9`.
+pub fn describe(status: ExitStatus) -> String {
+    use std::os::unix::process::ExitStatusExt;
+    match (status.code(), status.signal()) {
+        (Some(c), _) => format!("exit code {c}"),
+        (None, Some(s)) => format!("signal {s}"),
+        _ => "unknown status".to_owned(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_live_process_exists_and_a_huge_pid_does_not() {
+        assert!(pid_alive(std::process::id()));
+        assert!(!pid_alive(u32::MAX));
+    }
+}
