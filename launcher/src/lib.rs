@@ -1,4 +1,10 @@
 //! The `hawk` launcher as a library: the CLI, the in-process engine, run folders and outputs.
+//!
+//! From the top down: [`cli`] parses the command line into a [`command`] (or a campaign,
+//! bench or process command) and maps its [`error::Failure`] to the exit code; commands read
+//! their input through [`input`], play it with the [`engine`] in this process or with the
+//! [`runtime`] in one process per UAV, and write through [`output`]. No module imports one
+//! above it.
 
 pub mod bench;
 pub mod campaign;

@@ -1,6 +1,8 @@
-//! The floor: a bare iceoryx2 lockstep barrier with the runtime's process count, services,
-//! wake-ups and frame sizes, but no codec and no guidance. The `hawk bench` process plays the
-//! world; each agent is a `hawk floor-agent` process.
+//! The floor of `hawk bench`: the cost of the transport alone, below which the multi-process
+//! runtime cannot go. It is a bare iceoryx2 lockstep barrier with the runtime's process count,
+//! services, wake-ups and frame sizes, but no codec and no guidance, so the runtime's time
+//! over the floor's is what hawk itself adds (BENCHMARKS.md reports it as that ratio). The
+//! `hawk bench` process plays the world; each agent is a `hawk floor-agent` process.
 //!
 //! A runtime agent drains the radio subscribers of the peers its tick delivers from, so the
 //! floor agent drains the same ones: the world writes them, recorded from the in-process

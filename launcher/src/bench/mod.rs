@@ -1,4 +1,5 @@
-//! `hawk bench`: for each N, the iceoryx2 floor, the multi-process runtime and the
+//! `hawk bench`: for each N, the iceoryx2 floor (the bare transport barrier, [`floor`]), the
+//! multi-process runtime and the
 //! in-process engine on the same generated scenario, measured side by side in one invocation
 //! so that every figure can be a ratio against a baseline of the same moment (BENCHMARKS.md).
 

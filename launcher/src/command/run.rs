@@ -1,6 +1,6 @@
 //! `hawk run`: its flags ([`RunArgs`]) and what it does with them ([`execute`]): check the
 //! input, place nominal-path threats, play the scenario in this process or in one process per
-//! UAV ([`crate::runtime::launch`]), and write the run folder ([`crate::output::folder`]).
+//! UAV ([`crate::runtime::launch()`]), and write the run folder ([`crate::output::folder`]).
 
 use crate::engine::{run_in_process_timed, RunSpec};
 use crate::error::{Classify, Failure};
