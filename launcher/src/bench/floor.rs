@@ -1,6 +1,8 @@
-//! The floor: a bare iceoryx2 lockstep barrier with the runtime's process count, services,
-//! wake-ups and frame sizes, but no codec and no guidance. The `hawk bench` process plays the
-//! world; each agent is a `hawk floor-agent` process.
+//! The floor of `hawk bench`: the cost of the transport alone, below which the multi-process
+//! runtime cannot go. It is a bare iceoryx2 lockstep barrier with the runtime's process count,
+//! services, wake-ups and frame sizes, but no codec and no guidance, so the runtime's time
+//! over the floor's is what hawk itself adds (BENCHMARKS.md reports it as that ratio). The
+//! `hawk bench` process plays the world; each agent is a `hawk floor-agent` process.
 //!
 //! A runtime agent drains the radio subscribers of the peers its tick delivers from, so the
 //! floor agent drains the same ones: the world writes them, recorded from the in-process
@@ -8,8 +10,9 @@
 //! little endian — and the floor agent reads them back ([`read_reads`]).
 
 use super::probe::RssSampler;
+use crate::error::{Classify, Failure};
 use crate::latency::CpuMeter;
-use crate::run::RunError;
+use crate::process::Children;
 use crate::summary::CpuSection;
 use anyhow::{anyhow, Context};
 use clap::Args;
@@ -17,7 +20,7 @@ use hawk_bus::ipc::{self, OwnService, RunId};
 use hawk_bus::transport::TransportError;
 use nix::sys::prctl::set_pdeathsig;
 use nix::sys::signal::Signal;
-use std::process::{Child, Command, Stdio};
+use std::ffi::OsString;
 use std::time::{Duration, Instant};
 
 const WAIT: Duration = Duration::from_secs(30);
@@ -40,12 +43,15 @@ pub struct FloorAgentArgs {
 }
 
 /// Answers every tick with a report and a radio frame until the world leaves.
-pub fn floor_agent_main(args: &FloorAgentArgs) -> Result<(), RunError> {
-    set_pdeathsig(Signal::SIGKILL).map_err(|e| RunError::Runtime(anyhow!("pdeathsig: {e}")))?;
-    crate::runtime::child::raise_open_files();
-    let run = RunId::new(&args.run_id).map_err(|e| RunError::BadInput(e.into()))?;
+pub fn floor_agent_main(args: &FloorAgentArgs) -> Result<(), Failure> {
+    set_pdeathsig(Signal::SIGKILL)
+        .map_err(|e| anyhow!("pdeathsig: {e}"))
+        .runtime()?;
+    crate::process::raise_open_files();
+    let run = RunId::new(&args.run_id).bad_input()?;
     let mut port = ipc::agent_port(&run, args.id, args.n)
-        .map_err(|e| RunError::Runtime(anyhow!("floor agent {}: {e}", args.id)))?;
+        .map_err(|e| anyhow!("floor agent {}: {e}", args.id))
+        .runtime()?;
     let report = vec![0u8; args.report_bytes];
     let radio = vec![0u8; args.radio_bytes];
     let mut reads = Vec::with_capacity(args.n);
@@ -57,9 +63,9 @@ pub fn floor_agent_main(args: &FloorAgentArgs) -> Result<(), RunError> {
                 .drain_peers_raw(&reads)
                 .and_then(|()| port.send_raw(OwnService::Radio, &radio))
                 .and_then(|()| port.send_raw(OwnService::Report, &report))
-                .map_err(|e| RunError::Runtime(e.into()))?,
+                .runtime()?,
             Err(TransportError::Closed) => return Ok(()),
-            Err(e) => return Err(RunError::Runtime(anyhow!("floor agent {}: {e}", args.id))),
+            Err(e) => return Err(Failure::Runtime(anyhow!("floor agent {}: {e}", args.id))),
         }
     }
 }
@@ -121,19 +127,6 @@ pub struct FloorRun {
     pub agent_peak_rss_kib: Option<u64>,
 }
 
-struct Kids(Vec<Child>);
-
-impl Drop for Kids {
-    fn drop(&mut self) {
-        for c in &mut self.0 {
-            if c.try_wait().ok().flatten().is_none() {
-                let _ = c.kill();
-            }
-            let _ = c.wait();
-        }
-    }
-}
-
 /// Plays `ticks` lockstep ticks with `n` floor-agent processes.
 pub fn run_floor(n: usize, ticks: u64, frames: &Frames) -> anyhow::Result<FloorRun> {
     let run = RunId::unique("floor");
@@ -145,27 +138,34 @@ pub fn run_floor(n: usize, ticks: u64, frames: &Frames) -> anyhow::Result<FloorR
 }
 
 fn play(run: &RunId, n: usize, ticks: u64, frames: &Frames) -> anyhow::Result<FloorRun> {
-    let exe = std::env::current_exe().context("locating the hawk executable")?;
     let sampler = RssSampler::start(std::process::id());
     let mut world =
         ipc::world_port_with(run, n, &frames.limits).context("opening the floor world's ports")?;
-    let mut kids = Kids(Vec::with_capacity(n));
+    let mut kids = Children::with_capacity(n);
     for id in 0..n {
-        let child = Command::new(&exe)
-            .args(["floor-agent", "--run-id", run.as_str()])
-            .args(["--id", &id.to_string(), "--n", &n.to_string()])
-            .args(["--report-bytes", &frames.report_bytes.to_string()])
-            .args(["--radio-bytes", &frames.radio_bytes.to_string()])
-            .stdin(Stdio::null())
-            .spawn()
-            .context("starting a floor agent")?;
-        kids.0.push(child);
+        let args: Vec<OsString> = [
+            "floor-agent".to_owned(),
+            "--run-id".to_owned(),
+            run.as_str().to_owned(),
+            "--id".to_owned(),
+            id.to_string(),
+            "--n".to_owned(),
+            n.to_string(),
+            "--report-bytes".to_owned(),
+            frames.report_bytes.to_string(),
+            "--radio-bytes".to_owned(),
+            frames.radio_bytes.to_string(),
+        ]
+        .into_iter()
+        .map(OsString::from)
+        .collect();
+        kids.spawn(&format!("floor agent {id}"), &args)?;
     }
     world
         .wait_for_agents(WAIT)
         .context("floor agents connecting")?;
     let mut tick_us = Vec::with_capacity(ticks as usize);
-    let pids: Vec<u32> = kids.0.iter().map(Child::id).collect();
+    let pids = kids.pids();
     let cpu = CpuMeter::start(&pids);
     let looped = Instant::now();
     let mut sent = frames.ticks.clone();
@@ -189,7 +189,7 @@ fn play(run: &RunId, n: usize, ticks: u64, frames: &Frames) -> anyhow::Result<Fl
         .filter(|c| c.others_read == n)
         .and_then(|c| CpuSection::new(&c, ticks));
     drop(world);
-    for c in &mut kids.0 {
+    for c in kids.iter_mut() {
         let s = c.wait().context("waiting for a floor agent")?;
         if !s.success() {
             return Err(anyhow!("a floor agent failed ({s})"));

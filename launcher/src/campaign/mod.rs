@@ -32,9 +32,13 @@ pub mod stats;
 
 pub use args::{CampaignArgs, CompareArgs, SweepArgs};
 
+use crate::error::{Classify, Failure};
+use crate::output::atomic::write_atomic;
 use plan::{Job, Kind, Plan};
 use record::RunRecord;
 use report::PointStats;
+use signal_hook::consts::SIGINT;
+use signal_hook::iterator::Signals;
 use std::collections::HashSet;
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -61,17 +65,6 @@ rows start with the swept value.
 The table and the JSON give per method the failed runs, for each cause the runs with at least
 one such UAV and the UAVs over all runs, and the mean churn per run. --resume refuses a CSV
 of the format before failure causes (start over with --force).";
-
-/// Failures, by exit code.
-#[derive(Debug, thiserror::Error)]
-pub enum CampaignError {
-    /// Exit 2: the config, a flag or the folder is wrong.
-    #[error("{0:#}")]
-    BadInput(anyhow::Error),
-    /// Exit 3: a run or writing the results failed.
-    #[error("{0:#}")]
-    Runtime(anyhow::Error),
-}
 
 /// How a campaign is carried out (none of it changes the results).
 #[derive(Debug, Clone)]
@@ -108,15 +101,10 @@ fn key_of(plan: &Plan, r: &RunRecord) -> Option<Job> {
 
 /// Runs the plan into `opts.out`: resumes, plays what is missing on `opts.jobs` threads
 /// (stopping early once `stop` is set), writes `<kind>.csv`, `<kind>.json` and `<kind>.png`.
-pub fn run_campaign(
-    plan: &Plan,
-    opts: &Options,
-    stop: &AtomicBool,
-) -> Result<Finished, CampaignError> {
+pub fn run_campaign(plan: &Plan, opts: &Options, stop: &AtomicBool) -> Result<Finished, Failure> {
     let started = Instant::now();
     let dir = &opts.out;
-    let old =
-        folder::prepare(dir, plan, opts.resume, opts.force).map_err(CampaignError::BadInput)?;
+    let old = folder::prepare(dir, plan, opts.resume, opts.force).bad_input()?;
 
     let all = plan.jobs();
     let mut done: HashSet<Job> = HashSet::new();
@@ -143,7 +131,7 @@ pub fn run_campaign(
     for r in &records {
         bar.record(r, false);
     }
-    let mut out = folder::Appender::open(dir, plan).map_err(CampaignError::Runtime)?;
+    let mut out = folder::Appender::open(dir, plan).runtime()?;
     let pool = runner::execute(plan, &todo, opts.jobs, stop, |r| {
         out.push(&r)?;
         bar.record(&r, true);
@@ -167,8 +155,8 @@ pub fn run_campaign(
     };
     // Whatever happened to the pool, the finished runs are written.
     let written = write_outputs(plan, opts, &finished, &foreign);
-    pool.map_err(CampaignError::Runtime)?;
-    written.map_err(CampaignError::Runtime)?;
+    pool.runtime()?;
+    written.runtime()?;
     Ok(finished)
 }
 
@@ -182,10 +170,7 @@ fn write_outputs(
     let dir = &opts.out;
     let mut rows = f.records.clone();
     rows.extend_from_slice(foreign);
-    folder::write_atomic(
-        &folder::csv_path(dir, plan),
-        &folder::csv_text(&rows, sweep),
-    )?;
+    write_atomic(&folder::csv_path(dir, plan), folder::csv_text(&rows, sweep))?;
 
     let scenario = plan
         .points
@@ -227,7 +212,7 @@ fn write_outputs(
             doc["table"] = serde_json::to_value(&f.table)?;
         }
     }
-    folder::write_atomic(
+    write_atomic(
         &folder::json_path(dir, plan),
         &(serde_json::to_string_pretty(&doc)? + "\n"),
     )?;
@@ -258,12 +243,18 @@ static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 fn install_interrupt_handler() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
-        let installed = ctrlc::set_handler(|| {
-            if INTERRUPTED.swap(true, Ordering::SeqCst) {
-                eprintln!("hawk: interrupted again: abandoning the running runs (the CSV has every finished one)");
-                std::process::exit(130);
-            }
-            eprintln!("hawk: interrupted: finishing the running runs, then writing what finished (Ctrl-C again to abandon them)");
+        // The messages and the exit happen on a thread of their own, not in the signal
+        // handler, where neither is allowed.
+        let installed = Signals::new([SIGINT]).map(|mut signals| {
+            std::thread::spawn(move || {
+                for _ in signals.forever() {
+                    if INTERRUPTED.swap(true, Ordering::SeqCst) {
+                        eprintln!("hawk: interrupted again: abandoning the running runs (the CSV has every finished one)");
+                        std::process::exit(130);
+                    }
+                    eprintln!("hawk: interrupted: finishing the running runs, then writing what finished (Ctrl-C again to abandon them)");
+                }
+            })
         });
         if let Err(e) = installed {
             eprintln!("hawk: warning: cannot catch Ctrl-C ({e}); an interrupted campaign keeps only its CSV");
@@ -292,10 +283,7 @@ fn options(a: &CampaignArgs, plan: &Plan) -> anyhow::Result<Options> {
 }
 
 fn main_of(plan: anyhow::Result<Plan>, a: &CampaignArgs) -> ExitCode {
-    let bad = |e: anyhow::Error| {
-        eprintln!("hawk: error: {e:#}");
-        ExitCode::from(2)
-    };
+    let bad = |e: anyhow::Error| Failure::BadInput(e).report();
     let plan = match plan {
         Ok(p) => p,
         Err(e) => return bad(e),
@@ -323,11 +311,7 @@ fn main_of(plan: anyhow::Result<Plan>, a: &CampaignArgs) -> ExitCode {
                 ExitCode::from(0)
             }
         }
-        Err(CampaignError::BadInput(e)) => bad(e),
-        Err(CampaignError::Runtime(e)) => {
-            eprintln!("hawk: runtime failure: {e:#}");
-            ExitCode::from(3)
-        }
+        Err(failure) => failure.report(),
     }
 }
 
@@ -370,10 +354,7 @@ pub fn compare_main(args: &CompareArgs) -> ExitCode {
 /// drawing failed.
 fn figure_main(args: &CompareArgs, seed: u64) -> ExitCode {
     let a = &args.campaign;
-    let bad = |e: anyhow::Error| {
-        eprintln!("hawk: error: {e:#}");
-        ExitCode::from(2)
-    };
+    let bad = |e: anyhow::Error| Failure::BadInput(e).report();
     let plan = match args::compare_plan(args) {
         Ok(p) => p,
         Err(e) => return bad(e),
@@ -400,11 +381,7 @@ fn figure_main(args: &CompareArgs, seed: u64) -> ExitCode {
             }
             ExitCode::from(0)
         }
-        Err(CampaignError::BadInput(e)) => bad(e),
-        Err(CampaignError::Runtime(e)) => {
-            eprintln!("hawk: runtime failure: {e:#}");
-            ExitCode::from(3)
-        }
+        Err(failure) => failure.report(),
     }
 }
 
