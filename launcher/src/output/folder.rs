@@ -154,7 +154,8 @@ fn fill_partial(
     scenario: &Scenario,
     plots: bool,
 ) -> anyhow::Result<()> {
-    fs::write(tmp.join("summary.json"), summary_text(summary, true)?)
+    // Atomic too: a kill while it is being written must not leave a truncated summary.
+    write_atomic(&tmp.join("summary.json"), summary_text(summary, true)?)
         .context("writing summary.json")?;
     let file = |name: &str| -> anyhow::Result<BufWriter<fs::File>> {
         let p = tmp.join(name);
