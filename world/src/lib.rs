@@ -10,10 +10,12 @@
 pub mod faults;
 pub mod medium;
 pub mod referee;
+pub mod truth;
 pub mod world;
 
 pub use medium::{Delivery, Medium, MessageCounts};
-pub use referee::{FailureCause, Failures, Outcome, UavStatus};
+pub use referee::{FailureCause, Failures, Outcome};
+pub use truth::{UavStatus, UavTruth};
 pub use world::{
     TickResult, World, WorldConfig, WorldEvent, WorldEventKind, LOST_AFTER_MISSED_DEFAULT,
 };

@@ -8,40 +8,10 @@
 //! relative position is taken as linear in time within one tick, so two vehicles closing at
 //! 800 m/s (8 m per 10 ms tick) cannot slip through a 10 m radius between samples.
 
-use crate::world::UavTruth;
+pub use crate::truth::UavStatus;
+use crate::truth::UavTruth;
 use hawk_model::{TargetState, ThreatState, UavState, Vec3};
 use serde::Serialize;
-
-/// Status of a UAV (at the end of a run: its outcome).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum UavStatus {
-    /// In flight, refereed every tick (the initial status).
-    Flying,
-    /// Came within [`Outcome::capture_radius`] of its selected target. Final.
-    Arrived,
-    /// Came within [`Outcome::kill_radius`] of a live threat. Final.
-    Killed,
-    /// Came within [`Outcome::collision_radius`] of another flying UAV. Final.
-    Collided,
-    /// The world stopped hearing from the agent (no report for
-    /// [`crate::world::WorldConfig::lost_after_missed`] ticks in a row). Not final: an agent
-    /// that reports again (a stall ends) is flying again.
-    Lost,
-}
-
-impl UavStatus {
-    /// Its lower-case name, as in `summary.json` and the CSV files.
-    pub fn name(self) -> &'static str {
-        match self {
-            UavStatus::Flying => "flying",
-            UavStatus::Arrived => "arrived",
-            UavStatus::Killed => "killed",
-            UavStatus::Collided => "collided",
-            UavStatus::Lost => "lost",
-        }
-    }
-}
 
 /// Why a UAV did not complete the mission, judged at the end of a run. One UAV has at most
 /// one cause; a run has every cause one of its UAVs has.

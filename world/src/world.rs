@@ -25,7 +25,9 @@
 //! node state) and mark it lost through the same path ([`World::mark_lost`]).
 
 use crate::medium::{Medium, MessageCounts};
-use crate::referee::{self, Failures, Outcome, Segment, UavStatus};
+use crate::referee::{self, Failures, Outcome, Segment};
+use crate::truth::UavStatus;
+pub use crate::truth::UavTruth;
 use hawk_model::dynamics;
 use hawk_model::frame::arr;
 use hawk_model::msg::{AgentReport, AgentTick, ObjectKind, Track, WorldRow};
@@ -107,43 +109,6 @@ pub struct WorldEvent {
     pub agent: u32,
     /// What happened.
     pub kind: WorldEventKind,
-}
-
-/// Ground truth and referee bookkeeping of one UAV.
-#[derive(Debug, Clone)]
-pub struct UavTruth {
-    /// The UAV's id (its index in the scenario; its agent's id).
-    pub id: u32,
-    /// State (1) at the start of the current tick: the agent's last report, or where the
-    /// world flew it when it was silent. Frozen once the UAV stops (arrived, killed,
-    /// collided).
-    pub state: UavState,
-    /// Where it stands; see [`UavStatus`].
-    pub status: UavStatus,
-    /// Last anchor the agent reported (−1 none): its CBBA allocation (21)–(23).
-    pub anchor: i32,
-    /// Last target the agent reported (−1 none): its selection (24)–(31), the only target
-    /// it can arrive at.
-    pub target: i32,
-    /// Time of arrival (s), interpolated within the tick.
-    pub arrival_time: Option<f64>,
-    /// Time the UAV stopped flying (s): arrived, killed or collided (interpolated within the
-    /// tick), or lost (detection time; cleared again on re-admission).
-    pub end_time: Option<f64>,
-    /// The threat that killed it.
-    pub killed_by: Option<u32>,
-    /// The UAV it collided with (the lowest id, if several in one tick).
-    pub collided_with: Option<u32>,
-    /// Closest approach to any live threat over the ticks it was refereed (m; `f64::MAX`
-    /// before any).
-    pub min_threat_distance: f64,
-    /// Closest approach to any other flying UAV over the ticks it was refereed (m;
-    /// `f64::MAX` before any).
-    pub min_uav_distance: f64,
-    /// Consecutive ticks without a report.
-    pub missed: u32,
-    /// The acceleration command of the last report (zero before the first).
-    pub last_u: Vec3,
 }
 
 /// What one tick ended with.
