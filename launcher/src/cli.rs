@@ -5,6 +5,7 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 #[derive(Debug, Parser)]
+/// The `hawk` command line.
 #[command(
     name = "hawk",
     version,
@@ -12,10 +13,12 @@ use std::process::ExitCode;
     long_about = None
 )]
 pub struct Cli {
+    /// What to do.
     #[command(subcommand)]
     pub command: Command,
 }
 
+/// The commands of `hawk`; the hidden ones are the processes the others start.
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Play one scenario end to end and write a run folder (summary, telemetry, plots).

@@ -26,13 +26,16 @@ pub const DODGE_MIN: f64 = 1.0;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum DodgeCause {
+    /// A threat: the filter's threat constraint acted.
     Threat,
+    /// Another UAV: the filter's peer constraint acted.
     Peer,
     /// The filter changed the command without a constraint acting (the APF, or the bound).
     Other,
 }
 
 impl DodgeCause {
+    /// Its name in the JSON: `threat`, `peer` or `other`.
     pub fn name(self) -> &'static str {
         match self {
             DodgeCause::Threat => "threat",
@@ -47,6 +50,7 @@ impl DodgeCause {
 pub struct Dodge {
     /// When it began (s).
     pub t_s: f64,
+    /// What it reacted to.
     pub cause: DodgeCause,
     /// The threat's or peer's id (`null` for `other`).
     pub id: Option<u32>,
@@ -71,6 +75,7 @@ pub struct Pass {
     pub target: i32,
     /// That closest approach, from the observed target position at tick starts (m).
     pub closest_m: f64,
+    /// When (s).
     pub at_s: f64,
     /// The last dodge begun by then; `null`: none (the guidance alone missed).
     pub dodge: Option<Dodge>,
@@ -106,6 +111,7 @@ pub struct MissLog {
 }
 
 impl MissLog {
+    /// An empty log of `n_uavs` UAVs ticking every `dt` (s).
     pub fn new(n_uavs: usize, dt: f64) -> MissLog {
         MissLog {
             dt,
@@ -115,6 +121,7 @@ impl MissLog {
         }
     }
 
+    /// Feeds the ground-truth rows of one world tick (the threats are kept).
     pub fn world_rows(&mut self, rows: &[WorldRow]) {
         let Some(tick) = rows.first().map(|r| r.tick) else {
             return;
@@ -149,6 +156,7 @@ impl MissLog {
             .map(|&(_, _, p, v)| (p, v))
     }
 
+    /// Feeds one UAV's telemetry row of a tick.
     pub fn agent_row(&mut self, r: &Telemetry) {
         let i = r.id as usize;
         if i >= self.uavs.len() {

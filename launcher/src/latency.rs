@@ -72,6 +72,7 @@ pub struct Span {
 }
 
 impl Span {
+    /// Starts the span now.
     pub fn start() -> Span {
         let wall = Instant::now();
         Span {
@@ -94,14 +95,19 @@ impl Span {
 /// One agent's timings over a run.
 #[derive(Debug, Clone)]
 pub struct AgentTimings {
+    /// The CBBA allocation layer of each decision, (21)–(23).
     pub allocation: Histogram<u64>,
+    /// Target selection, (24)–(31).
     pub selection: Histogram<u64>,
+    /// The guidance law, (32)–(46).
     pub guidance: Histogram<u64>,
+    /// The safety filter.
     pub safety: Histogram<u64>,
     /// The whole decision, wall clock.
     pub decide: Histogram<u64>,
     /// The same decisions, the thread's CPU time (empty without the clock).
     pub decide_cpu: Histogram<u64>,
+    /// From the observation in hand to the state published.
     pub observe_to_publish: Histogram<u64>,
 }
 
@@ -242,6 +248,8 @@ pub struct CpuUse {
 }
 
 impl CpuMeter {
+    /// Reads the CPU time of the calling thread and of each process of `pids` now
+    /// (`/proc/…/schedstat`).
     pub fn start(pids: &[u32]) -> CpuMeter {
         CpuMeter {
             own: schedstat_ns("/proc/thread-self/schedstat"),

@@ -6,6 +6,8 @@
 //! [`runtime`] in one process per UAV, and write through [`output`]. No module imports one
 //! above it.
 
+#![warn(missing_docs)]
+
 pub mod bench;
 pub mod campaign;
 pub mod cli;

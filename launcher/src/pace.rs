@@ -4,6 +4,7 @@
 
 use std::time::{Duration, Instant};
 
+/// The `--realtime` tick clock (see the module docs).
 #[derive(Debug, Clone)]
 pub struct Pacer {
     /// Due time of tick 0: the first [`Pacer::wait_for`] (startup is not play).
@@ -25,6 +26,7 @@ impl Pacer {
         })
     }
 
+    /// Wall time between ticks: dt / speed.
     pub fn period(&self) -> Duration {
         self.period
     }

@@ -17,6 +17,7 @@ use std::collections::BTreeMap;
 pub struct FaultRecord {
     /// `kill` or `stall`.
     pub kind: &'static str,
+    /// The agent (and UAV) it was injected into.
     pub agent: u32,
     /// When it was injected (s).
     pub at_s: f64,
@@ -31,43 +32,72 @@ pub struct FaultRecord {
 /// The radio faults of the run (`[faults]` link settings).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct LinkFaults {
+    /// `faults.drop_probability`: independent loss of each message on each link, in [0, 1].
     pub drop_probability: f64,
+    /// `[faults.gilbert_elliott]`: the bursty two-state loss channel per directed link; `null`
+    /// when not configured.
     pub gilbert_elliott: Option<GilbertElliott>,
     /// `[min, max]` delay in ticks.
     pub delay_ticks: [u64; 2],
 }
 
+/// One UAV's outcome (`uavs[]` of `summary.json`); replays exactly.
 #[derive(Debug, Clone, Serialize)]
 pub struct UavSummary {
+    /// The UAV's id, the same as its agent's.
     pub id: u32,
+    /// Its status at the end: `flying`, `arrived`, `killed`, `collided` or `lost`
+    /// ([`UavStatus`](hawk_world::referee::UavStatus)).
     pub status: &'static str,
+    /// The last anchor its agent reported (−1: none): its CBBA allocation, the paper's (21)–(23).
     pub anchor: i32,
+    /// The last target its agent reported (−1: none): its selection, (24)–(31), the only target
+    /// it can arrive at.
     pub target: i32,
+    /// Sim time of its arrival (s), interpolated within the tick; `null` if it never arrived.
     pub arrival_time_s: Option<f64>,
     /// Closest approach to any threat over the run; `null` when the run has no threats.
     pub min_threat_distance_m: Option<f64>,
     /// Closest approach to any other UAV; `null` for a single UAV.
     pub min_uav_distance_m: Option<f64>,
+    /// The id of the threat that killed it; `null` unless it was killed.
     pub killed_by_threat: Option<u32>,
+    /// The UAV it collided with (the lowest id if several in one tick); `null` unless it
+    /// collided.
     pub collided_with: Option<u32>,
     /// Its closest pass of the target it flew for, and the last dodge begun by then
     /// ([`crate::diagnose`]): for a UAV that missed, why. `null` without a target.
     pub pass: Option<crate::diagnose::Pass>,
 }
 
+/// `summary.json`: the outcome of one run. Every field replays for the same scenario and
+/// seed except those of [`WALL_CLOCK_FIELDS`].
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
+    /// The scenario's `name`.
     pub scenario: String,
+    /// The run's seed: of the initial state and of every fault decision.
     pub seed: u64,
+    /// `in-process` or `multi-process` (one process per UAV and one for the world).
     pub mode: &'static str,
+    /// The safety method played, by name (`--safety`: `proposed`, `none`, `apf`, …).
     pub method: String,
+    /// Whether the mission succeeded: no failure cause, i.e. every UAV arrived, each at a
+    /// target no other UAV arrived at ([`World::success`]).
     pub success: bool,
     /// Why the mission failed, in words; `null` on success.
     pub failure: Option<String>,
+    /// Sim time when the run ended (s).
     pub end_time_s: f64,
+    /// Ticks played, each `dt` of sim time.
     pub ticks: u64,
+    /// Last arrival − first arrival (s): how well the time-to-go consensus (40)–(46)
+    /// synchronised the encirclement; `null` when no UAV arrived.
     pub arrival_spread_s: Option<f64>,
+    /// Every UAV's outcome, in id order.
     pub uavs: Vec<UavSummary>,
+    /// The radio's peer-message counts ([`MessageCounts`]): sent, delivered (and of those,
+    /// late), dropped out of range or by faults, expired, and still in flight at the end.
     pub messages: MessageCounts,
     /// Radio faults; `null` when the links are clean.
     pub link_faults: Option<LinkFaults>,
@@ -75,6 +105,7 @@ pub struct Summary {
     pub faults: Vec<FaultRecord>,
     /// Every `lost` / `readmitted` event of the world, in order.
     pub events: Vec<WorldEvent>,
+    /// Wall-clock duration of the run (s). A wall-clock field: it does not replay.
     pub wall_time_s: f64,
     /// Decision and tick latency (wall clock).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -93,7 +124,8 @@ pub struct Summary {
 /// The fields of `summary.json` that depend on the wall clock, not on the scenario and seed.
 pub const WALL_CLOCK_FIELDS: [&str; 5] = ["wall_time_s", "latency", "bus", "processes", "realtime"];
 
-/// `latency`: microseconds, per agent and for the world's tick.
+/// `latency`: microseconds, per agent and for the world's tick. A wall-clock section: it does
+/// not replay.
 #[derive(Debug, Clone, Serialize)]
 pub struct LatencySection {
     /// Always `"us"`.
@@ -117,6 +149,7 @@ pub struct LatencySection {
 pub struct CpuSection {
     /// World and agents together.
     pub per_tick_us: f64,
+    /// The world process's main thread alone.
     pub world_per_tick_us: f64,
     /// All agents together.
     pub agents_per_tick_us: f64,
@@ -125,6 +158,7 @@ pub struct CpuSection {
 }
 
 impl CpuSection {
+    /// The section of the CPU time `used` over `ticks` ticks; `None` when no tick was played.
     pub fn new(used: &crate::latency::CpuUse, ticks: u64) -> Option<CpuSection> {
         if ticks == 0 {
             return None;
@@ -142,10 +176,15 @@ impl CpuSection {
 /// One agent's timings.
 #[derive(Debug, Clone, Serialize)]
 pub struct AgentLatency {
+    /// The agent's id (the UAV it flies).
     pub id: u32,
+    /// Time per decision in the CBBA allocation layer, (21)–(23).
     pub allocation: LatencyStats,
+    /// Time per decision in target selection, (24)–(31).
     pub selection: LatencyStats,
+    /// Time per decision in the guidance law: PN+PP and the time-to-go consensus, (32)–(46).
     pub guidance: LatencyStats,
+    /// Time per decision in the safety filter of the method, (47)–(58) for the proposed one.
     pub safety: LatencyStats,
     /// The whole decision (all layers and the integration of the own dynamics), wall clock:
     /// preemption included (on a loaded machine an agent descheduled mid-decide shows here).
@@ -162,10 +201,13 @@ pub struct AgentLatency {
     pub peak_rss_kib: Option<u64>,
 }
 
-/// `bus`: the transport's counters, world side and each agent's side.
+/// `bus`: the transport's counters, world side and each agent's side. A wall-clock section
+/// (which frames raced which is timing): it does not replay.
 #[derive(Debug, Clone, Serialize)]
 pub struct BusSection {
+    /// The world process's side.
     pub world: WorldBus,
+    /// Each agent process's side, as it reported at the end of the run.
     pub agents: Vec<AgentBus>,
 }
 
@@ -186,16 +228,20 @@ pub struct WorldBus {
 /// [`hawk_bus::ipc::AgentStats`] of one agent as JSON.
 #[derive(Debug, Clone, Serialize)]
 pub struct AgentBus {
+    /// The agent's id.
     pub id: u32,
     /// Tick and peer frames rejected, by cause.
     pub rejected: BTreeMap<String, u64>,
+    /// Ticks skipped because a newer one was already waiting (the agent fell behind).
     pub skipped_ticks: u64,
+    /// Peer messages a tick listed for delivery (on time or late) that had not arrived: the
+    /// sender was late or dead.
     pub missing_peers: u64,
     /// Ticks this agent found only by re-checking, not by the world's wake-up.
     pub lost_wakeups: u64,
 }
 
-/// `realtime`: the world ticked on the wall clock.
+/// `realtime`: the world ticked on the wall clock. A wall-clock section: it does not replay.
 #[derive(Debug, Clone, Serialize)]
 pub struct Realtime {
     /// Simulated seconds per wall second.
@@ -222,12 +268,15 @@ impl Realtime {
     }
 }
 
-/// Who took part in a multi-process run.
+/// `processes`: who took part in a multi-process run. A wall-clock section (pids, startup
+/// time, when a dead process was seen): it does not replay.
 #[derive(Debug, Clone, Serialize)]
 pub struct Processes {
     /// The iceoryx2 namespace of the run.
     pub run_id: String,
+    /// Process id of the `hawk run` launcher.
     pub launcher_pid: u32,
+    /// Process id of the world process (`hawk world`).
     pub world_pid: u32,
     /// Process id of agent i at index i.
     pub agent_pids: Vec<u32>,
@@ -240,7 +289,9 @@ pub struct Processes {
 /// An agent process that died during the run.
 #[derive(Debug, Clone, Serialize)]
 pub struct ProcessDeath {
+    /// The agent's id.
     pub agent: u32,
+    /// Its process id.
     pub pid: u32,
     /// The world killed it for a scheduled `[[faults.kill]]` (else it crashed).
     pub scheduled: bool,
@@ -265,6 +316,9 @@ impl Summary {
         self
     }
 
+    /// The summary of `world` at its end, with `wall_time_s` (s): everything that replays. The
+    /// wall-clock sections (`latency`, `bus`, `realtime`, `processes`) are left `None` for the
+    /// caller to fill, and each UAV's `pass` for [`Summary::with_passes`].
     pub fn from_world(
         scenario: &str,
         seed: u64,

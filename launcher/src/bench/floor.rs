@@ -28,10 +28,13 @@ const WAIT: Duration = Duration::from_secs(30);
 /// `hawk floor-agent`: one agent of the floor barrier.
 #[derive(Debug, Clone, Args)]
 pub struct FloorAgentArgs {
+    /// The floor's iceoryx2 namespace.
     #[arg(long)]
     pub run_id: String,
+    /// This agent's index in the barrier, 0 to n − 1.
     #[arg(long)]
     pub id: u32,
+    /// Agents in the barrier.
     #[arg(long)]
     pub n: usize,
     /// Bytes of each report frame (the runtime's encoded AgentReport).
@@ -106,7 +109,9 @@ pub struct Frames {
     /// The peers whose radio the runtime's agent i drains at tick k, at `k · n + i`
     /// (those tick k delivers from, on time or late), from the in-process run.
     pub reads: Vec<Vec<u32>>,
+    /// Bytes of each report frame (the runtime's largest encoded AgentReport).
     pub report_bytes: usize,
+    /// Bytes of each radio frame (the runtime's largest encoded PeerMessage).
     pub radio_bytes: usize,
     /// The runtime's scenario, so the floor's tick samples are the runtime's size.
     pub limits: ipc::TickLimits,
@@ -115,7 +120,9 @@ pub struct Frames {
 /// What one floor run measured.
 #[derive(Debug, Clone)]
 pub struct FloorRun {
+    /// Ticks played.
     pub ticks: u64,
+    /// Wall time of the ticks (s).
     pub wall_s: f64,
     /// Critical path of each tick (publish → every reply in), µs.
     pub tick_us: Vec<f64>,
@@ -124,6 +131,7 @@ pub struct FloorRun {
     pub cpu_per_tick_us: Option<f64>,
     /// Of which all agents'.
     pub cpu_agents_per_tick_us: Option<f64>,
+    /// The largest floor-agent process's peak RSS (KiB), when it could be read.
     pub agent_peak_rss_kib: Option<u64>,
 }
 

@@ -21,6 +21,8 @@ pub fn percentile(xs: &[f64], q: f64) -> Option<f64> {
     Some(v[rank - 1])
 }
 
+/// The median of `xs`: [`percentile`] 0.5, the lower middle sample of an even count; `None`
+/// when empty.
 pub fn median(xs: &[f64]) -> Option<f64> {
     percentile(xs, 0.5)
 }
@@ -119,10 +121,14 @@ impl Capture {
 
 /// What the in-process leg found.
 pub struct InProcess {
+    /// Ticks the run played.
     pub ticks: u64,
     /// Wall time of each repeat (s), timed with no recorder.
     pub wall_s: Vec<f64>,
+    /// First tick at which every agent's CBBA allocation was conflict-free (one CBBA round per
+    /// tick); `None` if never.
     pub cbba_converged_tick: Option<u64>,
+    /// The frames and per-tick radio reads for the floor to reproduce.
     pub frames: super::floor::Frames,
 }
 
@@ -182,12 +188,17 @@ pub fn in_process(spec: &RunSpec, repeat: usize) -> anyhow::Result<InProcess> {
 
 /// What one multi-process run reported.
 pub struct Runtime {
+    /// Ticks played (`ticks` of its summary.json).
     pub ticks: u64,
+    /// Wall time of the world loop (s, `wall_time_s` of its summary.json).
     pub wall_s: f64,
+    /// From the world's start until every agent was connected (s, `processes.startup_s`).
     pub startup_s: Option<f64>,
     /// The summary's `latency` section, when the build writes one.
     pub latency: Option<Value>,
+    /// The world process's peak RSS (KiB, VmHWM) as sampled from /proc while it ran.
     pub sampled_world_rss_kib: Option<u64>,
+    /// The largest agent process's peak RSS (KiB, VmHWM) as sampled from /proc while it ran.
     pub sampled_agent_rss_kib: Option<u64>,
 }
 

@@ -21,6 +21,7 @@ pub use floor::{floor_agent_main, FloorAgentArgs};
 /// The scenario every leg plays: paper §4.1 scaled to N UAVs.
 const PAPER_41: &str = include_str!("../../../configs/paper-4.1.toml");
 
+/// Options of `hawk bench`.
 #[derive(Debug, Clone, Args)]
 pub struct BenchArgs {
     /// Fewer, shorter runs (for CI): 0.5 s of sim time, one repeat.
@@ -53,6 +54,8 @@ pub fn scaled_sets(n: usize) -> Vec<String> {
     ]
 }
 
+/// `hawk bench`: measures every N of `--n` and writes bench.json, bench.md and the runs'
+/// folders into `--out`; `Ok(true)` once done (there is no mission to fail).
 pub fn bench_main(args: &BenchArgs) -> Result<bool, Failure> {
     if args.n.is_empty() || args.n.contains(&0) {
         return Err(Failure::BadInput(anyhow!(

@@ -48,6 +48,7 @@ pub struct RssSampler {
 }
 
 impl RssSampler {
+    /// Starts sampling every descendant of process `root` in a background thread.
     pub fn start(root: u32) -> RssSampler {
         let stop = Arc::new(AtomicBool::new(false));
         let peaks = Arc::new(Mutex::new(BTreeMap::new()));
@@ -92,15 +93,21 @@ impl RssSampler {
 /// The machine a benchmark ran on.
 #[derive(Debug, Clone, Serialize)]
 pub struct Machine {
+    /// Logical CPUs this process may use.
     pub nproc: usize,
+    /// CPU model name from /proc/cpuinfo, or `unknown`.
     pub cpu: String,
+    /// MemTotal from /proc/meminfo (KiB).
     pub mem_total_kib: Option<u64>,
+    /// Kernel release from /proc/sys/kernel/osrelease, or `unknown`.
     pub kernel: String,
     /// 1-minute load average at the start and at the end of the benchmark.
     pub load_start: Option<f64>,
+    /// The same at the end (set after the last swarm size).
     pub load_end: Option<f64>,
 }
 
+/// The 1-minute load average from /proc/loadavg; `None` where it cannot be read.
 pub fn load_average() -> Option<f64> {
     std::fs::read_to_string("/proc/loadavg")
         .ok()?
@@ -111,6 +118,8 @@ pub fn load_average() -> Option<f64> {
 }
 
 impl Machine {
+    /// Describes this machine, with the load average of now as `load_start` (`load_end` is left
+    /// `None`).
     pub fn probe() -> Machine {
         let cpu = std::fs::read_to_string("/proc/cpuinfo")
             .ok()

@@ -10,41 +10,61 @@ use serde_json::Value;
 use std::fmt::Write as _;
 use std::path::Path;
 
+/// `bench.json`: everything one `hawk bench` measured.
 #[derive(Debug, Clone, Serialize)]
 pub struct Bench {
+    /// The machine it ran on.
     pub machine: Machine,
+    /// Sim time of each run (s).
     pub duration_s: f64,
+    /// Repeats of each leg; the figures are medians over them.
     pub repeat: usize,
+    /// One row per swarm size, in `--n` order.
     pub rows: Vec<Row>,
 }
 
+/// Frame sizes of one swarm size (bytes), as the runtime encodes them.
 #[derive(Debug, Clone, Serialize)]
 pub struct Frames {
+    /// The largest tick frame (world → agent) of the world's first tick.
     pub tick_bytes: usize,
+    /// The largest encoded agent report (agent → world), sampled in the in-process run.
     pub report_bytes: usize,
+    /// The largest encoded peer message (agent → agent, the radio), sampled in the in-process
+    /// run.
     pub radio_bytes: usize,
 }
 
+/// The iceoryx2 floor leg: the bare lockstep barrier with frames of the runtime's sizes and no
+/// work ([`super::floor`]).
 #[derive(Debug, Clone, Serialize)]
 pub struct FloorFigures {
     /// Median over repeats.
     pub ticks_per_s: f64,
+    /// Tick critical path (publish → every reply in), p50 (µs), median over repeats.
     pub tick_p50_us: Option<f64>,
+    /// The same, p99 (µs), median over repeats.
     pub tick_p99_us: Option<f64>,
     /// CPU time per tick of the world thread and all agents (µs), median over repeats.
     pub cpu_per_tick_us: Option<f64>,
     /// Of which all agents' (µs per tick), median over repeats.
     pub cpu_agents_per_tick_us: Option<f64>,
+    /// The largest floor-agent process's peak RSS over the repeats (KiB).
     pub agent_peak_rss_kib: Option<u64>,
 }
 
+/// The multi-process runtime leg: `hawk run` of the scenario as a child, read back from its
+/// summary.json.
 #[derive(Debug, Clone, Serialize)]
 pub struct RuntimeFigures {
     /// Median over repeats: ticks / the world loop's wall time.
     pub ticks_per_s: f64,
+    /// From the world's start until every agent was connected (s, `processes.startup_s`),
+    /// median over repeats.
     pub startup_s: Option<f64>,
     /// From summary.json `latency` (µs), median over repeats.
     pub tick_p50_us: Option<f64>,
+    /// The world's tick p99 (µs, `latency.world_tick`), median over repeats.
     pub tick_p99_us: Option<f64>,
     /// From summary.json `latency.cpu`: CPU time per tick of the world and all agents (µs).
     pub cpu_per_tick_us: Option<f64>,
@@ -52,9 +72,11 @@ pub struct RuntimeFigures {
     pub cpu_agents_per_tick_us: Option<f64>,
     /// Median over agents of each agent's decide p50; worst agent's p99.
     pub decide_p50_us: Option<f64>,
+    /// The worst agent's decide p99 (µs), median over repeats.
     pub decide_p99_us: Option<f64>,
     /// The same two figures of the decisions' CPU time (`decide_cpu`): free of preemption.
     pub decide_cpu_p50_us: Option<f64>,
+    /// The worst agent's `decide_cpu` p99 (µs), median over repeats.
     pub decide_cpu_p99_us: Option<f64>,
     /// The summary's figure when present, else sampled from /proc (VmHWM).
     pub world_peak_rss_kib: Option<u64>,
@@ -62,19 +84,29 @@ pub struct RuntimeFigures {
     pub agent_peak_rss_kib: Option<u64>,
 }
 
+/// The in-process engine leg: the same scenario played in this process, with no recorder.
 #[derive(Debug, Clone, Serialize)]
 pub struct InProcessFigures {
+    /// Ticks per wall second, median over repeats.
     pub ticks_per_s: f64,
+    /// Wall time per agent per tick (µs): 10⁶ / (`ticks_per_s` · N).
     pub us_per_agent_tick: f64,
 }
 
+/// Every figure of one swarm size.
 #[derive(Debug, Clone, Serialize)]
 pub struct Row {
+    /// Swarm size N: UAVs, and agent processes in the floor and runtime legs.
     pub n: usize,
+    /// Ticks each run played (the in-process run's count; the floor plays as many).
     pub ticks: u64,
+    /// Sizes of the frames the floor reproduces.
     pub frames: Frames,
+    /// The floor leg.
     pub floor: FloorFigures,
+    /// The multi-process runtime leg.
     pub runtime: RuntimeFigures,
+    /// The in-process leg.
     pub in_process: InProcessFigures,
     /// Median over repeats of (runtime mean tick time / floor mean tick time), each pair
     /// measured back to back.
@@ -134,6 +166,9 @@ fn med_opt(xs: impl Iterator<Item = Option<f64>>) -> Option<f64> {
 }
 
 impl Row {
+    /// The row of size `n` from its legs: the in-process run, and the floor and runtime runs
+    /// repeat by repeat (a floor and a runtime run at the same index were measured back to
+    /// back).
     pub fn new(n: usize, ip: &InProcess, floors: &[FloorRun], rts: &[Runtime]) -> Row {
         let ticks = ip.ticks;
         let floor_tps: Vec<f64> = floors.iter().map(|f| f.ticks as f64 / f.wall_s).collect();
@@ -378,6 +413,7 @@ pub fn markdown(b: &Bench) -> String {
     out
 }
 
+/// Writes `bench.json` and `bench.md` into `dir`.
 pub fn write(b: &Bench, dir: &Path) -> anyhow::Result<()> {
     let json = serde_json::to_string_pretty(b).context("serialising bench.json")?;
     std::fs::write(dir.join("bench.json"), json + "\n").context("writing bench.json")?;

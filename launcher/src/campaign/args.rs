@@ -66,6 +66,7 @@ pub struct CampaignArgs {
 /// `hawk compare`.
 #[derive(Debug, Clone, Args)]
 pub struct CompareArgs {
+    /// The options every campaign has.
     #[command(flatten)]
     pub campaign: CampaignArgs,
     /// Override a scenario key for every run, e.g. --set params.D_com=4000.
@@ -90,6 +91,7 @@ pub struct CompareArgs {
 /// `hawk sweep`.
 #[derive(Debug, Clone, Args)]
 pub struct SweepArgs {
+    /// The options every campaign has.
     #[command(flatten)]
     pub campaign: CampaignArgs,
     /// The swept key and its values, e.g. --set params.D_com=2000,4000,10000 (commas inside

@@ -33,7 +33,9 @@ pub fn file_name(seed: u64) -> String {
 #[derive(Debug, Default)]
 pub struct ThinRecorder {
     stride: u64,
+    /// The telemetry rows kept.
     pub agents: Vec<Telemetry>,
+    /// The ground-truth rows (targets and threats) kept.
     pub world: Vec<WorldRow>,
     last_agent: Vec<Option<Telemetry>>,
     last_world: Vec<WorldRow>,
@@ -97,6 +99,7 @@ struct Played {
 
 /// What `--figure` did.
 pub struct FigureOutcome {
+    /// The figure written: `fig5_SEED.png` in the campaign folder.
     pub path: PathBuf,
     /// Each method's final world, in `--methods` order.
     pub runs: Vec<(SafetyMethod, World)>,

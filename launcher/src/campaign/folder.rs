@@ -13,14 +13,17 @@ use std::path::{Path, PathBuf};
 /// File naming what the folder's campaign is; checked by `--resume`.
 pub const MANIFEST: &str = "campaign.json";
 
+/// The results CSV of `plan` in `dir`: `compare.csv` or `sweep.csv`.
 pub fn csv_path(dir: &Path, plan: &Plan) -> PathBuf {
     dir.join(format!("{}.csv", plan.kind.stem()))
 }
 
+/// The results JSON of `plan` in `dir`: `compare.json` or `sweep.json`.
 pub fn json_path(dir: &Path, plan: &Plan) -> PathBuf {
     dir.join(format!("{}.json", plan.kind.stem()))
 }
 
+/// The plot of `plan` in `dir`: `compare.png` or `sweep.png`.
 pub fn png_path(dir: &Path, plan: &Plan) -> PathBuf {
     dir.join(format!("{}.png", plan.kind.stem()))
 }
@@ -210,6 +213,7 @@ pub struct Appender {
 }
 
 impl Appender {
+    /// Opens the folder's results CSV, already prepared with its header, for appending.
     pub fn open(dir: &Path, plan: &Plan) -> anyhow::Result<Appender> {
         let path = csv_path(dir, plan);
         let file = OpenOptions::new()
@@ -222,6 +226,7 @@ impl Appender {
         })
     }
 
+    /// Appends `r` as one line of the CSV and flushes it.
     pub fn push(&mut self, r: &RunRecord) -> anyhow::Result<()> {
         let line = to_line(r, self.sweep) + "\n";
         self.file

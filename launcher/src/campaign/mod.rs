@@ -69,11 +69,17 @@ of the format before failure causes (start over with --force).";
 /// How a campaign is carried out (none of it changes the results).
 #[derive(Debug, Clone)]
 pub struct Options {
+    /// The campaign folder: `--out`, or the default under runs/.
     pub out: PathBuf,
+    /// Runs played at once (`--jobs`).
     pub jobs: usize,
+    /// `--resume`: keep the folder's finished runs, play the rest.
     pub resume: bool,
+    /// `--force`: start over in a folder that holds a campaign.
     pub force: bool,
+    /// Draw compare.png / sweep.png (not `--no-plots`).
     pub plots: bool,
+    /// Show the progress bar (not `--quiet`, and stderr is a terminal).
     pub progress: bool,
     /// Recorded in the JSON.
     pub command_line: Vec<String>,
@@ -82,6 +88,7 @@ pub struct Options {
 /// What a campaign ended with.
 #[derive(Debug, Clone)]
 pub struct Finished {
+    /// The table, point by point.
     pub table: Vec<PointStats>,
     /// The plan's finished runs, in canonical order.
     pub records: Vec<RunRecord>,
@@ -89,9 +96,11 @@ pub struct Finished {
     pub executed: usize,
     /// Runs found finished in the folder.
     pub resumed: usize,
+    /// Runs in the plan.
     pub planned: usize,
     /// Stopped before every run had finished.
     pub interrupted: bool,
+    /// Wall time of this call (s), resumed runs not included.
     pub wall_s: f64,
 }
 

@@ -11,8 +11,13 @@ use std::sync::OnceLock;
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Kind {
+    /// `hawk compare`: one scenario.
     Compare,
-    Sweep { key: String },
+    /// `hawk sweep`: one scenario per value of `key`.
+    Sweep {
+        /// The swept scenario key, e.g. `params.D_com`.
+        key: String,
+    },
 }
 
 impl Kind {
@@ -24,6 +29,7 @@ impl Kind {
         }
     }
 
+    /// Whether it is a sweep.
     pub fn is_sweep(&self) -> bool {
         matches!(self, Kind::Sweep { .. })
     }
@@ -32,17 +38,22 @@ impl Kind {
 /// One scenario of the campaign: the sweep value that made it (`None` in a compare).
 #[derive(Debug, Clone)]
 pub struct Point {
+    /// The swept value as given on the command line; `None` in a compare.
     pub value: Option<String>,
+    /// The scenario it plays: the file with every `--set` and the swept value applied.
     pub scenario: Scenario,
 }
 
 /// Everything a campaign is defined by.
 #[derive(Debug, Clone)]
 pub struct Plan {
+    /// Compare or sweep.
     pub kind: Kind,
     /// The scenario file, as given.
     pub config: String,
+    /// The scenarios, in the order of the swept values (one in a compare).
     pub points: Vec<Point>,
+    /// The safety methods (`--methods`), in the order the table lists them.
     pub methods: Vec<SafetyMethod>,
     /// Seeds run for every (point, method): `first_seed, first_seed + 1, …`.
     pub seeds: Vec<u64>,
@@ -51,8 +62,11 @@ pub struct Plan {
 /// One run of the plan, by position.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub struct Job {
+    /// Index into [`Plan::points`].
     pub point: usize,
+    /// Index into [`Plan::methods`].
     pub method: usize,
+    /// The seed itself (not an index).
     pub seed: u64,
 }
 
@@ -134,6 +148,7 @@ pub struct Pilots {
 }
 
 impl Pilots {
+    /// No pilot flown yet: an empty slot for every (point, seed) of `plan`.
     pub fn new(plan: &Plan) -> Pilots {
         Pilots {
             seeds: plan.seeds.clone(),

@@ -8,6 +8,7 @@ use hawk_model::SafetyMethod;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::time::Duration;
 
+/// The campaign's progress bar on stderr, with each method's successes so far.
 pub struct Progress {
     bar: ProgressBar,
     methods: Vec<SafetyMethod>,
@@ -70,6 +71,7 @@ impl Progress {
         }
     }
 
+    /// Clears the bar.
     pub fn finish(&self) {
         self.bar.finish_and_clear();
     }

@@ -26,11 +26,18 @@ use std::fmt::Write as _;
 pub struct RunRecord {
     /// The swept value as given on the command line; `None` in a compare.
     pub value: Option<String>,
+    /// The safety method it played.
     pub method: SafetyMethod,
+    /// Its seed.
     pub seed: u64,
+    /// Whether the mission succeeded (`success` of summary.json).
     pub success: bool,
+    /// UAVs arrived at the end.
     pub n_arrived: u32,
+    /// UAVs killed by a threat ([`FailureCause::Killed`](hawk_world::FailureCause::Killed)).
     pub n_killed: u32,
+    /// UAVs that collided with another UAV
+    /// ([`FailureCause::Collided`](hawk_world::FailureCause::Collided)).
     pub n_collided: u32,
     /// Alive and not arrived at the end: `n_flying + n_lost` ([`FailureCause::Missed`](hawk_world::FailureCause::Missed)).
     pub n_missed: u32,
@@ -49,6 +56,7 @@ pub struct RunRecord {
     pub arrival_spread_s: Option<f64>,
     /// Closest any UAV came to any threat (m); `None` without threats.
     pub min_threat_distance_m: Option<f64>,
+    /// Sim time when the run ended (s).
     pub end_time_s: f64,
     /// Wall-clock time of the run (s): informative only, never aggregated.
     pub wall_s: f64,

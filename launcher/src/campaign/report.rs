@@ -38,13 +38,18 @@ pub struct CauseCount {
 /// The failure causes of a method's runs; in the JSON an object keyed by cause name.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
 pub struct ByCause {
+    /// `killed`: UAVs killed by a threat.
     pub killed: CauseCount,
+    /// `collided`: UAVs that collided with another UAV.
     pub collided: CauseCount,
+    /// `missed`: UAVs alive but never arrived (still flying at the end, or lost).
     pub missed: CauseCount,
+    /// `duplicate`: UAVs that arrived at a target another UAV also arrived at.
     pub duplicate: CauseCount,
 }
 
 impl ByCause {
+    /// The count of cause `c`.
     pub fn get(&self, c: FailureCause) -> CauseCount {
         match c {
             FailureCause::Killed => self.killed,
@@ -82,20 +87,32 @@ impl ByCause {
 /// Aggregate of one method's runs at one point.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct MethodStats {
+    /// The method's name (`--methods`).
     pub method: String,
+    /// Runs aggregated.
     pub runs: u64,
+    /// Runs whose mission succeeded.
     pub successes: u64,
+    /// `successes / runs`; `null` without runs.
     pub success_rate: Option<f64>,
     /// 95% Wilson interval of the success rate, `[lo, hi]`.
     pub success_ci95: [f64; 2],
+    /// UAVs over all runs.
     pub uavs: u64,
+    /// UAVs neither killed nor collided (arrived, flying or lost), over all runs.
     pub uavs_survived: u64,
+    /// `uavs_survived / uavs`; `null` without UAVs.
     pub survival_rate: Option<f64>,
     /// Successful runs the spread statistics are over.
     pub spread_runs: u64,
+    /// Median arrival spread (last − first arrival) of the successful runs (s).
     pub arrival_spread_median_s: Option<f64>,
+    /// Its 90th percentile (s).
     pub arrival_spread_p90_s: Option<f64>,
+    /// Median over the runs of the closest any UAV came to any threat (m); `null` without
+    /// threats.
     pub min_threat_distance_median_m: Option<f64>,
+    /// Mean sim time at the end of the runs (s).
     pub mean_sim_time_s: Option<f64>,
     /// Runs that failed (`runs − successes`).
     pub failed_runs: u64,
@@ -110,8 +127,10 @@ pub struct MethodStats {
 /// The table rows of one point (a compare has one point, with `value = None`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PointStats {
+    /// The swept value as given; absent in a compare.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub value: Option<String>,
+    /// One entry per method, in `--methods` order.
     pub methods: Vec<MethodStats>,
 }
 

@@ -26,17 +26,23 @@ use hdrhistogram::Histogram;
 /// Everything a run is defined by.
 #[derive(Debug, Clone)]
 pub struct RunSpec {
+    /// The scenario, final: file, `--set`s and fault flags applied.
     pub scenario: Scenario,
+    /// The seed of the initial state and of every fault decision.
     pub seed: u64,
+    /// The safety method every agent runs.
     pub method: SafetyMethod,
+    /// Sim time to play at most (s).
     pub duration: f64,
 }
 
 impl RunSpec {
+    /// The world's configuration ([`WorldConfig::of_scenario`]).
     pub fn world_config(&self) -> WorldConfig {
         WorldConfig::of_scenario(&self.scenario, self.duration, self.seed)
     }
 
+    /// The configuration of agent `id` in a swarm of `n_agents`.
     pub fn agent_config(&self, id: u32, n_agents: usize) -> AgentConfig {
         AgentConfig {
             id,

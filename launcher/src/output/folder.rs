@@ -35,12 +35,15 @@ pub fn partial_name(out: &Path, pid: u32) -> PathBuf {
 /// The rows of a run as the run folder needs them; optionally every radio delivery.
 #[derive(Default)]
 pub struct FolderRecorder {
+    /// The world and agent rows: world.csv, agents.csv and the plots.
     pub rows: MemoryRecorder,
     /// (tick, sender, receiver) of every delivered peer message, when asked for.
     pub deliveries: Option<Vec<(u64, u32, u32)>>,
 }
 
 impl FolderRecorder {
+    /// A recorder that also logs every delivery when `log_deliveries` (`--log-deliveries`,
+    /// deliveries.csv).
     pub fn new(log_deliveries: bool) -> Self {
         FolderRecorder {
             rows: MemoryRecorder::default(),
@@ -66,9 +69,14 @@ impl Recorder for FolderRecorder {
 /// Where a finished run goes and what is shown of it.
 #[derive(Debug, Clone)]
 pub struct FolderOptions {
+    /// The run folder, by its final name (it is written under a hidden temporary one and
+    /// renamed).
     pub out: PathBuf,
+    /// Draw the PNG plots (not `--no-plots`).
     pub plots: bool,
+    /// Replace an existing folder of that name (`--force`).
     pub force: bool,
+    /// Print nothing but errors (`--quiet`).
     pub quiet: bool,
 }
 

@@ -54,19 +54,36 @@ impl Default for PlotOptions {
     }
 }
 
+/// Why a figure could not be drawn.
 #[derive(Debug, thiserror::Error)]
 pub enum PlotError {
+    /// The plot folder could not be created.
     #[error("cannot create plot folder {path}: {source}")]
     Dir {
+        /// The folder.
         path: PathBuf,
+        /// The I/O error.
         source: std::io::Error,
     },
+    /// plotters rejected the embedded DejaVu font.
     #[error("the embedded DejaVu font was rejected by plotters")]
     Font,
+    /// plotters failed to draw a figure.
     #[error("cannot draw {path}: {message}")]
-    Draw { path: PathBuf, message: String },
+    Draw {
+        /// The figure's file.
+        path: PathBuf,
+        /// What plotters said.
+        message: String,
+    },
+    /// The plot size is below 400 × 300 px.
     #[error("plot size {width}x{height} is too small (at least 400x300)")]
-    Size { width: u32, height: u32 },
+    Size {
+        /// The requested width (px).
+        width: u32,
+        /// The requested height (px).
+        height: u32,
+    },
 }
 
 /// Font family name the figures ask for; bound to DejaVu Sans once per process.

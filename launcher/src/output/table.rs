@@ -5,6 +5,7 @@ use std::fmt::Write as _;
 /// One UAV's outcome as the table shows it (the lead maps the run summary onto this).
 #[derive(Debug, Clone, PartialEq)]
 pub struct UavOutcomeRow {
+    /// The UAV's id.
     pub id: u32,
     /// Free text, e.g. `arrived`, `killed`, `flying`.
     pub status: String,

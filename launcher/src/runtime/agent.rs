@@ -29,6 +29,7 @@ pub enum AgentEnd {
     WorldLeft,
 }
 
+/// `hawk agent`: plays one UAV's agent process until the world stops the run or leaves it.
 pub fn agent_main(args: &AgentArgs) -> Result<(), Failure> {
     start_child(&args.child)?;
     let spec = args.child.spec().bad_input()?;

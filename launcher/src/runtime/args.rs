@@ -20,10 +20,13 @@ pub struct ChildArgs {
     /// Scenario overrides, in order (the launcher passes none: its file is already final).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+    /// The run's seed.
     #[arg(long)]
     pub seed: u64,
+    /// The safety method, by name (as `--safety` of `hawk run`).
     #[arg(long, value_name = "METHOD")]
     pub safety: String,
+    /// Sim time to play (s).
     #[arg(long, value_name = "S")]
     pub duration: f64,
     /// The run's iceoryx2 namespace ([`hawk_bus::ipc::RunId`]).
@@ -44,6 +47,7 @@ pub struct ChildArgs {
 /// `hawk world`: the world process of a multi-process run.
 #[derive(Debug, Clone, Args)]
 pub struct WorldArgs {
+    /// What every process of the run is started with.
     #[command(flatten)]
     pub child: ChildArgs,
     /// Process ids of agents 0, 1, …, recorded in the summary.
@@ -52,12 +56,16 @@ pub struct WorldArgs {
     /// The run folder to write (the launcher has already checked it may be written).
     #[arg(long)]
     pub out: PathBuf,
+    /// Replace an existing --out folder.
     #[arg(long)]
     pub force: bool,
+    /// Skip the PNG plots.
     #[arg(long)]
     pub no_plots: bool,
+    /// Print nothing but errors.
     #[arg(long)]
     pub quiet: bool,
+    /// Also write deliveries.csv: every peer message the radio delivered.
     #[arg(long)]
     pub log_deliveries: bool,
     /// How long to wait for every agent to connect before tick 0.
@@ -71,8 +79,10 @@ pub struct WorldArgs {
 /// `hawk agent --id i`: one UAV's process.
 #[derive(Debug, Clone, Args)]
 pub struct AgentArgs {
+    /// What every process of the run is started with.
     #[command(flatten)]
     pub child: ChildArgs,
+    /// The UAV this agent flies.
     #[arg(long)]
     pub id: u32,
     /// How long to wait for the world to appear before giving up.

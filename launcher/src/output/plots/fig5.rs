@@ -25,6 +25,7 @@ use super::{register_fonts, PlotError, PlotOptions, FONT};
 /// What happened to a UAV, marked where it happened.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum MarkKind {
+    /// Arrived at a target of its own.
     Arrived,
     /// Arrived at a target another UAV also arrived at.
     DuplicateArrival,
@@ -69,7 +70,9 @@ impl MarkKind {
 /// An event of a run at a z-down position (m).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Mark {
+    /// What happened.
     pub kind: MarkKind,
+    /// Where: the UAV's position then (m, z down).
     pub pos: [f64; 3],
 }
 
@@ -80,7 +83,9 @@ pub struct Fig5Panel {
     pub title: String,
     /// The run's telemetry and ground-truth rows (any order; they may be thinned).
     pub agents: Vec<Telemetry>,
+    /// The ground-truth rows (targets and threats).
     pub world: Vec<WorldRow>,
+    /// The run's events, marked on the top view.
     pub marks: Vec<Mark>,
 }
 
