@@ -61,6 +61,7 @@ fn opts(out: &Path, jobs: usize) -> Options {
         plots: false,
         progress: false,
         command_line: vec!["test".into()],
+        shard: None,
     }
 }
 

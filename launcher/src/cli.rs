@@ -34,6 +34,9 @@ pub enum Command {
     /// The same table for each value of one scenario key, and success against the value.
     #[command(after_help = crate::campaign::RESULTS_HELP)]
     Sweep(crate::campaign::SweepArgs),
+    /// Put the shard folders of one campaign (`compare`/`sweep … --shard I/K --out DIR`)
+    /// together into OUT: the same CSV, JSON and plot as the campaign run on one machine.
+    Merge(crate::campaign::merge::MergeArgs),
     /// The iceoryx2 floor, the multi-process runtime and the in-process engine for each N,
     /// side by side: bench.json, bench.md and a table.
     Bench(crate::bench::BenchArgs),
@@ -52,6 +55,7 @@ pub fn main() -> ExitCode {
         Command::Agent(args) => crate::runtime::agent_main(&args).map(|()| true),
         Command::Compare(args) => return crate::campaign::compare_main(&args),
         Command::Sweep(args) => return crate::campaign::sweep_main(&args),
+        Command::Merge(args) => crate::campaign::merge::merge_main(&args).map(|()| true),
         Command::Bench(args) => crate::bench::bench_main(&args),
         Command::FloorAgent(args) => crate::bench::floor_agent_main(&args).map(|()| true),
     };

@@ -61,6 +61,11 @@ pub struct CampaignArgs {
     /// Print nothing but errors (no progress bar, no table).
     #[arg(long, short)]
     pub quiet: bool,
+    /// Play only shard I of K of the runs (1 ≤ I ≤ K), into its own --out folder; `hawk
+    /// merge` puts the K shard folders together. Shard I plays every method of the (value,
+    /// seed) pairs numbered g = seed position · values + value position with g mod K = I−1.
+    #[arg(long, value_name = "I/K")]
+    pub shard: Option<String>,
 }
 
 /// `hawk compare`.
@@ -82,7 +87,7 @@ pub struct CompareArgs {
     #[arg(
         long,
         value_name = "SEED",
-        conflicts_with_all = ["seeds", "first_seed", "resume", "force", "no_plots"]
+        conflicts_with_all = ["seeds", "first_seed", "resume", "force", "no_plots", "shard"]
     )]
     pub figure: Option<u64>,
 }

@@ -3,6 +3,7 @@
 
 use super::plan::Plan;
 use super::record::{from_line, header, is_legacy_header, to_line, RunRecord};
+use super::shard::Shard;
 use crate::output::atomic::write_atomic;
 use anyhow::{anyhow, bail, Context};
 use serde_json::{json, Value};
@@ -25,9 +26,12 @@ pub fn png_path(dir: &Path, plan: &Plan) -> PathBuf {
     dir.join(format!("{}.png", plan.kind.stem()))
 }
 
-fn manifest(plan: &Plan) -> Value {
+/// What `campaign.json` says of `plan` (and of its shard). A shard's also holds the shard
+/// and the effective scenario of every point, so `hawk merge` can rebuild the plan without
+/// the scenario file.
+pub fn manifest(plan: &Plan, shard: Option<Shard>) -> Value {
     let values: Vec<Option<&str>> = plan.points.iter().map(|p| p.value.as_deref()).collect();
-    json!({
+    let mut doc = json!({
         "kind": plan.kind.stem(),
         "key": match &plan.kind { super::plan::Kind::Sweep { key } => Some(key), _ => None },
         "values": values,
@@ -35,7 +39,36 @@ fn manifest(plan: &Plan) -> Value {
         "scenario": plan.points.first().map(|p| p.scenario.name.clone()),
         "fingerprint": plan.fingerprint(),
         "methods": plan.methods.iter().map(|m| m.name()).collect::<Vec<_>>(),
-    })
+    });
+    if let Some(shard) = shard {
+        doc["shard"] = json!(shard);
+        doc["points"] = plan
+            .points
+            .iter()
+            .map(|p| json!({ "value": p.value, "scenario": p.scenario }))
+            .collect();
+    }
+    doc
+}
+
+/// How the campaign of manifest `theirs` differs from `ours` (their fingerprints differ), in
+/// words: `it holds a sweep`, `its methods are …`, `it sweeps … over …` or `its scenario …`.
+pub fn how_differs(theirs: &Value, ours: &Value) -> String {
+    if theirs.get("kind") != ours.get("kind") {
+        format!(
+            "it holds a {}",
+            theirs["kind"].as_str().unwrap_or("different campaign")
+        )
+    } else if theirs.get("methods") != ours.get("methods") {
+        format!("its methods are {}", theirs["methods"])
+    } else if theirs.get("key") != ours.get("key") || theirs.get("values") != ours.get("values") {
+        format!("it sweeps {} over {}", theirs["key"], theirs["values"])
+    } else {
+        format!(
+            "its scenario ({}, after overrides) differs",
+            theirs["config"].as_str().unwrap_or("?")
+        )
+    }
 }
 
 /// The default folder: `runs/<scenario>-compare` or `runs/<scenario>-sweep-<key>`; a new
@@ -114,17 +147,19 @@ pub fn csv_text(rows: &[RunRecord], sweep: bool) -> String {
     s
 }
 
-/// Makes `dir` ready for `plan`; returns the rows already finished there (resume only).
-/// Input errors (wrong folder, other campaign) are `Err` with one line naming the folder.
+/// Makes `dir` ready for `plan` (or its `shard`); returns the rows already finished there
+/// (resume only). Input errors (wrong folder, other campaign, other shard) are `Err` with one
+/// line naming the folder.
 pub fn prepare(
     dir: &Path,
     plan: &Plan,
     resume: bool,
     force: bool,
+    shard: Option<Shard>,
 ) -> anyhow::Result<Vec<RunRecord>> {
     let manifest_path = dir.join(MANIFEST);
     let sweep = plan.kind.is_sweep();
-    let ours = manifest(plan);
+    let ours = manifest(plan, shard);
     if resume {
         let text = fs::read_to_string(&manifest_path).map_err(|_| {
             anyhow!(
@@ -136,26 +171,22 @@ pub fn prepare(
         let theirs: Value = serde_json::from_str(&text)
             .map_err(|e| anyhow!("--resume: {}: unreadable: {e}", manifest_path.display()))?;
         if theirs.get("fingerprint") != ours.get("fingerprint") {
-            let what = if theirs.get("kind") != ours.get("kind") {
-                format!(
-                    "it holds a {}",
-                    theirs["kind"].as_str().unwrap_or("different campaign")
-                )
-            } else if theirs.get("methods") != ours.get("methods") {
-                format!("its methods are {}", theirs["methods"])
-            } else if theirs.get("key") != ours.get("key")
-                || theirs.get("values") != ours.get("values")
-            {
-                format!("it sweeps {} over {}", theirs["key"], theirs["values"])
-            } else {
-                format!(
-                    "its scenario ({}, after overrides) differs",
-                    theirs["config"].as_str().unwrap_or("?")
-                )
-            };
+            let what = how_differs(&theirs, &ours);
             bail!(
                 "--resume: {} is a different campaign: {what} (start a new one with another --out, or --force to replace it)",
                 dir.display()
+            );
+        }
+        if theirs.get("shard") != ours.get("shard") {
+            let what = |m: &Value| match m.get("shard") {
+                Some(s) => format!("shard {}/{} of the campaign", s["index"], s["count"]),
+                None => "the whole campaign".to_string(),
+            };
+            bail!(
+                "--resume: {} holds {}, not {} (resume it with the --shard it was started with)",
+                dir.display(),
+                what(&theirs),
+                what(&ours)
             );
         }
         let csv = csv_path(dir, plan);

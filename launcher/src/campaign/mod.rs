@@ -15,6 +15,8 @@
 //!   3 a run failed, 130 interrupted.
 //! - Statistics: see [`report`]; why runs failed: [`record`] (per run) and [`report`] (per
 //!   method); allocation churn: [`churn`].
+//! - Many machines: `--shard I/K` plays one shard of the runs into its own folder and
+//!   `hawk merge` puts the shards together ([`shard`] has the rule, [`merge`] the checks).
 //! - `hawk compare --figure SEED` draws the paper's Figure 5 for one seed instead of running a
 //!   campaign ([`figure`]).
 
@@ -22,12 +24,14 @@ pub mod args;
 pub mod churn;
 pub mod figure;
 pub mod folder;
+pub mod merge;
 pub mod plan;
 pub mod plot;
 pub mod progress;
 pub mod record;
 pub mod report;
 pub mod runner;
+pub mod shard;
 pub mod stats;
 
 pub use args::{CampaignArgs, CompareArgs, SweepArgs};
@@ -37,6 +41,7 @@ use crate::output::atomic::write_atomic;
 use plan::{Job, Kind, Plan};
 use record::RunRecord;
 use report::PointStats;
+use shard::Shard;
 use signal_hook::consts::SIGINT;
 use signal_hook::iterator::Signals;
 use std::collections::HashSet;
@@ -77,6 +82,8 @@ pub struct Options {
     pub progress: bool,
     /// Recorded in the JSON.
     pub command_line: Vec<String>,
+    /// Play only this shard of the runs (`--shard I/K`); `None` plays them all.
+    pub shard: Option<Shard>,
 }
 
 /// What a campaign ended with.
@@ -104,9 +111,13 @@ fn key_of(plan: &Plan, r: &RunRecord) -> Option<Job> {
 pub fn run_campaign(plan: &Plan, opts: &Options, stop: &AtomicBool) -> Result<Finished, Failure> {
     let started = Instant::now();
     let dir = &opts.out;
-    let old = folder::prepare(dir, plan, opts.resume, opts.force).bad_input()?;
+    let old = folder::prepare(dir, plan, opts.resume, opts.force, opts.shard).bad_input()?;
 
-    let all = plan.jobs();
+    let all = match opts.shard {
+        Some(s) => s.jobs(plan),
+        None => plan.jobs(),
+    };
+    let mine: HashSet<Job> = all.iter().copied().collect();
     let mut done: HashSet<Job> = HashSet::new();
     let mut records: Vec<RunRecord> = Vec::new();
     // Rows of the folder outside this plan (e.g. seeds beyond a smaller --seeds) are kept in
@@ -114,6 +125,7 @@ pub fn run_campaign(plan: &Plan, opts: &Options, stop: &AtomicBool) -> Result<Fi
     let mut foreign: Vec<RunRecord> = Vec::new();
     for r in old {
         match key_of(plan, &r) {
+            Some(j) if !mine.contains(&j) => foreign.push(r),
             Some(j) if done.insert(j) => records.push(r),
             Some(_) => {}
             None => foreign.push(r),
@@ -197,6 +209,26 @@ fn write_outputs(
         "jobs": opts.jobs,
         "wall_s": f.wall_s,
     });
+    if let Some(shard) = opts.shard {
+        let runs: Vec<serde_json::Value> = f
+            .records
+            .iter()
+            .map(|r| {
+                let mut run = serde_json::json!({ "method": r.method.name(), "seed": r.seed });
+                if let Some(v) = &r.value {
+                    run["value"] = v.clone().into();
+                }
+                run
+            })
+            .collect();
+        doc["shard"] = serde_json::json!({
+            "index": shard.index,
+            "count": shard.count,
+            "campaign": plan.campaign_fingerprint(),
+            "run_count": f.planned,
+            "runs": runs,
+        });
+    }
     match &plan.kind {
         Kind::Compare => {
             doc["table"] = serde_json::to_value(f.table.first().map(|p| &p.methods))?;
@@ -268,6 +300,10 @@ fn options(a: &CampaignArgs, plan: &Plan) -> anyhow::Result<Options> {
         Some(j) => j,
         None => std::thread::available_parallelism().map_or(1, |n| n.get()),
     };
+    let shard = a.shard.as_deref().map(str::parse::<Shard>).transpose()?;
+    if shard.is_some() && a.out.is_none() {
+        anyhow::bail!("--shard: give each shard its own folder with --out (e.g. --out shards/1)");
+    }
     Ok(Options {
         out: a
             .out
@@ -279,6 +315,7 @@ fn options(a: &CampaignArgs, plan: &Plan) -> anyhow::Result<Options> {
         plots: !a.no_plots,
         progress: !a.quiet && std::io::stderr().is_terminal(),
         command_line: std::env::args().collect(),
+        shard,
     })
 }
 

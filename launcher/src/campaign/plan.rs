@@ -120,6 +120,16 @@ impl Plan {
         });
         format!("{:016x}", fnv1a(doc.to_string().as_bytes()))
     }
+
+    /// [`Plan::fingerprint`] with the seeds: what every shard of one campaign has in common
+    /// (`hawk merge` refuses shards whose campaign fingerprints differ).
+    pub fn campaign_fingerprint(&self) -> String {
+        let doc = serde_json::json!({
+            "plan": self.fingerprint(),
+            "seeds": self.seeds,
+        });
+        format!("{:016x}", fnv1a(doc.to_string().as_bytes()))
+    }
 }
 
 /// The scenario each (point, seed) of a plan plays once its nominal-path threats are placed:
