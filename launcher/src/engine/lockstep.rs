@@ -123,18 +123,21 @@ impl Collector {
         let Ok(dead) = port.dead_agents() else {
             return false;
         };
-        let mut found = false;
-        for &id in candidates {
-            let i = id as usize;
-            if self.dead[i] || dead.binary_search(&id).is_err() {
-                continue;
-            }
-            self.dead[i] = true;
-            found = true;
-            let released = port.release_dead().unwrap_or(false);
+        let newly: Vec<u32> = candidates
+            .iter()
+            .copied()
+            .filter(|&id| !self.dead[id as usize] && dead.binary_search(&id).is_ok())
+            .collect();
+        if newly.is_empty() {
+            return false;
+        }
+        // One release frees every dead node's resources: once for all found this look.
+        let released = port.release_dead().unwrap_or(false);
+        for &id in &newly {
+            self.dead[id as usize] = true;
             sup.died(id, k, released);
         }
-        found
+        true
     }
 
     /// A killed process dies at once: look for it (at most every [`KILL_CHECK`]) before
@@ -190,7 +193,7 @@ impl Collector {
         port.collect_into(k, &pending, deadline, got)?;
         if got.len() < pending.len() {
             pending.retain(|id| !got.iter().any(|r| r.agent == *id));
-            if self.find_dead(port, sup, k, &pending.clone()) {
+            if self.find_dead(port, sup, k, &pending) {
                 pending.retain(|&id| !self.dead[id as usize]);
             }
         } else {
