@@ -242,21 +242,22 @@ fn cases() -> Vec<(&'static str, String, &'static str, &'static str, bool)> {
             true,
         ),
         (
-            "UAVs × ticks over the memory budget",
-            sub("n_uavs = 2", "n_uavs = 1000").replacen("duration = 5.0", "duration = 3600.0", 1),
+            // 10 000 UAVs for an hour: 1.2 TiB of rows (a thousand would stream 120 GiB).
+            "UAVs × ticks over the recording budget",
+            sub("n_uavs = 2", "n_uavs = 10000").replacen("duration = 5.0", "duration = 3600.0", 1),
             "n_uavs",
-            "memory",
+            "recording",
             true,
         ),
         (
-            "targets × ticks over the memory budget",
+            "targets × ticks over the recording budget",
             sub("n_targets = 3", "n_targets = 100000").replacen(
                 "duration = 5.0",
                 "duration = 3600.0",
                 1,
             ),
             "n_targets",
-            "memory",
+            "recording",
             true,
         ),
     ]

@@ -1,5 +1,6 @@
-//! `hawk bench --quick` end to end: it runs, exits 0 and writes bench.json with every leg's
-//! figures (never a time asserted: only that they are finite and positive).
+//! `hawk bench --quick` end to end, over both transports in one invocation: it runs, exits 0
+//! and writes bench.json with every leg's figures for each (never a time asserted: only
+//! that they are finite and positive).
 
 use serde_json::Value;
 use std::process::Command;
@@ -17,7 +18,15 @@ fn quick_bench_writes_every_figure() {
     let out = std::env::temp_dir().join(format!("hawk-bench-test-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
     let status = Command::new(env!("CARGO_BIN_EXE_hawk"))
-        .args(["bench", "--quick", "--n", "6", "--out"])
+        .args([
+            "bench",
+            "--quick",
+            "--n",
+            "6",
+            "--transport",
+            "iceoryx2,zenoh",
+            "--out",
+        ])
         .arg(&out)
         .status()
         .unwrap();
@@ -26,8 +35,31 @@ fn quick_bench_writes_every_figure() {
     let bench: Value = serde_json::from_str(&text).unwrap();
     assert!(bench["machine"]["nproc"].as_u64().unwrap() >= 1);
     let rows = bench["rows"].as_array().unwrap();
-    assert_eq!(rows.len(), 1);
-    let row = &rows[0];
+    assert_eq!(rows.len(), 2, "one row per transport");
+    assert_eq!(rows[0]["transport"], "iceoryx2");
+    assert_eq!(rows[1]["transport"], "zenoh");
+    // The in-process leg is played once and shared.
+    assert_eq!(rows[0]["in_process"], rows[1]["in_process"]);
+    for row in rows {
+        every_figure(row);
+    }
+    let md = std::fs::read_to_string(out.join("bench.md")).unwrap();
+    assert!(
+        md.contains("| 6 | iceoryx2 |"),
+        "bench.md has no N = 6 row:\n{md}"
+    );
+    assert!(
+        md.contains("| 6 | zenoh |"),
+        "bench.md has no zenoh row:\n{md}"
+    );
+    assert!(
+        md.contains("decide CPU p50/p99"),
+        "bench.md has no CPU column:\n{md}"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+fn every_figure(row: &Value) {
     assert_eq!(row["n"], 6);
     assert!(row["ticks"].as_u64().unwrap() > 0);
     for leg in ["floor", "runtime", "in_process"] {
@@ -68,11 +100,4 @@ fn quick_bench_writes_every_figure() {
     // The agents' peak RSS is always known: from the summary or sampled from /proc.
     assert!(row["runtime"]["agent_peak_rss_kib"].as_u64().unwrap() > 0);
     assert!(row["floor"]["agent_peak_rss_kib"].as_u64().unwrap() > 0);
-    let md = std::fs::read_to_string(out.join("bench.md")).unwrap();
-    assert!(md.contains("| 6 |"), "bench.md has no N = 6 row:\n{md}");
-    assert!(
-        md.contains("decide CPU p50/p99"),
-        "bench.md has no CPU column:\n{md}"
-    );
-    let _ = std::fs::remove_dir_all(&out);
 }

@@ -156,7 +156,13 @@ fn twenty_percent_loss_multi_process_is_the_in_process_run_and_replays() {
     for a in lat["agents"].as_array().unwrap() {
         assert!(a["peak_rss_kib"].as_u64().unwrap() > 0, "{a}");
     }
-    assert!(summary(&ip)["latency"]["world_peak_rss_kib"].is_null());
+    // In-process, the one process's peak: world, agents and recording.
+    assert!(
+        summary(&ip)["latency"]["world_peak_rss_kib"]
+            .as_u64()
+            .unwrap()
+            > 0
+    );
     // CPU time of the ticks, from the scheduler's accounts of all seven processes.
     let cpu = &lat["cpu"];
     assert_eq!(cpu["agents_read"], 6, "{cpu}");
@@ -239,12 +245,21 @@ fn a_two_second_stall_multi_process_is_readmitted_and_ends_conflict_free() {
 
 /// A stalled agent drains nothing, and the tick it resumes with delivers messages sent up to
 /// `max_delay + 1` ticks before: the radio must have kept them (each sender's last
-/// `max_delay + 2`), as the in-memory radio does.
+/// `max_delay + 2`), as the in-memory radio does. deliveries.csv lists every message a
+/// receiver was handed, the late ones with the tick they were sent, the same in both modes.
 #[test]
 fn a_stall_with_delayed_messages_multi_process_is_the_in_process_run() {
     let (mp, ip) = (out_dir("stall-delay-mp"), out_dir("stall-delay-ip"));
     let cfg = "configs/paper-4.1.toml";
-    let args = ["--delay", "0..3", "--stall", "3@20+2", "--duration", "30"];
+    let args = [
+        "--delay",
+        "0..3",
+        "--stall",
+        "3@20+2",
+        "--duration",
+        "30",
+        "--log-deliveries",
+    ];
     run(cfg, &args, &mp);
     run(cfg, &[&args[..], &["--in-process"]].concat(), &ip);
     assert_same_recordings(&mp, &ip);
@@ -254,6 +269,30 @@ fn a_stall_with_delayed_messages_multi_process_is_the_in_process_run() {
         "{}",
         s["messages"]
     );
+    let log = std::fs::read_to_string(mp.join("deliveries.csv")).unwrap();
+    assert!(log == std::fs::read_to_string(ip.join("deliveries.csv")).unwrap());
+    let mut lines = log.lines();
+    assert_eq!(lines.next(), Some("tick,sender,receiver,sent"));
+    let (mut rows, mut late) = (0, 0);
+    for l in lines {
+        let f: Vec<u64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+        assert!(f[3] < f[0], "sent after delivered: {l}");
+        // Agent 3 is silent over 20–22 s: it gets no tick, so it is handed nothing.
+        assert!(
+            !(f[2] == 3 && (2005..2195).contains(&f[0])),
+            "to the stalled agent: {l}"
+        );
+        rows += 1;
+        late += u64::from(f[3] + 1 < f[0]);
+    }
+    // The radio's counts include what it decided for the stalled agent, which was never
+    // handed over; the file lists what the receivers were handed.
+    let m = &s["messages"];
+    assert!(
+        late > 0 && late <= m["delivered_late"].as_u64().unwrap(),
+        "{late}: {m}"
+    );
+    assert!(rows <= m["delivered"].as_u64().unwrap(), "{rows}: {m}");
     for a in s["bus"]["agents"].as_array().unwrap() {
         assert_eq!(
             a["missing_peers"], 0,

@@ -238,7 +238,7 @@ fn a_crashed_agent_is_recorded_lost_and_the_run_goes_on() {
     let run_id = wait_until_playing(&g, 6);
     let agent = group_members(g.pid())
         .into_iter()
-        .find(|(_, cmd)| cmd.contains(" agent --id 1 "))
+        .find(|(_, cmd)| cmd.contains(" ipc-agent --id 1 "))
         .expect("agent 1's process");
     kill(Pid::from_raw(agent.0), Signal::SIGKILL).unwrap();
     let pgid = g.pid();
@@ -275,7 +275,7 @@ fn a_crashed_agent_is_recorded_lost_and_the_run_goes_on() {
 #[test]
 fn a_child_of_another_protocol_version_refuses_clearly() {
     let o = run(&[
-        "agent",
+        "ipc-agent",
         "--id",
         "0",
         "--seed",

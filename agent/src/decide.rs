@@ -440,6 +440,7 @@ fn report(
         target,
         target_pos: track.map_or([0.0; 3], |t| t.pos),
         target_vel: track.map_or([0.0; 3], |t| t.vel),
+        anchor_pos: alloc.anchor_pos.map_or([0.0; 3], |p| arr(&p)),
         u_pn: arr(&nominal.u_pn),
         u_pp: arr(&nominal.u_pp),
         u_t: arr(&nominal.u_t),

@@ -408,6 +408,7 @@ fn telemetry(t: &Telemetry, n_agents: usize) -> Result<(), CodecError> {
         ("telemetry.vel", &t.vel),
         ("telemetry.target_pos", &t.target_pos),
         ("telemetry.target_vel", &t.target_vel),
+        ("telemetry.anchor_pos", &t.anchor_pos),
         ("telemetry.u_pn", &t.u_pn),
         ("telemetry.u_pp", &t.u_pp),
         ("telemetry.u_t", &t.u_t),

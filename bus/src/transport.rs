@@ -6,8 +6,9 @@
 //! only the delivered peer messages, decides, and sends its [`AgentReport`] to the world and
 //! its [`PeerMessage`] to the radio. The world collects the reports and steps.
 
+pub use crate::stats::{AgentStats, WorldStats};
 pub use hawk_model::msg::AgentTick;
-use hawk_model::msg::{AgentReport, PeerMessage};
+use hawk_model::msg::{AgentFinal, AgentReport, PeerMessage};
 use std::time::Duration;
 
 /// Errors a transport reports.
@@ -29,6 +30,10 @@ pub enum TransportError {
         /// This build's [`hawk_model::msg::PROTOCOL_VERSION`].
         ours: u32,
     },
+    /// The world told this agent to die (a scheduled kill of an agent on another host, which
+    /// the world cannot SIGKILL): its process must end at once, without an account.
+    #[error("killed by the world (a scheduled kill)")]
+    Killed,
     /// Anything else the transport failed at, described.
     #[error("transport failure: {0}")]
     Other(String),
@@ -99,4 +104,31 @@ pub trait AgentPort {
     fn world_alive(&mut self) -> bool {
         true
     }
+}
+
+/// The world's side of a transport between processes: besides the ticks, the end of the run
+/// and the agents' end-of-run accounts.
+pub trait ProcessWorld: WorldPort {
+    /// The run's last tick is over: every agent still waiting sees [`TransportError::Closed`]
+    /// and sends its account.
+    fn end_ticks(&mut self);
+    /// After [`ProcessWorld::end_ticks`]: the account of each agent in `expected`, waiting at
+    /// most `deadline` in all; sorted by agent, an agent that sent none absent.
+    fn collect_finals(
+        &mut self,
+        expected: &[u32],
+        deadline: Duration,
+    ) -> Result<Vec<AgentFinal>, TransportError>;
+    /// What the world side saw (rejections, stale reports, misses, lost wake-ups).
+    fn stats(&self) -> &WorldStats;
+}
+
+/// An agent's side of a transport between processes.
+pub trait ProcessAgent: AgentPort {
+    /// The agent's id.
+    fn id(&self) -> u32;
+    /// What this side saw (rejections, skipped ticks, missing peers, lost wake-ups).
+    fn stats(&self) -> &AgentStats;
+    /// Sends the world this agent's end-of-run account (after the last tick).
+    fn send_final(&mut self, account: &AgentFinal) -> Result<(), TransportError>;
 }

@@ -23,12 +23,20 @@ pub struct Cli {
 pub enum Command {
     /// Play one scenario end to end and write a run folder (summary, telemetry, plots).
     Run(RunArgs),
-    /// The world process of a multi-process run (started by `hawk run`).
-    #[command(hide = true)]
-    World(crate::runtime::WorldArgs),
-    /// One UAV's process of a multi-process run (started by `hawk run`).
-    #[command(hide = true)]
-    Agent(crate::runtime::AgentArgs),
+    /// The world of a run over zenoh, whose agents join it from this host or others: it
+    /// prepares the run as `hawk run` does, listens (loopback unless --listen says
+    /// otherwise), waits for the scenario's N agents (`hawk agent --connect`), plays the run
+    /// and writes the run folder here.
+    World(crate::runtime::HostArgs),
+    /// One UAV's agent, joining a world over zenoh (`hawk world --listen`) from any host:
+    /// the world sends it the scenario.
+    Agent(crate::runtime::JoinArgs),
+    /// The world process of an iceoryx2 run (started by `hawk run`).
+    #[command(name = "ipc-world", hide = true)]
+    IpcWorld(crate::runtime::WorldArgs),
+    /// One UAV's process of an iceoryx2 run (started by `hawk run`).
+    #[command(name = "ipc-agent", hide = true)]
+    IpcAgent(crate::runtime::AgentArgs),
     /// The paper's method against its baselines over many seeds: a table with 95% intervals
     /// and the causes of the failures, compare.csv / compare.json / compare.png; or, with
     /// --figure SEED, the paper's Figure 5 for one seed.
@@ -37,6 +45,11 @@ pub enum Command {
     /// The same table for each value of one scenario key, and success against the value.
     #[command(after_help = crate::campaign::RESULTS_HELP)]
     Sweep(crate::campaign::SweepArgs),
+    /// A Rerun recording (.rrd) of a finished run folder: the UAVs, threats, targets, anchors,
+    /// task sphere, comm links and events in 3D over sim time, the scalars of Figures 7–9
+    /// per UAV and the summary. Needs Python with rerun-sdk (tools/rerun/requirements.txt;
+    /// the interpreter is $HAWK_PYTHON, else python3). Open it with `rerun FILE.rrd`.
+    View(crate::command::view::ViewArgs),
     /// Put the shard folders of one campaign (`compare`/`sweep … --shard I/K --out DIR`)
     /// together into OUT: the same CSV, JSON and plot as the campaign run on one machine.
     Merge(crate::campaign::merge::MergeArgs),
@@ -54,10 +67,13 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run(args) => crate::command::run::execute(&args),
-        Command::World(args) => crate::runtime::world_main(&args),
-        Command::Agent(args) => crate::runtime::agent_main(&args).map(|()| true),
+        Command::World(args) => crate::runtime::host_main(&args),
+        Command::Agent(args) => crate::runtime::join_main(&args).map(|()| true),
+        Command::IpcWorld(args) => crate::runtime::world_main(&args),
+        Command::IpcAgent(args) => crate::runtime::agent_main(&args).map(|()| true),
         Command::Compare(args) => return crate::campaign::compare_main(&args),
         Command::Sweep(args) => return crate::campaign::sweep_main(&args),
+        Command::View(args) => crate::command::view::view_main(&args).map(|()| true),
         Command::Merge(args) => crate::campaign::merge::merge_main(&args).map(|()| true),
         Command::Bench(args) => crate::bench::bench_main(&args),
         Command::FloorAgent(args) => crate::bench::floor_agent_main(&args).map(|()| true),

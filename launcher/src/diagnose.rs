@@ -249,23 +249,33 @@ pub fn passes_of(
     dt: f64,
 ) -> Vec<Option<Pass>> {
     let mut log = MissLog::new(n_uavs, dt);
-    let (mut w, mut a) = (0, 0);
-    while w < world.len() || a < agents.len() {
-        let tick = match (world.get(w), agents.get(a)) {
-            (Some(x), Some(y)) => x.tick.min(y.tick),
-            (Some(x), None) => x.tick,
-            (None, Some(y)) => y.tick,
-            (None, None) => break,
-        };
-        let w_end = w + world[w..].iter().take_while(|r| r.tick == tick).count();
-        log.world_rows(&world[w..w_end]);
-        w = w_end;
-        while a < agents.len() && agents[a].tick == tick {
-            log.agent_row(&agents[a]);
-            a += 1;
+    log.feed(world, agents);
+    log.passes()
+}
+
+impl MissLog {
+    /// Feeds world and agent rows (each in tick order) tick by tick, each tick's world rows
+    /// before its agent rows. A run fed in pieces of whole ticks, in order, is fed as if
+    /// whole: what a streamed recording does ([`crate::output::folder`]).
+    pub fn feed(&mut self, world: &[WorldRow], agents: &[Telemetry]) {
+        let log = self;
+        let (mut w, mut a) = (0, 0);
+        while w < world.len() || a < agents.len() {
+            let tick = match (world.get(w), agents.get(a)) {
+                (Some(x), Some(y)) => x.tick.min(y.tick),
+                (Some(x), None) => x.tick,
+                (None, Some(y)) => y.tick,
+                (None, None) => break,
+            };
+            let w_end = w + world[w..].iter().take_while(|r| r.tick == tick).count();
+            log.world_rows(&world[w..w_end]);
+            w = w_end;
+            while a < agents.len() && agents[a].tick == tick {
+                log.agent_row(&agents[a]);
+                a += 1;
+            }
         }
     }
-    log.passes()
 }
 
 #[cfg(test)]

@@ -234,6 +234,21 @@ pub struct CpuMeter {
     own: Option<u64>,
     pids: Vec<u32>,
     others: Vec<Option<u64>>,
+    /// Every thread of each process (and of this one) is counted, not only one.
+    threads: bool,
+}
+
+/// The CPU time of every thread of process `pid` ("self" for this one), ns.
+fn process_schedstat_ns(pid: &str) -> Option<u64> {
+    let tasks = std::fs::read_dir(format!("/proc/{pid}/task")).ok()?;
+    Some(
+        tasks
+            .filter_map(|t| {
+                let t = t.ok()?;
+                schedstat_ns(&format!("{}/schedstat", t.path().display()))
+            })
+            .sum(),
+    )
 }
 
 /// What a [`CpuMeter`] measured, in ns.
@@ -258,16 +273,47 @@ impl CpuMeter {
                 .iter()
                 .map(|p| schedstat_ns(&format!("/proc/{p}/schedstat")))
                 .collect(),
+            threads: false,
+        }
+    }
+
+    /// As [`CpuMeter::start`], counting every thread of this process and of each of `pids`:
+    /// for processes whose transport works on threads of its own (zenoh's runtime).
+    pub fn start_all_threads(pids: &[u32]) -> CpuMeter {
+        CpuMeter {
+            own: process_schedstat_ns("self"),
+            pids: pids.to_vec(),
+            others: pids
+                .iter()
+                .map(|p| process_schedstat_ns(&p.to_string()))
+                .collect(),
+            threads: true,
+        }
+    }
+
+    fn own_now(&self) -> Option<u64> {
+        if self.threads {
+            process_schedstat_ns("self")
+        } else {
+            schedstat_ns("/proc/thread-self/schedstat")
+        }
+    }
+
+    fn other_now(&self, pid: u32) -> Option<u64> {
+        if self.threads {
+            process_schedstat_ns(&pid.to_string())
+        } else {
+            schedstat_ns(&format!("/proc/{pid}/schedstat"))
         }
     }
 
     /// None when the calling thread's account cannot be read (no /proc).
     pub fn finish(&self) -> Option<CpuUse> {
-        let own_ns = schedstat_ns("/proc/thread-self/schedstat")?.checked_sub(self.own?)?;
+        let own_ns = self.own_now()?.checked_sub(self.own?)?;
         let mut others_ns = 0;
         let mut others_read = 0;
         for (p, start) in self.pids.iter().zip(&self.others) {
-            let end = schedstat_ns(&format!("/proc/{p}/schedstat"));
+            let end = self.other_now(*p);
             if let (Some(s), Some(e)) = (*start, end) {
                 others_ns += e.saturating_sub(s);
                 others_read += 1;

@@ -164,6 +164,52 @@ pub fn describe(status: ExitStatus) -> String {
     }
 }
 
+/// What `n` agent processes of one run (or of the floor) need of the operating system,
+/// checked before any is started, so that a run too large for this machine fails at once
+/// with a message naming the limit instead of dying in iceoryx2 mid-startup.
+///
+/// Open files: every iceoryx2 port keeps its shared-memory segments and sockets open, about
+/// 15 per agent in the world process and 6 per peer in each agent (measured at N = 32: 467
+/// and 173); the soft RLIMIT_NOFILE is raised to the hard one ([`raise_open_files`]), and
+/// the hard one too where the process may (root). Shared memory: the radio's data segments
+/// (N senders × N − 1 receivers × `radio_samples` frames of `radio_bytes`) and the ticks'
+/// and reports' dominate; twice that must be free in `/dev/shm`.
+pub fn check_capacity(
+    n: usize,
+    radio_bytes: usize,
+    radio_samples: usize,
+    tick_bytes: usize,
+) -> anyhow::Result<()> {
+    let need_files = (16 * n + 128) as u64;
+    if let Ok((soft, hard)) = getrlimit(Resource::RLIMIT_NOFILE) {
+        if hard < need_files && setrlimit(Resource::RLIMIT_NOFILE, need_files, need_files).is_err()
+        {
+            anyhow::bail!(
+                "{n} agents need about {need_files} open files in the world process, but the \
+                 hard limit (RLIMIT_NOFILE, `ulimit -Hn`) is {hard}: raise it or run fewer agents"
+            );
+        }
+        if soft < need_files.max(hard) {
+            raise_open_files();
+        }
+    }
+    let shm =
+        (n as u64) * (n.saturating_sub(1) as u64) * (radio_samples as u64) * radio_bytes as u64
+            + (n as u64) * 8 * (tick_bytes as u64 + 1024);
+    if let Ok(fs) = nix::sys::statvfs::statvfs("/dev/shm") {
+        let free = fs.blocks_available() * fs.fragment_size();
+        if free < 2 * shm {
+            anyhow::bail!(
+                "{n} agents need about {} MiB of shared memory, but /dev/shm has {} MiB free: \
+                 free or enlarge it (mount -o remount,size=…) or run fewer agents",
+                (2 * shm) >> 20,
+                free >> 20
+            );
+        }
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

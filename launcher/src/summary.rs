@@ -130,12 +130,15 @@ pub const WALL_CLOCK_FIELDS: [&str; 5] = ["wall_time_s", "latency", "bus", "proc
 pub struct LatencySection {
     /// Always `"us"`.
     pub unit: &'static str,
+    /// Whether ticks and decisions were timed; `false` under `--no-latency`, where every
+    /// distribution below has `count` 0 and only the CPU and peak-RSS figures are measured.
+    pub timed: bool,
     /// The world's critical path of each tick: observations built and published, every
     /// report collected, the world stepped.
     pub world_tick: LatencyStats,
     /// One entry per agent whose timings reached the world (a killed process's are lost).
     pub agents: Vec<AgentLatency>,
-    /// Peak RSS of the world process (KiB); `null` in-process.
+    /// Peak RSS of the world process (KiB); in-process, of the one process.
     pub world_peak_rss_kib: Option<u64>,
     /// CPU time the ticks took; `null` in-process and without `/proc`.
     pub cpu: Option<CpuSection>,
@@ -272,14 +275,20 @@ impl Realtime {
 /// time, when a dead process was seen): it does not replay.
 #[derive(Debug, Clone, Serialize)]
 pub struct Processes {
-    /// The iceoryx2 namespace of the run.
+    /// The run's id: its iceoryx2 namespace, or the prefix of its zenoh keys.
     pub run_id: String,
+    /// The transport between the processes: `iceoryx2` or `zenoh`.
+    pub transport: &'static str,
     /// Process id of the `hawk run` launcher.
     pub launcher_pid: u32,
     /// Process id of the world process (`hawk world`).
     pub world_pid: u32,
     /// Process id of agent i at index i.
     pub agent_pids: Vec<u32>,
+    /// Per agent, the host its process runs on, when it told (over zenoh; empty over
+    /// iceoryx2: all on the world's host).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub agent_hosts: Vec<String>,
     /// From the world's start until every agent was connected (s).
     pub startup_s: f64,
     /// Agent processes the world saw dead (iceoryx2 node state), in order.

@@ -33,6 +33,8 @@ fn telemetry(
         target: ints.1,
         target_pos: v(10),
         target_vel: v(13),
+        // Not a column of agents.csv: the writer must ignore it.
+        anchor_pos: v(16),
         u_pn: v(16),
         u_pp: v(19),
         u_t: v(22),

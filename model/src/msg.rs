@@ -8,7 +8,7 @@
 use serde::{Deserialize, Serialize};
 
 /// Protocol version every process of a run must agree on.
-pub const PROTOCOL_VERSION: u32 = 5;
+pub const PROTOCOL_VERSION: u32 = 6;
 
 /// One tracked object (target or threat) as an agent observes it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -117,6 +117,10 @@ pub struct Telemetry {
     pub target_pos: [f64; 3],
     /// The selected target's observed velocity (m/s; zeros when none).
     pub target_vel: [f64; 3],
+    /// Position of the won anchor p_env,m on the task sphere (21)–(22) as the agent derived it
+    /// this tick (m, z-down; zeros when `anchor` is −1). Not in `agents.csv` (whose columns
+    /// are fixed); `hawk run --rerun` writes it to `anchors.csv` for the viewer.
+    pub anchor_pos: [f64; 3],
     /// PN pursuit term u_PN (m/s²), eq. (36) with the gain of (39).
     pub u_pn: [f64; 3],
     /// PP pursuit term u_PP (m/s²), eq. (37) with the gain of (39).
@@ -171,6 +175,7 @@ impl Telemetry {
             self.pos,
             self.vel,
             self.target_pos,
+            self.anchor_pos,
             self.target_vel,
             self.u_pn,
             self.u_pp,

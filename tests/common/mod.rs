@@ -115,12 +115,19 @@ pub fn group_members(pgid: Pid) -> Vec<(i32, String)> {
     out
 }
 
-/// The group's children whose command line has ` <role> ` (`world` or `agent`).
+/// The group's children playing `role` (`world` or `agent`): their subcommand is the role
+/// (zenoh) or `ipc-<role>` (iceoryx2).
 pub fn children(g: &Group, role: &str) -> Vec<(i32, String)> {
-    let needle = format!(" {role} ");
+    let ipc = format!("ipc-{role}");
     group_members(g.pid())
         .into_iter()
-        .filter(|(pid, cmd)| *pid != g.pid().as_raw() && cmd.contains(&needle))
+        .filter(|(pid, cmd)| {
+            *pid != g.pid().as_raw()
+                && cmd
+                    .split(' ')
+                    .nth(1)
+                    .is_some_and(|sub| sub == role || sub == ipc)
+        })
         .collect()
 }
 

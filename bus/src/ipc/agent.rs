@@ -3,6 +3,7 @@
 use super::config::other;
 use super::*;
 use crate::codec;
+use crate::inbox::{accept_tick, deliver};
 use crate::transport::{AgentPort, AgentTick, TransportError};
 use hawk_model::msg::{AgentFinal, AgentReport, PeerMessage};
 use iceoryx2::config::Config;
@@ -14,23 +15,6 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
-
-/// What an agent side saw.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct AgentStats {
-    /// Frames (ticks and peer messages) that failed to decode, validate or authenticate, by
-    /// cause.
-    pub rejected: Rejections,
-    /// Ticks skipped because a newer one was already waiting (the agent fell behind).
-    pub skipped_ticks: u64,
-    /// Peer messages listed in `deliver_from` or `late` that had not arrived (sender late or
-    /// dead).
-    pub missing_peers: u64,
-    /// Ticks found by the periodic re-check ([`RECHECK`]) instead of by the world's wake-up:
-    /// notifications iceoryx2 lost (or, rarely, one still on its way: a frame is published
-    /// a few µs before its wake-up is sent, and the re-check can fall in between).
-    pub lost_wakeups: u64,
-}
 
 pub(super) struct Peer {
     pub(super) id: u32,
@@ -334,27 +318,20 @@ impl IpcAgent {
             .receive()
             .map_err(|e| other("receiving tick", e))?
         {
-            let t = &mut self.tick_scratch;
-            match codec::decode_into(sample.payload(), self.n_agents, t) {
-                Err(e) => {
-                    if let codec::CodecError::Version { found } = e {
-                        self.other_version = Some(found);
-                    }
-                    count(&mut self.stats.rejected, e.label())
+            if accept_tick(
+                sample.payload(),
+                self.n_agents,
+                self.id,
+                self.last_tick,
+                &mut self.tick_scratch,
+                &mut self.stats,
+                &mut self.other_version,
+            ) {
+                if found {
+                    self.stats.skipped_ticks += 1;
                 }
-                Ok(()) if t.observation.agent != self.id => {
-                    count(&mut self.stats.rejected, "misaddressed")
-                }
-                Ok(()) if self.last_tick.is_some_and(|k| t.observation.tick <= k) => {
-                    count(&mut self.stats.rejected, "old_tick")
-                }
-                Ok(()) => {
-                    if found {
-                        self.stats.skipped_ticks += 1;
-                    }
-                    std::mem::swap(newest, t);
-                    found = true;
-                }
+                std::mem::swap(newest, &mut self.tick_scratch);
+                found = true;
             }
         }
         Ok(found)
@@ -476,20 +453,14 @@ impl IpcAgent {
                 self.stats.missing_peers += 1;
                 continue;
             };
-            let mut m = self.spare_messages.pop().unwrap_or_default();
-            match codec::decode_into(&frame, self.n_agents, &mut m) {
-                Ok(()) if m.sender == s && m.tick == t => out.push(m),
-                Ok(()) => {
-                    count(&mut self.stats.rejected, "impostor");
-                    self.stats.missing_peers += 1;
-                    self.spare_messages.push(m);
-                }
-                Err(e) => {
-                    count(&mut self.stats.rejected, e.label());
-                    self.stats.missing_peers += 1;
-                    self.spare_messages.push(m);
-                }
-            }
+            deliver(
+                &frame,
+                self.n_agents,
+                (s, t),
+                out,
+                &mut self.spare_messages,
+                &mut self.stats,
+            );
             self.spare.push(frame);
         }
     }
@@ -546,5 +517,17 @@ impl AgentPort for IpcAgent {
     fn world_alive(&mut self) -> bool {
         super::config::node_names(&self.config, true)
             .is_ok_and(|names| names.iter().any(|n| *n == node_name_world()))
+    }
+}
+
+impl crate::transport::ProcessAgent for IpcAgent {
+    fn id(&self) -> u32 {
+        IpcAgent::id(self)
+    }
+    fn stats(&self) -> &AgentStats {
+        IpcAgent::stats(self)
+    }
+    fn send_final(&mut self, account: &AgentFinal) -> Result<(), TransportError> {
+        IpcAgent::send_final(self, account)
     }
 }

@@ -115,9 +115,9 @@ pub const MAX_REPORT_FRAME: usize = {
 /// An `AgentReport`: agent, tick, telemetry, next state (at any N up to [`MAX_AGENTS`]).
 const fn max_report() -> usize {
     let n = MAX_AGENTS;
-    // tick, t, id, 10 vectors, speed chi gamma n_x n_f mu h psi t_go t_go_hat threat_weight,
+    // tick, t, id, 11 vectors, speed chi gamma n_x n_f mu h psi t_go t_go_hat threat_weight,
     // anchor, target, threat, peer, five flags
-    let telemetry = U64 + F64 + agent(n) + 10 * VEC3 + 11 * F64 + opt_agent(n) + 3 * I32 + 5 * BOOL;
+    let telemetry = U64 + F64 + agent(n) + 11 * VEC3 + 11 * F64 + opt_agent(n) + 3 * I32 + 5 * BOOL;
     let next = VEC3 + 3 * F64;
     HEADER_LEN + agent(n) + U64 + telemetry + next
 }
@@ -214,6 +214,7 @@ mod tests {
                 target: i32::MAX - 1,
                 target_pos: [BIG; 3],
                 target_vel: [BIG; 3],
+                anchor_pos: [BIG; 3],
                 u_pn: [BIG; 3],
                 u_pp: [BIG; 3],
                 u_t: [BIG; 3],

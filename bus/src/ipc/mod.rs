@@ -32,21 +32,21 @@ pub mod config;
 pub mod frames;
 pub mod world;
 
-pub use agent::{agent_port, agent_port_with, AgentStats, IpcAgent};
+pub use crate::stats::{AgentStats, Rejections, WorldStats};
+pub use agent::{agent_port, agent_port_with, IpcAgent};
 pub use bare::OwnService;
 pub use config::{
     alive_node_names, clean_dead_nodes, dead_node_names, leftover_files, remove_run, run_config,
     CleanupReport, RunId,
 };
 pub use frames::{max_radio_frame, max_tick_frame, TickLimits, MAX_AGENTS, MAX_REPORT_FRAME};
-pub use world::{world_port, world_port_with, IpcWorld, WorldStats};
+pub use world::{world_port, world_port_with, IpcWorld};
 
 use crate::transport::TransportError;
 use config::other;
 use iceoryx2::node::Node;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::{event, publish_subscribe};
-use std::collections::BTreeMap;
 use std::time::Duration;
 
 pub(crate) type Ipc = ipc::Service;
@@ -265,13 +265,7 @@ pub(crate) fn radio_service_name(agent: u32) -> String {
 pub(crate) const WAKE_AGENTS: &str = "hawk/wake/agents";
 pub(crate) const WAKE_WORLD: &str = "hawk/wake/world";
 
-/// Rejected frames by cause ([`crate::codec::CodecError::label`] or a transport-level cause
-/// such as `"impostor"`).
-pub type Rejections = BTreeMap<&'static str, u64>;
-
-pub(crate) fn count(rejections: &mut Rejections, cause: &'static str) {
-    *rejections.entry(cause).or_insert(0) += 1;
-}
+pub(crate) use crate::stats::count;
 
 /// An agent count the transport can carry: every service needs ≥ 1 port, and the frame
 /// bounds ([`frames`]) are proven up to [`MAX_AGENTS`].

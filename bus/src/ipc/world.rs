@@ -3,6 +3,7 @@
 use super::config::other;
 use super::*;
 use crate::codec;
+use crate::reports::ReportJudge;
 use crate::transport::{AgentTick, WorldPort};
 use hawk_model::msg::{AgentFinal, AgentReport};
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
@@ -11,21 +12,6 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use std::time::{Duration, Instant};
-
-/// What the world side saw, for the run's latency / health report.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct WorldStats {
-    /// Report frames that failed to decode or validate, by cause.
-    pub rejected: Rejections,
-    /// Valid reports of an older tick than the one collected (a late agent).
-    pub stale_reports: u64,
-    /// Agents that missed a `collect` deadline (summed over ticks).
-    pub missed: u64,
-    /// Reports found by the periodic re-check ([`RECHECK`]) instead of by an agent's wake-up:
-    /// notifications iceoryx2 lost (or, rarely, one still on its way, as for the agents'
-    /// `lost_wakeups`).
-    pub lost_wakeups: u64,
-}
 
 /// The world's ports: one tick publisher and one report subscriber per agent, the agents'
 /// wake notifier and the world's wake listener.
@@ -41,10 +27,6 @@ pub struct IpcWorld {
     /// `None` once [`IpcWorld::end_ticks`] dropped it: the agents see the run's end.
     pub(super) wake_agents: Option<Notifier<Ipc>>,
     pub(super) wake_me: Listener<Ipc>,
-    /// Per agent: an end-of-run account that arrived while the world was still collecting the
-    /// last tick's reports (an agent sends it right after its stop tick's report, so both can
-    /// be queued in one drain), kept for [`IpcWorld::collect_finals`].
-    pub(super) early_finals: Vec<Option<AgentFinal>>,
     pub(super) ready: bool,
     pub(super) ready_timeout: Duration,
     pub(super) frame: Vec<u8>,
@@ -52,9 +34,8 @@ pub struct IpcWorld {
     pub(super) pending: Vec<u32>,
     /// Wake-ups of the agents still to be withheld (see [`IpcWorld::lose_wakeups`]).
     pub(super) withheld: u32,
-    /// The protocol version of a report frame refused during the current collect.
-    other_version: Option<u32>,
-    stats: WorldStats,
+    /// What the report frames are judged by, and the world side's counters.
+    judge: ReportJudge,
 }
 
 /// Open (or create) every service of the run and the world's ports.
@@ -139,14 +120,12 @@ fn open_world(
         reports,
         wake_agents: Some(wake_agents),
         wake_me,
-        early_finals: vec![None; n_agents],
         ready: false,
         ready_timeout: Duration::from_secs(10),
         frame: Vec::with_capacity(INITIAL_SLICE),
         pending: Vec::with_capacity(n_agents),
         withheld: 0,
-        other_version: None,
-        stats: WorldStats::default(),
+        judge: ReportJudge::new(n_agents),
     })
 }
 
@@ -158,7 +137,7 @@ impl IpcWorld {
 
     /// What the world side saw so far (rejections, stale reports, misses, lost wake-ups).
     pub fn stats(&self) -> &WorldStats {
-        &self.stats
+        &self.judge.stats
     }
 
     /// The iceoryx2 node (for node-state queries by the caller).
@@ -341,7 +320,7 @@ impl IpcWorld {
                 }
             }
             if !woken && pending.len() < before {
-                self.stats.lost_wakeups += 1;
+                self.judge.stats.lost_wakeups += 1;
             }
             let left = deadline.saturating_sub(start.elapsed());
             if pending.is_empty() || left.is_zero() {
@@ -370,31 +349,16 @@ impl IpcWorld {
     }
 
     fn drain_final(&mut self, i: usize) -> Result<Option<AgentFinal>, TransportError> {
-        let mut found = self.early_finals[i].take();
+        let mut found = self.judge.early_final(i);
         while let Some(sample) = self.reports[i]
             .receive()
             .map_err(|e| other("receiving final account", e))?
         {
-            let bytes = sample.payload();
-            if let Ok((codec::MessageKind::AgentReport, _)) = codec::split_frame(bytes) {
-                self.stats.stale_reports += 1;
-                continue;
-            }
-            if let Some(f) = self.check_final(i, bytes) {
+            if let Some(f) = self.judge.account(i, sample.payload()) {
                 found = Some(f);
             }
         }
         Ok(found)
-    }
-
-    /// Agent `i`'s account in `bytes`, or None (rejected and counted by cause).
-    fn check_final(&mut self, i: usize, bytes: &[u8]) -> Option<AgentFinal> {
-        match codec::decode::<AgentFinal>(bytes, self.n_agents) {
-            Err(e) => count(&mut self.stats.rejected, e.label()),
-            Ok(f) if f.agent as usize != i => count(&mut self.stats.rejected, "impostor"),
-            Ok(f) => return Some(f),
-        }
-        None
     }
 
     /// Take every pending report of agent `i`; keep the one of `tick`.
@@ -404,27 +368,8 @@ impl IpcWorld {
             .receive()
             .map_err(|e| other("receiving report", e))?
         {
-            let bytes = sample.payload();
-            match codec::decode::<AgentReport>(bytes, self.n_agents) {
-                Err(codec::CodecError::WrongKind {
-                    found: codec::MessageKind::AgentFinal,
-                    ..
-                }) => {
-                    if let Some(f) = self.check_final(i, bytes) {
-                        self.early_finals[i] = Some(f);
-                    }
-                }
-                Err(e) => {
-                    if let codec::CodecError::Version { found } = e {
-                        self.other_version = Some(found);
-                    }
-                    count(&mut self.stats.rejected, e.label())
-                }
-                // The service is agent i's; a report naming another agent is forged or broken.
-                Ok(r) if r.agent as usize != i => count(&mut self.stats.rejected, "impostor"),
-                Ok(r) if r.tick == tick => found = Some(r),
-                Ok(r) if r.tick < tick => self.stats.stale_reports += 1,
-                Ok(_) => count(&mut self.stats.rejected, "future_tick"),
+            if let Some(r) = self.judge.report(i, tick, sample.payload()) {
+                found = Some(r);
             }
         }
         Ok(found)
@@ -474,7 +419,7 @@ impl WorldPort for IpcWorld {
         deadline: Duration,
         out: &mut Vec<AgentReport>,
     ) -> Result<(), TransportError> {
-        self.other_version = None;
+        self.judge.start_collect();
         let missing = self.gather(
             expected,
             deadline,
@@ -483,14 +428,7 @@ impl WorldPort for IpcWorld {
             out,
             |w, i| w.drain(i, tick),
         )?;
-        self.stats.missed += missing as u64;
-        match self.other_version.take() {
-            Some(found) if missing > 0 => Err(TransportError::VersionMismatch {
-                found,
-                ours: hawk_model::msg::PROTOCOL_VERSION,
-            }),
-            _ => Ok(()),
-        }
+        self.judge.end_collect(missing)
     }
 
     /// The agents of this run whose process died with its node registered (iceoryx2's node
@@ -508,5 +446,21 @@ impl WorldPort for IpcWorld {
     /// does not outlive it (and a replacement could reuse its services).
     fn release_dead(&mut self) -> Result<bool, TransportError> {
         super::config::clean_dead_nodes_of(self.node.config()).map(|r| r.dead_failed == 0)
+    }
+}
+
+impl crate::transport::ProcessWorld for IpcWorld {
+    fn end_ticks(&mut self) {
+        IpcWorld::end_ticks(self)
+    }
+    fn collect_finals(
+        &mut self,
+        expected: &[u32],
+        deadline: Duration,
+    ) -> Result<Vec<AgentFinal>, TransportError> {
+        IpcWorld::collect_finals(self, expected, deadline)
+    }
+    fn stats(&self) -> &WorldStats {
+        IpcWorld::stats(self)
     }
 }

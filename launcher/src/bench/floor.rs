@@ -1,5 +1,5 @@
 //! The floor of `hawk bench`: the cost of the transport alone, below which the multi-process
-//! runtime cannot go. It is a bare iceoryx2 lockstep barrier with the runtime's process count,
+//! runtime cannot go (over zenoh too: [`run_floor_zenoh`]). It is a bare iceoryx2 lockstep barrier with the runtime's process count,
 //! services, wake-ups and frame sizes, but no codec and no guidance, so the runtime's time
 //! over the floor's is what hawk itself adds (BENCHMARKS.md reports it as that ratio). The
 //! `hawk bench` process plays the world; each agent is a `hawk floor-agent` process.
@@ -18,12 +18,19 @@ use anyhow::{anyhow, Context};
 use clap::Args;
 use hawk_bus::ipc::{self, OwnService, RunId};
 use hawk_bus::transport::TransportError;
+use hawk_bus::zenoh;
 use nix::sys::prctl::set_pdeathsig;
 use nix::sys::signal::Signal;
 use std::ffi::OsString;
 use std::time::{Duration, Instant};
 
 const WAIT: Duration = Duration::from_secs(30);
+
+/// How long the floor's processes wait for each other to connect (and for tick 0): [`WAIT`]
+/// and half a second more per agent (startup grows with N: 21 s for the runtime at N = 128).
+fn startup_wait(n: usize) -> Duration {
+    WAIT + Duration::from_millis(500).saturating_mul(u32::try_from(n).unwrap_or(u32::MAX))
+}
 
 /// `hawk floor-agent`: one agent of the floor barrier.
 #[derive(Debug, Clone, Args)]
@@ -43,6 +50,9 @@ pub struct FloorAgentArgs {
     /// Bytes of each radio frame (the runtime's encoded PeerMessage).
     #[arg(long)]
     pub radio_bytes: usize,
+    /// The floor world's zenoh endpoint: this agent joins it over zenoh instead of iceoryx2.
+    #[arg(long, value_name = "tcp/ADDR:PORT")]
+    pub connect: Option<String>,
 }
 
 /// Answers every tick with a report and a radio frame until the world leaves.
@@ -51,6 +61,9 @@ pub fn floor_agent_main(args: &FloorAgentArgs) -> Result<(), Failure> {
         .map_err(|e| anyhow!("pdeathsig: {e}"))
         .runtime()?;
     crate::process::raise_open_files();
+    if let Some(endpoint) = &args.connect {
+        return zenoh_floor_agent(args, endpoint);
+    }
     let run = RunId::new(&args.run_id).bad_input()?;
     let mut port = ipc::agent_port(&run, args.id, args.n)
         .map_err(|e| anyhow!("floor agent {}: {e}", args.id))
@@ -60,7 +73,7 @@ pub fn floor_agent_main(args: &FloorAgentArgs) -> Result<(), Failure> {
     let mut reads = Vec::with_capacity(args.n);
     loop {
         // The newest tick's list counts (an older one waiting means this agent fell behind).
-        match port.next_raw(WAIT, |frame| read_reads(frame, &mut reads)) {
+        match port.next_raw(startup_wait(args.n), |frame| read_reads(frame, &mut reads)) {
             // The runtime's order: the peer message, then the report (which wakes the world).
             Ok(()) => port
                 .drain_peers_raw(&reads)
@@ -71,6 +84,183 @@ pub fn floor_agent_main(args: &FloorAgentArgs) -> Result<(), Failure> {
             Err(e) => return Err(Failure::Runtime(anyhow!("floor agent {}: {e}", args.id))),
         }
     }
+}
+
+/// The floor agent over zenoh: joins the floor world, then answers every tick frame with a
+/// radio frame and a report frame (the runtime's order) until the world ends the ticks.
+/// Peer frames arrive whether read or not (zenoh delivers them all to the agent's channel),
+/// so there is nothing to drain.
+fn zenoh_floor_agent(args: &FloorAgentArgs, endpoint: &str) -> Result<(), Failure> {
+    let endpoint = zenoh::Endpoint::parse(endpoint)
+        .map_err(|e| anyhow!("--connect {e}"))
+        .bad_input()?;
+    let request = zenoh::JoinRequest::new(args.id, Some(args.run_id.clone()), String::new());
+    let joined = zenoh::join(&endpoint, &request, startup_wait(args.n))
+        .map_err(|e| anyhow!("floor agent {}: {e}", args.id))
+        .runtime()?;
+    let mut port = zenoh::ZenohAgent::open(joined.session, &joined.setup, args.id)
+        .map_err(|e| anyhow!("floor agent {}: {e}", args.id))
+        .runtime()?;
+    let report = vec![0u8; args.report_bytes];
+    let radio = vec![0u8; args.radio_bytes];
+    loop {
+        match port.next_raw(startup_wait(args.n), |_| {}) {
+            Ok(()) => port
+                .send_raw(OwnService::Radio, &radio)
+                .and_then(|()| port.send_raw(OwnService::Report, &report))
+                .runtime()?,
+            Err(TransportError::Closed) => return Ok(()),
+            Err(e) => return Err(Failure::Runtime(anyhow!("floor agent {}: {e}", args.id))),
+        }
+    }
+}
+
+/// Plays `ticks` lockstep ticks with `n` floor-agent processes over zenoh on 127.0.0.1: the
+/// same barrier as [`run_floor`], through a zenoh router instead of shared memory.
+pub fn run_floor_zenoh(n: usize, ticks: u64, frames: &Frames) -> anyhow::Result<FloorRun> {
+    let sampler = RssSampler::start(std::process::id());
+    let run = RunId::unique("floor");
+    let probe = std::net::TcpListener::bind(("127.0.0.1", 0)).context("finding a free port")?;
+    let port_no = probe.local_addr().context("finding a free port")?.port();
+    drop(probe);
+    let endpoint =
+        zenoh::Endpoint::parse(&format!("tcp/127.0.0.1:{port_no}")).map_err(|e| anyhow!(e))?;
+    let setup = zenoh::Setup {
+        run: run.to_string(),
+        protocol: hawk_model::msg::PROTOCOL_VERSION,
+        n_agents: n,
+        max_delay: 0,
+        payload: String::new(),
+    };
+    let mut world =
+        zenoh::ZenohWorld::listen(&endpoint, setup).context("opening the floor world")?;
+    let kids = spawn_agents(&run, n, frames, Some(&endpoint))?;
+    world
+        .wait_for_agents(startup_wait(n))
+        .context("floor agents joining")?;
+    // zenoh works on threads of its own, in the world and in every agent.
+    let cpu = CpuMeter::start_all_threads(&kids.pids());
+    barrier(world, kids, cpu, sampler, ticks, frames)
+}
+
+/// The floor world's side of a transport: the raw barrier's three moves.
+trait FloorWorld {
+    fn publish_raw(&mut self, frames: &[Vec<u8>]) -> Result<(), TransportError>;
+    fn collect_raw(&mut self, deadline: Duration) -> Result<bool, TransportError>;
+    fn end_ticks(&mut self);
+}
+
+impl FloorWorld for ipc::IpcWorld {
+    fn publish_raw(&mut self, frames: &[Vec<u8>]) -> Result<(), TransportError> {
+        ipc::IpcWorld::publish_raw(self, frames)
+    }
+    fn collect_raw(&mut self, deadline: Duration) -> Result<bool, TransportError> {
+        ipc::IpcWorld::collect_raw(self, deadline)
+    }
+    fn end_ticks(&mut self) {
+        ipc::IpcWorld::end_ticks(self)
+    }
+}
+
+impl FloorWorld for zenoh::ZenohWorld {
+    fn publish_raw(&mut self, frames: &[Vec<u8>]) -> Result<(), TransportError> {
+        zenoh::ZenohWorld::publish_raw(self, frames)
+    }
+    fn collect_raw(&mut self, deadline: Duration) -> Result<bool, TransportError> {
+        zenoh::ZenohWorld::collect_raw(self, deadline)
+    }
+    fn end_ticks(&mut self) {
+        zenoh::ZenohWorld::end_ticks(self)
+    }
+}
+
+/// Starts the `n` floor-agent processes of `run` (over zenoh when `connect` names the
+/// world's endpoint).
+fn spawn_agents(
+    run: &RunId,
+    n: usize,
+    frames: &Frames,
+    connect: Option<&zenoh::Endpoint>,
+) -> anyhow::Result<Children> {
+    let mut kids = Children::with_capacity(n);
+    for id in 0..n {
+        let mut args: Vec<String> = vec![
+            "floor-agent".to_owned(),
+            "--run-id".to_owned(),
+            run.as_str().to_owned(),
+            "--id".to_owned(),
+            id.to_string(),
+            "--n".to_owned(),
+            n.to_string(),
+            "--report-bytes".to_owned(),
+            frames.report_bytes.to_string(),
+            "--radio-bytes".to_owned(),
+            frames.radio_bytes.to_string(),
+        ];
+        if let Some(endpoint) = connect {
+            args.extend(["--connect".to_owned(), endpoint.to_string()]);
+        }
+        let args: Vec<OsString> = args.into_iter().map(OsString::from).collect();
+        kids.spawn(&format!("floor agent {id}"), &args)?;
+    }
+    Ok(kids)
+}
+
+/// The barrier itself, once every agent is connected: `ticks` ticks of the runtime's frames,
+/// timed and metered by `cpu` (started by the caller), then the runtime's teardown — the
+/// agents see the end of the ticks and leave while the world still holds every service it
+/// shares with them, so that it is the last owner of each and alone removes their storage.
+/// (Dropping the world's ports first left the N agents to race for the last ownership of the
+/// two wake-up events, and iceoryx2 warned, in about two of three `hawk bench` invocations,
+/// that a static storage "was already removed".)
+fn barrier<W: FloorWorld>(
+    mut world: W,
+    mut kids: Children,
+    cpu: CpuMeter,
+    sampler: RssSampler,
+    ticks: u64,
+    frames: &Frames,
+) -> anyhow::Result<FloorRun> {
+    let n = kids.pids().len();
+    let mut tick_us = Vec::with_capacity(ticks as usize);
+    let looped = Instant::now();
+    let mut sent = frames.ticks.clone();
+    for k in 0..ticks {
+        for (i, frame) in sent.iter_mut().enumerate() {
+            let at = usize::try_from(k).unwrap_or(usize::MAX).saturating_mul(n) + i;
+            write_reads(frame, frames.reads.get(at).map_or(&[], Vec::as_slice));
+        }
+        let t0 = Instant::now();
+        world.publish_raw(&sent)?;
+        if !world.collect_raw(WAIT)? {
+            return Err(anyhow!(
+                "floor tick {k}: not every agent replied within {WAIT:?}"
+            ));
+        }
+        tick_us.push(t0.elapsed().as_secs_f64() * 1e6);
+    }
+    let wall_s = looped.elapsed().as_secs_f64();
+    let cpu = cpu
+        .finish()
+        .filter(|c| c.others_read == n)
+        .and_then(|c| CpuSection::new(&c, ticks));
+    world.end_ticks();
+    for c in kids.iter_mut() {
+        let s = c.wait().context("waiting for a floor agent")?;
+        if !s.success() {
+            return Err(anyhow!("a floor agent failed ({s})"));
+        }
+    }
+    drop(world);
+    let peaks = sampler.finish();
+    Ok(FloorRun {
+        ticks,
+        wall_s,
+        tick_us,
+        cpu_per_tick_us: cpu.as_ref().map(|c| c.per_tick_us),
+        cpu_agents_per_tick_us: cpu.as_ref().map(|c| c.agents_per_tick_us),
+        agent_peak_rss_kib: peaks.get("floor-agent").copied(),
+    })
 }
 
 /// Writes `ids` at the head of `frame` (u16 count, u16 ids, little endian), as many as fit.
@@ -147,71 +337,17 @@ pub fn run_floor(n: usize, ticks: u64, frames: &Frames) -> anyhow::Result<FloorR
 
 fn play(run: &RunId, n: usize, ticks: u64, frames: &Frames) -> anyhow::Result<FloorRun> {
     let sampler = RssSampler::start(std::process::id());
+    let samples = usize::try_from(frames.limits.max_delay).unwrap_or(usize::MAX - 3) + 3;
+    let tick_bytes = frames.ticks.iter().map(Vec::len).max().unwrap_or(0);
+    crate::process::check_capacity(n, frames.radio_bytes, samples, tick_bytes)?;
     let mut world =
         ipc::world_port_with(run, n, &frames.limits).context("opening the floor world's ports")?;
-    let mut kids = Children::with_capacity(n);
-    for id in 0..n {
-        let args: Vec<OsString> = [
-            "floor-agent".to_owned(),
-            "--run-id".to_owned(),
-            run.as_str().to_owned(),
-            "--id".to_owned(),
-            id.to_string(),
-            "--n".to_owned(),
-            n.to_string(),
-            "--report-bytes".to_owned(),
-            frames.report_bytes.to_string(),
-            "--radio-bytes".to_owned(),
-            frames.radio_bytes.to_string(),
-        ]
-        .into_iter()
-        .map(OsString::from)
-        .collect();
-        kids.spawn(&format!("floor agent {id}"), &args)?;
-    }
+    let kids = spawn_agents(run, n, frames, None)?;
     world
-        .wait_for_agents(WAIT)
+        .wait_for_agents(startup_wait(n))
         .context("floor agents connecting")?;
-    let mut tick_us = Vec::with_capacity(ticks as usize);
-    let pids = kids.pids();
-    let cpu = CpuMeter::start(&pids);
-    let looped = Instant::now();
-    let mut sent = frames.ticks.clone();
-    for k in 0..ticks {
-        for (i, frame) in sent.iter_mut().enumerate() {
-            let at = usize::try_from(k).unwrap_or(usize::MAX).saturating_mul(n) + i;
-            write_reads(frame, frames.reads.get(at).map_or(&[], Vec::as_slice));
-        }
-        let t0 = Instant::now();
-        world.publish_raw(&sent)?;
-        if !world.collect_raw(WAIT)? {
-            return Err(anyhow!(
-                "floor tick {k}: not every agent replied within {WAIT:?}"
-            ));
-        }
-        tick_us.push(t0.elapsed().as_secs_f64() * 1e6);
-    }
-    let wall_s = looped.elapsed().as_secs_f64();
-    let cpu = cpu
-        .finish()
-        .filter(|c| c.others_read == n)
-        .and_then(|c| CpuSection::new(&c, ticks));
-    drop(world);
-    for c in kids.iter_mut() {
-        let s = c.wait().context("waiting for a floor agent")?;
-        if !s.success() {
-            return Err(anyhow!("a floor agent failed ({s})"));
-        }
-    }
-    let peaks = sampler.finish();
-    Ok(FloorRun {
-        ticks,
-        wall_s,
-        tick_us,
-        cpu_per_tick_us: cpu.as_ref().map(|c| c.per_tick_us),
-        cpu_agents_per_tick_us: cpu.as_ref().map(|c| c.agents_per_tick_us),
-        agent_peak_rss_kib: peaks.get("floor-agent").copied(),
-    })
+    let cpu = CpuMeter::start(&kids.pids());
+    barrier(world, kids, cpu, sampler, ticks, frames)
 }
 
 #[cfg(test)]

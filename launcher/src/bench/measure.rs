@@ -202,12 +202,22 @@ pub struct Runtime {
     pub sampled_agent_rss_kib: Option<u64>,
 }
 
+/// How the runtime leg runs `hawk run`.
+#[derive(Debug, Clone, Copy)]
+pub struct RuntimeLeg {
+    /// With `--no-latency`.
+    pub no_latency: bool,
+    /// Over this transport.
+    pub transport: crate::command::play::Transport,
+}
+
 /// `hawk run` of the scenario as a child (the real launcher, world and agents), into `out`.
 pub fn runtime(
     config: &Path,
     sets: &[String],
     duration: f64,
     out: &Path,
+    leg: &RuntimeLeg,
 ) -> anyhow::Result<Runtime> {
     let exe = std::env::current_exe().context("locating the hawk executable")?;
     let mut cmd = Command::new(exe);
@@ -225,6 +235,10 @@ pub fn runtime(
     .arg("--out")
     .arg(out)
     .stdin(Stdio::null());
+    if leg.no_latency {
+        cmd.arg("--no-latency");
+    }
+    cmd.args(["--transport", super::transport_name(leg.transport)]);
     let mut child = cmd.spawn().context("starting hawk run")?;
     let sampler = RssSampler::start(child.id());
     let status = child.wait().context("waiting for hawk run")?;

@@ -8,6 +8,7 @@ pub mod measure;
 pub mod probe;
 pub mod report;
 
+use crate::command::play::Transport;
 use crate::engine::RunSpec;
 use crate::error::{Classify, Failure};
 use crate::input::load_scenario;
@@ -39,6 +40,15 @@ pub struct BenchArgs {
     /// Repeats of each leg; medians are reported (default 3, or 1 with --quick).
     #[arg(long)]
     pub repeat: Option<usize>,
+    /// Run the runtime leg with `hawk run --no-latency`: no clock reads or histograms per
+    /// tick, so its tick and decide percentiles read "n/a" (the mean tick, CPU and RSS
+    /// figures remain).
+    #[arg(long)]
+    pub no_latency: bool,
+    /// Transports of the floor and runtime legs, each measured for every N in this one
+    /// invocation (e.g. `iceoryx2,zenoh`); the in-process leg is played once per N.
+    #[arg(long, value_enum, value_delimiter = ',', default_values_t = vec![Transport::Iceoryx2])]
+    pub transport: Vec<Transport>,
 }
 
 /// The scenario overrides for N UAVs: targets and threats scale with N. The threats are
@@ -81,8 +91,13 @@ pub fn bench_main(args: &BenchArgs) -> Result<bool, Failure> {
     let mut rows = Vec::with_capacity(args.n.len());
     for &n in &args.n {
         eprintln!("hawk bench: N = {n} …");
-        let row = bench_n(&config, &args.out, n, duration, repeat).runtime()?;
-        rows.push(row);
+        let legs = Legs {
+            duration,
+            repeat,
+            no_latency: args.no_latency,
+            transports: &args.transport,
+        };
+        rows.extend(bench_n(&config, &args.out, n, &legs).runtime()?);
     }
     machine.load_end = probe::load_average();
     let bench = report::Bench {
@@ -96,13 +111,22 @@ pub fn bench_main(args: &BenchArgs) -> Result<bool, Failure> {
     Ok(true)
 }
 
-fn bench_n(
-    config: &Path,
-    out: &Path,
-    n: usize,
+/// How each N is measured.
+struct Legs<'a> {
     duration: f64,
     repeat: usize,
-) -> anyhow::Result<report::Row> {
+    no_latency: bool,
+    transports: &'a [Transport],
+}
+
+/// One row per transport for swarm size `n`.
+fn bench_n(config: &Path, out: &Path, n: usize, legs: &Legs) -> anyhow::Result<Vec<report::Row>> {
+    let Legs {
+        duration,
+        repeat,
+        no_latency,
+        transports,
+    } = *legs;
     let sets = scaled_sets(n);
     let scenario = load_scenario(config, &sets)?;
     let spec = RunSpec {
@@ -112,13 +136,37 @@ fn bench_n(
         scenario,
     };
     let inproc = measure::in_process(&spec, repeat).context("in-process leg")?;
-    let mut floors = Vec::with_capacity(repeat);
-    let mut runtimes = Vec::with_capacity(repeat);
-    // Floor and runtime alternate, so each pair shares the machine's load of the moment.
-    for r in 0..repeat {
-        floors.push(floor::run_floor(n, inproc.ticks, &inproc.frames).context("floor leg")?);
-        let dir = out.join("runs").join(format!("n{n}-r{r}"));
-        runtimes.push(measure::runtime(config, &sets, duration, &dir).context("runtime leg")?);
+    let mut rows = Vec::with_capacity(transports.len());
+    for &transport in transports {
+        let mut floors = Vec::with_capacity(repeat);
+        let mut runtimes = Vec::with_capacity(repeat);
+        let name = transport_name(transport);
+        // Floor and runtime alternate, so each pair shares the machine's load of the moment.
+        for r in 0..repeat {
+            let floor = match transport {
+                Transport::Iceoryx2 => floor::run_floor(n, inproc.ticks, &inproc.frames),
+                Transport::Zenoh => floor::run_floor_zenoh(n, inproc.ticks, &inproc.frames),
+            };
+            floors.push(floor.with_context(|| format!("floor leg ({name})"))?);
+            let dir = out.join("runs").join(format!("{name}-n{n}-r{r}"));
+            let opts = measure::RuntimeLeg {
+                no_latency,
+                transport,
+            };
+            runtimes.push(
+                measure::runtime(config, &sets, duration, &dir, &opts)
+                    .with_context(|| format!("runtime leg ({name})"))?,
+            );
+        }
+        rows.push(report::Row::new(n, name, &inproc, &floors, &runtimes));
     }
-    Ok(report::Row::new(n, &inproc, &floors, &runtimes))
+    Ok(rows)
+}
+
+/// The transport's name in the report.
+pub fn transport_name(t: Transport) -> &'static str {
+    match t {
+        Transport::Iceoryx2 => "iceoryx2",
+        Transport::Zenoh => "zenoh",
+    }
 }

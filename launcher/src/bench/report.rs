@@ -98,6 +98,8 @@ pub struct InProcessFigures {
 pub struct Row {
     /// Swarm size N: UAVs, and agent processes in the floor and runtime legs.
     pub n: usize,
+    /// The transport of the floor and runtime legs (`iceoryx2`, `zenoh`).
+    pub transport: &'static str,
     /// Ticks each run played (the in-process run's count; the floor plays as many).
     pub ticks: u64,
     /// Sizes of the frames the floor reproduces.
@@ -123,9 +125,14 @@ pub struct Row {
     pub cbba_rounds: Option<u64>,
 }
 
+/// The figure at `path` of the latency section; none inside a distribution of `count` 0
+/// (nothing was timed: `--no-latency`).
 fn lat(l: &Option<Value>, path: &[&str]) -> Option<f64> {
     let mut v = l.as_ref()?;
     for p in path {
+        if v.get("count").and_then(Value::as_u64) == Some(0) {
+            return None;
+        }
         v = v.get(p)?;
     }
     v.as_f64()
@@ -169,7 +176,13 @@ impl Row {
     /// The row of size `n` from its legs: the in-process run, and the floor and runtime runs
     /// repeat by repeat (a floor and a runtime run at the same index were measured back to
     /// back).
-    pub fn new(n: usize, ip: &InProcess, floors: &[FloorRun], rts: &[Runtime]) -> Row {
+    pub fn new(
+        n: usize,
+        transport: &'static str,
+        ip: &InProcess,
+        floors: &[FloorRun],
+        rts: &[Runtime],
+    ) -> Row {
         let ticks = ip.ticks;
         let floor_tps: Vec<f64> = floors.iter().map(|f| f.ticks as f64 / f.wall_s).collect();
         let rt_tps: Vec<f64> = rts.iter().map(|r| r.ticks as f64 / r.wall_s).collect();
@@ -210,6 +223,7 @@ impl Row {
         };
         Row {
             n,
+            transport,
             ticks,
             frames: Frames {
                 tick_bytes: ip.frames.ticks.iter().map(Vec::len).max().unwrap_or(0),
@@ -275,8 +289,9 @@ fn mib(x: Option<u64>) -> String {
     x.map_or_else(|| "n/a".to_owned(), |k| format!("{:.1}", k as f64 / 1024.0))
 }
 
-const HEADER: [&str; 17] = [
+const HEADER: [&str; 18] = [
     "N",
+    "transport",
     "floor ticks/s",
     "runtime ticks/s",
     "in-process ticks/s",
@@ -298,6 +313,7 @@ const HEADER: [&str; 17] = [
 fn cells(r: &Row) -> Vec<String> {
     vec![
         r.n.to_string(),
+        r.transport.to_owned(),
         f(Some(r.floor.ticks_per_s), 0),
         f(Some(r.runtime.ticks_per_s), 0),
         f(Some(r.in_process.ticks_per_s), 0),

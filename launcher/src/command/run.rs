@@ -2,12 +2,13 @@
 //! input, place nominal-path threats, play the scenario in this process or in one process per
 //! UAV ([`crate::runtime::launch()`]), and write the run folder ([`crate::output::folder`]).
 
-use crate::engine::{run_in_process_timed, RunSpec};
+use super::play::{PlayArgs, Transport};
+use crate::engine::{run_in_process_with, RunSpec};
 use crate::error::{Classify, Failure};
-use crate::input::{load_run_scenario, realtime_speed, spec_from_args, FaultFlags, SpecFlags};
+use crate::input::{load_run_scenario, spec_from_args};
 use crate::output::folder::{finish_run, FolderOptions, FolderRecorder};
 use crate::pace::Pacer;
-use crate::runtime::LaunchOptions;
+use crate::runtime::launch::{launch, LaunchOptions};
 use crate::summary::{Realtime, Summary};
 use anyhow::anyhow;
 use clap::Args;
@@ -17,106 +18,18 @@ use std::time::Instant;
 /// The flags of `hawk run`.
 #[derive(Debug, Args)]
 pub struct RunArgs {
-    /// Scenario file (TOML), e.g. configs/paper-4.1.toml.
-    pub config: PathBuf,
-    // clap prints this text as --help; rustdoc would read <scenario> as an HTML tag.
-    #[allow(rustdoc::invalid_html_tags)]
-    /// Run folder to write. Default: runs/<scenario>-seed<N>/ (a numbered suffix is added
-    /// rather than overwrite an earlier run). An explicit folder that exists is an error
-    /// unless --force is given.
-    #[arg(long)]
-    pub out: Option<PathBuf>,
-    /// Replace an existing --out folder.
-    #[arg(long)]
-    pub force: bool,
-    /// Seed of the generated initial states (default: the scenario's `seed`).
-    #[arg(long)]
-    pub seed: Option<u64>,
-    /// Safety layer: proposed | none | apf | distance-cbf | vo-cbf-nothreat | vo-cbf-horizon
-    /// (default: the scenario's `safety`). They differ in the threat layer only: the UAV–UAV
-    /// avoidance is the same in every method, `none` included.
-    #[arg(long, value_name = "METHOD")]
-    pub safety: Option<String>,
-    /// Simulated duration limit in seconds (default: the scenario's `duration`).
-    #[arg(long, value_name = "S")]
-    pub duration: Option<f64>,
+    /// What to play and where to write it.
+    #[command(flatten)]
+    pub play: PlayArgs,
     /// Run the world and all agents in this one process. Default: the world and every UAV
-    /// each in its own process, talking over shared memory.
-    #[arg(long)]
+    /// each in its own process.
+    #[arg(long, conflicts_with = "transport")]
     pub in_process: bool,
-    /// Also write deliveries.csv: every peer message the radio delivered (tick, sender,
-    /// receiver).
-    #[arg(long)]
-    pub log_deliveries: bool,
-    /// Override any scenario key, e.g. --set params.D_com=2000 --set n_threats=12.
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    pub set: Vec<String>,
-    /// Fault: drop each message on each link with probability P (= --set
-    /// faults.drop_probability=P).
-    #[arg(long, value_name = "P")]
-    pub drop: Option<f64>,
-    /// Fault: delay every delivered message by D ticks, or uniformly by MIN..MAX ticks
-    /// (= --set faults.delay_ticks=D or [MIN, MAX]).
-    #[arg(long, value_name = "D|MIN..MAX")]
-    pub delay: Option<String>,
-    /// Fault: agent ID stops answering for good at sim time SECONDS (adds a [[faults.kill]];
-    /// repeatable).
-    #[arg(long, value_name = "ID@SECONDS")]
-    pub kill: Vec<String>,
-    /// Fault: agent ID is silent from FROM for DURATION seconds, then resumes (adds a
-    /// [[faults.stall]]; repeatable).
-    #[arg(long, value_name = "ID@FROM+DURATION")]
-    pub stall: Vec<String>,
-    /// Tick on the wall clock: one tick every dt / SPEED seconds (sleeping in between). An
-    /// agent whose report misses the tick is flown on its last command and the miss is
-    /// counted. Real-time runs do not replay byte for byte.
-    #[arg(long)]
-    pub realtime: bool,
-    /// With --realtime: simulated seconds per wall second (default 1).
-    #[arg(long, value_name = "X", requires = "realtime")]
-    pub speed: Option<f64>,
-    /// Skip the PNG plots (faster; telemetry and summary are still written).
-    #[arg(long)]
-    pub no_plots: bool,
-    /// Print nothing but errors.
-    #[arg(long, short)]
-    pub quiet: bool,
-}
-
-impl RunArgs {
-    /// The fault flags as typed.
-    pub fn faults(&self) -> FaultFlags<'_> {
-        FaultFlags {
-            drop: self.drop,
-            delay: self.delay.as_deref(),
-            kill: &self.kill,
-            stall: &self.stall,
-        }
-    }
-
-    /// The flags that choose what is played of the scenario.
-    pub fn spec_flags(&self) -> SpecFlags<'_> {
-        SpecFlags {
-            seed: self.seed,
-            safety: self.safety.as_deref(),
-            duration: self.duration,
-        }
-    }
-
-    /// `--speed` of a `--realtime` run, checked; `None` for a lockstep run.
-    pub fn realtime_speed(&self) -> anyhow::Result<Option<f64>> {
-        realtime_speed(self.realtime, self.speed)
-    }
-
-    /// Where the run folder goes and what is shown of the run.
-    pub fn folder(&self, out: PathBuf) -> FolderOptions {
-        FolderOptions {
-            out,
-            plots: !self.no_plots,
-            force: self.force,
-            quiet: self.quiet,
-        }
-    }
+    /// How the processes talk: iceoryx2 shared memory (one host), or zenoh over TCP on
+    /// 127.0.0.1 (the transport of `hawk world --listen` / `hawk agent --connect` across
+    /// hosts). The same bytes out either way.
+    #[arg(long, value_enum, default_value_t = Transport::Iceoryx2)]
+    pub transport: Transport,
 }
 
 /// A run checked and ready to play.
@@ -127,12 +40,14 @@ pub struct Prepared {
     pub out: PathBuf,
     /// `--speed` of a `--realtime` run.
     pub realtime_speed: Option<f64>,
+    /// The Rerun recording to write after the run (`--rerun`).
+    pub rerun: Option<PathBuf>,
 }
 
 /// Checks the flags, loads the scenario, picks the run folder and places nominal-path threats
 /// (flying the seed's pilot, [`crate::pilot`]): everything a run needs before it starts,
 /// whichever mode plays it.
-pub fn prepare(args: &RunArgs) -> Result<Prepared, Failure> {
+pub fn prepare(args: &PlayArgs) -> Result<Prepared, Failure> {
     let scn = load_run_scenario(&args.config, &args.set, &args.faults()).bad_input()?;
     let mut spec = spec_from_args(scn, &args.spec_flags()).bad_input()?;
     let realtime_speed = args.realtime_speed().bad_input()?;
@@ -146,6 +61,16 @@ pub fn prepare(args: &RunArgs) -> Result<Prepared, Failure> {
         Some(o) => o.clone(),
         None => default_out(&spec),
     };
+    let rerun = match &args.rerun {
+        Some(file) => {
+            let rrd = crate::command::view::rrd_path(&out, file.as_deref());
+            crate::command::view::check_rrd_name(&rrd)?;
+            // Before the run, not after it: a missing rerun-sdk costs no run.
+            crate::command::view::probe()?;
+            Some(rrd)
+        }
+        None => None,
+    };
     // Once, here: the run (in-process, or every process of a multi-process one, which load
     // the effective scenario written from this) plays the explicit threats it resolved to.
     spec.scenario = crate::pilot::resolve_threats(&spec.scenario, spec.seed).bad_input()?;
@@ -153,6 +78,7 @@ pub fn prepare(args: &RunArgs) -> Result<Prepared, Failure> {
         spec,
         out,
         realtime_speed,
+        rerun,
     })
 }
 
@@ -167,20 +93,40 @@ fn default_out(spec: &RunSpec) -> PathBuf {
         .expect("an unused folder name exists")
 }
 
-/// Runs `hawk run`; Ok(true) when the mission succeeded.
-pub fn execute(args: &RunArgs) -> Result<bool, Failure> {
+/// Runs `hawk run`; Ok(true) when the mission succeeded. With `--rerun`, the recording is
+/// written from the finished folder, by the code of `hawk view`.
+pub fn execute(run: &RunArgs) -> Result<bool, Failure> {
+    let args = &run.play;
+    let prepared = prepare(args)?;
+    let rerun = prepared.rerun.clone();
+    let folder = args.folder(prepared.out.clone());
+    let success = play(run, prepared, &folder)?;
+    if let Some(rrd) = rerun {
+        let notes = crate::command::view::write_recording(&folder.out, &rrd)?;
+        crate::command::view::report(&rrd, &notes, args.quiet);
+    }
+    Ok(success)
+}
+
+/// Plays the prepared run in the mode the flags ask for and writes its folder.
+fn play(run: &RunArgs, prepared: Prepared, folder: &FolderOptions) -> Result<bool, Failure> {
+    let args = &run.play;
     let Prepared {
         spec,
-        out,
         realtime_speed: speed,
-    } = prepare(args)?;
-    let folder = args.folder(out);
-    if !args.in_process {
-        let launch = LaunchOptions {
-            log_deliveries: args.log_deliveries,
+        rerun,
+        ..
+    } = prepared;
+    let (log_deliveries, log_anchors) = (args.log_deliveries || rerun.is_some(), rerun.is_some());
+    if !run.in_process {
+        let launch_opts = LaunchOptions {
+            log_deliveries,
+            log_anchors,
             realtime_speed: speed,
+            transport: run.transport,
+            no_latency: args.no_latency,
         };
-        return crate::runtime::launch(&launch, &spec, &folder);
+        return launch(&launch_opts, &spec, folder);
     }
     let pacer = match speed {
         Some(x) => Some(
@@ -191,8 +137,13 @@ pub fn execute(args: &RunArgs) -> Result<bool, Failure> {
         None => None,
     };
     let started = Instant::now();
-    let mut rec = FolderRecorder::new(args.log_deliveries);
-    let (world, timings) = run_in_process_timed(&spec, &mut rec, pacer.clone()).runtime()?;
+    let mut rec = FolderRecorder::new(log_deliveries, log_anchors).streaming_to(
+        &folder.out,
+        spec.scenario.n_uavs,
+        spec.scenario.dt,
+    );
+    let timed = !args.no_latency;
+    let (world, timings) = run_in_process_with(&spec, &mut rec, pacer.clone(), timed).runtime()?;
     let wall = started.elapsed().as_secs_f64();
     let mut summary = Summary::from_world(
         &spec.scenario.name,
@@ -202,13 +153,17 @@ pub fn execute(args: &RunArgs) -> Result<bool, Failure> {
         &world,
         wall,
     );
-    summary.latency = Some(timings.section());
+    let mut latency = timings.section();
+    latency.timed = timed;
+    // One process holds the world, every agent and the recording.
+    latency.world_peak_rss_kib = crate::latency::peak_rss_kib();
+    summary.latency = Some(latency);
     if let (Some(p), Some(x)) = (&pacer, speed) {
         // In one thread nobody misses a deadline; only the world itself can be late.
         let mut p = p.clone();
         p.late_ticks = timings.late_ticks;
         summary.realtime = Some(Realtime::from_pacer(&p, x, 0));
     }
-    finish_run(&folder, &summary, &rec, &spec.scenario).runtime()?;
+    finish_run(folder, &summary, rec, &spec.scenario).runtime()?;
     Ok(summary.success)
 }

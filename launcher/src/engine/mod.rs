@@ -72,6 +72,7 @@ impl EngineTimings {
     pub fn section(&self) -> LatencySection {
         LatencySection {
             unit: "us",
+            timed: true,
             world_tick: stats(&self.world_tick),
             agents: self
                 .agents
@@ -125,6 +126,18 @@ pub fn run_in_process_timed(
     pacer: Option<Pacer>,
 ) -> Result<(World, EngineTimings)> {
     run(spec, rec, &mut NoTap, pacer, true)
+}
+
+/// [`run_in_process_timed`] when `timed`, else the same run reading no clock per tick (on
+/// the wall clock only with `pacer`): `hawk run --in-process [--no-latency]`. The timings
+/// are empty when not timed.
+pub fn run_in_process_with(
+    spec: &RunSpec,
+    rec: &mut dyn Recorder,
+    pacer: Option<Pacer>,
+    timed: bool,
+) -> Result<(World, EngineTimings)> {
+    run(spec, rec, &mut NoTap, pacer, timed)
 }
 
 fn run(

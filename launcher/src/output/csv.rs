@@ -74,7 +74,7 @@ pub const WORLD_COLUMNS: [&str; 11] = [
 ///
 /// `Display` and `LowerExp` both print the shortest round-trip digits; `Display` alone would
 /// spell 1e-300 with 300 zeros, so magnitudes far from 1 switch to the exponent form.
-fn put_f64<W: Write>(w: &mut W, x: f64) -> io::Result<()> {
+pub(crate) fn put_f64<W: Write>(w: &mut W, x: f64) -> io::Result<()> {
     let a = x.abs();
     if a == 0.0 || !a.is_finite() || (1e-5..1e16).contains(&a) {
         write!(w, "{x}")

@@ -11,14 +11,24 @@ use crate::error::{Classify, Failure};
 use crate::latency::{peak_rss_kib, AgentTimings};
 use anyhow::{anyhow, bail, Context};
 use hawk_agent::decide::Memory;
-use hawk_bus::ipc::{self, IpcAgent, RunId};
-use hawk_bus::transport::{AgentPort, AgentTick, TransportError};
+use hawk_bus::ipc::{self, RunId};
+use hawk_bus::transport::{AgentPort, AgentTick, ProcessAgent, TransportError};
 use hawk_model::msg::AgentFinal;
 use std::time::{Duration, Instant};
 
 /// How long one wait for a tick lasts before the agent checks that the world still exists.
 /// A landed (or lost) UAV gets no more ticks and waits here until the run ends.
 const POLL: Duration = Duration::from_secs(1);
+
+/// How often, at most, an agent waiting for a tick asks iceoryx2 whether the world is still
+/// there: each look lists (and reads the files of) every node of the run, so N agents
+/// looking every [`POLL`] cost O(N²) a second — at N = 256, where a tick takes seconds, 3 s of
+/// CPU a tick, which made the ticks slower still. Every [`POLL`] up to 32 agents, then
+/// proportionally less often (8 s at N = 256; the launcher stops every agent of a run whose
+/// world died anyway).
+fn liveness_every(n: usize) -> Duration {
+    POLL.saturating_mul(u32::try_from(n.div_ceil(32)).unwrap_or(u32::MAX).max(1))
+}
 
 /// Why an agent stopped serving.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -27,6 +37,9 @@ pub enum AgentEnd {
     Stopped,
     /// The world left the run cleanly.
     WorldLeft,
+    /// The world ordered this agent's death (a scheduled kill over zenoh): the process must
+    /// end at once, as a SIGKILLed one.
+    Killed,
 }
 
 /// `hawk agent`: plays one UAV's agent process until the world stops the run or leaves it.
@@ -45,7 +58,7 @@ pub fn agent_main(args: &AgentArgs) -> Result<(), Failure> {
         .with_context(|| format!("agent {id}: opening ports"))
         .runtime()?;
     let hold = args.child.realtime_speed.is_some();
-    let mut step = AgentStep::new(mem, hold, true);
+    let mut step = AgentStep::new(mem, hold, !args.child.no_latency);
     serve(&mut port, &mut step, seconds(args.startup_timeout))
         .with_context(|| format!("agent {id}"))
         .runtime()?;
@@ -56,7 +69,7 @@ pub fn agent_main(args: &AgentArgs) -> Result<(), Failure> {
 }
 
 /// This agent's end-of-run account.
-pub fn final_account(port: &IpcAgent, timings: &AgentTimings) -> AgentFinal {
+pub fn final_account<P: ProcessAgent>(port: &P, timings: &AgentTimings) -> AgentFinal {
     let stats = port.stats();
     let mut account = timings.account(port.id(), peak_rss_kib());
     account.rejected = stats
@@ -78,6 +91,8 @@ pub fn serve<P: AgentPort>(
     startup_timeout: Duration,
 ) -> anyhow::Result<AgentEnd> {
     let started = Instant::now();
+    let every = liveness_every(step.mem.cfg.n_agents);
+    let mut looked: Option<Instant> = None;
     let mut served = 0u64;
     // Reused from tick to tick, like the peer message's tables (`AgentStep::recycle`):
     // serving a tick allocates nothing.
@@ -94,7 +109,12 @@ pub fn serve<P: AgentPort>(
                 }
             }
             Err(TransportError::Closed) => return Ok(AgentEnd::WorldLeft),
+            Err(TransportError::Killed) => return Ok(AgentEnd::Killed),
             Err(TransportError::Timeout(_)) => {
+                if looked.is_some_and(|at| at.elapsed() < every) {
+                    continue;
+                }
+                looked = Some(Instant::now());
                 if port.world_alive() {
                     continue;
                 }

@@ -42,6 +42,9 @@ pub struct ChildArgs {
     /// `--realtime --speed X` of the launcher: the world ticks on the wall clock.
     #[arg(long, value_name = "X")]
     pub realtime_speed: Option<f64>,
+    /// `--no-latency` of the launcher: time nothing per tick.
+    #[arg(long)]
+    pub no_latency: bool,
 }
 
 /// `hawk world`: the world process of a multi-process run.
@@ -68,6 +71,9 @@ pub struct WorldArgs {
     /// Also write deliveries.csv: every peer message the radio delivered.
     #[arg(long)]
     pub log_deliveries: bool,
+    /// Also write anchors.csv: every agent's anchor position per tick (`hawk run --rerun`).
+    #[arg(long)]
+    pub log_anchors: bool,
     /// How long to wait for every agent to connect before tick 0.
     #[arg(long, value_name = "S", default_value_t = 60.0)]
     pub ready_timeout: f64,
@@ -110,6 +116,7 @@ impl ChildArgs {
             protocol,
             parent: std::process::id(),
             realtime_speed,
+            no_latency: false,
         }
     }
 
@@ -135,6 +142,9 @@ impl ChildArgs {
         if let Some(x) = self.realtime_speed {
             out.push("--realtime-speed".into());
             out.push(x.to_string().into());
+        }
+        if self.no_latency {
+            out.push("--no-latency".into());
         }
         out.push("--".into());
         out.push(self.config.clone().into_os_string());
@@ -166,4 +176,67 @@ impl ChildArgs {
 /// Seconds from the command line as a [`Duration`] (non-finite or negative → zero).
 pub fn seconds(s: f64) -> Duration {
     Duration::try_from_secs_f64(s).unwrap_or(Duration::ZERO)
+}
+
+/// `hawk world CONFIG --listen tcp/ADDR:PORT`: the world of a run whose agents join it over
+/// zenoh, from this host or others.
+#[derive(Debug, Args)]
+pub struct HostArgs {
+    /// What to play and where to write it (as `hawk run`).
+    #[command(flatten)]
+    pub play: crate::command::play::PlayArgs,
+    /// Where to listen for the agents. Loopback by default: only agents of this host can
+    /// join. Any other address (a LAN address, 0.0.0.0) opens the run to the network and
+    /// must be given here explicitly.
+    #[arg(long, value_name = "tcp/ADDR:PORT", default_value = hawk_bus::zenoh::DEFAULT_LISTEN)]
+    pub listen: String,
+    /// How long to wait for the scenario's N agents to join (s).
+    #[arg(long, value_name = "S", default_value_t = 300.0)]
+    pub ready_timeout: f64,
+    /// How long to wait for the agents' reports of one tick (s).
+    #[arg(long, value_name = "S", default_value_t = 10.0)]
+    pub deadline: f64,
+    /// Also write anchors.csv (`hawk run --rerun` asks for it).
+    #[arg(long, hide = true)]
+    pub log_anchors: bool,
+    /// The run's id (`hawk run` passes its own; default: a new one).
+    #[arg(long, hide = true)]
+    pub run_id: Option<String>,
+    /// The launcher's process id, when started by `hawk run`.
+    #[arg(long, hide = true)]
+    pub parent: Option<u32>,
+}
+
+/// `hawk agent --connect tcp/ADDR:PORT --id I`: one UAV's agent joining a world over zenoh.
+#[derive(Debug, Args)]
+pub struct JoinArgs {
+    /// The world's endpoint (its `--listen`).
+    #[arg(long, value_name = "tcp/ADDR:PORT")]
+    pub connect: String,
+    /// The UAV this agent flies (0 … N−1).
+    #[arg(long)]
+    pub id: u32,
+    /// Join only the run with this id (the world refuses the agent if it plays another);
+    /// default: whatever run the world plays.
+    #[arg(long, value_name = "ID")]
+    pub run_id: Option<String>,
+    /// How long to try to reach the world, and to wait for the first tick (s).
+    #[arg(long, value_name = "S", default_value_t = 60.0)]
+    pub startup_timeout: f64,
+    /// The host name this agent tells the world (default: this host's). Another name than
+    /// the world's makes the world treat the agent as remote — a scheduled kill is then an
+    /// order over zenoh, not a SIGKILL — as if it ran on another host.
+    #[arg(long, value_name = "NAME", hide = true)]
+    pub as_host: Option<String>,
+    /// The launcher's process id, when started by `hawk run`.
+    #[arg(long, hide = true)]
+    pub parent: Option<u32>,
+}
+
+/// This host's name, as agents and the world tell each other.
+pub fn host_name() -> String {
+    nix::unistd::gethostname()
+        .ok()
+        .and_then(|h| h.into_string().ok())
+        .unwrap_or_else(|| "unknown".to_owned())
 }

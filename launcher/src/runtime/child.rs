@@ -20,18 +20,24 @@ pub fn start_child(args: &ChildArgs) -> Result<(), Failure> {
             args.protocol
         )));
     }
+    tie_to_parent(args.parent)?;
+    raise_open_files();
+    Ok(())
+}
+
+/// A child of a launcher dies with it: SIGKILL when the launcher (`parent`) goes, and a
+/// runtime failure (exit 3) if it is already gone.
+pub fn tie_to_parent(parent: u32) -> Result<(), Failure> {
     // SIGKILL, not SIGTERM: a child stuck in a wait must not outlive a dead launcher.
     set_pdeathsig(Signal::SIGKILL)
         .map_err(|e| anyhow!("setting the parent-death signal: {e}"))
         .runtime()?;
     // The launcher may have died between fork and prctl; then the signal never comes.
-    let parent = getppid().as_raw();
-    if u32::try_from(parent).ok() != Some(args.parent) {
+    let now = getppid().as_raw();
+    if u32::try_from(now).ok() != Some(parent) {
         return Err(Failure::Runtime(anyhow!(
-            "the launcher (pid {}) is gone (parent is now {parent})",
-            args.parent
+            "the launcher (pid {parent}) is gone (parent is now {now})"
         )));
     }
-    raise_open_files();
     Ok(())
 }

@@ -1,10 +1,13 @@
 //! The multi-process runtime (ARCHITECTURE.md): every UAV in its own OS process, a world
 //! process that owns the ground truth, and the launcher that starts and watches them. They
-//! talk over iceoryx2 shared memory ([`hawk_bus::ipc`]) in lockstep.
+//! talk in lockstep over iceoryx2 shared memory ([`hawk_bus::ipc`], one host) or zenoh
+//! ([`hawk_bus::zenoh`], TCP, one host or many).
 //!
-//! All three are the one `hawk` executable: `hawk run` starts `hawk world` and
-//! `hawk agent --id i` (hidden subcommands) via [`std::env::current_exe`], so a fresh build
-//! of `hawk` is all a run needs.
+//! All three are the one `hawk` executable: `hawk run` starts `hawk ipc-world` and
+//! `hawk ipc-agent --id i` (hidden subcommands) — or, with `--transport zenoh`, the public
+//! `hawk world --listen` and `hawk agent --connect`, which a user can also start by hand on
+//! several hosts — via [`std::env::current_exe`], so a fresh build of `hawk` is all a run
+//! needs.
 //!
 //! Lifecycle: each run has its own iceoryx2 namespace ([`hawk_bus::ipc::RunId`], passed to
 //! every child); children die with the launcher (parent-death signal) and refuse a launcher
@@ -15,11 +18,16 @@
 pub mod agent;
 pub mod args;
 pub mod child;
+pub mod host;
+pub mod join;
 pub mod launch;
+pub mod setup;
 pub mod stale;
 pub mod world;
 
 pub use agent::agent_main;
-pub use args::{AgentArgs, ChildArgs, WorldArgs};
+pub use args::{AgentArgs, ChildArgs, HostArgs, JoinArgs, WorldArgs};
+pub use host::host_main;
+pub use join::join_main;
 pub use launch::{launch, LaunchOptions};
 pub use world::world_main;

@@ -1,7 +1,8 @@
-//! `hawk world`: the world process. It owns the ground truth and plays the one lockstep loop
-//! ([`crate::engine::play`]) with the agents in other processes behind [`hawk_bus::ipc`],
-//! supervised by [`AgentProcesses`]; then it collects the agents' accounts (latency, transport
-//! counters) and writes the run folder the same way the in-process run does.
+//! The world process. It owns the ground truth and plays the one lockstep loop
+//! ([`crate::engine::play`]) with the agents in other processes behind a transport
+//! ([`hawk_bus::ipc`] here, [`hawk_bus::zenoh`] in [`super::host`]), supervised by
+//! [`AgentProcesses`]; then it collects the agents' accounts (latency, transport counters)
+//! and writes the run folder the same way the in-process run does ([`host`]).
 //!
 //! Agent faults, executed here so that the run replays like the in-process engine's:
 //! - kill: from the kill tick on the agent gets no tick and is not waited for; its process
@@ -28,7 +29,8 @@ use crate::summary::{
 };
 use anyhow::{anyhow, Context};
 use hawk_bus::ipc::{self, RunId};
-use hawk_bus::transport::AgentTick;
+use hawk_bus::transport::{AgentTick, ProcessWorld};
+use hawk_bus::zenoh::Killer;
 use hawk_model::msg::AgentFinal;
 use nix::sys::signal::{kill, Signal};
 use nix::unistd::Pid;
@@ -36,7 +38,7 @@ use std::time::{Duration, Instant};
 /// How long the agents may take to send their accounts after the last tick.
 const FINALS_DEADLINE: Duration = Duration::from_secs(5);
 
-/// Runs the world process; Ok(true) when the mission succeeded.
+/// Runs the world process of an iceoryx2 run; Ok(true) when the mission succeeded.
 pub fn world_main(args: &WorldArgs) -> Result<bool, Failure> {
     start_child(&args.child)?;
     let spec = args.child.spec().bad_input()?;
@@ -48,14 +50,6 @@ pub fn world_main(args: &WorldArgs) -> Result<bool, Failure> {
             args.agent_pids.len()
         )));
     }
-    let pacer = match args.child.realtime_speed {
-        Some(x) => Some(
-            Pacer::new(spec.scenario.dt, x)
-                .ok_or_else(|| anyhow!("--realtime-speed {x}: no period"))
-                .bad_input()?,
-        ),
-        None => None,
-    };
     let started = Instant::now();
     let limits = ipc::TickLimits {
         targets: spec.scenario.n_targets,
@@ -68,16 +62,94 @@ pub fn world_main(args: &WorldArgs) -> Result<bool, Failure> {
     port.wait_for_agents(seconds(args.ready_timeout))
         .context("waiting for every agent to connect")
         .runtime()?;
-    let startup = started.elapsed().as_secs_f64();
-    let mut rec = FolderRecorder::new(args.log_deliveries);
-    let looped = Instant::now();
-    let mut procs = AgentProcesses::new(&spec, &args.agent_pids);
-    let pace = Pace {
-        deadline: seconds(args.deadline),
-        pacer,
-        timed: true,
+    let processes = Processes {
+        run_id: run.to_string(),
+        transport: "iceoryx2",
+        launcher_pid: args.child.parent,
+        world_pid: std::process::id(),
+        agent_pids: args.agent_pids.clone(),
+        agent_hosts: Vec::new(),
+        startup_s: started.elapsed().as_secs_f64(),
+        deaths: Vec::new(),
     };
-    let played = play(&spec, &mut port, &mut procs, &mut rec, pace).runtime()?;
+    let mut procs = AgentProcesses::new(&spec, args.agent_pids.clone(), false);
+    let hosting = Hosting {
+        spec: &spec,
+        folder: FolderOptions {
+            out: args.out.clone(),
+            plots: !args.no_plots,
+            force: args.force,
+            quiet: args.quiet,
+        },
+        log_deliveries: args.log_deliveries,
+        log_anchors: args.log_anchors,
+        deadline: seconds(args.deadline),
+        realtime_speed: args.child.realtime_speed,
+        timed: !args.child.no_latency,
+        processes,
+    };
+    host(&mut port, &mut procs, hosting)
+}
+
+/// What the world process plays and writes, whatever the transport.
+pub struct Hosting<'a> {
+    /// The run.
+    pub spec: &'a RunSpec,
+    /// The run folder.
+    pub folder: FolderOptions,
+    /// Also write deliveries.csv.
+    pub log_deliveries: bool,
+    /// Also write anchors.csv.
+    pub log_anchors: bool,
+    /// How long to wait for the agents' reports of one tick.
+    pub deadline: Duration,
+    /// `--realtime --speed X`.
+    pub realtime_speed: Option<f64>,
+    /// Time every tick and decision (not `--no-latency`).
+    pub timed: bool,
+    /// The processes of the run (deaths are filled in here).
+    pub processes: Processes,
+}
+
+/// The world's part of a multi-process run over any transport between processes: plays the
+/// one lockstep loop with the agents behind `port`, supervised by `procs`, ends the ticks,
+/// collects the agents' accounts and writes the run folder; Ok(true) on mission success.
+pub fn host<W: ProcessWorld>(
+    port: &mut W,
+    procs: &mut AgentProcesses,
+    hosting: Hosting,
+) -> Result<bool, Failure> {
+    let Hosting {
+        spec,
+        folder,
+        log_deliveries,
+        log_anchors,
+        deadline,
+        realtime_speed,
+        timed,
+        mut processes,
+    } = hosting;
+    let n = spec.scenario.n_uavs;
+    let pacer = match realtime_speed {
+        Some(x) => Some(
+            Pacer::new(spec.scenario.dt, x)
+                .ok_or_else(|| anyhow!("--realtime-speed {x}: no period"))
+                .bad_input()?,
+        ),
+        None => None,
+    };
+    let mut rec = FolderRecorder::new(log_deliveries, log_anchors).streaming_to(
+        &folder.out,
+        n,
+        spec.scenario.dt,
+    );
+    let looped = Instant::now();
+    let pace = Pace {
+        deadline,
+        pacer,
+        timed,
+    };
+    let played = play(spec, port, procs, &mut rec, pace).runtime()?;
     let world = &played.world;
     let wall = looped.elapsed().as_secs_f64();
     // The end of the ticks tells every agent still waiting (landed or lost UAVs) that the run
@@ -91,7 +163,6 @@ pub fn world_main(args: &WorldArgs) -> Result<bool, Failure> {
         .context("collecting the agents' accounts")
         .runtime()?;
     let world_stats = port.stats().clone();
-    drop(port);
     let mut summary = Summary::from_world(
         &spec.scenario.name,
         spec.seed,
@@ -102,6 +173,7 @@ pub fn world_main(args: &WorldArgs) -> Result<bool, Failure> {
     );
     summary.latency = Some(LatencySection {
         unit: "us",
+        timed,
         world_tick: stats(&played.world_tick),
         agents: finals.iter().map(|f| agent_latency(f, &played)).collect(),
         world_peak_rss_kib: peak_rss_kib(),
@@ -128,24 +200,12 @@ pub fn world_main(args: &WorldArgs) -> Result<bool, Failure> {
             })
             .collect(),
     });
-    if let (Some(p), Some(x)) = (&played.pacer, args.child.realtime_speed) {
+    if let (Some(p), Some(x)) = (&played.pacer, realtime_speed) {
         summary.realtime = Some(Realtime::from_pacer(p, x, played.misses.iter().sum()));
     }
-    summary.processes = Some(Processes {
-        run_id: run.to_string(),
-        launcher_pid: args.child.parent,
-        world_pid: std::process::id(),
-        agent_pids: args.agent_pids.clone(),
-        startup_s: startup,
-        deaths: procs.deaths.clone(),
-    });
-    let folder = FolderOptions {
-        out: args.out.clone(),
-        plots: !args.no_plots,
-        force: args.force,
-        quiet: args.quiet,
-    };
-    finish_run(&folder, &summary, &rec, &spec.scenario).runtime()?;
+    processes.deaths = procs.deaths.clone();
+    summary.processes = Some(processes);
+    finish_run(&folder, &summary, rec, &spec.scenario).runtime()?;
     Ok(summary.success)
 }
 
@@ -169,32 +229,67 @@ fn agent_latency(f: &AgentFinal, played: &Played) -> AgentLatency {
 }
 
 /// The world process's supervisor of the agent processes: it injects the scheduled kills
-/// (SIGKILL), records every death the transport reports, and reads the processes' CPU
-/// accounts over the ticks played.
+/// (SIGKILL to an agent of this host; a kill order over the transport to a remote one),
+/// records every death the transport reports, and reads the local processes' CPU accounts
+/// over the ticks played.
 pub struct AgentProcesses<'a> {
     spec: &'a RunSpec,
-    pids: &'a [u32],
+    pids: Vec<u32>,
+    /// Per agent: its process runs on another host (its pid means nothing here).
+    remote: Vec<bool>,
+    /// Tells remote agents to die.
+    killer: Option<Killer>,
     started: Instant,
     kill_sent: Vec<bool>,
     /// Agent processes seen dead, in order.
     pub deaths: Vec<ProcessDeath>,
     meter: CpuMeter,
-    /// CPU time of the world and the agents over the ticks played, and how many.
+    /// CPU time of the world and the (local) agents over the ticks played, and how many.
     pub cpu: Option<(CpuUse, u64)>,
 }
 
 impl<'a> AgentProcesses<'a> {
-    /// Supervises the agents of `spec` running as `pids` (agent i at index i).
-    pub fn new(spec: &'a RunSpec, pids: &'a [u32]) -> AgentProcesses<'a> {
+    /// Supervises the agents of `spec` running as `pids` (agent i at index i) on this host.
+    /// `threads`: count the CPU of every thread of each process (zenoh's runtime works on
+    /// threads of its own), not only of the thread that plays.
+    pub fn new(spec: &'a RunSpec, pids: Vec<u32>, threads: bool) -> AgentProcesses<'a> {
+        let n = pids.len();
         AgentProcesses {
             spec,
+            meter: if threads {
+                CpuMeter::start_all_threads(&pids)
+            } else {
+                CpuMeter::start(&pids)
+            },
             pids,
+            remote: vec![false; n],
+            killer: None,
             started: Instant::now(),
-            kill_sent: vec![false; pids.len()],
+            kill_sent: vec![false; n],
             deaths: Vec::new(),
-            meter: CpuMeter::start(pids),
             cpu: None,
         }
+    }
+
+    /// Supervises agents of which those marked `remote` run on other hosts: they are killed
+    /// by `killer`'s order, and their CPU is not metered.
+    pub fn with_remote(
+        spec: &'a RunSpec,
+        pids: Vec<u32>,
+        remote: Vec<bool>,
+        killer: Killer,
+    ) -> AgentProcesses<'a> {
+        let local: Vec<u32> = pids
+            .iter()
+            .zip(&remote)
+            .filter(|(_, r)| !**r)
+            .map(|(p, _)| *p)
+            .collect();
+        let mut procs = AgentProcesses::new(spec, pids, true);
+        procs.meter = CpuMeter::start_all_threads(&local);
+        procs.remote = remote;
+        procs.killer = Some(killer);
+        procs
     }
 
     /// Whether agent `id`'s process was sent its scheduled SIGKILL.
@@ -209,8 +304,15 @@ impl Supervisor for AgentProcesses<'_> {
         let faults = &self.spec.scenario.faults;
         for i in 0..self.pids.len() {
             if faults.killed(i as u32, t) && !std::mem::replace(&mut self.kill_sent[i], true) {
-                if let Ok(pid) = i32::try_from(self.pids[i]) {
-                    let _ = kill(Pid::from_raw(pid), Signal::SIGKILL);
+                match (&self.killer, self.remote[i]) {
+                    (Some(killer), true) => {
+                        let _ = killer.kill(i as u32);
+                    }
+                    _ => {
+                        if let Ok(pid) = i32::try_from(self.pids[i]) {
+                            let _ = kill(Pid::from_raw(pid), Signal::SIGKILL);
+                        }
+                    }
                 }
             }
         }

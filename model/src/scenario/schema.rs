@@ -17,12 +17,13 @@ pub const MAX_TARGETS: usize = 100_000;
 pub const MAX_THREATS: usize = 100_000;
 /// Largest accepted number of ticks `duration / dt`.
 pub const MAX_TICKS: f64 = 1.0e9;
-/// Memory budget of one run's recording (bytes, 4 GiB). A run keeps every telemetry row
-/// (one per UAV per tick) and every world row (one per target and threat per tick) in memory
-/// until it writes the run folder, so `ticks · (n_uavs · |Telemetry| + (n_targets +
-/// n_threats) · |WorldRow|)` must fit; validation rejects a scenario above it
-/// ([`Scenario::recording_bytes`]) instead of letting the run die of memory hours in.
-pub const MAX_RECORDING_BYTES: f64 = 4.0 * 1024.0 * 1024.0 * 1024.0;
+/// Budget of one run's recording (bytes of rows, 1 TiB). A run streams its telemetry rows
+/// (one per UAV per tick) and world rows (one per target and threat per tick) into the run
+/// folder as it goes, so its memory is bounded and its size by the disk: `ticks · (n_uavs ·
+/// |Telemetry| + (n_targets + n_threats) · |WorldRow|)` bytes of rows, about twice that as
+/// CSV text. Validation rejects a scenario above it ([`Scenario::recording_bytes`]) instead
+/// of letting the run fill a disk hours in.
+pub const MAX_RECORDING_BYTES: f64 = 1024.0 * 1024.0 * 1024.0 * 1024.0;
 
 /// A whole scenario file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

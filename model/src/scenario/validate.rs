@@ -112,7 +112,7 @@ fn first_non_finite(v: &toml::Value, path: &mut String) -> bool {
 }
 
 impl Scenario {
-    /// Bytes the run's recording takes in memory over `duration` seconds (see
+    /// Bytes of rows the run records over `duration` seconds (see
     /// [`MAX_RECORDING_BYTES`]); f64 so that absurd counts cannot overflow.
     pub fn recording_bytes(&self, duration: f64) -> f64 {
         let ticks = (duration / self.dt).ceil() + 1.0;
@@ -139,7 +139,7 @@ impl Scenario {
         Err(c.err(
             "n_uavs",
             format!(
-                "the run cannot fit in memory: n_uavs = {}, n_targets = {} and n_threats = {} over duration = {duration} s{via} at dt = {} s ({:.0} ticks) record {:.1} GiB, over the {:.0} GiB budget: lower the counts or the duration, or raise dt",
+                "the run's recording is too large: n_uavs = {}, n_targets = {} and n_threats = {} over duration = {duration} s{via} at dt = {} s ({:.0} ticks) record {:.1} GiB of rows (about twice that as CSV), over the {:.0} GiB budget of one run: lower the counts or the duration, or raise dt",
                 self.n_uavs,
                 self.n_targets,
                 self.n_threats,

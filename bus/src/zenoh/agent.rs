@@ -1,0 +1,419 @@
+//! An agent's side of the zenoh transport: a client of the world's router that hears its own
+//! ticks, every peer's radio frames, the end of the run and the world's presence — all on one
+//! channel, in the order zenoh delivered them.
+
+use super::join::Setup;
+use super::{last_number, publisher, put, zerr, Keys};
+use crate::codec;
+use crate::inbox::{accept_tick, deliver};
+use crate::ipc::radio_buffer;
+use crate::stats::{count, AgentStats};
+use crate::transport::{AgentPort, AgentTick, ProcessAgent, TransportError};
+use ::zenoh::liveliness::LivelinessToken;
+use ::zenoh::pubsub::{Publisher, Subscriber};
+use ::zenoh::sample::SampleKind;
+use ::zenoh::Wait;
+use hawk_model::msg::{AgentFinal, AgentReport, PeerMessage, PROTOCOL_VERSION};
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
+use std::time::{Duration, Instant};
+
+/// What zenoh's threads hand the agent's thread.
+enum Inbound {
+    Tick(Vec<u8>),
+    /// A frame on `radio/{j}` (None: a key that names no agent).
+    Radio(Option<u32>, Vec<u8>),
+    /// The world's ticks are over.
+    End,
+    /// The world tells this agent to die.
+    Kill,
+    /// The world's presence token vanished: its process, host or link is gone.
+    WorldGone,
+}
+
+/// One encoded peer frame, filed by its tick.
+struct Heard {
+    tick: u64,
+    frame: Vec<u8>,
+}
+
+/// Agent `id`'s ports over zenoh.
+pub struct ZenohAgent {
+    session: ::zenoh::Session,
+    id: u32,
+    n_agents: usize,
+    max_delay: u64,
+    inbound: Receiver<Inbound>,
+    _subscribers: Vec<Subscriber<()>>,
+    _token: LivelinessToken,
+    report: Publisher<'static>,
+    radio: Publisher<'static>,
+    /// Per sender id (this agent's own slot stays empty): frames heard, ascending by tick,
+    /// still encoded — decoded only when a tick delivers them, as over iceoryx2.
+    heard: Vec<Vec<Heard>>,
+    last_tick: Option<u64>,
+    ended: bool,
+    world_gone: bool,
+    frame: Vec<u8>,
+    stats: AgentStats,
+    tick_scratch: AgentTick,
+    spare_messages: Vec<PeerMessage>,
+    wanted: Vec<(u32, u64)>,
+    other_version: Option<u32>,
+}
+
+fn forward(tx: &Sender<Inbound>, what: Inbound) {
+    // The agent's thread gone means the agent is ending: nothing to hand over.
+    let _ = tx.send(what);
+}
+
+impl ZenohAgent {
+    /// Agent `id`'s ports in the run `setup` describes, on the session that joined it: its
+    /// subscribers first, then its presence token — the world starts the run once every
+    /// agent's token is there, so no tick is published before its subscriber exists.
+    pub fn open(
+        session: ::zenoh::Session,
+        setup: &Setup,
+        id: u32,
+    ) -> Result<ZenohAgent, TransportError> {
+        let n_agents = setup.n_agents;
+        if id as usize >= n_agents {
+            return Err(TransportError::Other(format!(
+                "agent id {id} in a run of {n_agents}"
+            )));
+        }
+        let keys = Keys::new(&setup.run);
+        let (tx, inbound) = mpsc::channel();
+        let mut subscribers = Vec::with_capacity(4);
+        let mut subscribe = |key: String, what: fn(&::zenoh::sample::Sample) -> Inbound| {
+            let tx = tx.clone();
+            session
+                .declare_subscriber(key.clone())
+                .callback(move |sample| forward(&tx, what(&sample)))
+                .wait()
+                .map(|s| subscribers.push(s))
+                .map_err(|e| zerr(&format!("subscribing to {key}"), e))
+        };
+        subscribe(keys.tick(id), |s| {
+            Inbound::Tick(s.payload().to_bytes().into())
+        })?;
+        subscribe(keys.radios(), |s| {
+            Inbound::Radio(
+                last_number(s.key_expr().as_str()),
+                s.payload().to_bytes().into(),
+            )
+        })?;
+        subscribe(keys.end(), |_| Inbound::End)?;
+        subscribe(keys.kill(id), |_| Inbound::Kill)?;
+        let gone = tx.clone();
+        let world = session
+            .liveliness()
+            .declare_subscriber(keys.world_alive())
+            .callback(move |sample| {
+                if sample.kind() == SampleKind::Delete {
+                    forward(&gone, Inbound::WorldGone);
+                }
+            })
+            .wait()
+            .map_err(|e| zerr("watching the world's presence", e))?;
+        subscribers.push(world);
+        let report = publisher(&session, keys.report(id))?;
+        let radio = publisher(&session, keys.radio(id))?;
+        let token = session
+            .liveliness()
+            .declare_token(keys.agent_alive(id))
+            .wait()
+            .map_err(|e| zerr("declaring this agent's presence", e))?;
+        Ok(ZenohAgent {
+            session,
+            id,
+            n_agents,
+            max_delay: setup.max_delay,
+            inbound,
+            _subscribers: subscribers,
+            _token: token,
+            report,
+            radio,
+            heard: (0..n_agents).map(|_| Vec::new()).collect(),
+            last_tick: None,
+            ended: false,
+            world_gone: false,
+            frame: Vec::with_capacity(4096),
+            stats: AgentStats::default(),
+            tick_scratch: AgentTick::default(),
+            spare_messages: Vec::new(),
+            wanted: Vec::new(),
+            other_version: None,
+        })
+    }
+
+    /// This agent's id.
+    pub fn id(&self) -> u32 {
+        self.id
+    }
+
+    /// What this side saw so far.
+    pub fn stats(&self) -> &AgentStats {
+        &self.stats
+    }
+
+    /// Sends the world this agent's end-of-run account, on its report key.
+    pub fn send_final(&mut self, account: &AgentFinal) -> Result<(), TransportError> {
+        if account.agent != self.id {
+            return Err(TransportError::Other(format!(
+                "agent {} cannot send the account of {}",
+                self.id, account.agent
+            )));
+        }
+        self.frame.clear();
+        codec::encode_into(account, self.n_agents, &mut self.frame)
+            .map_err(|e| zerr("encoding final account", e))?;
+        put(&self.report, &self.frame)
+    }
+
+    /// Files peer `sender`'s frame by its tick, undecoded but for the header; the oldest
+    /// beyond what any tick can still deliver are dropped (as a radio subscriber of
+    /// iceoryx2 keeps `max_delay + 2`).
+    fn hear(&mut self, sender: Option<u32>, bytes: Vec<u8>) {
+        let Some(s) = sender.filter(|&s| (s as usize) < self.n_agents && s != self.id) else {
+            count(&mut self.stats.rejected, "impostor");
+            return;
+        };
+        let tick = match codec::peek_peer(&bytes) {
+            Err(e) => return count(&mut self.stats.rejected, e.label()),
+            Ok((from, _)) if from != s => return count(&mut self.stats.rejected, "impostor"),
+            Ok((_, tick)) => tick,
+        };
+        let heard = &mut self.heard[s as usize];
+        match heard.binary_search_by_key(&tick, |h| h.tick) {
+            Ok(at) => {
+                heard[at].frame = bytes;
+                count(&mut self.stats.rejected, "duplicate");
+            }
+            Err(at) => heard.insert(at, Heard { tick, frame: bytes }),
+        }
+        // One more than iceoryx2's buffer: a frame is filed before the tick that may deliver
+        // it has been read.
+        let keep = radio_buffer(self.max_delay) + 1;
+        if heard.len() > keep {
+            heard.remove(0);
+        }
+    }
+
+    /// Decodes a tick frame into `newest` if it is valid, newer than the last one served
+    /// and addressed here; true if it was.
+    fn take_tick(&mut self, bytes: &[u8], newest: &mut AgentTick, found: bool) -> bool {
+        let fresh = accept_tick(
+            bytes,
+            self.n_agents,
+            self.id,
+            self.last_tick,
+            &mut self.tick_scratch,
+            &mut self.stats,
+            &mut self.other_version,
+        );
+        if fresh {
+            if found {
+                self.stats.skipped_ticks += 1;
+            }
+            std::mem::swap(newest, &mut self.tick_scratch);
+        }
+        fresh
+    }
+
+    /// Handles one delivery; true if it was a valid tick (now in `newest`).
+    fn handle(
+        &mut self,
+        what: Inbound,
+        newest: &mut AgentTick,
+        found: bool,
+    ) -> Result<bool, TransportError> {
+        match what {
+            Inbound::Tick(bytes) => Ok(self.take_tick(&bytes, newest, found)),
+            Inbound::Radio(sender, bytes) => {
+                self.hear(sender, bytes);
+                Ok(false)
+            }
+            Inbound::End => {
+                self.ended = true;
+                Ok(false)
+            }
+            Inbound::WorldGone => {
+                self.world_gone = true;
+                Ok(false)
+            }
+            Inbound::Kill => Err(TransportError::Killed),
+        }
+    }
+
+    /// The peer messages `tick` lists, sorted by sender then tick, into `out`; each decoded,
+    /// validated and taken (as the iceoryx2 agent's `delivered_into`).
+    fn delivered_into(&mut self, tick: &AgentTick, out: &mut Vec<PeerMessage>) {
+        self.spare_messages.append(out);
+        let Some(sent) = tick.observation.tick.checked_sub(1) else {
+            return;
+        };
+        let oldest = sent.saturating_sub(self.max_delay);
+        for heard in &mut self.heard {
+            let expired = heard.iter().take_while(|h| h.tick < oldest).count();
+            heard.drain(..expired);
+        }
+        for &(s, t) in &self.wanted {
+            let frame = self.heard.get_mut(s as usize).and_then(|heard| {
+                let at = heard.binary_search_by_key(&t, |h| h.tick).ok()?;
+                Some(heard.remove(at).frame)
+            });
+            let Some(frame) = frame else {
+                self.stats.missing_peers += 1;
+                continue;
+            };
+            deliver(
+                &frame,
+                self.n_agents,
+                (s, t),
+                out,
+                &mut self.spare_messages,
+                &mut self.stats,
+            );
+        }
+    }
+}
+
+impl ZenohAgent {
+    /// The bare barrier's wait: the next tick frame, undecoded; peer frames dropped.
+    pub(super) fn await_raw(
+        &mut self,
+        timeout: Duration,
+        mut on_tick: impl FnMut(&[u8]),
+    ) -> Result<(), TransportError> {
+        let start = Instant::now();
+        loop {
+            let left = timeout.saturating_sub(start.elapsed());
+            match self.inbound.recv_timeout(left) {
+                Ok(Inbound::Tick(bytes)) => {
+                    on_tick(&bytes);
+                    return Ok(());
+                }
+                Ok(Inbound::Radio(..)) => {}
+                Ok(Inbound::End) => return Err(TransportError::Closed),
+                Ok(Inbound::Kill) => return Err(TransportError::Killed),
+                Ok(Inbound::WorldGone) => {
+                    return Err(TransportError::Other("the world is gone".into()))
+                }
+                Err(RecvTimeoutError::Timeout) => return Err(TransportError::Timeout(timeout)),
+                Err(RecvTimeoutError::Disconnected) => {
+                    return Err(TransportError::Other("the agent's session closed".into()))
+                }
+            }
+        }
+    }
+
+    pub(super) fn put_own(
+        &mut self,
+        to: crate::ipc::OwnService,
+        frame: &[u8],
+    ) -> Result<(), TransportError> {
+        match to {
+            crate::ipc::OwnService::Radio => put(&self.radio, frame),
+            crate::ipc::OwnService::Report => put(&self.report, frame),
+        }
+    }
+}
+
+impl AgentPort for ZenohAgent {
+    /// Blocks on the agent's one channel until a valid tick arrives (then takes whatever
+    /// else is already queued: a newer tick wins, the older is counted skipped), the world
+    /// ends the run ([`TransportError::Closed`]) or vanishes (an error: it did not end the
+    /// run), a kill arrives ([`TransportError::Killed`]), or `timeout` passes.
+    fn next_into(
+        &mut self,
+        timeout: Duration,
+        tick: &mut AgentTick,
+        inbox: &mut Vec<PeerMessage>,
+    ) -> Result<(), TransportError> {
+        self.other_version = None;
+        let start = Instant::now();
+        let mut found = false;
+        loop {
+            if found {
+                // Whatever is queued behind the tick: a newer tick, the end.
+                while let Ok(what) = self.inbound.try_recv() {
+                    found |= self.handle(what, tick, found)?;
+                }
+                break;
+            }
+            if self.ended {
+                return Err(TransportError::Closed);
+            }
+            if self.world_gone {
+                return Err(TransportError::Other(
+                    "the world is gone: its presence vanished without ending the run".into(),
+                ));
+            }
+            let left = timeout.saturating_sub(start.elapsed());
+            let what = match self.inbound.recv_timeout(left) {
+                Ok(what) => what,
+                Err(RecvTimeoutError::Timeout) => {
+                    return Err(match self.other_version {
+                        Some(found) => TransportError::VersionMismatch {
+                            found,
+                            ours: PROTOCOL_VERSION,
+                        },
+                        None => TransportError::Timeout(timeout),
+                    })
+                }
+                Err(RecvTimeoutError::Disconnected) => {
+                    return Err(TransportError::Other("the agent's session closed".into()))
+                }
+            };
+            found = self.handle(what, tick, false)?;
+        }
+        let k = tick.observation.tick;
+        self.last_tick = Some(k);
+        self.wanted.clear();
+        if let Some(sent) = k.checked_sub(1) {
+            self.wanted
+                .extend(tick.deliver_from.iter().map(|&s| (s, sent)));
+            self.wanted.extend_from_slice(&tick.late);
+            self.wanted.sort_unstable();
+        }
+        self.delivered_into(tick, inbox);
+        Ok(())
+    }
+
+    fn send(&mut self, report: &AgentReport, peer: &PeerMessage) -> Result<(), TransportError> {
+        if report.agent != self.id || peer.sender != self.id {
+            return Err(TransportError::Other(format!(
+                "agent {} cannot send as {} / {}",
+                self.id, report.agent, peer.sender
+            )));
+        }
+        // The peer message first: see the module's "Why radio frames never race the ticks".
+        self.frame.clear();
+        codec::encode_into(peer, self.n_agents, &mut self.frame)
+            .map_err(|e| zerr("encoding peer message", e))?;
+        put(&self.radio, &self.frame)?;
+        self.frame.clear();
+        codec::encode_into(report, self.n_agents, &mut self.frame)
+            .map_err(|e| zerr("encoding report", e))?;
+        put(&self.report, &self.frame)
+    }
+
+    /// The world's router is still connected to this session. A client whose router died
+    /// does not see the router's liveliness token vanish (it waits to reconnect), so the
+    /// connection itself is asked: zenoh drops it as soon as the TCP link closes.
+    fn world_alive(&mut self) -> bool {
+        !self.world_gone && self.session.info().routers_zid().wait().next().is_some()
+    }
+}
+
+impl ProcessAgent for ZenohAgent {
+    fn id(&self) -> u32 {
+        ZenohAgent::id(self)
+    }
+    fn stats(&self) -> &AgentStats {
+        ZenohAgent::stats(self)
+    }
+    fn send_final(&mut self, account: &AgentFinal) -> Result<(), TransportError> {
+        ZenohAgent::send_final(self, account)
+    }
+}

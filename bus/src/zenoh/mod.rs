@@ -1,0 +1,307 @@
+//! The zenoh transport: the world and every agent in their own process, on one host or many,
+//! lockstep (ARCHITECTURE.md, "One tick"), over TCP.
+//!
+//! Topology: a star. The world's session is a zenoh **router** listening on one endpoint
+//! (`hawk world --listen tcp/ADDR:PORT`, loopback unless asked otherwise); every agent is a
+//! zenoh **client** of it (`hawk agent --connect tcp/ADDR:PORT`). Agents need no route to
+//! each other, only to the world's host, and no multicast scouting is used: every session
+//! is opened with explicit endpoints.
+//!
+//! Key expressions of a run, all under `hawk/{run}` (two runs never hear each other):
+//!
+//! | key | publisher | subscriber |
+//! |---|---|---|
+//! | `hawk/join/{i}` (queryable, before the run is known) | agent i asks | world answers |
+//! | `hawk/{run}/tick/{i}` | world | agent i |
+//! | `hawk/{run}/report/{i}` | agent i | world (`report/*`) |
+//! | `hawk/{run}/radio/{i}` | agent i | every agent (`radio/*`) |
+//! | `hawk/{run}/end` | world (the ticks are over) | every agent |
+//! | `hawk/{run}/kill/{i}` | world (a scheduled kill of a remote agent) | agent i |
+//! | `hawk/{run}/alive/world`, `…/alive/agent/{i}` (liveliness tokens) | each process | world, agents |
+//!
+//! Limited communication stays real, exactly as over iceoryx2: every agent hears every
+//! peer's radio frame, keeps it undecoded, and is handed only those its tick's
+//! `deliver_from` / `late` list — what the world's radio medium delivered.
+//!
+//! Why radio frames never race the ticks: an agent publishes its peer message before its
+//! report, on one link to the router, and all data goes at one priority and reliably, so
+//! the router forwards peer j's frame of tick k to agent i before the world (in the router's
+//! process) has j's report of tick k — and tick k+1 to agent i, published after every
+//! report of tick k, follows it down the same link. Publishers block rather than drop when
+//! a link's queue is full (zenoh drops by default), so no frame is ever lost in between.
+//!
+//! Presence: the world and every joined agent hold a liveliness token. A process that dies
+//! takes its TCP connection, and with it its token, along: the world learns of a lost agent
+//! at once (besides the missed reports), and agents learn that the world is gone and exit.
+//!
+//! What this transport does not do that iceoryx2's does: prove who published a frame. Any
+//! session connected to the world's router could publish on `radio/{j}`; frames are checked
+//! for consistency (the key's sender is the payload's), not authenticated. Put the world's
+//! endpoint on a network you trust.
+
+pub mod agent;
+pub mod bare;
+pub mod join;
+pub mod world;
+
+pub use agent::ZenohAgent;
+pub use join::{join, JoinError, JoinRequest, Joined, Setup};
+pub use world::{Killer, ZenohWorld};
+
+use crate::transport::TransportError;
+use ::zenoh::qos::CongestionControl;
+use ::zenoh::Wait;
+use std::fmt;
+use std::net::{IpAddr, ToSocketAddrs};
+use std::time::Duration;
+
+/// Where `hawk world` listens when not told: loopback, zenoh's usual port.
+pub const DEFAULT_LISTEN: &str = "tcp/127.0.0.1:7447";
+
+/// A TCP endpoint `tcp/HOST:PORT`, checked.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Endpoint {
+    host: String,
+    port: u16,
+}
+
+impl Endpoint {
+    /// Parses `tcp/HOST:PORT` (HOST a name, an IPv4 address or a bracketed IPv6 one).
+    pub fn parse(text: &str) -> Result<Endpoint, String> {
+        let rest = text.strip_prefix("tcp/").ok_or_else(|| {
+            format!("{text:?}: an endpoint is tcp/HOST:PORT (only TCP is built in)")
+        })?;
+        let (host, port) = rest
+            .rsplit_once(':')
+            .ok_or_else(|| format!("{text:?}: no :PORT"))?;
+        let port: u16 = port
+            .parse()
+            .map_err(|_| format!("{text:?}: port {port:?} is not a number in 0..=65535"))?;
+        let bare = host.trim_start_matches('[').trim_end_matches(']');
+        if bare.is_empty() || bare.contains(['/', '?', '#', '*']) {
+            return Err(format!("{text:?}: {host:?} is not a host name or address"));
+        }
+        Ok(Endpoint {
+            host: host.to_owned(),
+            port,
+        })
+    }
+
+    /// The same host on another port.
+    pub fn with_port(&self, port: u16) -> Endpoint {
+        Endpoint {
+            host: self.host.clone(),
+            port,
+        }
+    }
+
+    /// The port.
+    pub fn port(&self) -> u16 {
+        self.port
+    }
+
+    /// Whether every address the host resolves to is a loopback address (`localhost`,
+    /// 127.0.0.0/8, ::1): nothing outside this machine can connect.
+    pub fn is_loopback(&self) -> bool {
+        let bare = self.host.trim_start_matches('[').trim_end_matches(']');
+        if let Ok(ip) = bare.parse::<IpAddr>() {
+            return ip.is_loopback();
+        }
+        match (bare, 0).to_socket_addrs() {
+            Ok(mut addrs) => addrs.all(|a| a.ip().is_loopback()),
+            Err(_) => false,
+        }
+    }
+}
+
+impl fmt::Display for Endpoint {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "tcp/{}:{}", self.host, self.port)
+    }
+}
+
+/// The key expressions of one run (see the module table).
+#[derive(Debug, Clone)]
+pub(crate) struct Keys {
+    prefix: String,
+}
+
+impl Keys {
+    pub(crate) fn new(run: &str) -> Keys {
+        Keys {
+            prefix: format!("hawk/{run}"),
+        }
+    }
+    pub(crate) fn tick(&self, i: u32) -> String {
+        format!("{}/tick/{i}", self.prefix)
+    }
+    pub(crate) fn report(&self, i: u32) -> String {
+        format!("{}/report/{i}", self.prefix)
+    }
+    pub(crate) fn reports(&self) -> String {
+        format!("{}/report/*", self.prefix)
+    }
+    pub(crate) fn radio(&self, i: u32) -> String {
+        format!("{}/radio/{i}", self.prefix)
+    }
+    pub(crate) fn radios(&self) -> String {
+        format!("{}/radio/*", self.prefix)
+    }
+    pub(crate) fn end(&self) -> String {
+        format!("{}/end", self.prefix)
+    }
+    pub(crate) fn kill(&self, i: u32) -> String {
+        format!("{}/kill/{i}", self.prefix)
+    }
+    pub(crate) fn world_alive(&self) -> String {
+        format!("{}/alive/world", self.prefix)
+    }
+    pub(crate) fn agent_alive(&self, i: u32) -> String {
+        format!("{}/alive/agent/{i}", self.prefix)
+    }
+    pub(crate) fn agents_alive(&self) -> String {
+        format!("{}/alive/agent/*", self.prefix)
+    }
+}
+
+/// The key of agent `i`'s join query.
+pub(crate) fn join_key(i: u32) -> String {
+    format!("hawk/join/{i}")
+}
+
+/// The number at the end of a key (`…/report/7` → 7).
+pub(crate) fn last_number(key: &str) -> Option<u32> {
+    key.rsplit_once('/')?.1.parse().ok()
+}
+
+fn set(config: &mut ::zenoh::Config, key: &str, value: &str) -> Result<(), TransportError> {
+    config
+        .insert_json5(key, value)
+        .map_err(|e| TransportError::Other(format!("zenoh config {key} = {value}: {e}")))
+}
+
+/// What every hawk session has: explicit endpoints only (no multicast or gossip scouting,
+/// which would reach other runs' sessions on the network), no admin space.
+fn base_config(mode: &str) -> Result<::zenoh::Config, TransportError> {
+    let mut config = ::zenoh::Config::default();
+    set(&mut config, "mode", &format!("{mode:?}"))?;
+    set(&mut config, "scouting/multicast/enabled", "false")?;
+    set(&mut config, "scouting/gossip/enabled", "false")?;
+    Ok(config)
+}
+
+/// The world's session: a router listening on `listen` only.
+pub(crate) fn open_router(listen: &Endpoint) -> Result<::zenoh::Session, TransportError> {
+    let mut config = base_config("router")?;
+    set(
+        &mut config,
+        "listen/endpoints",
+        &format!("[{:?}]", listen.to_string()),
+    )?;
+    set(&mut config, "listen/exit_on_failure", "true")?;
+    ::zenoh::open(config).wait().map_err(|e| {
+        TransportError::Other(format!(
+            "cannot listen on {listen}: {}",
+            first_line(&e.to_string())
+        ))
+    })
+}
+
+/// An agent's session: a client of the world's router at `world`; fails once `timeout`
+/// passed without reaching it (zenoh would otherwise wait forever, DESIGN §5).
+pub(crate) fn open_client(
+    world: &Endpoint,
+    timeout: Duration,
+) -> Result<::zenoh::Session, TransportError> {
+    let mut config = base_config("client")?;
+    set(
+        &mut config,
+        "connect/endpoints",
+        &format!("[{:?}]", world.to_string()),
+    )?;
+    let ms = timeout.as_millis().clamp(1, i64::MAX as u128);
+    set(&mut config, "connect/timeout_ms", &ms.to_string())?;
+    set(&mut config, "connect/exit_on_failure", "true")?;
+    // An agent started before its world listens tries again soon (zenoh waits 1 s, then
+    // longer, by default).
+    set(
+        &mut config,
+        "connect/retry",
+        "{ period_init_ms: 20, period_max_ms: 200, period_increase_factor: 1.5 }",
+    )?;
+    ::zenoh::open(config).wait().map_err(|_| {
+        TransportError::Other(format!(
+            "cannot reach the world at {world} (nothing answered within {timeout:?})"
+        ))
+    })
+}
+
+/// zenoh errors carry the source location on a second line.
+fn first_line(text: &str) -> &str {
+    let line = text.lines().next().unwrap_or(text);
+    line.split(" at /").next().unwrap_or(line)
+}
+
+pub(crate) fn zerr(what: &str, e: impl fmt::Display) -> TransportError {
+    TransportError::Other(format!("{what}: {}", first_line(&e.to_string())))
+}
+
+/// A publisher that blocks when the link's queue is full instead of dropping (zenoh's
+/// default for puts): the radio's delivery contract allows no loss.
+pub(crate) fn publisher(
+    session: &::zenoh::Session,
+    key: String,
+) -> Result<::zenoh::pubsub::Publisher<'static>, TransportError> {
+    session
+        .declare_publisher(key.clone())
+        .congestion_control(CongestionControl::Block)
+        .wait()
+        .map_err(|e| zerr(&format!("declaring publisher {key}"), e))
+}
+
+pub(crate) fn put(
+    publisher: &::zenoh::pubsub::Publisher<'static>,
+    frame: &[u8],
+) -> Result<(), TransportError> {
+    publisher
+        .put(frame.to_vec())
+        .wait()
+        .map_err(|e| zerr("publishing", e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn endpoints_parse_and_say_what_is_wrong() {
+        let e = Endpoint::parse("tcp/127.0.0.1:7447").unwrap();
+        assert_eq!(e.to_string(), "tcp/127.0.0.1:7447");
+        assert!(e.is_loopback());
+        assert!(Endpoint::parse("tcp/[::1]:1").unwrap().is_loopback());
+        assert!(Endpoint::parse("tcp/localhost:1").unwrap().is_loopback());
+        assert!(!Endpoint::parse("tcp/0.0.0.0:7447").unwrap().is_loopback());
+        assert!(!Endpoint::parse("tcp/192.168.1.2:7447")
+            .unwrap()
+            .is_loopback());
+        for (bad, says) in [
+            ("udp/1.2.3.4:1", "tcp/HOST:PORT"),
+            ("tcp/1.2.3.4", "no :PORT"),
+            ("tcp/1.2.3.4:99999", "not a number"),
+            ("tcp/:80", "not a host"),
+        ] {
+            let err = Endpoint::parse(bad).unwrap_err();
+            assert!(err.contains(says), "{bad}: {err}");
+        }
+    }
+
+    #[test]
+    fn keys_end_in_the_agent_id() {
+        let k = Keys::new("r1");
+        assert_eq!(k.report(7), "hawk/r1/report/7");
+        assert_eq!(last_number(&k.report(7)), Some(7));
+        assert_eq!(last_number(&k.radio(12)), Some(12));
+        assert_eq!(last_number("hawk/r1/report/x"), None);
+        assert_eq!(join_key(3), "hawk/join/3");
+    }
+}

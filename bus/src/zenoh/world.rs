@@ -1,0 +1,479 @@
+//! The world's side of the zenoh transport: the run's router, its join desk, one tick
+//! publisher per agent, and one subscriber for every agent's reports.
+
+use super::join::{Desk, JoinRequest, Setup};
+use super::{last_number, open_router, publisher, put, zerr, Endpoint, Keys};
+use crate::codec;
+use crate::reports::ReportJudge;
+use crate::stats::{count, WorldStats};
+use crate::transport::{AgentTick, ProcessWorld, TransportError, WorldPort};
+use ::zenoh::liveliness::LivelinessToken;
+use ::zenoh::pubsub::{Publisher, Subscriber};
+use ::zenoh::query::Queryable;
+use ::zenoh::sample::SampleKind;
+use ::zenoh::Wait;
+use hawk_model::msg::{AgentFinal, AgentReport};
+use std::collections::VecDeque;
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
+use std::sync::{Arc, Mutex, PoisonError};
+use std::time::{Duration, Instant};
+
+/// Report frames kept per agent between collects: in lockstep one is in flight; the spare
+/// absorbs a late one and the end-of-run account that follows the last report.
+const QUEUED: usize = 4;
+
+/// What zenoh's threads hand the world's thread.
+enum Event {
+    /// A frame on `report/{i}` (None: a key that names no agent).
+    Report(Option<u32>, Vec<u8>),
+    /// Agent i's liveliness token appeared (true) or vanished (false).
+    Presence(u32, bool),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Presence {
+    Absent,
+    Alive,
+    Gone,
+}
+
+/// Sends a remote agent its scheduled death (a kill fault): an agent on the world's own
+/// host is SIGKILLed instead, by the caller.
+#[derive(Clone)]
+pub struct Killer {
+    session: ::zenoh::Session,
+    keys: Keys,
+}
+
+impl Killer {
+    /// Tells agent `id` to die at once (it exits without an account, as a killed process).
+    pub fn kill(&self, id: u32) -> Result<(), TransportError> {
+        self.session
+            .put(self.keys.kill(id), Vec::<u8>::new())
+            .wait()
+            .map_err(|e| zerr("sending a kill", e))
+    }
+}
+
+/// The world's ports over zenoh.
+pub struct ZenohWorld {
+    session: ::zenoh::Session,
+    keys: Keys,
+    endpoint: Endpoint,
+    n_agents: usize,
+    events: Receiver<Event>,
+    desk: Arc<Mutex<Desk>>,
+    _queryable: Queryable<()>,
+    _reports: Subscriber<()>,
+    _presence: Subscriber<()>,
+    _token: LivelinessToken,
+    ticks: Vec<Publisher<'static>>,
+    end: Publisher<'static>,
+    queued: Vec<VecDeque<Vec<u8>>>,
+    presence: Vec<Presence>,
+    pending: Vec<u32>,
+    frame: Vec<u8>,
+    ready: bool,
+    ready_timeout: Duration,
+    /// What the report frames are judged by, and the world side's counters.
+    judge: ReportJudge,
+}
+
+fn lock(desk: &Mutex<Desk>) -> std::sync::MutexGuard<'_, Desk> {
+    desk.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+impl ZenohWorld {
+    /// Opens the run's router on `endpoint` and starts answering join queries with `setup`
+    /// (whose `run` prefixes every key and whose `n_agents` agents are awaited).
+    pub fn listen(endpoint: &Endpoint, setup: Setup) -> Result<ZenohWorld, TransportError> {
+        let n_agents = setup.n_agents;
+        if n_agents == 0 || n_agents > crate::ipc::MAX_AGENTS {
+            return Err(TransportError::Other(format!(
+                "n_agents = {n_agents} must be in 1..={}",
+                crate::ipc::MAX_AGENTS
+            )));
+        }
+        let keys = Keys::new(&setup.run);
+        let session = open_router(endpoint)?;
+        let (tx, events) = mpsc::channel();
+        let reports_tx = tx.clone();
+        let reports = session
+            .declare_subscriber(keys.reports())
+            .callback(move |sample| {
+                let id = last_number(sample.key_expr().as_str());
+                let _ = reports_tx.send(Event::Report(id, sample.payload().to_bytes().into()));
+            })
+            .wait()
+            .map_err(|e| zerr("subscribing to reports", e))?;
+        let presence = session
+            .liveliness()
+            .declare_subscriber(keys.agents_alive())
+            .history(true)
+            .callback(move |sample| {
+                if let Some(id) = last_number(sample.key_expr().as_str()) {
+                    let _ = tx.send(Event::Presence(id, sample.kind() == SampleKind::Put));
+                }
+            })
+            .wait()
+            .map_err(|e| zerr("watching the agents' presence", e))?;
+        let ticks = (0..n_agents as u32)
+            .map(|i| publisher(&session, keys.tick(i)))
+            .collect::<Result<Vec<_>, _>>()?;
+        let end = publisher(&session, keys.end())?;
+        let token = session
+            .liveliness()
+            .declare_token(keys.world_alive())
+            .wait()
+            .map_err(|e| zerr("declaring the world's presence", e))?;
+        let desk = Arc::new(Mutex::new(Desk::new(setup)));
+        let answering = desk.clone();
+        let queryable = session
+            .declare_queryable("hawk/join/*")
+            .callback(move |query| {
+                let id = last_number(query.key_expr().as_str());
+                let body = query
+                    .payload()
+                    .map(|p| p.to_bytes().into_owned())
+                    .unwrap_or_default();
+                let answer = lock(&answering).answer(id, &body);
+                let sent = match answer {
+                    Ok(setup) => query.reply(query.key_expr().clone(), json(&setup)).wait(),
+                    Err(refusal) => {
+                        lock(&answering).refusals.push(refusal.reason.clone());
+                        query.reply_err(json(&refusal)).wait()
+                    }
+                };
+                // An asker that has gone cannot be answered; it will not join.
+                drop(sent);
+            })
+            .wait()
+            .map_err(|e| zerr("answering joins", e))?;
+        Ok(ZenohWorld {
+            session,
+            keys,
+            endpoint: endpoint.clone(),
+            n_agents,
+            events,
+            desk,
+            _queryable: queryable,
+            _reports: reports,
+            _presence: presence,
+            _token: token,
+            ticks,
+            end,
+            queued: vec![VecDeque::new(); n_agents],
+            presence: vec![Presence::Absent; n_agents],
+            pending: Vec::with_capacity(n_agents),
+            frame: Vec::with_capacity(4096),
+            ready: false,
+            ready_timeout: Duration::from_secs(60),
+            judge: ReportJudge::new(n_agents),
+        })
+    }
+
+    /// Where the world listens.
+    pub fn endpoint(&self) -> &Endpoint {
+        &self.endpoint
+    }
+
+    /// The run's number of agents.
+    pub fn n_agents(&self) -> usize {
+        self.n_agents
+    }
+
+    /// How long the first publish waits for every agent to join (60 s by default).
+    pub fn set_ready_timeout(&mut self, timeout: Duration) {
+        self.ready_timeout = timeout;
+    }
+
+    /// Per UAV, the request of the agent that joined for it (its pid and host).
+    pub fn joined(&self) -> Vec<Option<JoinRequest>> {
+        lock(&self.desk).claimed.clone()
+    }
+
+    /// Why agents were refused so far, in order.
+    pub fn refusals(&self) -> Vec<String> {
+        lock(&self.desk).refusals.clone()
+    }
+
+    /// A handle that tells remote agents to die (scheduled kills).
+    pub fn killer(&self) -> Killer {
+        Killer {
+            session: self.session.clone(),
+            keys: self.keys.clone(),
+        }
+    }
+
+    /// Takes what zenoh's threads delivered, waiting at most `wait` for the first of it.
+    fn pump(&mut self, wait: Duration) -> Result<(), TransportError> {
+        let first = if wait.is_zero() {
+            self.events.try_recv().ok()
+        } else {
+            match self.events.recv_timeout(wait) {
+                Ok(ev) => Some(ev),
+                Err(RecvTimeoutError::Timeout) => None,
+                Err(RecvTimeoutError::Disconnected) => {
+                    return Err(TransportError::Other("the world's session closed".into()))
+                }
+            }
+        };
+        let Some(first) = first else {
+            return Ok(());
+        };
+        self.apply(first);
+        while let Ok(ev) = self.events.try_recv() {
+            self.apply(ev);
+        }
+        Ok(())
+    }
+
+    fn apply(&mut self, ev: Event) {
+        match ev {
+            Event::Report(Some(i), frame) if (i as usize) < self.n_agents => {
+                let q = &mut self.queued[i as usize];
+                if q.len() == QUEUED {
+                    q.pop_front();
+                    self.judge.stats.stale_reports += 1;
+                }
+                q.push_back(frame);
+            }
+            Event::Report(..) => count(&mut self.judge.stats.rejected, "misaddressed"),
+            Event::Presence(i, up) => {
+                if let Some(p) = self.presence.get_mut(i as usize) {
+                    *p = match (up, *p) {
+                        (true, Presence::Absent) => Presence::Alive,
+                        (true, seen) => seen,
+                        (false, _) => Presence::Gone,
+                    };
+                }
+            }
+        }
+    }
+
+    /// Every UAV has an agent that joined and holds its presence token (declared after all
+    /// its subscribers: the router knows where to send its ticks).
+    fn all_present(&self) -> bool {
+        let desk = lock(&self.desk);
+        desk.claimed.iter().all(Option::is_some)
+            && self.presence.iter().all(|p| *p == Presence::Alive)
+    }
+
+    /// Blocks until every agent joined and is present; fails at once when a joined agent
+    /// leaves before the start, and after `timeout` naming the agents missing.
+    pub fn wait_for_agents(&mut self, timeout: Duration) -> Result<(), TransportError> {
+        let start = Instant::now();
+        loop {
+            self.pump(Duration::ZERO)?;
+            if let Some(i) = self.presence.iter().position(|p| *p == Presence::Gone) {
+                return Err(TransportError::Other(format!(
+                    "agent {i} left before the run started"
+                )));
+            }
+            if self.all_present() {
+                self.ready = true;
+                return Ok(());
+            }
+            let left = timeout.saturating_sub(start.elapsed());
+            if left.is_zero() {
+                let claimed = self.joined();
+                let missing: Vec<usize> = (0..self.n_agents)
+                    .filter(|&i| claimed[i].is_none() || self.presence[i] != Presence::Alive)
+                    .collect();
+                return Err(TransportError::Other(format!(
+                    "after {timeout:?} agents {missing:?} had not joined the world at {}",
+                    self.endpoint
+                )));
+            }
+            // Joins arrive on the queryable, not as events: look at the desk again soon.
+            self.pump(left.min(Duration::from_millis(20)))?;
+        }
+    }
+
+    /// The run's last tick is over: every agent is told, and sends its account.
+    pub fn end_ticks(&mut self) {
+        let _ = put(&self.end, &[]);
+    }
+
+    /// After [`Self::end_ticks`]: the accounts of the agents in `expected`, waiting at most
+    /// `deadline` in all; sorted by agent.
+    pub fn collect_finals(
+        &mut self,
+        expected: &[u32],
+        deadline: Duration,
+    ) -> Result<Vec<AgentFinal>, TransportError> {
+        let mut got = Vec::with_capacity(expected.len());
+        self.gather(expected, deadline, false, &mut got, |w, i| w.drain_final(i))?;
+        got.sort_by_key(|f: &AgentFinal| f.agent);
+        Ok(got)
+    }
+
+    /// What the world side saw so far.
+    pub fn stats(&self) -> &WorldStats {
+        &self.judge.stats
+    }
+
+    /// As the iceoryx2 world's `gather`: drains the agents in `expected` until each gave one
+    /// item or `deadline` passed, sleeping on zenoh's deliveries in between; with `deaths`
+    /// it stops waiting for agents whose presence vanished. Returns how many gave none.
+    fn gather<T>(
+        &mut self,
+        expected: &[u32],
+        deadline: Duration,
+        deaths: bool,
+        got: &mut Vec<T>,
+        mut drain: impl FnMut(&mut Self, usize) -> Option<T>,
+    ) -> Result<usize, TransportError> {
+        let start = Instant::now();
+        let mut pending = std::mem::take(&mut self.pending);
+        pending.clear();
+        pending.extend(
+            expected
+                .iter()
+                .copied()
+                .filter(|&i| (i as usize) < self.n_agents),
+        );
+        pending.sort_unstable();
+        pending.dedup();
+        let mut dead_dropped = 0;
+        let result = loop {
+            let mut at = 0;
+            while at < pending.len() {
+                match drain(self, pending[at] as usize) {
+                    Some(x) => {
+                        got.push(x);
+                        pending.swap_remove(at);
+                    }
+                    None => at += 1,
+                }
+            }
+            if deaths {
+                let before = pending.len();
+                pending.retain(|&i| self.presence[i as usize] != Presence::Gone);
+                dead_dropped += before - pending.len();
+            }
+            let left = deadline.saturating_sub(start.elapsed());
+            if pending.is_empty() || left.is_zero() {
+                break Ok(pending.len() + dead_dropped);
+            }
+            if let Err(e) = self.pump(left) {
+                break Err(e);
+            }
+        };
+        self.pending = pending;
+        result
+    }
+
+    /// Agent `i`'s queued frames: the report of `tick`, if there (judged by the desk).
+    fn drain(&mut self, i: usize, tick: u64) -> Option<AgentReport> {
+        let mut found = None;
+        while let Some(bytes) = self.queued[i].pop_front() {
+            if let Some(r) = self.judge.report(i, tick, &bytes) {
+                found = Some(r);
+            }
+        }
+        found
+    }
+
+    fn drain_final(&mut self, i: usize) -> Option<AgentFinal> {
+        let mut found = self.judge.early_final(i);
+        while let Some(bytes) = self.queued[i].pop_front() {
+            if let Some(f) = self.judge.account(i, &bytes) {
+                found = Some(f);
+            }
+        }
+        found
+    }
+}
+
+fn json<T: serde::Serialize>(value: &T) -> Vec<u8> {
+    // Plain structs of strings and numbers: serialising them cannot fail.
+    serde_json::to_vec(value).unwrap_or_default()
+}
+
+impl ZenohWorld {
+    pub(super) fn ensure_ready(&mut self) -> Result<(), TransportError> {
+        if !self.ready {
+            self.wait_for_agents(self.ready_timeout)?;
+        }
+        Ok(())
+    }
+
+    pub(super) fn put_tick(&mut self, i: usize, frame: &[u8]) -> Result<(), TransportError> {
+        put(&self.ticks[i], frame)
+    }
+
+    /// The bare barrier's gather: any frame of each agent counts.
+    pub(super) fn gather_raw(
+        &mut self,
+        expected: &[u32],
+        deadline: Duration,
+        got: &mut Vec<()>,
+    ) -> Result<usize, TransportError> {
+        self.gather(expected, deadline, false, got, |w, i| {
+            let any = !w.queued[i].is_empty();
+            w.queued[i].clear();
+            any.then_some(())
+        })
+    }
+}
+
+impl WorldPort for ZenohWorld {
+    fn publish(&mut self, ticks: &[AgentTick]) -> Result<(), TransportError> {
+        self.ensure_ready()?;
+        for tick in ticks {
+            let i = tick.observation.agent as usize;
+            if i >= self.n_agents {
+                return Err(TransportError::Other(format!(
+                    "tick for agent {i} in a run of {}",
+                    self.n_agents
+                )));
+            }
+            self.frame.clear();
+            codec::encode_into(tick, self.n_agents, &mut self.frame)
+                .map_err(|e| zerr("encoding tick", e))?;
+            put(&self.ticks[i], &self.frame)?;
+        }
+        Ok(())
+    }
+
+    /// Waits on zenoh's deliveries until every expected report is in, the agents still
+    /// missing have lost their presence, or `deadline` passed. As over iceoryx2, a missing
+    /// agent whose frames carried another protocol version makes this a version mismatch.
+    fn collect_into(
+        &mut self,
+        tick: u64,
+        expected: &[u32],
+        deadline: Duration,
+        out: &mut Vec<AgentReport>,
+    ) -> Result<(), TransportError> {
+        self.judge.start_collect();
+        let missing = self.gather(expected, deadline, true, out, |w, i| w.drain(i, tick))?;
+        self.judge.end_collect(missing)
+    }
+
+    /// The agents whose presence token vanished: their process (or its host, or the link
+    /// to it) is gone.
+    fn dead_agents(&mut self) -> Result<Vec<u32>, TransportError> {
+        self.pump(Duration::ZERO)?;
+        Ok((0..self.n_agents as u32)
+            .filter(|&i| self.presence[i as usize] == Presence::Gone)
+            .collect())
+    }
+}
+
+impl ProcessWorld for ZenohWorld {
+    fn end_ticks(&mut self) {
+        ZenohWorld::end_ticks(self)
+    }
+    fn collect_finals(
+        &mut self,
+        expected: &[u32],
+        deadline: Duration,
+    ) -> Result<Vec<AgentFinal>, TransportError> {
+        ZenohWorld::collect_finals(self, expected, deadline)
+    }
+    fn stats(&self) -> &WorldStats {
+        ZenohWorld::stats(self)
+    }
+}

@@ -1,0 +1,115 @@
+//! `hawk world CONFIG --listen tcp/ADDR:PORT`: the world of a run over zenoh. It prepares
+//! the run exactly as `hawk run` does (scenario, flags, threats placed, run folder), listens,
+//! admits the scenario's N agents as they join (`hawk agent --connect`, from any host: each
+//! is sent the effective scenario), then plays the one lockstep loop ([`super::world::host`])
+//! and writes the run folder here.
+
+use super::args::{host_name, seconds, HostArgs};
+use super::child::tie_to_parent;
+use super::setup::RunSetup;
+use super::stale::RUN_LABEL;
+use super::world::{host, AgentProcesses, Hosting};
+use crate::command::run::{prepare, Prepared};
+use crate::error::{Classify, Failure};
+use crate::process::raise_open_files;
+use crate::summary::Processes;
+use anyhow::{anyhow, Context};
+use hawk_bus::ipc::RunId;
+use hawk_bus::zenoh::{Endpoint, Setup, ZenohWorld};
+use hawk_model::msg::PROTOCOL_VERSION;
+use std::time::Instant;
+
+/// Runs `hawk world`; Ok(true) when the mission succeeded.
+pub fn host_main(args: &HostArgs) -> Result<bool, Failure> {
+    if let Some(parent) = args.parent {
+        tie_to_parent(parent)?;
+    }
+    raise_open_files();
+    let endpoint = Endpoint::parse(&args.listen)
+        .map_err(|e| anyhow!("--listen {e}"))
+        .bad_input()?;
+    let run = match &args.run_id {
+        Some(id) => RunId::new(id).bad_input()?,
+        None => RunId::unique(RUN_LABEL),
+    };
+    let Prepared {
+        spec,
+        out,
+        realtime_speed,
+        rerun,
+    } = prepare(&args.play)?;
+    let n = spec.scenario.n_uavs;
+    let setup = Setup {
+        run: run.to_string(),
+        protocol: PROTOCOL_VERSION,
+        n_agents: n,
+        max_delay: spec.scenario.faults.max_delay(),
+        payload: RunSetup::of(&spec, realtime_speed, args.play.no_latency)
+            .and_then(|s| s.to_json())
+            .bad_input()?,
+    };
+    let started = Instant::now();
+    let mut port = ZenohWorld::listen(&endpoint, setup).runtime()?;
+    let quiet = args.play.quiet;
+    if !quiet {
+        eprintln!(
+            "hawk world: run {run} listening on {endpoint}{}; waiting for {n} agent(s): \
+             hawk agent --connect {endpoint} --id I (I = 0..{})",
+            if endpoint.is_loopback() {
+                " (loopback: agents of this host only)"
+            } else {
+                ""
+            },
+            n - 1
+        );
+    }
+    let waited = port.wait_for_agents(seconds(args.ready_timeout));
+    for refusal in port.refusals() {
+        tracing::warn!("refused an agent: {refusal}");
+    }
+    waited
+        .context("waiting for every agent to join")
+        .runtime()?;
+    if !quiet {
+        eprintln!("hawk world: all {n} agent(s) joined; playing");
+    }
+    let me = host_name();
+    let joined = port.joined();
+    let pids: Vec<u32> = joined
+        .iter()
+        .map(|j| j.as_ref().map_or(0, |j| j.pid))
+        .collect();
+    let hosts: Vec<String> = joined
+        .iter()
+        .map(|j| j.as_ref().map_or_else(String::new, |j| j.host.clone()))
+        .collect();
+    let remote: Vec<bool> = hosts.iter().map(|h| *h != me).collect();
+    let processes = Processes {
+        run_id: run.to_string(),
+        transport: "zenoh",
+        launcher_pid: args.parent.unwrap_or_else(std::process::id),
+        world_pid: std::process::id(),
+        agent_pids: pids.clone(),
+        agent_hosts: hosts,
+        startup_s: started.elapsed().as_secs_f64(),
+        deaths: Vec::new(),
+    };
+    let mut procs = AgentProcesses::with_remote(&spec, pids, remote, port.killer());
+    let hosting = Hosting {
+        spec: &spec,
+        folder: args.play.folder(out.clone()),
+        log_deliveries: args.play.log_deliveries || rerun.is_some(),
+        log_anchors: args.log_anchors || rerun.is_some(),
+        deadline: seconds(args.deadline),
+        realtime_speed,
+        timed: !args.play.no_latency,
+        processes,
+    };
+    let success = host(&mut port, &mut procs, hosting)?;
+    drop(port);
+    if let Some(rrd) = rerun {
+        let notes = crate::command::view::write_recording(&out, &rrd)?;
+        crate::command::view::report(&rrd, &notes, quiet);
+    }
+    Ok(success)
+}
