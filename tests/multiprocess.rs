@@ -39,7 +39,7 @@ fn check_processes(s: &serde_json::Value, n: usize) {
     );
 }
 
-fn both_modes(config: &str, sets: &[&str], name: &str) -> (PathBuf, PathBuf) {
+fn both_modes(config: &str, sets: &[&str], name: &str) -> (common::OutDir, common::OutDir) {
     let mp = out_dir(&format!("{name}-mp"));
     let ip = out_dir(&format!("{name}-ip"));
     let mut common = vec!["run", config, "--no-plots", "--quiet"];

@@ -63,7 +63,7 @@ fn one_line_error(o: &Output, code: i32, needles: &[&str]) {
 }
 
 /// A finished run folder of the smoke scenario (in-process: fast).
-fn smoke_run(name: &str) -> PathBuf {
+fn smoke_run(name: &str) -> common::OutDir {
     let out = out_dir(name);
     let o = run(&[
         "run",

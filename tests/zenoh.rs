@@ -57,7 +57,7 @@ fn assert_same(a: &Path, b: &Path) {
 }
 
 /// The three modes of one run, compared; returns the zenoh run's folder.
-fn three_modes(config: &str, extra: &[&str], name: &str) -> std::path::PathBuf {
+fn three_modes(config: &str, extra: &[&str], name: &str) -> common::OutDir {
     let z = out_dir(&format!("{name}-zenoh"));
     let i = out_dir(&format!("{name}-ipc"));
     let p = out_dir(&format!("{name}-inproc"));

@@ -29,11 +29,44 @@ pub fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// A fresh path under the temp dir, unique to this test process and `name`.
-pub fn out_dir(name: &str) -> PathBuf {
+/// A fresh path under the temp dir, unique to this test process and `name`: removed when the
+/// test that made it passes, kept when it fails (to be looked at).
+pub fn out_dir(name: &str) -> OutDir {
     let d = std::env::temp_dir().join(format!("hawk-test-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
-    d
+    OutDir(d)
+}
+
+/// A test's output folder (see [`out_dir`]); derefs to its path.
+#[derive(Debug)]
+pub struct OutDir(PathBuf);
+
+impl std::ops::Deref for OutDir {
+    type Target = PathBuf;
+    fn deref(&self) -> &PathBuf {
+        &self.0
+    }
+}
+
+impl AsRef<std::path::Path> for OutDir {
+    fn as_ref(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+impl AsRef<std::ffi::OsStr> for OutDir {
+    fn as_ref(&self) -> &std::ffi::OsStr {
+        self.0.as_os_str()
+    }
+}
+
+impl Drop for OutDir {
+    fn drop(&mut self) {
+        // A run folder can be hundreds of MB: a passing suite must not leave them behind.
+        if !std::thread::panicking() {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
 }
 
 pub fn hawk(args: &[&str]) -> Command {
