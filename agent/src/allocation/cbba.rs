@@ -287,6 +287,17 @@ impl Cbba {
     /// order; unusable ones (see the generation rule in [`CbbaTables::generation`]) are
     /// skipped. `now` should grow from round to round.
     pub fn consensus(&mut self, now: f64, msgs: &[(u32, &CbbaTables)]) {
+        self.consensus_with(now, msgs, true)
+    }
+
+    /// [`Cbba::consensus`]; `shortcut` skips the decision table for an entry the sender
+    /// holds exactly as we do (same winner, the same bid bit for bit). That skip is exact:
+    /// on such an entry every row of the table either leaves it or copies the sender's,
+    /// which is ours (no row resets an entry both sides agree on), so the state after the
+    /// round is the same bytes. Once the auction has converged that is every entry of every
+    /// message, so the round costs a comparison per entry instead of a table lookup. Tests
+    /// run both ways to hold the claim.
+    fn consensus_with(&mut self, now: f64, msgs: &[(u32, &CbbaTables)], shortcut: bool) {
         // `usable` reads only the id, sizes and generation, which consensus never changes:
         // checking each message where it is used picks the same ones as checking all first.
         // The first pass remembers its verdicts (bit i for message i; a message past the 64th
@@ -300,8 +311,14 @@ impl Cbba {
                 usable_mask |= 1 << i;
             }
             for j in 0..self.n_tasks {
-                let zk = u32::try_from(t.winners[j]).ok();
                 let yk = t.bids[j];
+                if shortcut
+                    && yk.to_bits() == self.bids[j].to_bits()
+                    && t.winners[j] == self.winners[j].map_or(-1, |x| x as i32)
+                {
+                    continue;
+                }
+                let zk = u32::try_from(t.winners[j]).ok();
                 match self.decide(k, &t.stamps, zk, yk, j) {
                     Action::Update => {
                         self.winners[j] = zk;
@@ -565,6 +582,60 @@ mod tests {
         assert_eq!(c.assigned(), Some(1));
         assert_eq!(c.winning_bid(), 1.0);
         assert_eq!(c.tables().winners, vec![0, 1]);
+    }
+
+    /// The bits of everything consensus writes.
+    fn bits(c: &Cbba) -> (Vec<Option<u32>>, Vec<u64>, Vec<u64>) {
+        (
+            c.winners.clone(),
+            c.bids.iter().map(|b| b.to_bits()).collect(),
+            c.stamps.iter().map(|s| s.to_bits()).collect(),
+        )
+    }
+
+    proptest::proptest! {
+        /// The shortcut of [`Cbba::consensus`] leaves the same bytes as the full decision
+        /// table, from any state and any messages (values drawn from small sets so that equal
+        /// entries, ties, ±0 and old/new stamps are all common).
+        #[test]
+        fn shortcut_is_exact(
+            n_agents in 2usize..6,
+            n_tasks in 1usize..5,
+            me in 0u32..6,
+            own in proptest::collection::vec((-1i32..6, 0usize..5, 0usize..4), 5),
+            msgs in proptest::collection::vec(
+                (0u32..7, proptest::collection::vec((-1i32..7, 0usize..5), 5),
+                 proptest::collection::vec(0usize..4, 6)),
+                0..6,
+            ),
+        ) {
+            const BIDS: [f64; 5] = [0.0, -0.0, 1.0, 2.0, 2.5];
+            const STAMPS: [f64; 4] = [NEVER, 0.0, 1.0, 3.0];
+            let me = me % n_agents as u32;
+            let mut c = Cbba::new(me, n_agents, n_tasks);
+            for (j, &(w, b, s)) in own.iter().enumerate().take(n_tasks) {
+                c.winners[j] = u32::try_from(w).ok().filter(|&w| (w as usize) < n_agents);
+                c.bids[j] = BIDS[b];
+                c.stamps[j % n_agents] = STAMPS[s];
+            }
+            let tables: Vec<(u32, CbbaTables)> = msgs
+                .iter()
+                .map(|(k, entries, stamps)| {
+                    let t = table(
+                        0,
+                        &entries[..n_tasks].iter().map(|e| e.0.min(n_agents as i32 - 1)).collect::<Vec<_>>(),
+                        &entries[..n_tasks].iter().map(|e| BIDS[e.1]).collect::<Vec<_>>(),
+                        &stamps[..n_agents].iter().map(|&s| STAMPS[s]).collect::<Vec<_>>(),
+                    );
+                    (*k, t)
+                })
+                .collect();
+            let refs: Vec<(u32, &CbbaTables)> = tables.iter().map(|(k, t)| (*k, t)).collect();
+            let (mut fast, mut full) = (c.clone(), c);
+            fast.consensus_with(5.0, &refs, true);
+            full.consensus_with(5.0, &refs, false);
+            proptest::prop_assert_eq!(bits(&fast), bits(&full));
+        }
     }
 
     #[test]
