@@ -36,6 +36,12 @@ enum Who {
     Nobody,
 }
 
+/// Whether `ok` holds for every element: a fold without the early exit of `Iterator::all`,
+/// which the compiler turns into vector code (a table is checked whole on every message).
+fn all_of<T>(xs: &[T], ok: impl Fn(&T) -> bool) -> bool {
+    xs.iter().fold(true, |acc, x| acc & ok(x))
+}
+
 /// Bid `a` (held by `wa`) beats bid `b` (held by `wb`): higher bid, or equal bid and lower id.
 /// A claim by nobody is beaten by any claim.
 fn beats(a: f64, wa: Option<u32>, b: f64, wb: Option<u32>) -> bool {
@@ -174,11 +180,11 @@ impl Cbba {
             && t.winners.len() == self.n_tasks
             && t.bids.len() == self.n_tasks
             && t.stamps.len() == self.n_agents
-            && t.bids.iter().all(|b| b.is_finite())
-            && t.stamps.iter().all(|s| !s.is_nan())
-            && t.winners
-                .iter()
-                .all(|&w| w == -1 || (w >= 0 && (w as usize) < self.n_agents))
+            && all_of(&t.bids, |b| b.is_finite())
+            && all_of(&t.stamps, |s| !s.is_nan())
+            && all_of(&t.winners, |&w| {
+                (-1..self.n_agents as i64).contains(&i64::from(w))
+            })
     }
 
     fn who(&self, k: u32, w: Option<u32>) -> Who {
@@ -342,11 +348,15 @@ impl Cbba {
             if !usable {
                 continue;
             }
-            for (n, &s) in t.stamps.iter().enumerate() {
-                if n != me && s > self.stamps[n] {
-                    self.stamps[n] = s;
+            // s_in = max(s_in, s_kn) for n ≠ i: merged over every n, then s_ii put back (a
+            // loop without the exception compiles to vector max; no stamp is NaN here).
+            let own = self.stamps[me];
+            for (o, &s) in self.stamps.iter_mut().zip(&t.stamps) {
+                if s > *o {
+                    *o = s;
                 }
             }
+            self.stamps[me] = own;
             self.stamps[k as usize] = self.stamps[k as usize].max(now);
         }
         self.stamps[me] = self.stamps[me].max(now);
