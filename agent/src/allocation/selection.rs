@@ -112,7 +112,6 @@ pub struct SelectionScratch {
     /// Per usable target (only those in the pool are set): margin and density scores.
     margin: Vec<f64>,
     density: Vec<f64>,
-    columns: Columns,
 }
 
 /// Whether a peer's claim takes `target` away from agent `id` with claim `strength`.
@@ -158,54 +157,7 @@ struct NeighbourSums {
     n: usize,
 }
 
-/// ‖(dx, dy, dz)‖ as nalgebra's `norm` of a `Vector3` computes it, bit for bit (the products
-/// summed left to right, then the square root; `norm_matches_nalgebra` holds it to that),
-/// written on plain numbers so that a loop of it compiles to vector code.
-fn norm3(dx: f64, dy: f64, dz: f64) -> f64 {
-    (dx * dx + dy * dy + dz * dz).sqrt()
-}
-
-/// The targets' coordinates, one vector per axis, and a row of distances: the layout in which
-/// the distances from one target to all others are computed several at a time.
-#[derive(Debug, Clone, Default)]
-struct Columns {
-    x: Vec<f64>,
-    y: Vec<f64>,
-    z: Vec<f64>,
-    dist: Vec<f64>,
-}
-
-impl Columns {
-    #[cfg(test)]
-    fn of(all: &[Tg]) -> Columns {
-        let mut c = Columns::default();
-        c.fill(all);
-        c
-    }
-
-    fn fill(&mut self, all: &[Tg]) {
-        self.x.clear();
-        self.y.clear();
-        self.z.clear();
-        self.x.extend(all.iter().map(|t| t.p.x));
-        self.y.extend(all.iter().map(|t| t.p.y));
-        self.z.extend(all.iter().map(|t| t.p.z));
-    }
-
-    /// `dist[k]` = ‖p − p_k‖ for every target k.
-    fn distances_from(&mut self, p: &Vec3) {
-        let Columns { x, y, z, dist } = self;
-        dist.clear();
-        dist.extend(
-            x.iter()
-                .zip(y.iter())
-                .zip(z.iter())
-                .map(|((&xk, &yk), &zk)| norm3(p.x - xk, p.y - yk, p.z - zk)),
-        );
-    }
-}
-
-fn neighbour_sums(j: usize, all: &[Tg], cols: &mut Columns, d_nei: f64) -> NeighbourSums {
+fn neighbour_sums(j: usize, all: &[Tg], d_nei: f64) -> NeighbourSums {
     let pj = all[j].p;
     let mut out = NeighbourSums {
         unit: Vec3::zeros(),
@@ -215,14 +167,14 @@ fn neighbour_sums(j: usize, all: &[Tg], cols: &mut Columns, d_nei: f64) -> Neigh
     };
     // Neighbours N_nei,j (26)–(28): the other targets within D_nei. ‖p_j − p_k‖ is both the
     // neighbour test and the unit vector's length (bit for bit the ‖p_k − p_j‖ of the test:
-    // negation is exact), so it is computed once, for all k together.
-    cols.distances_from(&pj);
-    for (i, (k, &nd)) in all.iter().zip(cols.dist.iter()).enumerate() {
+    // negation is exact), so it is computed once.
+    for (i, k) in all.iter().enumerate() {
+        let d = pj - k.p;
+        let nd = d.norm();
         let within = nd <= d_nei; // false for a NaN distance: no neighbour
         if i == j || !within {
             continue;
         }
-        let d = pj - k.p;
         // Coincident targets have no direction between them.
         if nd > 0.0 {
             out.unit += d / nd;
@@ -236,21 +188,12 @@ fn neighbour_sums(j: usize, all: &[Tg], cols: &mut Columns, d_nei: f64) -> Neigh
 
 #[cfg(test)]
 fn margin_score(j: usize, all: &[Tg], p_uav: &Vec3, d_nei: f64) -> f64 {
-    margin_from(
-        j,
-        all,
-        p_uav,
-        &neighbour_sums(j, all, &mut Columns::of(all), d_nei),
-    )
+    margin_from(j, all, p_uav, &neighbour_sums(j, all, d_nei))
 }
 
 #[cfg(test)]
 fn density_score(j: usize, all: &[Tg], d_nei: f64) -> f64 {
-    density_from(
-        j,
-        all,
-        &neighbour_sums(j, all, &mut Columns::of(all), d_nei),
-    )
+    density_from(j, all, &neighbour_sums(j, all, d_nei))
 }
 
 /// Margin score of target j, the quantity maximised in (25): ⟨LOS_ij/‖·‖, p'_j/‖p'_j‖⟩ with
@@ -334,10 +277,8 @@ pub fn select_target_with(
         to_anchor: anchor_d,
         margin,
         density,
-        columns,
     } = scratch;
     usable(inp.targets, all);
-    columns.fill(all);
     let all = &all[..];
     let own_finite = inp.pos.iter().chain(inp.vel.iter()).all(|x| x.is_finite())
         && inp.anchor.iter().all(|x| x.is_finite());
@@ -375,7 +316,7 @@ pub fn select_target_with(
     density.clear();
     density.resize(all.len(), 0.0);
     for &j in pool.iter() {
-        let sums = neighbour_sums(j, all, columns, d_nei);
+        let sums = neighbour_sums(j, all, d_nei);
         margin[j] = margin_from(j, all, &inp.pos, &sums);
         density[j] = density_from(j, all, &sums);
     }
@@ -431,30 +372,6 @@ mod tests {
         Tg {
             id,
             p: Vec3::new(x, y, 0.0),
-        }
-    }
-
-    /// [`norm3`] is nalgebra's `norm` bit for bit (the selection's neighbour test and unit
-    /// vectors used `Vector3::norm` before, and the recordings must not change).
-    #[test]
-    fn norm_matches_nalgebra() {
-        use rand::{Rng, SeedableRng};
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-        for _ in 0..100_000 {
-            let scale = 10f64.powi(rng.random_range(-3..7));
-            let v = Vec3::new(
-                rng.random_range(-1.0..1.0) * scale,
-                rng.random_range(-1.0..1.0) * scale,
-                rng.random_range(-1.0..1.0) * scale,
-            );
-            assert_eq!(norm3(v.x, v.y, v.z).to_bits(), v.norm().to_bits(), "{v:?}");
-        }
-        for v in [
-            Vec3::zeros(),
-            Vec3::new(f64::NAN, 1.0, 0.0),
-            Vec3::new(-0.0, 0.0, -0.0),
-        ] {
-            assert_eq!(norm3(v.x, v.y, v.z).to_bits(), v.norm().to_bits(), "{v:?}");
         }
     }
 
