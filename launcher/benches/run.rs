@@ -4,11 +4,19 @@
 //! `<file>` is [`run_in_process`] (no clock read); `<file>/timed` is
 //! [`run_in_process_timed`], what `hawk run --in-process` does: the same run plus the clock
 //! reads and histogram records of the latency section.
+//!
+//! `run-in-process-scaled/n<N>` is the in-process leg of `hawk bench` (paper-4.1 scaled to N
+//! UAVs, N + 4 targets, N threats, 2 s of sim time: the auction's busiest stretch), with the
+//! agent-ticks as criterion's elements, so its throughput is the inverse of issue 16's
+//! "µs per agent-tick".
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use hawk_launcher::bench::scaled_sets;
 use hawk_launcher::engine::{run_in_process, run_in_process_timed, NullRecorder, RunSpec};
+use hawk_launcher::input::load_scenario;
 use hawk_launcher::pilot::resolve_threats;
 use hawk_model::scenario::Scenario;
+use hawk_model::SafetyMethod;
 use std::hint::black_box;
 
 fn spec(file: &str) -> RunSpec {
@@ -56,5 +64,26 @@ fn bench_run(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_run);
+fn bench_scaled(c: &mut Criterion) {
+    let mut g = c.benchmark_group("run-in-process-scaled");
+    g.sample_size(10);
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/paper-4.1.toml");
+    for n in [6usize, 64] {
+        let scenario = load_scenario(&path, &scaled_sets(n)).unwrap();
+        let s = RunSpec {
+            seed: scenario.seed,
+            method: SafetyMethod::Proposed,
+            duration: 2.0,
+            scenario,
+        };
+        let ticks = run_in_process(&s, &mut NullRecorder).unwrap().tick();
+        g.throughput(Throughput::Elements(ticks * n as u64));
+        g.bench_function(format!("n{n}"), |b| {
+            b.iter(|| black_box(run_in_process(black_box(&s), &mut NullRecorder).unwrap()))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench_run, bench_scaled);
 criterion_main!(benches);
