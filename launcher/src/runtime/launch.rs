@@ -58,7 +58,7 @@ pub fn launch(
     let run = RunId::unique(RUN_LABEL);
     // The children load exactly the scenario the launcher validated, fault flags and the
     // threats it placed on the nominal paths included.
-    let scenario_file = std::env::temp_dir().join(format!("hawk-{run}.scenario.toml"));
+    let scenario_file = super::stale::scenario_file(&std::env::temp_dir(), run.as_str());
     let written = scenario_toml(&spec.scenario).and_then(|text| {
         std::fs::write(&scenario_file, text)
             .with_context(|| format!("writing {}", scenario_file.display()))

@@ -7,6 +7,7 @@
 use crate::process::pid_alive;
 use hawk_bus::ipc::config::runs_on_disk;
 use hawk_bus::ipc::{self, CleanupReport, RunId};
+use std::path::{Path, PathBuf};
 
 /// The label of the launcher's run ids; with no `_` in it, a file name's run id ends at the
 /// first `_` after `hawk_`.
@@ -24,8 +25,48 @@ pub fn run_id_launcher(id: &str) -> Option<u32> {
     pid.parse().ok()
 }
 
-/// Removes every stale run; returns the ids removed and what was cleaned.
+/// The launcher's copy of a run's scenario for its children, in the temp dir
+/// (`hawk-<run id>.scenario.toml`). The launcher removes it when the run ends; a SIGKILLed
+/// one cannot, and a zenoh run leaves nothing in shared memory to be found by, so
+/// [`clean_stale_runs`] sweeps these by their run id.
+pub fn scenario_file(dir: &Path, run: &str) -> PathBuf {
+    dir.join(format!("hawk-{run}{SCENARIO_SUFFIX}"))
+}
+
+const SCENARIO_SUFFIX: &str = ".scenario.toml";
+
+/// Removes the scenario files in `dir` ([`scenario_file`]) of runs whose launcher is gone;
+/// returns how many.
+pub fn clean_stale_scenario_files(dir: &Path) -> usize {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return 0;
+    };
+    let mut removed = 0;
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let Some(run) = name
+            .to_str()
+            .and_then(|n| n.strip_prefix("hawk-")?.strip_suffix(SCENARIO_SUFFIX))
+        else {
+            continue;
+        };
+        let Some(launcher) = run_id_launcher(run) else {
+            continue;
+        };
+        if !pid_alive(launcher) && std::fs::remove_file(entry.path()).is_ok() {
+            removed += 1;
+        }
+    }
+    removed
+}
+
+/// Removes every stale run; returns the ids removed and what was cleaned. Stale scenario
+/// files ([`scenario_file`]) in the temp dir go too.
 pub fn clean_stale_runs() -> Vec<(String, CleanupReport)> {
+    let swept = clean_stale_scenario_files(&std::env::temp_dir());
+    if swept > 0 {
+        tracing::info!(files = swept, "removed stale scenario files");
+    }
     let mut cleaned = Vec::new();
     for id in runs_on_disk() {
         let Some(launcher) = run_id_launcher(&id) else {
@@ -56,5 +97,27 @@ mod tests {
         assert_eq!(run_id_launcher("a-b-c-12-ff-0"), Some(12));
         assert_eq!(run_id_launcher("12-ff-0"), None);
         assert_eq!(run_id_launcher("x-notapid-ff-0"), None);
+    }
+
+    /// A SIGKILLed launcher's scenario file is swept; a live launcher's, and files of other
+    /// names, are not.
+    #[test]
+    fn stale_scenario_files_are_swept() {
+        let dir = std::env::temp_dir().join(format!("hawk-stale-sweep-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut child = std::process::Command::new("true").spawn().unwrap();
+        let dead = child.id();
+        child.wait().unwrap();
+        let gone = scenario_file(&dir, &format!("hawk-{dead}-3b43eb06a30-0"));
+        let live = scenario_file(&dir, RunId::unique(RUN_LABEL).as_str());
+        let other = dir.join(format!("hawk-{dead}.toml"));
+        for f in [&gone, &live, &other] {
+            std::fs::write(f, "name = \"x\"\n").unwrap();
+        }
+        assert_eq!(clean_stale_scenario_files(&dir), 1);
+        assert!(!gone.exists());
+        assert!(live.exists() && other.exists());
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
