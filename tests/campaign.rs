@@ -22,10 +22,35 @@ fn config(file: &str) -> String {
     format!("{}/configs/{file}", env!("CARGO_MANIFEST_DIR"))
 }
 
-fn tmp(name: &str) -> PathBuf {
+/// A fresh campaign folder under the temp dir: removed when the test passes, kept when it
+/// fails (to be looked at).
+fn tmp(name: &str) -> Tmp {
     let d = std::env::temp_dir().join(format!("hawk-campaign-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
-    d
+    Tmp(d)
+}
+
+struct Tmp(PathBuf);
+
+impl std::ops::Deref for Tmp {
+    type Target = PathBuf;
+    fn deref(&self) -> &PathBuf {
+        &self.0
+    }
+}
+
+impl AsRef<Path> for Tmp {
+    fn as_ref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for Tmp {
+    fn drop(&mut self) {
+        if !std::thread::panicking() {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
 }
 
 /// The smoke scenario, long enough that runs end in every way (arrive, killed, time out).
@@ -252,7 +277,8 @@ fn resume_refuses_a_different_campaign() {
         Err(Failure::BadInput(_))
     ));
     // --resume into a folder without a campaign says so.
-    let mut o = opts(&tmp("empty"), 1);
+    let empty = tmp("empty");
+    let mut o = opts(&empty, 1);
     o.resume = true;
     assert!(matches!(
         run_campaign(&a, &o, &AtomicBool::new(false)),
