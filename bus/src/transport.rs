@@ -132,3 +132,30 @@ pub trait ProcessAgent: AgentPort {
     /// Sends the world this agent's end-of-run account (after the last tick).
     fn send_final(&mut self, account: &AgentFinal) -> Result<(), TransportError>;
 }
+
+/// An agent process sends only as itself: its report and its peer message must carry its
+/// own id (checked by every process transport before anything goes out).
+pub(crate) fn own_messages(
+    id: u32,
+    report: &AgentReport,
+    peer: &PeerMessage,
+) -> Result<(), TransportError> {
+    if report.agent != id || peer.sender != id {
+        return Err(TransportError::Other(format!(
+            "agent {id} cannot send as {} / {}",
+            report.agent, peer.sender
+        )));
+    }
+    Ok(())
+}
+
+/// [`own_messages`] for the end-of-run account.
+pub(crate) fn own_account(id: u32, account: &AgentFinal) -> Result<(), TransportError> {
+    if account.agent != id {
+        return Err(TransportError::Other(format!(
+            "agent {id} cannot send the account of {}",
+            account.agent
+        )));
+    }
+    Ok(())
+}

@@ -217,12 +217,7 @@ impl IpcAgent {
     /// Send the world this agent's end-of-run account, on the report service (after the
     /// last tick: the world collects it with [`super::IpcWorld::collect_finals`]).
     pub fn send_final(&mut self, account: &AgentFinal) -> Result<(), TransportError> {
-        if account.agent != self.id {
-            return Err(TransportError::Other(format!(
-                "agent {} cannot send the account of {}",
-                self.id, account.agent
-            )));
-        }
+        crate::transport::own_account(self.id, account)?;
         self.encode_and_send(OwnService::Report, account, "encoding final account")?;
         self.wake_world()
     }
@@ -499,12 +494,7 @@ impl AgentPort for IpcAgent {
     }
 
     fn send(&mut self, report: &AgentReport, peer: &PeerMessage) -> Result<(), TransportError> {
-        if report.agent != self.id || peer.sender != self.id {
-            return Err(TransportError::Other(format!(
-                "agent {} cannot send as {} / {}",
-                self.id, report.agent, peer.sender
-            )));
-        }
+        crate::transport::own_messages(self.id, report, peer)?;
         // The peer message goes first: once the world holds every report of tick k, every
         // peer message of tick k is already in its receivers' queues, so tick k+1's
         // deliveries never race the radio.

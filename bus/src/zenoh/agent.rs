@@ -158,12 +158,7 @@ impl ZenohAgent {
 
     /// Sends the world this agent's end-of-run account, on its report key.
     pub fn send_final(&mut self, account: &AgentFinal) -> Result<(), TransportError> {
-        if account.agent != self.id {
-            return Err(TransportError::Other(format!(
-                "agent {} cannot send the account of {}",
-                self.id, account.agent
-            )));
-        }
+        crate::transport::own_account(self.id, account)?;
         self.frame.clear();
         codec::encode_into(account, self.n_agents, &mut self.frame)
             .map_err(|e| zerr("encoding final account", e))?;
@@ -381,12 +376,7 @@ impl AgentPort for ZenohAgent {
     }
 
     fn send(&mut self, report: &AgentReport, peer: &PeerMessage) -> Result<(), TransportError> {
-        if report.agent != self.id || peer.sender != self.id {
-            return Err(TransportError::Other(format!(
-                "agent {} cannot send as {} / {}",
-                self.id, report.agent, peer.sender
-            )));
-        }
+        crate::transport::own_messages(self.id, report, peer)?;
         // The peer message first: see the module's "Why radio frames never race the ticks".
         self.frame.clear();
         codec::encode_into(peer, self.n_agents, &mut self.frame)
