@@ -26,6 +26,17 @@ impl Pacer {
         })
     }
 
+    /// The clock of a run played at `speed` × real time, or none (`speed` is `None`: as fast
+    /// as it goes); an error naming `flag` when that speed gives no usable tick period.
+    pub fn for_speed(dt: f64, speed: Option<f64>, flag: &str) -> anyhow::Result<Option<Pacer>> {
+        speed
+            .map(|x| {
+                Pacer::new(dt, x)
+                    .ok_or_else(|| anyhow::anyhow!("{flag} {x}: no usable tick period"))
+            })
+            .transpose()
+    }
+
     /// Wall time between ticks: dt / speed.
     pub fn period(&self) -> Duration {
         self.period

@@ -128,14 +128,7 @@ fn play(run: &RunArgs, prepared: Prepared, folder: &FolderOptions) -> Result<boo
         };
         return launch(&launch_opts, &spec, folder);
     }
-    let pacer = match speed {
-        Some(x) => Some(
-            Pacer::new(spec.scenario.dt, x)
-                .ok_or_else(|| anyhow!("--speed {x}: no usable tick period"))
-                .bad_input()?,
-        ),
-        None => None,
-    };
+    let pacer = Pacer::for_speed(spec.scenario.dt, speed, "--speed").bad_input()?;
     let started = Instant::now();
     let mut rec = FolderRecorder::new(log_deliveries, log_anchors).streaming_to(
         &folder.out,

@@ -130,14 +130,8 @@ pub fn host<W: ProcessWorld>(
         mut processes,
     } = hosting;
     let n = spec.scenario.n_uavs;
-    let pacer = match realtime_speed {
-        Some(x) => Some(
-            Pacer::new(spec.scenario.dt, x)
-                .ok_or_else(|| anyhow!("--realtime-speed {x}: no period"))
-                .bad_input()?,
-        ),
-        None => None,
-    };
+    let pacer =
+        Pacer::for_speed(spec.scenario.dt, realtime_speed, "--realtime-speed").bad_input()?;
     let mut rec = FolderRecorder::new(log_deliveries, log_anchors).streaming_to(
         &folder.out,
         n,
