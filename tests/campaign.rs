@@ -1,6 +1,8 @@
 //! `hawk compare` / `hawk sweep`: statistics, reproducibility across worker counts, resume,
 //! interruption, input errors and the output files.
 
+mod common;
+
 use clap::Parser;
 use hawk_launcher::campaign::args::{
     compare_plan, parse_methods, split_values, sweep_plan, sweep_sets,
@@ -15,42 +17,16 @@ use hawk_launcher::error::Failure;
 use hawk_launcher::output::plots::fig5_size;
 use hawk_model::SafetyMethod;
 use hawk_world::FailureCause;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 fn config(file: &str) -> String {
     format!("{}/configs/{file}", env!("CARGO_MANIFEST_DIR"))
 }
 
-/// A fresh campaign folder under the temp dir: removed when the test passes, kept when it
-/// fails (to be looked at).
-fn tmp(name: &str) -> Tmp {
-    let d = std::env::temp_dir().join(format!("hawk-campaign-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    Tmp(d)
-}
-
-struct Tmp(PathBuf);
-
-impl std::ops::Deref for Tmp {
-    type Target = PathBuf;
-    fn deref(&self) -> &PathBuf {
-        &self.0
-    }
-}
-
-impl AsRef<Path> for Tmp {
-    fn as_ref(&self) -> &Path {
-        &self.0
-    }
-}
-
-impl Drop for Tmp {
-    fn drop(&mut self) {
-        if !std::thread::panicking() {
-            let _ = std::fs::remove_dir_all(&self.0);
-        }
-    }
+/// A fresh campaign folder ([`common::out_dir`]: removed when the test passes).
+fn tmp(name: &str) -> common::OutDir {
+    common::out_dir(&format!("campaign-{name}"))
 }
 
 /// The smoke scenario, long enough that runs end in every way (arrive, killed, time out).
