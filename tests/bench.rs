@@ -97,6 +97,24 @@ fn every_figure(row: &Value) {
         "CPU {cpu50} µs > wall {wall50} µs"
     );
     positive(row, "runtime", "decide_cpu_p99_us");
+    // The split of the runtime's CPU: the floor+engine bound is at least 1 (the floor) and
+    // the parts of an agent's tick add up to it.
+    let split = &row["split"];
+    let bound = split["cpu_bound"].as_f64().unwrap();
+    assert!(bound.is_finite() && bound > 1.0, "cpu_bound = {bound}");
+    let rest = split["cpu_overhead"].as_f64().unwrap();
+    assert!(
+        (bound + rest - cpu).abs() < 1e-9,
+        "bound {bound} + rest {rest} != {cpu}"
+    );
+    let part = |k: &str| split[k].as_f64().unwrap_or_else(|| panic!("split.{k}"));
+    let sum = part("floor_agent_us") + part("decide_us") + part("agent_overhead_us");
+    assert!(
+        (sum - part("agent_us")).abs() < 1e-6,
+        "agent parts {sum} != {}",
+        part("agent_us")
+    );
+    assert!(part("world_us") > 0.0 && part("floor_world_us") > 0.0);
     // The agents' peak RSS is always known: from the summary or sampled from /proc.
     assert!(row["runtime"]["agent_peak_rss_kib"].as_u64().unwrap() > 0);
     assert!(row["floor"]["agent_peak_rss_kib"].as_u64().unwrap() > 0);

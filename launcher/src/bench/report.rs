@@ -93,6 +93,62 @@ pub struct InProcessFigures {
     pub us_per_agent_tick: f64,
 }
 
+/// The runtime's CPU time against the floor's and the engine's, per tick: what of the ratio
+/// is the arithmetic of the paper (which the floor, by design, does not do) and what is hawk's
+/// own overhead (codec, transport code, instrumentation, and the dearer wake-ups and colder
+/// caches of processes that do work). BENCHMARKS.md, "what the floor cannot see".
+#[derive(Debug, Clone, Serialize)]
+pub struct Split {
+    /// The least `runtime_over_floor_cpu` any multi-process runtime doing the engine's
+    /// arithmetic could reach: (floor CPU per tick + the in-process tick) / floor CPU per tick,
+    /// the in-process tick being the world step and all N decisions on hot caches in one
+    /// thread (N × `in_process.us_per_agent_tick`).
+    pub cpu_bound: Option<f64>,
+    /// `runtime_over_floor_cpu` − `cpu_bound`: hawk's overhead in units of the floor.
+    pub cpu_overhead: Option<f64>,
+    /// An agent process's CPU per tick (µs): all agents' / N, runtime.
+    pub agent_us: Option<f64>,
+    /// The same of a floor agent.
+    pub floor_agent_us: Option<f64>,
+    /// Of the runtime agent's: its decision (`decide_cpu_p50_us`, the median agent's).
+    pub decide_us: Option<f64>,
+    /// The rest: runtime agent − floor agent − decision (µs).
+    pub agent_overhead_us: Option<f64>,
+    /// The world process's CPU per tick, runtime (µs).
+    pub world_us: Option<f64>,
+    /// The floor world's (µs).
+    pub floor_world_us: Option<f64>,
+}
+
+impl Split {
+    fn new(
+        n: usize,
+        floor: &FloorFigures,
+        rt: &RuntimeFigures,
+        ip: &InProcessFigures,
+        runtime_over_floor_cpu: Option<f64>,
+    ) -> Split {
+        let per_agent = |x: Option<f64>| x.map(|v| v / n as f64);
+        let engine_tick_us = ip.us_per_agent_tick * n as f64;
+        let cpu_bound = floor
+            .cpu_per_tick_us
+            .filter(|f| *f > 0.0 && engine_tick_us.is_finite())
+            .map(|f| (f + engine_tick_us) / f);
+        let agent_us = per_agent(rt.cpu_agents_per_tick_us);
+        let floor_agent_us = per_agent(floor.cpu_agents_per_tick_us);
+        Split {
+            cpu_bound,
+            cpu_overhead: sub(runtime_over_floor_cpu, cpu_bound),
+            agent_us,
+            floor_agent_us,
+            decide_us: rt.decide_cpu_p50_us,
+            agent_overhead_us: sub(sub(agent_us, floor_agent_us), rt.decide_cpu_p50_us),
+            world_us: sub(rt.cpu_per_tick_us, rt.cpu_agents_per_tick_us),
+            floor_world_us: sub(floor.cpu_per_tick_us, floor.cpu_agents_per_tick_us),
+        }
+    }
+}
+
 /// Every figure of one swarm size.
 #[derive(Debug, Clone, Serialize)]
 pub struct Row {
@@ -120,6 +176,8 @@ pub struct Row {
     pub runtime_over_floor_cpu: Option<f64>,
     /// Multi-process mean tick time / in-process mean tick time.
     pub multi_over_in_process: f64,
+    /// Where the runtime's CPU goes, against the floor's, per agent and tick.
+    pub split: Split,
     /// First tick at which every agent's CBBA allocation was conflict-free (one CBBA round
     /// per tick); null when not reached within the run.
     pub cbba_rounds: Option<u64>,
@@ -161,6 +219,10 @@ fn per_agent(l: &Option<Value>, field: &str, key: Option<&str>) -> Vec<f64> {
             }
         })
         .collect()
+}
+
+fn sub(a: Option<f64>, b: Option<f64>) -> Option<f64> {
+    Some(a? - b?)
 }
 
 fn max(xs: &[f64]) -> Option<f64> {
@@ -221,6 +283,49 @@ impl Row {
                 .map(|k| k as u64)
                 .or(r.sampled_world_rss_kib)
         };
+        let floor = FloorFigures {
+            ticks_per_s: median_or_nan(&floor_tps),
+            tick_p50_us: med_opt(floor_p50.iter().copied()),
+            tick_p99_us: med_opt(floors.iter().map(|f| percentile(&f.tick_us, 0.99))),
+            cpu_per_tick_us: med_opt(floors.iter().map(|f| f.cpu_per_tick_us)),
+            cpu_agents_per_tick_us: med_opt(floors.iter().map(|f| f.cpu_agents_per_tick_us)),
+            agent_peak_rss_kib: floors.iter().filter_map(|f| f.agent_peak_rss_kib).max(),
+        };
+        let in_process = InProcessFigures {
+            ticks_per_s: ip_med,
+            us_per_agent_tick: 1e6 / (ip_med * n as f64),
+        };
+        let runtime_over_floor_cpu = median(&pair_cpu);
+        let runtime = RuntimeFigures {
+            ticks_per_s: rt_med,
+            startup_s: med_opt(rts.iter().map(|r| r.startup_s)),
+            tick_p50_us: med_opt(rt_p50.iter().copied()),
+            tick_p99_us: med_opt(rts.iter().map(|r| lat(&r.latency, &["world_tick", "p99"]))),
+            cpu_per_tick_us: med_opt(rt_cpu.iter().copied()),
+            cpu_agents_per_tick_us: med_opt(
+                rts.iter()
+                    .map(|r| lat(&r.latency, &["cpu", "agents_per_tick_us"])),
+            ),
+            decide_p50_us: med_opt(
+                rts.iter()
+                    .map(|r| median(&per_agent(&r.latency, "decide", Some("p50")))),
+            ),
+            decide_p99_us: med_opt(
+                rts.iter()
+                    .map(|r| max(&per_agent(&r.latency, "decide", Some("p99")))),
+            ),
+            decide_cpu_p50_us: med_opt(
+                rts.iter()
+                    .map(|r| median(&per_agent(&r.latency, "decide_cpu", Some("p50")))),
+            ),
+            decide_cpu_p99_us: med_opt(
+                rts.iter()
+                    .map(|r| max(&per_agent(&r.latency, "decide_cpu", Some("p99")))),
+            ),
+            world_peak_rss_kib: rts.iter().filter_map(world_rss).max(),
+            agent_peak_rss_kib: rts.iter().filter_map(agent_rss).max(),
+        };
+        let split = Split::new(n, &floor, &runtime, &in_process, runtime_over_floor_cpu);
         Row {
             n,
             transport,
@@ -230,50 +335,13 @@ impl Row {
                 report_bytes: ip.frames.report_bytes,
                 radio_bytes: ip.frames.radio_bytes,
             },
-            floor: FloorFigures {
-                ticks_per_s: median_or_nan(&floor_tps),
-                tick_p50_us: med_opt(floor_p50.iter().copied()),
-                tick_p99_us: med_opt(floors.iter().map(|f| percentile(&f.tick_us, 0.99))),
-                cpu_per_tick_us: med_opt(floors.iter().map(|f| f.cpu_per_tick_us)),
-                cpu_agents_per_tick_us: med_opt(floors.iter().map(|f| f.cpu_agents_per_tick_us)),
-                agent_peak_rss_kib: floors.iter().filter_map(|f| f.agent_peak_rss_kib).max(),
-            },
-            runtime: RuntimeFigures {
-                ticks_per_s: rt_med,
-                startup_s: med_opt(rts.iter().map(|r| r.startup_s)),
-                tick_p50_us: med_opt(rt_p50.iter().copied()),
-                tick_p99_us: med_opt(rts.iter().map(|r| lat(&r.latency, &["world_tick", "p99"]))),
-                cpu_per_tick_us: med_opt(rt_cpu.iter().copied()),
-                cpu_agents_per_tick_us: med_opt(
-                    rts.iter()
-                        .map(|r| lat(&r.latency, &["cpu", "agents_per_tick_us"])),
-                ),
-                decide_p50_us: med_opt(
-                    rts.iter()
-                        .map(|r| median(&per_agent(&r.latency, "decide", Some("p50")))),
-                ),
-                decide_p99_us: med_opt(
-                    rts.iter()
-                        .map(|r| max(&per_agent(&r.latency, "decide", Some("p99")))),
-                ),
-                decide_cpu_p50_us: med_opt(
-                    rts.iter()
-                        .map(|r| median(&per_agent(&r.latency, "decide_cpu", Some("p50")))),
-                ),
-                decide_cpu_p99_us: med_opt(
-                    rts.iter()
-                        .map(|r| max(&per_agent(&r.latency, "decide_cpu", Some("p99")))),
-                ),
-                world_peak_rss_kib: rts.iter().filter_map(world_rss).max(),
-                agent_peak_rss_kib: rts.iter().filter_map(agent_rss).max(),
-            },
-            in_process: InProcessFigures {
-                ticks_per_s: ip_med,
-                us_per_agent_tick: 1e6 / (ip_med * n as f64),
-            },
+            floor,
+            in_process,
+            runtime,
+            split,
             runtime_over_floor: median_or_nan(&pair_mean),
             runtime_over_floor_p50: median(&pair_p50),
-            runtime_over_floor_cpu: median(&pair_cpu),
+            runtime_over_floor_cpu,
             multi_over_in_process: ip_med / rt_med,
             cbba_rounds: ip.cbba_converged_tick,
         }
@@ -289,7 +357,7 @@ fn mib(x: Option<u64>) -> String {
     x.map_or_else(|| "n/a".to_owned(), |k| format!("{:.1}", k as f64 / 1024.0))
 }
 
-const HEADER: [&str; 18] = [
+const HEADER: [&str; 20] = [
     "N",
     "transport",
     "floor ticks/s",
@@ -299,6 +367,8 @@ const HEADER: [&str; 18] = [
     "runtime/floor (p50)",
     "runtime/floor (CPU)",
     "CPU µs/tick runtime (floor)",
+    "CPU bound floor+engine (rest)",
+    "agent CPU µs = floor + decide + rest",
     "multi/in-process",
     "tick p50/p99 µs",
     "floor tick p50/p99 µs",
@@ -326,6 +396,18 @@ fn cells(r: &Row) -> Vec<String> {
             "{} ({})",
             f(r.runtime.cpu_per_tick_us, 0),
             f(r.floor.cpu_per_tick_us, 0)
+        ),
+        format!(
+            "{}× (+{})",
+            f(r.split.cpu_bound, 2),
+            f(r.split.cpu_overhead, 2)
+        ),
+        format!(
+            "{} = {} + {} + {}",
+            f(r.split.agent_us, 1),
+            f(r.split.floor_agent_us, 1),
+            f(r.split.decide_us, 1),
+            f(r.split.agent_overhead_us, 1)
         ),
         format!("{}×", f(Some(r.multi_over_in_process), 2)),
         format!(
@@ -435,4 +517,82 @@ pub fn write(b: &Bench, dir: &Path) -> anyhow::Result<()> {
     std::fs::write(dir.join("bench.json"), json + "\n").context("writing bench.json")?;
     std::fs::write(dir.join("bench.md"), markdown(b)).context("writing bench.md")?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn floor(cpu: Option<f64>, agents: Option<f64>) -> FloorFigures {
+        FloorFigures {
+            ticks_per_s: 1000.0,
+            tick_p50_us: None,
+            tick_p99_us: None,
+            cpu_per_tick_us: cpu,
+            cpu_agents_per_tick_us: agents,
+            agent_peak_rss_kib: None,
+        }
+    }
+
+    fn runtime(cpu: Option<f64>, agents: Option<f64>, decide: Option<f64>) -> RuntimeFigures {
+        RuntimeFigures {
+            ticks_per_s: 300.0,
+            startup_s: None,
+            tick_p50_us: None,
+            tick_p99_us: None,
+            cpu_per_tick_us: cpu,
+            cpu_agents_per_tick_us: agents,
+            decide_p50_us: None,
+            decide_p99_us: None,
+            decide_cpu_p50_us: decide,
+            decide_cpu_p99_us: None,
+            world_peak_rss_kib: None,
+            agent_peak_rss_kib: None,
+        }
+    }
+
+    #[test]
+    fn split_adds_up() {
+        // N = 4: floor 100 µs a tick (world 20, agents 80 = 20 each); runtime 400 (world 80,
+        // agents 320 = 80 each, of which 30 deciding); the engine's tick 4 × 25 = 100 µs.
+        let ip = InProcessFigures {
+            ticks_per_s: 10_000.0,
+            us_per_agent_tick: 25.0,
+        };
+        let s = Split::new(
+            4,
+            &floor(Some(100.0), Some(80.0)),
+            &runtime(Some(400.0), Some(320.0), Some(30.0)),
+            &ip,
+            Some(4.0),
+        );
+        assert_eq!(s.cpu_bound, Some(2.0));
+        assert_eq!(s.cpu_overhead, Some(2.0));
+        assert_eq!(s.agent_us, Some(80.0));
+        assert_eq!(s.floor_agent_us, Some(20.0));
+        assert_eq!(s.decide_us, Some(30.0));
+        assert_eq!(s.agent_overhead_us, Some(30.0));
+        assert_eq!((s.world_us, s.floor_world_us), (Some(80.0), Some(20.0)));
+    }
+
+    #[test]
+    fn split_without_figures_is_none_not_guessed() {
+        let ip = InProcessFigures {
+            ticks_per_s: 10_000.0,
+            us_per_agent_tick: 25.0,
+        };
+        // No CPU clock on the floor, no decide timing (--no-latency).
+        let s = Split::new(
+            4,
+            &floor(None, None),
+            &runtime(Some(400.0), Some(320.0), None),
+            &ip,
+            None,
+        );
+        assert_eq!(s.cpu_bound, None);
+        assert_eq!(s.cpu_overhead, None);
+        assert_eq!(s.agent_overhead_us, None);
+        assert_eq!(s.agent_us, Some(80.0));
+        assert_eq!(s.world_us, Some(80.0));
+    }
 }
