@@ -3,7 +3,7 @@
 use super::config::other;
 use super::*;
 use crate::codec;
-use crate::inbox::{accept_tick, deliver};
+use crate::inbox::{accept_tick, HeardFrames};
 use crate::transport::{AgentPort, AgentTick, TransportError};
 use hawk_model::msg::{AgentFinal, AgentReport, PeerMessage};
 use iceoryx2::config::Config;
@@ -22,23 +22,8 @@ pub(super) struct Peer {
     pub(super) subscriber: Subscriber<Ipc, [u8], ()>,
     /// The publisher on this service already proven to belong to node `hawk-agent-{id}`.
     trusted: Option<UniquePublisherId>,
-    /// Authentic frames heard from this peer, ascending by tick, still encoded. A fast peer
-    /// may already have sent its message of tick k while this agent still serves tick k (it
-    /// gets tick k's deliveries = messages of k−1), so more than one can be pending.
-    ///
-    /// Kept as bytes and decoded only when delivered: with limited communication most of
-    /// the N − 1 frames an agent hears each tick are never delivered to it, and decoding
-    /// (allocating, validating) every one was the largest per-tick cost of an agent at N = 64.
-    /// Only peers a tick delivers from are drained (see [`IpcAgent::drain_radio`]).
-    heard: Vec<Heard>,
     /// Tick of the last frame dropped unread (no tick could deliver it), to count a repeat.
     dropped: Option<u64>,
-}
-
-/// One encoded peer frame, filed by its tick.
-struct Heard {
-    pub(super) tick: u64,
-    frame: Vec<u8>,
 }
 
 /// Agent `id`'s ports.
@@ -59,16 +44,11 @@ pub struct IpcAgent {
     stats: AgentStats,
     /// Names of the live nodes of the run, by id, as last listed (see [`publisher_is`]).
     node_names: HashMap<UniqueNodeId, String>,
-    /// Largest delay (ticks) the world may give a message: how long a heard message may still
-    /// be delivered.
-    max_delay: u64,
-    /// Frame buffers of delivered or expired messages, reused for the next ones heard.
-    spare: Vec<Vec<u8>>,
+    /// Authentic frames heard from the peers, still encoded, until a tick delivers them. Only
+    /// peers a tick delivers from are drained (see [`IpcAgent::drain_radio`]).
+    heard: HeardFrames,
     /// What ticks are decoded into before they are checked (then swapped with the caller's).
     tick_scratch: AgentTick,
-    /// Peer messages of past inboxes, decoded into again: with these and the buffers above
-    /// reused, serving a tick allocates nothing once the first ticks have sized them.
-    spare_messages: Vec<PeerMessage>,
     /// (sender, tick) of the messages a tick delivers.
     wanted: Vec<(u32, u64)>,
     /// Wake-ups still to be withheld (see [`IpcAgent::lose_wakeups`]).
@@ -114,7 +94,6 @@ pub fn agent_port_with(
             service,
             subscriber,
             trusted: None,
-            heard: Vec::new(),
             dropped: None,
         });
     }
@@ -141,10 +120,8 @@ pub fn agent_port_with(
         frame: Vec::with_capacity(INITIAL_SLICE),
         stats: AgentStats::default(),
         node_names: HashMap::new(),
-        max_delay,
-        spare: Vec::new(),
+        heard: HeardFrames::new(n_agents, max_delay),
         tick_scratch: AgentTick::default(),
-        spare_messages: Vec::new(),
         wanted: Vec::new(),
         withheld: 0,
         other_version: None,
@@ -385,7 +362,7 @@ impl IpcAgent {
                     }
                     Ok((_, tick)) => tick,
                 };
-                let deliverable = tick.saturating_add(self.max_delay) >= k
+                let deliverable = self.heard.deliverable(tick, k)
                     || self.wanted.binary_search(&(peer.id, tick)).is_ok();
                 if !deliverable {
                     // A second frame of the same tick is counted as a kept one would be.
@@ -394,70 +371,10 @@ impl IpcAgent {
                     }
                     continue;
                 }
-                let mut frame = self.spare.pop().unwrap_or_default();
-                frame.clear();
-                frame.extend_from_slice(bytes);
-                match peer.heard.binary_search_by_key(&tick, |h| h.tick) {
-                    // A repeated tick from the trusted publisher: the newer send wins, and the
-                    // superseded frame is counted (an honest agent sends one frame a tick; the
-                    // dropped one is never decoded, so its contents are never trusted).
-                    Ok(at) => {
-                        let old = std::mem::replace(&mut peer.heard[at].frame, frame);
-                        self.spare.push(old);
-                        count(&mut self.stats.rejected, "duplicate");
-                    }
-                    Err(at) => peer.heard.insert(at, Heard { tick, frame }),
-                }
+                self.heard.file(peer.id, tick, bytes, &mut self.stats);
             }
         }
         Ok(())
-    }
-
-    /// The peer messages `tick` lists — of tick k−1 from `deliver_from`, and the delayed ones
-    /// in `late` — sorted by sender, then tick, into `out` (its old messages are decoded into
-    /// again). Each is decoded and validated here, and taken: the radio delivers a message to
-    /// a receiver at most once.
-    fn delivered_into(&mut self, tick: &AgentTick, out: &mut Vec<PeerMessage>) {
-        self.spare_messages.append(out);
-        let Some(sent) = tick.observation.tick.checked_sub(1) else {
-            return;
-        };
-        let oldest = sent.saturating_sub(self.max_delay);
-        for peer in &mut self.peers {
-            // Older than that can never be delivered again.
-            let expired = peer.heard.iter().take_while(|h| h.tick < oldest).count();
-            self.spare
-                .extend(peer.heard.drain(..expired).map(|h| h.frame));
-        }
-        for &(s, t) in &self.wanted {
-            // Peers are kept ascending by id, without this agent.
-            let slot = if s < self.id {
-                s as usize
-            } else {
-                s as usize - 1
-            };
-            let heard = self
-                .peers
-                .get_mut(slot)
-                .filter(|p| p.id == s)
-                .and_then(|p| {
-                    let at = p.heard.binary_search_by_key(&t, |h| h.tick).ok()?;
-                    Some(p.heard.remove(at).frame)
-                });
-            let Some(frame) = heard else {
-                self.stats.missing_peers += 1;
-                continue;
-            };
-            deliver(
-                &frame,
-                self.n_agents,
-                (s, t),
-                out,
-                &mut self.spare_messages,
-                &mut self.stats,
-            );
-            self.spare.push(frame);
-        }
     }
 }
 
@@ -489,7 +406,10 @@ impl AgentPort for IpcAgent {
             self.wanted.sort_unstable();
         }
         self.drain_radio(k)?;
-        self.delivered_into(tick, inbox);
+        // Of tick k−1 from `deliver_from`, and the delayed ones in `late`, sorted by sender,
+        // then tick.
+        self.heard
+            .deliver_into(k, &self.wanted, self.n_agents, inbox, &mut self.stats);
         Ok(())
     }
 

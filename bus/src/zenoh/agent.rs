@@ -5,10 +5,10 @@
 use super::join::Setup;
 use super::{last_number, publisher, put, zerr, Keys};
 use crate::codec;
-use crate::inbox::{accept_tick, deliver};
-use crate::ipc::radio_buffer;
+use crate::inbox::{accept_tick, HeardFrames};
 use crate::stats::{count, AgentStats};
 use crate::transport::{AgentPort, AgentTick, ProcessAgent, TransportError};
+use ::zenoh::bytes::ZBytes;
 use ::zenoh::liveliness::LivelinessToken;
 use ::zenoh::pubsub::{Publisher, Subscriber};
 use ::zenoh::sample::SampleKind;
@@ -19,9 +19,9 @@ use std::time::{Duration, Instant};
 
 /// What zenoh's threads hand the agent's thread.
 enum Inbound {
-    Tick(Vec<u8>),
+    Tick(ZBytes),
     /// A frame on `radio/{j}` (None: a key that names no agent).
-    Radio(Option<u32>, Vec<u8>),
+    Radio(Option<u32>, ZBytes),
     /// The world's ticks are over.
     End,
     /// The world tells this agent to die.
@@ -30,33 +30,25 @@ enum Inbound {
     WorldGone,
 }
 
-/// One encoded peer frame, filed by its tick.
-struct Heard {
-    tick: u64,
-    frame: Vec<u8>,
-}
-
 /// Agent `id`'s ports over zenoh.
 pub struct ZenohAgent {
     session: ::zenoh::Session,
     id: u32,
     n_agents: usize,
-    max_delay: u64,
     inbound: Receiver<Inbound>,
     _subscribers: Vec<Subscriber<()>>,
     _token: LivelinessToken,
     report: Publisher<'static>,
     radio: Publisher<'static>,
-    /// Per sender id (this agent's own slot stays empty): frames heard, ascending by tick,
-    /// still encoded — decoded only when a tick delivers them, as over iceoryx2.
-    heard: Vec<Vec<Heard>>,
+    /// Frames heard from the peers, still encoded — decoded only when a tick delivers them,
+    /// as over iceoryx2.
+    heard: HeardFrames,
     last_tick: Option<u64>,
     ended: bool,
     world_gone: bool,
     frame: Vec<u8>,
     stats: AgentStats,
     tick_scratch: AgentTick,
-    spare_messages: Vec<PeerMessage>,
     wanted: Vec<(u32, u64)>,
     other_version: Option<u32>,
 }
@@ -93,14 +85,9 @@ impl ZenohAgent {
                 .map(|s| subscribers.push(s))
                 .map_err(|e| zerr(&format!("subscribing to {key}"), e))
         };
-        subscribe(keys.tick(id), |s| {
-            Inbound::Tick(s.payload().to_bytes().into())
-        })?;
+        subscribe(keys.tick(id), |s| Inbound::Tick(s.payload().clone()))?;
         subscribe(keys.radios(), |s| {
-            Inbound::Radio(
-                last_number(s.key_expr().as_str()),
-                s.payload().to_bytes().into(),
-            )
+            Inbound::Radio(last_number(s.key_expr().as_str()), s.payload().clone())
         })?;
         subscribe(keys.end(), |_| Inbound::End)?;
         subscribe(keys.kill(id), |_| Inbound::Kill)?;
@@ -127,20 +114,18 @@ impl ZenohAgent {
             session,
             id,
             n_agents,
-            max_delay: setup.max_delay,
             inbound,
             _subscribers: subscribers,
             _token: token,
             report,
             radio,
-            heard: (0..n_agents).map(|_| Vec::new()).collect(),
+            heard: HeardFrames::new(n_agents, setup.max_delay),
             last_tick: None,
             ended: false,
             world_gone: false,
             frame: Vec::with_capacity(4096),
             stats: AgentStats::default(),
             tick_scratch: AgentTick::default(),
-            spare_messages: Vec::new(),
             wanted: Vec::new(),
             other_version: None,
         })
@@ -165,33 +150,21 @@ impl ZenohAgent {
         put(&self.report, &self.frame)
     }
 
-    /// Files peer `sender`'s frame by its tick, undecoded but for the header; the oldest
-    /// beyond what any tick can still deliver are dropped (as a radio subscriber of
-    /// iceoryx2 keeps `max_delay + 2`).
-    fn hear(&mut self, sender: Option<u32>, bytes: Vec<u8>) {
+    /// Files peer `sender`'s frame by its tick, undecoded but for the header (the oldest
+    /// beyond what any tick can still deliver are dropped, as a radio subscriber of
+    /// iceoryx2 drops them).
+    fn hear(&mut self, sender: Option<u32>, payload: &ZBytes) {
         let Some(s) = sender.filter(|&s| (s as usize) < self.n_agents && s != self.id) else {
             count(&mut self.stats.rejected, "impostor");
             return;
         };
+        let bytes = payload.to_bytes();
         let tick = match codec::peek_peer(&bytes) {
             Err(e) => return count(&mut self.stats.rejected, e.label()),
             Ok((from, _)) if from != s => return count(&mut self.stats.rejected, "impostor"),
             Ok((_, tick)) => tick,
         };
-        let heard = &mut self.heard[s as usize];
-        match heard.binary_search_by_key(&tick, |h| h.tick) {
-            Ok(at) => {
-                heard[at].frame = bytes;
-                count(&mut self.stats.rejected, "duplicate");
-            }
-            Err(at) => heard.insert(at, Heard { tick, frame: bytes }),
-        }
-        // One more than iceoryx2's buffer: a frame is filed before the tick that may deliver
-        // it has been read.
-        let keep = radio_buffer(self.max_delay) + 1;
-        if heard.len() > keep {
-            heard.remove(0);
-        }
+        self.heard.file(s, tick, &bytes, &mut self.stats);
     }
 
     /// Decodes a tick frame into `newest` if it is valid, newer than the last one served
@@ -223,9 +196,9 @@ impl ZenohAgent {
         found: bool,
     ) -> Result<bool, TransportError> {
         match what {
-            Inbound::Tick(bytes) => Ok(self.take_tick(&bytes, newest, found)),
+            Inbound::Tick(bytes) => Ok(self.take_tick(&bytes.to_bytes(), newest, found)),
             Inbound::Radio(sender, bytes) => {
-                self.hear(sender, bytes);
+                self.hear(sender, &bytes);
                 Ok(false)
             }
             Inbound::End => {
@@ -237,38 +210,6 @@ impl ZenohAgent {
                 Ok(false)
             }
             Inbound::Kill => Err(TransportError::Killed),
-        }
-    }
-
-    /// The peer messages `tick` lists, sorted by sender then tick, into `out`; each decoded,
-    /// validated and taken (as the iceoryx2 agent's `delivered_into`).
-    fn delivered_into(&mut self, tick: &AgentTick, out: &mut Vec<PeerMessage>) {
-        self.spare_messages.append(out);
-        let Some(sent) = tick.observation.tick.checked_sub(1) else {
-            return;
-        };
-        let oldest = sent.saturating_sub(self.max_delay);
-        for heard in &mut self.heard {
-            let expired = heard.iter().take_while(|h| h.tick < oldest).count();
-            heard.drain(..expired);
-        }
-        for &(s, t) in &self.wanted {
-            let frame = self.heard.get_mut(s as usize).and_then(|heard| {
-                let at = heard.binary_search_by_key(&t, |h| h.tick).ok()?;
-                Some(heard.remove(at).frame)
-            });
-            let Some(frame) = frame else {
-                self.stats.missing_peers += 1;
-                continue;
-            };
-            deliver(
-                &frame,
-                self.n_agents,
-                (s, t),
-                out,
-                &mut self.spare_messages,
-                &mut self.stats,
-            );
         }
     }
 }
@@ -285,7 +226,7 @@ impl ZenohAgent {
             let left = timeout.saturating_sub(start.elapsed());
             match self.inbound.recv_timeout(left) {
                 Ok(Inbound::Tick(bytes)) => {
-                    on_tick(&bytes);
+                    on_tick(&bytes.to_bytes());
                     return Ok(());
                 }
                 Ok(Inbound::Radio(..)) => {}
@@ -371,7 +312,9 @@ impl AgentPort for ZenohAgent {
             self.wanted.extend_from_slice(&tick.late);
             self.wanted.sort_unstable();
         }
-        self.delivered_into(tick, inbox);
+        let k = tick.observation.tick;
+        self.heard
+            .deliver_into(k, &self.wanted, self.n_agents, inbox, &mut self.stats);
         Ok(())
     }
 
