@@ -11,6 +11,7 @@ pub mod codec;
 mod inbox;
 pub mod ipc;
 pub mod memory;
+mod pending;
 mod reports;
 pub mod stats;
 pub mod transport;

@@ -31,7 +31,7 @@ pub struct IpcWorld {
     pub(super) ready_timeout: Duration,
     pub(super) frame: Vec<u8>,
     /// The agents `gather` still waits for.
-    pub(super) pending: Vec<u32>,
+    pub(super) pending: crate::pending::Pending,
     /// Wake-ups of the agents still to be withheld (see [`IpcWorld::lose_wakeups`]).
     pub(super) withheld: u32,
     /// What the report frames are judged by, and the world side's counters.
@@ -123,7 +123,7 @@ fn open_world(
         ready: false,
         ready_timeout: Duration::from_secs(10),
         frame: Vec::with_capacity(INITIAL_SLICE),
-        pending: Vec::with_capacity(n_agents),
+        pending: crate::pending::Pending::with_capacity(n_agents),
         withheld: 0,
         judge: ReportJudge::new(n_agents),
     })
@@ -291,36 +291,15 @@ impl IpcWorld {
         let start = Instant::now();
         // The buffer is the world's, reused from tick to tick.
         let mut pending = std::mem::take(&mut self.pending);
-        pending.clear();
-        pending.extend(
-            expected
-                .iter()
-                .copied()
-                .filter(|&i| (i as usize) < self.n_agents),
-        );
-        pending.sort_unstable();
-        pending.dedup();
+        pending.expect(expected, self.n_agents);
         let mut woken = true;
         let mut looked = start;
         let mut dead_dropped = 0;
         let result = loop {
-            let mut at = 0;
-            let before = pending.len();
-            while at < pending.len() {
-                match drain(self, pending[at] as usize) {
-                    Ok(Some(x)) => {
-                        got.push(x);
-                        pending.swap_remove(at);
-                    }
-                    Ok(None) => at += 1,
-                    Err(e) => {
-                        self.pending = pending;
-                        return Err(e);
-                    }
-                }
-            }
-            if !woken && pending.len() < before {
-                self.judge.stats.lost_wakeups += 1;
+            match pending.drain_into(got, |i| drain(self, i)) {
+                Ok(taken) if taken > 0 && !woken => self.judge.stats.lost_wakeups += 1,
+                Ok(_) => {}
+                Err(e) => break Err(e),
             }
             let left = deadline.saturating_sub(start.elapsed());
             if pending.is_empty() || left.is_zero() {
@@ -329,9 +308,7 @@ impl IpcWorld {
             if deaths && looked.elapsed() >= RECHECK {
                 looked = Instant::now();
                 let dead = WorldPort::dead_agents(self).unwrap_or_default();
-                let before = pending.len();
-                pending.retain(|id| dead.binary_search(id).is_err());
-                dead_dropped += before - pending.len();
+                dead_dropped += pending.drop_gone(|id| dead.binary_search(&id).is_ok());
                 if pending.is_empty() {
                     break Ok(dead_dropped);
                 }

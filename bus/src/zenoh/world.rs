@@ -14,6 +14,7 @@ use ::zenoh::sample::SampleKind;
 use ::zenoh::Wait;
 use hawk_model::msg::{AgentFinal, AgentReport};
 use std::collections::VecDeque;
+use std::convert::Infallible;
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
 use std::sync::{Arc, Mutex, PoisonError};
 use std::time::{Duration, Instant};
@@ -71,7 +72,7 @@ pub struct ZenohWorld {
     end: Publisher<'static>,
     queued: Vec<VecDeque<Vec<u8>>>,
     presence: Vec<Presence>,
-    pending: Vec<u32>,
+    pending: crate::pending::Pending,
     frame: Vec<u8>,
     ready: bool,
     ready_timeout: Duration,
@@ -164,7 +165,7 @@ impl ZenohWorld {
             end,
             queued: vec![VecDeque::new(); n_agents],
             presence: vec![Presence::Absent; n_agents],
-            pending: Vec::with_capacity(n_agents),
+            pending: crate::pending::Pending::with_capacity(n_agents),
             frame: Vec::with_capacity(4096),
             ready: false,
             ready_timeout: Duration::from_secs(60),
@@ -326,31 +327,12 @@ impl ZenohWorld {
     ) -> Result<usize, TransportError> {
         let start = Instant::now();
         let mut pending = std::mem::take(&mut self.pending);
-        pending.clear();
-        pending.extend(
-            expected
-                .iter()
-                .copied()
-                .filter(|&i| (i as usize) < self.n_agents),
-        );
-        pending.sort_unstable();
-        pending.dedup();
+        pending.expect(expected, self.n_agents);
         let mut dead_dropped = 0;
         let result = loop {
-            let mut at = 0;
-            while at < pending.len() {
-                match drain(self, pending[at] as usize) {
-                    Some(x) => {
-                        got.push(x);
-                        pending.swap_remove(at);
-                    }
-                    None => at += 1,
-                }
-            }
+            let Ok(_) = pending.drain_into(got, |i| Ok::<_, Infallible>(drain(self, i)));
             if deaths {
-                let before = pending.len();
-                pending.retain(|&i| self.presence[i as usize] != Presence::Gone);
-                dead_dropped += before - pending.len();
+                dead_dropped += pending.drop_gone(|i| self.presence[i as usize] == Presence::Gone);
             }
             let left = deadline.saturating_sub(start.elapsed());
             if pending.is_empty() || left.is_zero() {
