@@ -24,6 +24,8 @@ use hawk_model::msg::{
 };
 use serde::{Deserialize, Serialize};
 
+mod peer_read;
+
 /// First four bytes of every frame.
 pub const MAGIC: [u8; 4] = *b"HAWK";
 /// Header length in bytes.
@@ -394,11 +396,29 @@ fn cbba(c: &CbbaTables, n_agents: usize) -> Result<(), CodecError> {
             found: c.stamps.len(),
         });
     }
-    c.winners
-        .iter()
-        .try_for_each(|&w| opt_id("cbba.winners", w, n_agents))?;
-    c.bids.iter().try_for_each(|&b| finite("cbba.bids", b))?;
-    c.stamps.iter().try_for_each(|&s| finite("cbba.stamps", s))
+    // Checked whole first, without an exit per element (so it compiles to vector code: these
+    // are the longest vectors an agent validates, N wide, every delivered message), and only
+    // on a failure again element by element for the first offender's error.
+    let n = n_agents as i64;
+    if !all_of(&c.winners, |&w| (-1..n).contains(&i64::from(w))) {
+        c.winners
+            .iter()
+            .try_for_each(|&w| opt_id("cbba.winners", w, n_agents))?;
+    }
+    if !all_of(&c.bids, |b| b.is_finite()) {
+        c.bids.iter().try_for_each(|&b| finite("cbba.bids", b))?;
+    }
+    if !all_of(&c.stamps, |s| s.is_finite()) {
+        c.stamps
+            .iter()
+            .try_for_each(|&s| finite("cbba.stamps", s))?;
+    }
+    Ok(())
+}
+
+/// Whether `ok` holds for every element, looking at all of them.
+fn all_of<T>(xs: &[T], ok: impl Fn(&T) -> bool) -> bool {
+    xs.iter().fold(true, |all, x| all & ok(x))
 }
 
 fn telemetry(t: &Telemetry, n_agents: usize) -> Result<(), CodecError> {
@@ -483,11 +503,21 @@ impl Wire for PeerMessage {
     }
 
     fn decode_payload(bytes: &[u8]) -> Result<Self, CodecError> {
-        decode_serde(bytes)
+        let mut m = PeerMessage::default();
+        Self::decode_payload_into(bytes, &mut m)?;
+        Ok(m)
     }
 
+    /// Without serde: [`peer_read`] reads bincode's encoding directly (the same values and
+    /// refusals as [`decode_serde_into`]).
     fn decode_payload_into(bytes: &[u8], place: &mut Self) -> Result<(), CodecError> {
-        decode_serde_into(bytes, place)
+        let used = peer_read::read_into(bytes, place)?;
+        if used != bytes.len() {
+            return Err(CodecError::TrailingPayload {
+                extra: bytes.len() - used,
+            });
+        }
+        Ok(())
     }
 }
 
@@ -696,6 +726,174 @@ impl Wire for AgentFinal {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    /// Any f64 bit pattern (NaN, infinities, −0 included: the decoders only move bits).
+    fn bits() -> impl Strategy<Value = f64> {
+        prop_oneof![any::<u64>().prop_map(f64::from_bits), -1e6..1e6f64]
+    }
+
+    /// Peer messages of any shape, valid or not: the decoders run before validation.
+    fn any_peer() -> impl Strategy<Value = PeerMessage> {
+        let ints = (any::<u32>(), any::<u64>(), any::<i32>(), any::<u32>());
+        let small = (0u32..300, 0u64..70_000, -300i32..300, 0u32..300);
+        (
+            prop_oneof![ints, small],
+            proptest::array::uniform3(bits()),
+            proptest::array::uniform3(bits()),
+            bits(),
+            bits(),
+            proptest::collection::vec(prop_oneof![any::<i32>(), -1i32..300], 0..80),
+            proptest::collection::vec(bits(), 0..80),
+            proptest::collection::vec(bits(), 0..80),
+        )
+            .prop_map(
+                |((sender, tick, target, generation), pos, vel, t_go, claim, w, b, st)| {
+                    PeerMessage {
+                        sender,
+                        tick,
+                        pos,
+                        vel,
+                        t_go,
+                        target,
+                        target_claim: claim,
+                        cbba: CbbaTables {
+                            generation,
+                            winners: w,
+                            bids: b,
+                            stamps: st,
+                        },
+                    }
+                },
+            )
+    }
+
+    /// A payload mangled as a hostile or broken sender could: cut, a byte changed, inserted
+    /// or removed, junk appended.
+    fn mangle(mut bytes: Vec<u8>, how: u8, at: usize, v: u8) -> Vec<u8> {
+        let i = if bytes.is_empty() {
+            0
+        } else {
+            at % bytes.len()
+        };
+        match how % 6 {
+            0 => {}
+            1 => bytes.truncate(i),
+            2 if !bytes.is_empty() => bytes[i] = v,
+            3 => bytes.insert(i, v),
+            4 if !bytes.is_empty() => {
+                bytes.remove(i);
+            }
+            5 => bytes.extend([v; 3]),
+            _ => {}
+        }
+        bytes
+    }
+
+    fn peer_bytes(m: &PeerMessage) -> Vec<u8> {
+        let mut out = Vec::new();
+        encode_serde_into(m, &mut out).unwrap();
+        out
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(2048))]
+        /// The direct reader decodes what serde's in-place decode does, bit for bit, and
+        /// refuses what it refuses, with the same label — into a message that held another.
+        #[test]
+        fn matches_bincode(
+            m in any_peer(),
+            before in any_peer(),
+            how in any::<u8>(),
+            at in any::<usize>(),
+            v in any::<u8>(),
+        ) {
+            let bytes = mangle(peer_bytes(&m), how, at, v);
+            let (mut fast, mut serde) = (before.clone(), before);
+            let a = PeerMessage::decode_payload_into(&bytes, &mut fast);
+            let b = decode_serde_into(&bytes, &mut serde);
+            match (&a, &b) {
+                (Ok(()), Ok(())) => prop_assert_eq!(peer_bytes(&fast), peer_bytes(&serde)),
+                (Err(x), Err(y)) => prop_assert_eq!(x.label(), y.label()),
+                _ => prop_assert!(false, "direct {a:?}, serde {b:?}"),
+            }
+            if how % 6 == 0 {
+                prop_assert!(a.is_ok());
+            }
+        }
+    }
+
+    /// bincode's limit counts what reads claim, not the bytes they took: 300 000 one-byte
+    /// winners are 0.3 MB but claim 1.2 MB, over the limit, and both decoders refuse them.
+    /// Just under the limit both accept.
+    #[test]
+    fn the_size_limit_is_bincodes() {
+        for (winners, bids, ok) in [
+            (300_000, 0, false),
+            (0, 140_000, false),
+            (200_000, 30_000, true),
+        ] {
+            let m = PeerMessage {
+                cbba: CbbaTables {
+                    winners: vec![0; winners],
+                    bids: vec![1.0; bids],
+                    ..CbbaTables::default()
+                },
+                ..PeerMessage::default()
+            };
+            let bytes = peer_bytes(&m);
+            let (mut a, mut b) = (PeerMessage::default(), PeerMessage::default());
+            let fast = PeerMessage::decode_payload_into(&bytes, &mut a);
+            let serde = decode_serde_into(&bytes, &mut b);
+            assert_eq!(fast.is_ok(), ok, "{winners} winners, {bids} bids: {fast:?}");
+            assert_eq!(
+                serde.is_ok(),
+                ok,
+                "{winners} winners, {bids} bids: {serde:?}"
+            );
+        }
+    }
+
+    /// Every varint width of every integer field, and the tags a field's width refuses.
+    #[test]
+    fn varint_widths_match_bincode() {
+        let widths = [
+            0u64,
+            250,
+            251,
+            65_535,
+            65_536,
+            u32::MAX as u64,
+            1 << 40,
+            u64::MAX,
+        ];
+        for &x in &widths {
+            let target = -(x.min(i32::MAX as u64) as i32);
+            let m = PeerMessage {
+                tick: x,
+                sender: x.min(u32::MAX as u64) as u32,
+                target,
+                cbba: CbbaTables {
+                    winners: vec![target, 0, -1],
+                    ..CbbaTables::default()
+                },
+                ..PeerMessage::default()
+            };
+            let bytes = peer_bytes(&m);
+            let mut got = PeerMessage::default();
+            PeerMessage::decode_payload_into(&bytes, &mut got).unwrap();
+            assert_eq!(peer_bytes(&got), bytes);
+        }
+        // The sender (a u32) with tag 253, 254, 255: refused by both.
+        for tag in [253u8, 254, 255] {
+            let mut bytes = peer_bytes(&PeerMessage::default());
+            bytes[0] = tag;
+            bytes.splice(1..1, [0u8; 8]);
+            let (mut a, mut b) = (PeerMessage::default(), PeerMessage::default());
+            assert!(PeerMessage::decode_payload_into(&bytes, &mut a).is_err());
+            assert!(decode_serde_into(&bytes, &mut b).is_err());
+        }
+    }
 
     fn obs(agent: u32) -> Observation {
         Observation {

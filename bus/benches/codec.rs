@@ -1,0 +1,62 @@
+//! Criterion: decoding one peer message frame as an agent does for every message a tick
+//! delivers (`codec::decode_into`, which reads the payload directly), against bincode's serde
+//! decode in place of the same bytes (what `decode_into` did before), at N = 6, 64 and 256
+//! (CBBA tables N wide). `cargo bench -p hawk-bus --bench codec`.
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use hawk_bus::codec::{self, HEADER_LEN};
+use hawk_model::msg::{CbbaTables, PeerMessage};
+use serde::Deserialize;
+use std::hint::black_box;
+
+fn message(n: usize) -> PeerMessage {
+    PeerMessage {
+        sender: 1,
+        tick: 1234,
+        pos: [1000.5, -2000.25, -1500.0],
+        vel: [300.0, 12.5, -0.25],
+        t_go: 61.7,
+        target: 7,
+        target_claim: 0.83,
+        cbba: CbbaTables {
+            generation: 3,
+            winners: (0..n as i32)
+                .map(|j| if j % 5 == 0 { -1 } else { j })
+                .collect(),
+            bids: (0..n).map(|j| 0.1 + j as f64 / 7.0).collect(),
+            stamps: (0..n).map(|j| 12.34 + j as f64 * 0.01).collect(),
+        },
+    }
+}
+
+struct InPlace<'a, T>(&'a mut T);
+
+impl<'de, T: Deserialize<'de>> serde::de::DeserializeSeed<'de> for InPlace<'_, T> {
+    type Value = ();
+    fn deserialize<D: serde::Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
+        T::deserialize_in_place(d, self.0)
+    }
+}
+
+fn bench(c: &mut Criterion) {
+    let mut g = c.benchmark_group("decode-peer");
+    for n in [6usize, 64, 256] {
+        let frame = codec::encode(&message(n), n).unwrap();
+        let mut place = message(n);
+        g.bench_with_input(BenchmarkId::new("direct", n), &frame, |b, f| {
+            b.iter(|| codec::decode_into(black_box(f), n, &mut place).unwrap())
+        });
+        let payload = &frame[HEADER_LEN..];
+        let config = bincode::config::standard().with_limit::<{ codec::MAX_PAYLOAD }>();
+        g.bench_with_input(BenchmarkId::new("serde", n), &payload, |b, p| {
+            b.iter(|| {
+                bincode::serde::seed_decode_from_slice(InPlace(&mut place), black_box(p), config)
+                    .unwrap()
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
