@@ -724,7 +724,7 @@ impl Wire for AgentFinal {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use proptest::prelude::*;
 
@@ -854,20 +854,23 @@ mod tests {
         }
     }
 
+    /// Integers at the edges of bincode's varint widths (1, 3, 5 and 9 bytes).
+    pub(crate) const VARINT_EDGES: [u64; 9] = [
+        0,
+        250,
+        251,
+        65_535,
+        65_536,
+        u32::MAX as u64,
+        u32::MAX as u64 + 1,
+        1 << 40,
+        u64::MAX,
+    ];
+
     /// Every varint width of every integer field, and the tags a field's width refuses.
     #[test]
     fn varint_widths_match_bincode() {
-        let widths = [
-            0u64,
-            250,
-            251,
-            65_535,
-            65_536,
-            u32::MAX as u64,
-            1 << 40,
-            u64::MAX,
-        ];
-        for &x in &widths {
+        for x in VARINT_EDGES {
             let target = -(x.min(i32::MAX as u64) as i32);
             let m = PeerMessage {
                 tick: x,

@@ -287,16 +287,7 @@ mod tests {
     #[test]
     fn varint_lengths_match_bincode() {
         let config = bincode::config::standard();
-        for v in [
-            0u64,
-            250,
-            251,
-            65_535,
-            65_536,
-            u32::MAX as u64,
-            u32::MAX as u64 + 1,
-            u64::MAX,
-        ] {
+        for v in crate::codec::tests::VARINT_EDGES {
             let bytes = bincode::encode_to_vec(v, config).unwrap();
             assert_eq!(bytes.len(), varint_len(v), "{v}");
         }

@@ -551,14 +551,19 @@ mod tests {
         }
     }
 
+    /// An in-process leg of `us` per agent-tick.
+    fn engine_at(us: f64) -> InProcessFigures {
+        InProcessFigures {
+            ticks_per_s: 10_000.0,
+            us_per_agent_tick: us,
+        }
+    }
+
     #[test]
     fn split_adds_up() {
         // N = 4: floor 100 µs a tick (world 20, agents 80 = 20 each); runtime 400 (world 80,
         // agents 320 = 80 each, of which 30 deciding); the engine's tick 4 × 25 = 100 µs.
-        let ip = InProcessFigures {
-            ticks_per_s: 10_000.0,
-            us_per_agent_tick: 25.0,
-        };
+        let ip = engine_at(25.0);
         let s = Split::new(
             4,
             &floor(Some(100.0), Some(80.0)),
@@ -577,10 +582,7 @@ mod tests {
 
     #[test]
     fn split_without_figures_is_none_not_guessed() {
-        let ip = InProcessFigures {
-            ticks_per_s: 10_000.0,
-            us_per_agent_tick: 25.0,
-        };
+        let ip = engine_at(25.0);
         // No CPU clock on the floor, no decide timing (--no-latency).
         let s = Split::new(
             4,
