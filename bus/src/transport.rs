@@ -159,3 +159,13 @@ pub(crate) fn own_account(id: u32, account: &AgentFinal) -> Result<(), Transport
     }
     Ok(())
 }
+
+/// Radio messages kept per sender: every transport keeps each sender's last `max_delay + 2`
+/// (`hawk_model::scenario::MAX_DELAY_TICKS`) — in lockstep one is in flight, one more absorbs a
+/// sender's message of tick k+1 that lands before the receiver drained the one of tick k. An
+/// agent the world stalls drains nothing meanwhile, and the tick it resumes with may deliver
+/// messages sent up to `max_delay + 1` ticks before: with 2 alone they were overwritten, and a
+/// stalled run with delays did not replay the in-process one.
+pub(crate) fn radio_buffer(max_delay: u64) -> usize {
+    2usize.saturating_add(usize::try_from(max_delay).unwrap_or(usize::MAX))
+}

@@ -83,14 +83,8 @@ const INITIAL_SLICE: usize = 4096;
 /// frame of tick k+1 that lands before this agent drained the one of tick k.
 const BUFFER: usize = 2;
 
-/// Samples a radio subscriber keeps: every transport keeps each sender's last
-/// `max_delay + 2` messages (`hawk_model::scenario::MAX_DELAY_TICKS`). An agent the world
-/// stalls drains nothing meanwhile, and the tick it resumes with may deliver messages sent up
-/// to `max_delay + 1` ticks before — with [`BUFFER`] alone they were overwritten, and a stalled
-/// run with delays did not replay the in-process one.
-pub(crate) fn radio_buffer(max_delay: u64) -> usize {
-    BUFFER.saturating_add(usize::try_from(max_delay).unwrap_or(usize::MAX))
-}
+pub(crate) use crate::transport::radio_buffer;
+
 /// Samples a subscriber holds at once, and a publisher loans at once: every drain loop drops
 /// each sample before it receives the next, and [`send_frame`] sends each loan before the
 /// next. iceoryx2 sizes a publisher's data segment at
