@@ -27,7 +27,7 @@ pub enum Command {
     /// prepares the run as `hawk run` does, listens (loopback unless --listen says
     /// otherwise), waits for the scenario's N agents (`hawk agent --connect`), plays the run
     /// and writes the run folder here.
-    World(crate::runtime::HostArgs),
+    World(crate::command::world::HostArgs),
     /// One UAV's agent, joining a world over zenoh (`hawk world --listen`) from any host:
     /// the world sends it the scenario.
     Agent(crate::runtime::JoinArgs),
@@ -67,7 +67,7 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run(args) => crate::command::run::execute(&args),
-        Command::World(args) => crate::runtime::host_main(&args),
+        Command::World(args) => crate::command::world::host_main(&args),
         Command::Agent(args) => crate::runtime::join_main(&args).map(|()| true),
         Command::IpcWorld(args) => crate::runtime::world_main(&args),
         Command::IpcAgent(args) => crate::runtime::agent_main(&args).map(|()| true),

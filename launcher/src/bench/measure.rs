@@ -208,7 +208,7 @@ pub struct RuntimeLeg {
     /// With `--no-latency`.
     pub no_latency: bool,
     /// Over this transport.
-    pub transport: crate::command::play::Transport,
+    pub transport: crate::runtime::Transport,
 }
 
 /// `hawk run` of the scenario as a child (the real launcher, world and agents), into `out`.

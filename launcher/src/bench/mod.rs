@@ -8,10 +8,10 @@ pub mod measure;
 pub mod probe;
 pub mod report;
 
-use crate::command::play::Transport;
 use crate::engine::RunSpec;
 use crate::error::{Classify, Failure};
 use crate::input::load_scenario;
+use crate::runtime::Transport;
 use anyhow::{anyhow, Context};
 use clap::Args;
 use hawk_model::SafetyMethod;

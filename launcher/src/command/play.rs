@@ -7,14 +7,7 @@ use crate::output::folder::FolderOptions;
 use clap::Args;
 use std::path::PathBuf;
 
-/// The transport between the processes of a run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum Transport {
-    /// iceoryx2 shared memory.
-    Iceoryx2,
-    /// zenoh over TCP.
-    Zenoh,
-}
+pub use crate::runtime::Transport;
 
 /// The flags of `hawk run` that say what is played and where it is written; `hawk world`
 /// takes the same.

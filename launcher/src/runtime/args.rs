@@ -178,35 +178,6 @@ pub fn seconds(s: f64) -> Duration {
     Duration::try_from_secs_f64(s).unwrap_or(Duration::ZERO)
 }
 
-/// `hawk world CONFIG --listen tcp/ADDR:PORT`: the world of a run whose agents join it over
-/// zenoh, from this host or others.
-#[derive(Debug, Args)]
-pub struct HostArgs {
-    /// What to play and where to write it (as `hawk run`).
-    #[command(flatten)]
-    pub play: crate::command::play::PlayArgs,
-    /// Where to listen for the agents. Loopback by default: only agents of this host can
-    /// join. Any other address (a LAN address, 0.0.0.0) opens the run to the network and
-    /// must be given here explicitly.
-    #[arg(long, value_name = "tcp/ADDR:PORT", default_value = hawk_bus::zenoh::DEFAULT_LISTEN)]
-    pub listen: String,
-    /// How long to wait for the scenario's N agents to join (s).
-    #[arg(long, value_name = "S", default_value_t = 300.0)]
-    pub ready_timeout: f64,
-    /// How long to wait for the agents' reports of one tick (s).
-    #[arg(long, value_name = "S", default_value_t = 10.0)]
-    pub deadline: f64,
-    /// Also write anchors.csv (`hawk run --rerun` asks for it).
-    #[arg(long, hide = true)]
-    pub log_anchors: bool,
-    /// The run's id (`hawk run` passes its own; default: a new one).
-    #[arg(long, hide = true)]
-    pub run_id: Option<String>,
-    /// The launcher's process id, when started by `hawk run`.
-    #[arg(long, hide = true)]
-    pub parent: Option<u32>,
-}
-
 /// `hawk agent --connect tcp/ADDR:PORT --id I`: one UAV's agent joining a world over zenoh.
 #[derive(Debug, Args)]
 pub struct JoinArgs {

@@ -5,7 +5,6 @@
 
 use super::args::ChildArgs;
 use super::stale::{clean_stale_runs, RUN_LABEL};
-use crate::command::play::Transport;
 use crate::engine::RunSpec;
 use crate::error::{Classify, Failure};
 use crate::output::folder::{partial_name, scenario_toml, FolderOptions};
@@ -18,6 +17,15 @@ use std::ffi::OsString;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
+
+/// The transport between the processes of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Transport {
+    /// iceoryx2 shared memory.
+    Iceoryx2,
+    /// zenoh over TCP.
+    Zenoh,
+}
 
 /// How often the launcher looks at its children and at the signal flag.
 const WATCH: Duration = Duration::from_millis(10);

@@ -18,7 +18,6 @@
 pub mod agent;
 pub mod args;
 pub mod child;
-pub mod host;
 pub mod join;
 pub mod launch;
 pub mod setup;
@@ -26,8 +25,7 @@ pub mod stale;
 pub mod world;
 
 pub use agent::agent_main;
-pub use args::{AgentArgs, ChildArgs, HostArgs, JoinArgs, WorldArgs};
-pub use host::host_main;
+pub use args::{AgentArgs, ChildArgs, JoinArgs, WorldArgs};
 pub use join::join_main;
-pub use launch::{launch, LaunchOptions};
+pub use launch::{launch, LaunchOptions, Transport};
 pub use world::world_main;

@@ -1,6 +1,6 @@
 //! The world process. It owns the ground truth and plays the one lockstep loop
 //! ([`crate::engine::play`]) with the agents in other processes behind a transport
-//! ([`hawk_bus::ipc`] here, [`hawk_bus::zenoh`] in [`super::host`]), supervised by
+//! ([`hawk_bus::ipc`] here, [`hawk_bus::zenoh`] in [`crate::command::world`]), supervised by
 //! [`AgentProcesses`]; then it collects the agents' accounts (latency, transport counters)
 //! and writes the run folder the same way the in-process run does ([`host`]).
 //!

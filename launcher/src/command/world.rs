@@ -1,23 +1,54 @@
 //! `hawk world CONFIG --listen tcp/ADDR:PORT`: the world of a run over zenoh. It prepares
 //! the run exactly as `hawk run` does (scenario, flags, threats placed, run folder), listens,
 //! admits the scenario's N agents as they join (`hawk agent --connect`, from any host: each
-//! is sent the effective scenario), then plays the one lockstep loop ([`super::world::host`])
+//! is sent the effective scenario), then plays the one lockstep loop ([`crate::runtime::world::host`])
 //! and writes the run folder here.
 
-use super::args::{host_name, seconds, HostArgs};
-use super::child::tie_to_parent;
-use super::setup::RunSetup;
-use super::stale::RUN_LABEL;
-use super::world::{host, AgentProcesses, Hosting};
-use crate::command::run::{prepare, Prepared};
+use super::play::PlayArgs;
+use super::run::{prepare, Prepared};
 use crate::error::{Classify, Failure};
 use crate::process::raise_open_files;
+use crate::runtime::args::{host_name, seconds};
+use crate::runtime::child::tie_to_parent;
+use crate::runtime::setup::RunSetup;
+use crate::runtime::stale::RUN_LABEL;
+use crate::runtime::world::{host, AgentProcesses, Hosting};
 use crate::summary::Processes;
 use anyhow::{anyhow, Context};
+use clap::Args;
 use hawk_bus::ipc::RunId;
 use hawk_bus::zenoh::{Endpoint, Setup, ZenohWorld};
 use hawk_model::msg::PROTOCOL_VERSION;
 use std::time::Instant;
+
+/// `hawk world CONFIG --listen tcp/ADDR:PORT`: the world of a run whose agents join it over
+/// zenoh, from this host or others.
+#[derive(Debug, Args)]
+pub struct HostArgs {
+    /// What to play and where to write it (as `hawk run`).
+    #[command(flatten)]
+    pub play: PlayArgs,
+    /// Where to listen for the agents. Loopback by default: only agents of this host can
+    /// join. Any other address (a LAN address, 0.0.0.0) opens the run to the network and
+    /// must be given here explicitly.
+    #[arg(long, value_name = "tcp/ADDR:PORT", default_value = hawk_bus::zenoh::DEFAULT_LISTEN)]
+    pub listen: String,
+    /// How long to wait for the scenario's N agents to join (s).
+    #[arg(long, value_name = "S", default_value_t = 300.0)]
+    pub ready_timeout: f64,
+    /// How long to wait for the agents' reports of one tick (s).
+    #[arg(long, value_name = "S", default_value_t = 10.0)]
+    pub deadline: f64,
+    /// Also write anchors.csv (`hawk run --rerun` asks for it).
+    #[arg(long, hide = true)]
+    pub log_anchors: bool,
+    /// The run's id (`hawk run` passes its own; default: a new one).
+    #[arg(long, hide = true)]
+    pub run_id: Option<String>,
+    /// The launcher's process id, when started by `hawk run`.
+    #[arg(long, hide = true)]
+    pub parent: Option<u32>,
+}
 
 /// Runs `hawk world`; Ok(true) when the mission succeeded.
 pub fn host_main(args: &HostArgs) -> Result<bool, Failure> {
@@ -108,8 +139,8 @@ pub fn host_main(args: &HostArgs) -> Result<bool, Failure> {
     let success = host(&mut port, &mut procs, hosting)?;
     drop(port);
     if let Some(rrd) = rerun {
-        let notes = crate::command::view::write_recording(&out, &rrd)?;
-        crate::command::view::report(&rrd, &notes, quiet);
+        let notes = super::view::write_recording(&out, &rrd)?;
+        super::view::report(&rrd, &notes, quiet);
     }
     Ok(success)
 }
