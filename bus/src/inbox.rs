@@ -61,6 +61,17 @@ pub(crate) fn deliver(
     spare.push(m);
 }
 
+/// (sender, tick) of the messages `tick` delivers — of tick k − 1 from `deliver_from`, and the
+/// delayed ones in `late` — sorted by sender, then tick, into `out`; none at tick 0.
+pub(crate) fn wanted_into(tick: &AgentTick, out: &mut Vec<(u32, u64)>) {
+    out.clear();
+    if let Some(sent) = tick.observation.tick.checked_sub(1) {
+        out.extend(tick.deliver_from.iter().map(|&s| (s, sent)));
+        out.extend_from_slice(&tick.late);
+        out.sort_unstable();
+    }
+}
+
 /// One encoded peer frame, filed by the tick it was sent at.
 #[derive(Debug)]
 struct Heard {
@@ -102,18 +113,14 @@ impl HeardFrames {
     }
 
     /// Files a copy of `bytes`, sender `s`'s frame of `tick` (checked by the caller: an
-    /// authentic sender, a header that names it).
+    /// authentic sender, a header that names it); a sender outside the run is not filed.
     pub(crate) fn file(&mut self, s: u32, tick: u64, bytes: &[u8], stats: &mut AgentStats) {
+        let Some(heard) = self.by_sender.get_mut(s as usize) else {
+            return;
+        };
         let mut frame = self.spare_frames.pop().unwrap_or_default();
         frame.clear();
         frame.extend_from_slice(bytes);
-        self.file_owned(s, tick, frame, stats);
-    }
-
-    fn file_owned(&mut self, s: u32, tick: u64, frame: Vec<u8>, stats: &mut AgentStats) {
-        let Some(heard) = self.by_sender.get_mut(s as usize) else {
-            return self.spare_frames.push(frame);
-        };
         match heard.binary_search_by_key(&tick, |h| h.tick) {
             // A repeated tick: the newer send wins and the superseded frame is counted (an
             // honest agent sends one frame a tick; the dropped one is never decoded, so its
@@ -146,10 +153,10 @@ impl HeardFrames {
         &mut self,
         k: u64,
         wanted: &[(u32, u64)],
-        n_agents: usize,
         out: &mut Vec<PeerMessage>,
         stats: &mut AgentStats,
     ) {
+        let n_agents = self.by_sender.len();
         self.spare_messages.append(out);
         let Some(sent) = k.checked_sub(1) else {
             return;
@@ -216,11 +223,11 @@ mod tests {
         h.file(1, 4, &frame(1, 4, 1.0), &mut stats);
         h.file(2, 4, &frame(2, 4, 2.0), &mut stats);
         h.file(1, 5, &frame(1, 5, 3.0), &mut stats); // a fast peer, one tick ahead
-        h.deliver_into(5, &[(1, 4), (2, 4), (3, 4)], N, &mut out, &mut stats);
+        h.deliver_into(5, &[(1, 4), (2, 4), (3, 4)], &mut out, &mut stats);
         assert_eq!(got(&out), [(1, 4, 1.0), (2, 4, 2.0)]);
         assert_eq!(stats.missing_peers, 1, "peer 3 was never heard");
         // Taken: a second delivery of (1, 4) finds nothing; the early frame is still there.
-        h.deliver_into(6, &[(1, 4), (1, 5)], N, &mut out, &mut stats);
+        h.deliver_into(6, &[(1, 4), (1, 5)], &mut out, &mut stats);
         assert_eq!(got(&out), [(1, 5, 3.0)]);
         assert_eq!(stats.missing_peers, 2);
     }
@@ -231,7 +238,7 @@ mod tests {
         h.file(1, 4, &frame(1, 4, 1.0), &mut stats);
         h.file(1, 4, &frame(1, 4, 9.0), &mut stats);
         assert_eq!(stats.rejected.get("duplicate"), Some(&1));
-        h.deliver_into(5, &[(1, 4)], N, &mut out, &mut stats);
+        h.deliver_into(5, &[(1, 4)], &mut out, &mut stats);
         assert_eq!(got(&out), [(1, 4, 9.0)]);
     }
 
@@ -243,8 +250,8 @@ mod tests {
         for t in 6..=9 {
             h.file(1, t, &frame(1, t, t as f64), &mut stats);
         }
-        h.deliver_into(10, &[(1, 9)], N, &mut out, &mut stats);
-        h.deliver_into(10, &[(1, 6), (1, 7)], N, &mut out, &mut stats);
+        h.deliver_into(10, &[(1, 9)], &mut out, &mut stats);
+        h.deliver_into(10, &[(1, 6), (1, 7)], &mut out, &mut stats);
         assert_eq!(got(&out), [(1, 7, 7.0)], "6 expired, 7 still deliverable");
         assert_eq!(stats.missing_peers, 1);
     }
@@ -257,7 +264,7 @@ mod tests {
             h.file(2, 100 + t, &frame(2, 100 + t, t as f64), &mut stats);
         }
         let all: Vec<(u32, u64)> = (0..(keep as u64 + 2)).map(|t| (2, 100 + t)).collect();
-        h.deliver_into(101, &all, N, &mut out, &mut stats);
+        h.deliver_into(101, &all, &mut out, &mut stats);
         assert_eq!(out.len(), keep, "the two oldest were dropped");
         assert_eq!(out[0].tick, 102);
         // A sender id out of range is not filed.

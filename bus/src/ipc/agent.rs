@@ -3,7 +3,7 @@
 use super::config::other;
 use super::*;
 use crate::codec;
-use crate::inbox::{accept_tick, HeardFrames};
+use crate::inbox::{accept_tick, wanted_into, HeardFrames};
 use crate::transport::{AgentPort, AgentTick, TransportError};
 use hawk_model::msg::{AgentFinal, AgentReport, PeerMessage};
 use iceoryx2::config::Config;
@@ -398,18 +398,10 @@ impl AgentPort for IpcAgent {
         let k = tick.observation.tick;
         self.last_tick = Some(k);
         // (sender, tick) of what this tick delivers, sorted: the radio drain keeps those.
-        self.wanted.clear();
-        if let Some(sent) = k.checked_sub(1) {
-            self.wanted
-                .extend(tick.deliver_from.iter().map(|&s| (s, sent)));
-            self.wanted.extend_from_slice(&tick.late);
-            self.wanted.sort_unstable();
-        }
+        wanted_into(tick, &mut self.wanted);
         self.drain_radio(k)?;
-        // Of tick k−1 from `deliver_from`, and the delayed ones in `late`, sorted by sender,
-        // then tick.
         self.heard
-            .deliver_into(k, &self.wanted, self.n_agents, inbox, &mut self.stats);
+            .deliver_into(k, &self.wanted, inbox, &mut self.stats);
         Ok(())
     }
 

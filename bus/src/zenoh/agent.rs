@@ -5,7 +5,7 @@
 use super::join::Setup;
 use super::{last_number, publisher, put, zerr, Keys};
 use crate::codec;
-use crate::inbox::{accept_tick, HeardFrames};
+use crate::inbox::{accept_tick, wanted_into, HeardFrames};
 use crate::stats::{count, AgentStats};
 use crate::transport::{AgentPort, AgentTick, ProcessAgent, TransportError};
 use ::zenoh::bytes::ZBytes;
@@ -305,16 +305,9 @@ impl AgentPort for ZenohAgent {
         }
         let k = tick.observation.tick;
         self.last_tick = Some(k);
-        self.wanted.clear();
-        if let Some(sent) = k.checked_sub(1) {
-            self.wanted
-                .extend(tick.deliver_from.iter().map(|&s| (s, sent)));
-            self.wanted.extend_from_slice(&tick.late);
-            self.wanted.sort_unstable();
-        }
-        let k = tick.observation.tick;
+        wanted_into(tick, &mut self.wanted);
         self.heard
-            .deliver_into(k, &self.wanted, self.n_agents, inbox, &mut self.stats);
+            .deliver_into(k, &self.wanted, inbox, &mut self.stats);
         Ok(())
     }
 

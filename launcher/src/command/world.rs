@@ -1,8 +1,8 @@
 //! `hawk world CONFIG --listen tcp/ADDR:PORT`: the world of a run over zenoh. It prepares
 //! the run exactly as `hawk run` does (scenario, flags, threats placed, run folder), listens,
 //! admits the scenario's N agents as they join (`hawk agent --connect`, from any host: each
-//! is sent the effective scenario), then plays the one lockstep loop ([`crate::runtime::world::host`])
-//! and writes the run folder here.
+//! is sent the effective scenario), then plays the one lockstep loop
+//! ([`crate::runtime::world::host`]) and writes the run folder here.
 
 use super::play::PlayArgs;
 use super::run::{prepare, Prepared};
