@@ -300,7 +300,7 @@ fn fifty_multi_process_runs_leave_nothing_behind() {
         ids.push(id);
         let _ = std::fs::remove_dir_all(&out);
     }
-    // At the end, again: nothing of any of the runs in /dev/shm or /tmp/iceoryx2.
+    // At the end, again: nothing of any of the runs in /dev/shm (iceoryx2's files included).
     let left: Vec<PathBuf> = ids
         .iter()
         .flat_map(|id| ipc::leftover_files(id).unwrap())

@@ -91,6 +91,29 @@ fn assert_clean(run: &RunId) {
     assert!(shm.is_empty(), "left in /dev/shm: {shm:?}");
 }
 
+/// A run's iceoryx2 objects — shared memory and iceoryx2's node and service files — are all
+/// in tmpfs (none on a disk, where creating them made start-up slow), each listed once, and
+/// gone with the run.
+#[test]
+fn a_runs_files_are_in_tmpfs_and_go_with_it() {
+    let run = RunId::unique("tmpfs");
+    let world = ipc::world_port(&run, 2).expect("world port");
+    let agent = ipc::agent_port(&run, 0, 2).expect("agent port");
+    let files = ipc::leftover_files(&run).unwrap();
+    let root = std::path::Path::new(ipc::config::ROOT_PATH);
+    assert!(files.iter().any(|f| f.starts_with(root)), "{files:?}");
+    assert!(
+        files.iter().all(|f| f.starts_with("/dev/shm/")),
+        "{files:?}"
+    );
+    let mut once = files.clone();
+    once.dedup();
+    assert_eq!(once, files, "a file listed twice");
+    drop(agent);
+    drop(world);
+    assert_clean(&run);
+}
+
 #[test]
 fn six_agents_two_hundred_lockstep_ticks() {
     const N: usize = 6;

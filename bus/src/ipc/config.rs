@@ -18,6 +18,15 @@ use std::sync::atomic::{AtomicU64, Ordering};
 /// the run id ([`RunId::prefix`]).
 pub const RUN_PREFIX: &str = "hawk_";
 
+/// Where iceoryx2 keeps the files of every run (its `global.root-path`: node and service
+/// descriptions, and one tag file per node and service it opens — N² of them for N agents,
+/// as every agent opens every peer's radio): in tmpfs, beside the run's shared memory,
+/// instead of iceoryx2's default `/tmp/iceoryx2/`. On a disk file system creating those
+/// files was most of a run's start-up — 2.0 to 6.1 s at N = 64 on ext4, where each new inode
+/// scans for recently deleted ones, against 0.3 to 0.4 s here (BENCHMARKS.md, "Issue 16,
+/// session 10") — and nothing of it needs to outlive the machine's uptime.
+pub const ROOT_PATH: &str = "/dev/shm/hawk-iceoryx2/";
+
 /// Longest run id accepted; iceoryx2 prefixes every file name with it, and file names are
 /// limited to 255 bytes.
 const MAX_RUN_ID: usize = 48;
@@ -106,7 +115,8 @@ pub(crate) fn other(context: &str, e: impl fmt::Debug) -> TransportError {
 /// subscriber). It must not be below `subscriber_max_borrowed_samples`.
 const EXPIRED_CONNECTIONS: usize = 4;
 
-/// The iceoryx2 config of a run: the defaults with the run's prefix, and iceoryx2's automatic
+/// The iceoryx2 config of a run: the defaults with the run's prefix, its files in
+/// [`ROOT_PATH`], and iceoryx2's automatic
 /// dead-node cleanup (on node creation, node drop and service open) switched off: with it on,
 /// nodes created concurrently (agents starting together) intermittently broke each other's
 /// ports in our tests. Dead nodes are cleaned explicitly with [`clean_dead_nodes`] instead —
@@ -116,6 +126,9 @@ pub fn run_config(run: &RunId) -> Result<Config, TransportError> {
     let mut config = Config::default();
     config.global.prefix =
         FileName::new(run.prefix().as_bytes()).map_err(|e| other("run prefix", e))?;
+    config.global.set_root_path(
+        &iceoryx2::prelude::Path::new(ROOT_PATH.as_bytes()).map_err(|e| other("root path", e))?,
+    );
     config.global.node.cleanup_dead_nodes_on_creation = false;
     config.global.node.cleanup_dead_nodes_on_destruction = false;
     config.global.service.cleanup_dead_nodes_on_open = false;
@@ -197,10 +210,16 @@ pub fn alive_node_names(run: &RunId) -> Result<Vec<String>, TransportError> {
 }
 
 /// Where iceoryx2 puts the run's objects: POSIX shared memory (`/dev/shm` on Linux) and the
-/// config's root path (`/tmp/iceoryx2/` by default) with its subdirectories.
+/// config's root path with its subdirectories — once, when the root is inside `/dev/shm`
+/// ([`ROOT_PATH`]), which the search of `/dev/shm` goes through anyway.
 fn run_dirs(config: &Config) -> Vec<PathBuf> {
+    let shm = PathBuf::from("/dev/shm");
     let root = PathBuf::from(config.global.root_path().to_string());
-    vec![PathBuf::from("/dev/shm"), root]
+    if root.starts_with(&shm) {
+        vec![shm]
+    } else {
+        vec![shm, root]
+    }
 }
 
 fn prefixed_files(dir: &Path, prefix: &str, out: &mut Vec<PathBuf>) {
