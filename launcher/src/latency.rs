@@ -25,9 +25,8 @@ pub fn new_histogram() -> Histogram<u64> {
 
 /// Record one span (saturating at u64::MAX ns, i.e. never).
 pub fn record(h: &mut Histogram<u64>, d: Duration) {
-    let ns = u64::try_from(d.as_nanos()).unwrap_or(u64::MAX).max(1);
     // Auto-resize makes recording infallible for any value below u64::MAX / 2.
-    let _ = h.record(ns.min(u64::MAX / 4));
+    let _ = h.record(sample_ns(d));
 }
 
 /// The percentiles of `h` in µs; all zero for an empty histogram.
@@ -92,23 +91,58 @@ impl Span {
     }
 }
 
-/// One agent's timings over a run.
+/// Ticks of samples an agent keeps in [`AgentTimings`] before it folds them into its
+/// histograms.
+const BATCH: usize = 64;
+
+/// The spans timed per decision, in the order of a pending row of [`AgentTimings`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Timed {
+    /// The CBBA allocation layer.
+    Allocation,
+    /// Target selection.
+    Selection,
+    /// The guidance law.
+    Guidance,
+    /// The safety filter.
+    Safety,
+    /// The whole decision, wall clock.
+    Decide,
+    /// The whole decision, the thread's CPU time.
+    DecideCpu,
+    /// From the observation in hand to the state published.
+    ObserveToPublish,
+}
+
+/// One agent's timings over a run: a histogram per span, and the samples of the last ticks
+/// not yet in them.
+///
+/// A decision's seven samples go to one row of `pending` (56 bytes), and the rows are folded
+/// into the histograms 64 ticks at a time. Recorded one by one, each sample was a
+/// read-modify-write at a random place of a count array of ~100 KB, a cache miss in a process
+/// that other processes ran before it (38 % of the instrumentation's samples in `perf` at
+/// N = 6, ~2 µs an agent-tick); folded together, samples of similar durations share their
+/// cache lines. The histograms hold the same counts either way ([`AgentTimings::account`]
+/// folds what is pending first).
 #[derive(Debug, Clone)]
 pub struct AgentTimings {
     /// The CBBA allocation layer of each decision, (21)–(23).
-    pub allocation: Histogram<u64>,
+    allocation: Histogram<u64>,
     /// Target selection, (24)–(31).
-    pub selection: Histogram<u64>,
+    selection: Histogram<u64>,
     /// The guidance law, (32)–(46).
-    pub guidance: Histogram<u64>,
+    guidance: Histogram<u64>,
     /// The safety filter.
-    pub safety: Histogram<u64>,
+    safety: Histogram<u64>,
     /// The whole decision, wall clock.
-    pub decide: Histogram<u64>,
+    decide: Histogram<u64>,
     /// The same decisions, the thread's CPU time (empty without the clock).
-    pub decide_cpu: Histogram<u64>,
+    decide_cpu: Histogram<u64>,
     /// From the observation in hand to the state published.
-    pub observe_to_publish: Histogram<u64>,
+    observe_to_publish: Histogram<u64>,
+    /// One row per tick not yet folded, ns by [`Timed`]; 0 is "not timed" (a sample is at
+    /// least 1 ns, see [`record`]).
+    pending: Vec<[u64; 7]>,
 }
 
 impl Default for AgentTimings {
@@ -121,6 +155,62 @@ impl Default for AgentTimings {
             decide: new_histogram(),
             decide_cpu: new_histogram(),
             observe_to_publish: new_histogram(),
+            pending: Vec::with_capacity(BATCH),
+        }
+    }
+}
+
+/// A span's nanoseconds as [`record`] records them (at least 1, at most u64::MAX / 4).
+fn sample_ns(d: Duration) -> u64 {
+    u64::try_from(d.as_nanos())
+        .unwrap_or(u64::MAX)
+        .clamp(1, u64::MAX / 4)
+}
+
+impl AgentTimings {
+    /// Starts the row of a new decision (folding the pending rows first when there are
+    /// [`BATCH`] of them).
+    fn start_row(&mut self) {
+        if self.pending.len() >= BATCH {
+            self.fold();
+        }
+        self.pending.push([0; 7]);
+    }
+
+    /// Records `d` as the current decision's `span` (a new row if none was started).
+    pub fn put(&mut self, span: Timed, d: Duration) {
+        if self.pending.is_empty() {
+            self.pending.push([0; 7]);
+        }
+        if let Some(row) = self.pending.last_mut() {
+            row[span as usize] = sample_ns(d);
+        }
+    }
+
+    /// Moves the pending samples into the histograms.
+    fn fold(&mut self) {
+        let rows = std::mem::take(&mut self.pending);
+        // Span by span, so that one histogram's counts are touched together.
+        for span in 0..7 {
+            let h = self.histogram_mut(span);
+            for ns in rows.iter().map(|row| row[span]).filter(|&ns| ns > 0) {
+                // Auto-resize makes recording infallible below u64::MAX / 2.
+                let _ = h.record(ns);
+            }
+        }
+        self.pending = rows;
+        self.pending.clear();
+    }
+
+    fn histogram_mut(&mut self, span: usize) -> &mut Histogram<u64> {
+        match span {
+            0 => &mut self.allocation,
+            1 => &mut self.selection,
+            2 => &mut self.guidance,
+            3 => &mut self.safety,
+            4 => &mut self.decide,
+            5 => &mut self.decide_cpu,
+            _ => &mut self.observe_to_publish,
         }
     }
 }
@@ -134,13 +224,13 @@ struct LayerClock<'a> {
 impl Stopwatch for LayerClock<'_> {
     fn lap(&mut self, finished: Layer) {
         let now = Instant::now();
-        let h = match finished {
-            Layer::Allocation => &mut self.t.allocation,
-            Layer::Selection => &mut self.t.selection,
-            Layer::Guidance => &mut self.t.guidance,
-            Layer::Safety => &mut self.t.safety,
+        let span = match finished {
+            Layer::Allocation => Timed::Allocation,
+            Layer::Selection => Timed::Selection,
+            Layer::Guidance => Timed::Guidance,
+            Layer::Safety => Timed::Safety,
         };
-        record(h, now - self.last);
+        self.t.put(span, now - self.last);
         self.last = now;
     }
 }
@@ -154,6 +244,7 @@ impl AgentTimings {
         inbox: &[PeerMessage],
         mem: &mut Memory,
     ) -> (AgentReport, PeerMessage) {
+        self.start_row();
         let span = Span::start();
         // The layers start after the CPU clock's read, so they do not carry its cost.
         let mut clock = LayerClock {
@@ -162,9 +253,9 @@ impl AgentTimings {
         };
         let out = tick_timed(obs, inbox, mem, &mut clock);
         let (wall, cpu) = span.stop();
-        record(&mut self.decide, wall);
+        self.put(Timed::Decide, wall);
         if let Some(cpu) = cpu {
-            record(&mut self.decide_cpu, cpu);
+            self.put(Timed::DecideCpu, cpu);
         }
         out
     }
@@ -172,6 +263,11 @@ impl AgentTimings {
     /// The account an agent sends the world at the end ([`AgentFinal`]), without the
     /// transport's counters (the caller adds them).
     pub fn account(&self, agent: u32, peak_rss_kib: Option<u64>) -> AgentFinal {
+        if !self.pending.is_empty() {
+            let mut all = self.clone();
+            all.fold();
+            return all.account(agent, peak_rss_kib);
+        }
         AgentFinal {
             agent,
             allocation: stats(&self.allocation),
@@ -404,18 +500,74 @@ mod tests {
     #[test]
     fn cpu_time_short_of_the_decisions_is_reported_as_none() {
         let mut t = AgentTimings::default();
-        for us in [10, 20, 30] {
-            record(&mut t.decide, Duration::from_micros(us));
-        }
-        for us in [8, 9] {
-            record(&mut t.decide_cpu, Duration::from_micros(us));
+        for (wall, cpu) in [(10, Some(8)), (20, Some(9)), (30, None)] {
+            t.start_row();
+            t.put(Timed::Decide, Duration::from_micros(wall));
+            if let Some(cpu) = cpu {
+                t.put(Timed::DecideCpu, Duration::from_micros(cpu));
+            }
         }
         assert_eq!(t.account(0, None).decide_cpu, LatencyStats::default());
-        record(&mut t.decide_cpu, Duration::from_micros(25));
+        t.put(Timed::DecideCpu, Duration::from_micros(25));
         let a = t.account(0, None);
         assert_eq!(a.decide_cpu.count, 3);
         assert_eq!(a.decide.count, 3);
         assert!(a.decide_cpu.p50 <= a.decide.p50, "{a:?}");
+    }
+
+    mod batching {
+        use super::*;
+        use proptest::prelude::*;
+
+        proptest! {
+            /// Folded BATCH ticks at a time (and what is pending when read), the histograms
+            /// hold what recording every sample at once gives: the same counts, the same
+            /// account, for any number of ticks and any spans missing.
+            #[test]
+            fn batched_samples_count_as_direct_records(
+                ticks in prop::collection::vec(
+                    prop::collection::vec(prop::option::weighted(0.9, 0u64..5_000_000_000), 7),
+                    0..300,
+                ),
+            ) {
+                let spans = [
+                    Timed::Allocation,
+                    Timed::Selection,
+                    Timed::Guidance,
+                    Timed::Safety,
+                    Timed::Decide,
+                    Timed::DecideCpu,
+                    Timed::ObserveToPublish,
+                ];
+                let mut batched = AgentTimings::default();
+                let mut direct: Vec<Histogram<u64>> = (0..7).map(|_| new_histogram()).collect();
+                for tick in &ticks {
+                    batched.start_row();
+                    for (i, ns) in tick.iter().enumerate() {
+                        if let Some(ns) = ns {
+                            let d = Duration::from_nanos(*ns);
+                            batched.put(spans[i], d);
+                            record(&mut direct[i], d);
+                        }
+                    }
+                }
+                let a = batched.account(3, None);
+                let want: Vec<LatencyStats> = direct.iter().map(stats).collect();
+                prop_assert_eq!(a.allocation, want[0]);
+                prop_assert_eq!(a.selection, want[1]);
+                prop_assert_eq!(a.guidance, want[2]);
+                prop_assert_eq!(a.safety, want[3]);
+                prop_assert_eq!(a.decide, want[4]);
+                if want[5].count == want[4].count {
+                    prop_assert_eq!(a.decide_cpu, want[5]);
+                }
+                prop_assert_eq!(a.observe_to_publish, want[6]);
+                batched.fold();
+                for (i, h) in direct.iter().enumerate() {
+                    prop_assert!(*batched.histogram_mut(i) == *h, "span {i}");
+                }
+            }
+        }
     }
 
     #[test]

@@ -7,7 +7,7 @@
 //! agent integrates its own state over the gap the same way, from the same state: its state
 //! equals the world's truth again, bit for bit. This is the one re-sync rule of every mode.
 
-use crate::latency::{record, AgentTimings};
+use crate::latency::{AgentTimings, Timed};
 use hawk_agent::decide::Memory;
 use hawk_bus::transport::{AgentPort, AgentTick, TransportError};
 use hawk_model::dynamics;
@@ -65,7 +65,7 @@ impl AgentStep {
         };
         port.send(&report, &peer)?;
         if let (Some(clock), Some(at)) = (&mut self.timings, observed) {
-            record(&mut clock.observe_to_publish, at.elapsed());
+            clock.put(Timed::ObserveToPublish, at.elapsed());
         }
         self.last = Some((k, Vec3::from(report.telemetry.u)));
         Ok((report, peer))
