@@ -114,6 +114,19 @@ pub enum Timed {
     ObserveToPublish,
 }
 
+impl Timed {
+    /// Every span, in the order of a pending row.
+    pub const ALL: [Timed; 7] = [
+        Timed::Allocation,
+        Timed::Selection,
+        Timed::Guidance,
+        Timed::Safety,
+        Timed::Decide,
+        Timed::DecideCpu,
+        Timed::ObserveToPublish,
+    ];
+}
+
 /// One agent's timings over a run: a histogram per span, and the samples of the last ticks
 /// not yet in them.
 ///
@@ -182,18 +195,21 @@ impl AgentTimings {
         if self.pending.is_empty() {
             self.pending.push([0; 7]);
         }
-        if let Some(row) = self.pending.last_mut() {
-            row[span as usize] = sample_ns(d);
-        }
+        let row = self.pending.len() - 1;
+        self.pending[row][span as usize] = sample_ns(d);
     }
 
     /// Moves the pending samples into the histograms.
     fn fold(&mut self) {
         let rows = std::mem::take(&mut self.pending);
         // Span by span, so that one histogram's counts are touched together.
-        for span in 0..7 {
+        for span in Timed::ALL {
             let h = self.histogram_mut(span);
-            for ns in rows.iter().map(|row| row[span]).filter(|&ns| ns > 0) {
+            for ns in rows
+                .iter()
+                .map(|row| row[span as usize])
+                .filter(|&ns| ns > 0)
+            {
                 // Auto-resize makes recording infallible below u64::MAX / 2.
                 let _ = h.record(ns);
             }
@@ -202,15 +218,15 @@ impl AgentTimings {
         self.pending.clear();
     }
 
-    fn histogram_mut(&mut self, span: usize) -> &mut Histogram<u64> {
+    fn histogram_mut(&mut self, span: Timed) -> &mut Histogram<u64> {
         match span {
-            0 => &mut self.allocation,
-            1 => &mut self.selection,
-            2 => &mut self.guidance,
-            3 => &mut self.safety,
-            4 => &mut self.decide,
-            5 => &mut self.decide_cpu,
-            _ => &mut self.observe_to_publish,
+            Timed::Allocation => &mut self.allocation,
+            Timed::Selection => &mut self.selection,
+            Timed::Guidance => &mut self.guidance,
+            Timed::Safety => &mut self.safety,
+            Timed::Decide => &mut self.decide,
+            Timed::DecideCpu => &mut self.decide_cpu,
+            Timed::ObserveToPublish => &mut self.observe_to_publish,
         }
     }
 }
@@ -530,15 +546,6 @@ mod tests {
                     0..300,
                 ),
             ) {
-                let spans = [
-                    Timed::Allocation,
-                    Timed::Selection,
-                    Timed::Guidance,
-                    Timed::Safety,
-                    Timed::Decide,
-                    Timed::DecideCpu,
-                    Timed::ObserveToPublish,
-                ];
                 let mut batched = AgentTimings::default();
                 let mut direct: Vec<Histogram<u64>> = (0..7).map(|_| new_histogram()).collect();
                 for tick in &ticks {
@@ -546,7 +553,7 @@ mod tests {
                     for (i, ns) in tick.iter().enumerate() {
                         if let Some(ns) = ns {
                             let d = Duration::from_nanos(*ns);
-                            batched.put(spans[i], d);
+                            batched.put(Timed::ALL[i], d);
                             record(&mut direct[i], d);
                         }
                     }
@@ -563,8 +570,8 @@ mod tests {
                 }
                 prop_assert_eq!(a.observe_to_publish, want[6]);
                 batched.fold();
-                for (i, h) in direct.iter().enumerate() {
-                    prop_assert!(*batched.histogram_mut(i) == *h, "span {i}");
+                for (span, h) in Timed::ALL.into_iter().zip(&direct) {
+                    prop_assert!(*batched.histogram_mut(span) == *h, "{span:?}");
                 }
             }
         }
