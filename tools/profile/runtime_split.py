@@ -15,6 +15,9 @@ or samples x period / ticks for a run without that account.
 
     python3 tools/profile/runtime_split.py [--n 6] [--duration 30] [--no-latency] [--hawk ...]
 
+With SPLIT_SHOW=<category> in the environment it also prints, on stderr, the sampled
+functions of that category's samples, most frequent first.
+
 Needs `perf`. User-space stacks are frame-pointer stacks of a build without frame pointers:
 a sample is sorted mostly by its leaf function (inlined code counts as its caller) and, in
 the kernel, by its whole kernel stack.
@@ -81,10 +84,13 @@ def samples(perf_data):
 
 
 def categorise(stack):
-    for cat, pat in COMPILED:
-        if pat.search(stack):
-            return cat
-    return "other"
+    # The last rule matches anything.
+    return next(cat for cat, pat in COMPILED if pat.search(stack))
+
+
+def leaf(stack):
+    """The sampled function of a stack (its first frame, without the address)."""
+    return (stack.splitlines() or [" ?"])[0].split(None, 1)[-1]
 
 
 def main():
@@ -106,33 +112,32 @@ def main():
         procs = summary["processes"]
         role = {procs["world_pid"]: "world"}
         role.update({p: "agent" for p in procs["agent_pids"]})
-        counts = {"world": collections.Counter(), "agent": collections.Counter()}
         # Main threads only, as the run's CPU account (the world's folder writer and
         # iceoryx2's or zenoh's own threads are counted apart).
         every = [(pid, tid, t, st) for pid, tid, t, st in samples(data) if pid in role]
-        side = collections.Counter(role[pid] for pid, tid, _, _ in every if tid != pid)
-        taken = [(role[pid], t, categorise(st), st) for pid, tid, t, st in every if tid == pid]
-        ticking = [t for r, t, _, st in taken
-                   if r == "world" and TICK_CODE.search(st.split("\n", 1)[0])]
-        if os.environ.get("SPLIT_SHOW"):
-            show = collections.Counter(
-                (r, (st.splitlines() or [" ?"])[0].split(None, 1)[-1][:90])
-                for r, _, c, st in taken if c == os.environ["SPLIT_SHOW"])
-            for (r, leaf), k in show.most_common(25):
-                print(k, r, leaf, file=sys.stderr)
-        taken = [(r, t, c) for r, t, c, _ in taken]
-        # The window is only as good as its ends: a run of a few hundred short ticks may
-        # leave a handful of world-step samples, all near one end.
-        if len(ticking) < 20:
-            sys.exit(f"{len(ticking)} samples of the world's tick code: too short a run to "
-                     f"find its ticks, give a longer --duration")
-        first, last = min(ticking), max(ticking)
-        outside = collections.Counter()
-        for r, t, c in taken:
-            if first <= t <= last:
-                counts[r][c] += 1
-            else:
-                outside[r] += 1
+    side = collections.Counter(role[pid] for pid, tid, _, _ in every if tid != pid)
+    main_threads = [(role[pid], t, st) for pid, tid, t, st in every if tid == pid]
+    ticking = [t for r, t, st in main_threads if r == "world" and TICK_CODE.search(leaf(st))]
+    # The window is only as good as its ends: a run of a few hundred short ticks may leave a
+    # handful of world-step samples, all near one end.
+    if len(ticking) < 20:
+        sys.exit(f"{len(ticking)} samples of the world's tick code: too short a run to find "
+                 f"its ticks, give a longer --duration")
+    first, last = min(ticking), max(ticking)
+    show = os.environ.get("SPLIT_SHOW")
+    counts = {"world": collections.Counter(), "agent": collections.Counter()}
+    outside = collections.Counter()
+    shown = collections.Counter()
+    for r, t, st in main_threads:
+        if not first <= t <= last:
+            outside[r] += 1
+            continue
+        c = categorise(st)
+        counts[r][c] += 1
+        if c == show:
+            shown[(r, leaf(st)[:90])] += 1
+    for (r, name), k in shown.most_common(25):
+        print(k, r, name, file=sys.stderr)
     ticks = summary["ticks"]
     n_agents = len(procs["agent_pids"])
     us = 1e6 / FREQ
