@@ -257,3 +257,46 @@ fn hawk_run_writes_the_placed_threats_and_the_file_replays_to_the_same_bytes() {
     let _ = std::fs::remove_dir_all(first);
     let _ = std::fs::remove_dir_all(again);
 }
+
+#[test]
+fn a_run_folder_replays_the_method_it_played() {
+    // Every method, with a flag that is not the file's own: the folder's scenario.toml says
+    // what was played, and replaying it plays that again.
+    let cfg = "configs/smoke.toml";
+    let common = ["--in-process", "--no-plots", "--quiet", "--force"];
+    for m in SafetyMethod::ALL {
+        let out = out_dir(&format!("played-{m}"));
+        let out_s = out.to_str().unwrap();
+        let args = [
+            "run",
+            cfg,
+            "--safety",
+            m.name(),
+            "--duration",
+            "0.3",
+            "--seed",
+            "4",
+        ];
+        run_ok(&[&args[..], &["--out", out_s], &common].concat());
+        let text = std::fs::read_to_string(out.join("scenario.toml")).unwrap();
+        let back = Scenario::from_toml_str(&text, "scenario.toml").unwrap();
+        assert_eq!(back.safety, m, "{m}: {text}");
+        assert_eq!((back.seed, back.duration), (4, 0.3), "{m}");
+        let _ = std::fs::remove_dir_all(out);
+    }
+}
+
+#[test]
+fn a_uav_that_misses_its_target_without_threats_still_has_its_threat_placed() {
+    // Seed 50029 of paper-4.1: without threats a UAV–UAV dodge takes UAV 1 past its target at
+    // 32 m, and it never arrives. Its threat is placed against its closest pass, so the seed
+    // is played rather than refused.
+    let s = scenario("paper-4.1.toml", &[]);
+    let flights = fly_nominal(&s, 50029).unwrap();
+    let t = flights[1]
+        .arrival
+        .expect("the closest pass stands in for the arrival");
+    assert!((50.0..70.0).contains(&t), "{t}");
+    let resolved = resolve_threats(&s, 50029).unwrap();
+    assert_eq!(resolved.init.threat.as_ref().map(Vec::len), Some(6));
+}

@@ -1,5 +1,6 @@
 //! Tests of the safety layer (paper §3.3, eqs. (47)–(58)).
 
+use hawk_agent::safety::vo_cbf::Worst;
 use hawk_agent::safety::{constraint, distance_cbf, horizon, qp, vo_cbf};
 use hawk_agent::safety::{PeerTrack, SafetyInput, SafetyOutput};
 use hawk_model::msg::Track;
@@ -262,7 +263,7 @@ proptest! {
             let (pr, vr) = ((own_pos + p_r) - own_pos, (own_vel + v_r) - own_vel);
             if m == SafetyMethod::Proposed && n_thr > 0 && !out.saturated && con_a_ok(&pr, &vr, &p) {
                 // The nearest threat's constraint (56) holds at the output.
-                let (con, _) = vo_cbf::threat_constraint(&pr, &vr, p.d, p.D_safe_uav, p.kappa, p.a_thr_max, true);
+                let (con, _) = vo_cbf::threat_constraint(&pr, &vr, p.d, p.D_s_thr, p.kappa, p.a_thr_max, Worst::Boundary);
                 let scale = con.c.abs() + con.a.norm() * (u_nom.norm() + out.u.norm());
                 prop_assert!(con.psi(&out.u) >= -1e-6 * scale, "{:?} psi {}", out, con.psi(&out.u));
             }
@@ -360,6 +361,7 @@ fn closed_form_restores_psi() {
     );
     for m in [
         SafetyMethod::Proposed,
+        SafetyMethod::VoCbfRobust,
         SafetyMethod::VoCbfNothreat,
         SafetyMethod::DistanceCbf,
     ] {
@@ -379,18 +381,16 @@ fn closed_form_restores_psi() {
         let p_r = Vec3::new(3000.0, 150.0, -20.0);
         let v_r = Vec3::new(-600.0, 0.0, 0.0);
         let con = match m {
-            SafetyMethod::DistanceCbf => distance_cbf::constraint(&p_r, &v_r, p.d, 40.0, p.kappa).0,
+            SafetyMethod::DistanceCbf => {
+                distance_cbf::constraint(&p_r, &v_r, p.d, p.D_s_thr, p.kappa_dcbf).0
+            }
             _ => {
-                vo_cbf::threat_constraint(
-                    &p_r,
-                    &v_r,
-                    p.d,
-                    40.0,
-                    p.kappa,
-                    p.a_thr_max,
-                    m == SafetyMethod::Proposed,
-                )
-                .0
+                let worst = match m {
+                    SafetyMethod::Proposed => Worst::Boundary,
+                    SafetyMethod::VoCbfRobust => Worst::Everywhere,
+                    _ => Worst::None,
+                };
+                vo_cbf::threat_constraint(&p_r, &v_r, p.d, p.D_s_thr, p.kappa, p.a_thr_max, worst).0
             }
         };
         assert!(
@@ -501,11 +501,12 @@ fn threat_laws() -> Vec<(String, Box<ThreatLaw>)> {
             4.0 * closing * omega.cross(&r.try_normalize(0.0).unwrap_or_else(Vec3::zeros))
         }),
     ));
-    // Min–max adversary: the acceleration that decreases h fastest, −a ∇_v h / ‖∇_v h‖.
+    // Min–max adversary: the acceleration that decreases the filter's own h fastest,
+    // −a ∇_v h / ‖∇_v h‖.
     laws.push((
         "min-max".into(),
         Box::new(move |pu, vu, pt, vt| {
-            let cbf = vo_cbf::eval(&(pt - pu), &(vt - vu), 0.5, 40.0);
+            let cbf = vo_cbf::eval(&(pt - pu), &(vt - vu), 0.5, Params::default().D_s_thr);
             -cbf.dh_dv.try_normalize(0.0).unwrap_or_else(Vec3::zeros) * a
         }),
     ));
@@ -534,13 +535,19 @@ fn head_on_threat_is_avoided_by_the_proposed_filter_for_every_threat_law() {
     for off in offsets {
         let (uav, thr) = head_on(off);
         for (name, law) in threat_laws() {
-            let e = simulate(SafetyMethod::Proposed, uav, thr, &*law, 12.0);
-            assert!(
-                e.min_dist > 40.0,
-                "offset {off:?}, threat {name}: min distance {}",
-                e.min_dist
-            );
-            assert!(e.max_correction > 0.0);
+            for m in [
+                SafetyMethod::Proposed,
+                SafetyMethod::VoCbfRobust,
+                SafetyMethod::VoCbfMulti,
+            ] {
+                let e = simulate(m, uav, thr, &*law, 12.0);
+                assert!(
+                    e.min_dist > 40.0,
+                    "{m}, offset {off:?}, threat {name}: min distance {}",
+                    e.min_dist
+                );
+                assert!(e.max_correction > 0.0);
+            }
         }
     }
 }
@@ -680,10 +687,10 @@ fn threat_and_peer_constraints_hold_together() {
         &thr_p,
         &(thr_v - own_vel),
         p.d,
-        p.D_safe_uav,
+        p.D_s_thr,
         p.kappa,
         p.a_thr_max,
-        true,
+        Worst::Boundary,
     );
     assert!(out.active && !out.saturated);
     assert!(
@@ -720,8 +727,15 @@ fn threat_and_peer_constraints_hold_together() {
 
 /// The threat constraint can be acted on (‖L_g h^i‖ is not negligible).
 fn con_a_ok(p_r: &Vec3, v_r: &Vec3, p: &Params) -> bool {
-    let (con, _) =
-        vo_cbf::threat_constraint(p_r, v_r, p.d, p.D_safe_uav, p.kappa, p.a_thr_max, true);
+    let (con, _) = vo_cbf::threat_constraint(
+        p_r,
+        v_r,
+        p.d,
+        p.D_s_thr,
+        p.kappa,
+        p.a_thr_max,
+        Worst::Boundary,
+    );
     con.a.norm_squared() > 1e-24
 }
 
@@ -811,9 +825,9 @@ proptest! {
         u in vec3(),
     ) {
         let p = Params::default();
-        let (ch, _, w) = horizon::threat_constraint(&p_r, &v_r, &v_own, p.d, p.D_safe_uav, p.kappa, p.a_thr_max, p.V_thr_max, p.T_h);
-        let (c1, _) = vo_cbf::threat_constraint(&p_r, &v_r, p.d, p.D_safe_uav, p.kappa, p.a_thr_max, true);
-        let (c0, _) = vo_cbf::threat_constraint(&p_r, &v_r, p.d, p.D_safe_uav, p.kappa, p.a_thr_max, false);
+        let (ch, _, w) = horizon::threat_constraint(&p_r, &v_r, &v_own, p.d, p.D_s_thr, p.kappa, p.a_thr_max, p.V_thr_max, p.T_h, horizon::READING);
+        let (c1, _) = vo_cbf::threat_constraint(&p_r, &v_r, p.d, p.D_s_thr, p.kappa, p.a_thr_max, horizon::READING);
+        let (c0, _) = vo_cbf::threat_constraint(&p_r, &v_r, p.d, p.D_s_thr, p.kappa, p.a_thr_max, Worst::None);
         prop_assert!((0.0..=1.0).contains(&w));
         prop_assert_eq!(ch.a, c0.a);
         let tol = 1e-9 * (c0.c.abs() + c1.c.abs() + 1.0);
@@ -878,8 +892,9 @@ fn adaptive_distance_cbf_matches_finite_differences() {
 fn horizon_ignores_a_slow_chaser_and_keeps_a_head_on_threat() {
     let p = Params::default();
     let own_vel = Vec3::new(330.0, 0.0, 0.0);
-    // A threat 3 km behind, chasing at nearly our speed: the paper's term makes us dodge; the
-    // horizon variant acts like the ablation (the chaser cannot arrive within 10 s).
+    // A threat 3 km behind, chasing at nearly our speed: the robust reading of the worst-case
+    // term makes us dodge; the horizon variant acts like the ablation (the chaser cannot
+    // arrive within 10 s), and so does the printed reading (ρ·a_thr,max is small there).
     let chaser = track(1, Vec3::new(-3000.0, 60.0, 0.0), Vec3::new(320.0, 0.0, 0.0));
     let u_nom = Vec3::new(0.0, 3.0, 0.0);
     let run = |m| {
@@ -893,11 +908,13 @@ fn horizon_ignores_a_slow_chaser_and_keeps_a_head_on_threat() {
             &p,
         )
     };
-    let paper = run(SafetyMethod::Proposed);
+    let robust = run(SafetyMethod::VoCbfRobust);
     assert!(
-        paper.threat_active && paper.u_safe.norm() > 1.0,
-        "{paper:?}"
+        robust.threat_active && robust.u_safe.norm() > 1.0,
+        "{robust:?}"
     );
+    let paper = run(SafetyMethod::Proposed);
+    assert!(!paper.threat_active && paper.u == u_nom, "{paper:?}");
     let hz = run(SafetyMethod::VoCbfHorizon);
     let ablation = run(SafetyMethod::VoCbfNothreat);
     assert_eq!(hz.threat_weight, 0.0);
@@ -918,7 +935,11 @@ fn horizon_ignores_a_slow_chaser_and_keeps_a_head_on_threat() {
     };
     let hz = run(SafetyMethod::VoCbfHorizon);
     assert_eq!(hz.threat_weight, 1.0);
-    assert_eq!(hz.u, run(SafetyMethod::Proposed).u);
+    let gated = match horizon::READING {
+        Worst::Boundary => SafetyMethod::Proposed,
+        _ => SafetyMethod::VoCbfRobust,
+    };
+    assert_eq!(hz.u, run(gated).u);
     assert!(hz.threat_active);
 }
 
@@ -967,4 +988,112 @@ fn peer_rules_differ_on_a_conflict_after_arrival() {
     assert_eq!(at_arrival.peer, Some(7));
     let after = run(PeerRule::Horizon, 20.0 - 1.0 - 1e-6);
     assert_eq!(after.peer, None);
+}
+
+// ---------------------------------------------------------------------------------------
+// The two readings of the worst-case threat term, and the multi-threat layer.
+// ---------------------------------------------------------------------------------------
+
+/// ψ's constant part under `worst`, less L_f h + κh: minus the worst-case term.
+fn worst_term(p_r: &Vec3, v_r: &Vec3, worst: Worst) -> f64 {
+    let (con, cbf) = vo_cbf::threat_constraint(p_r, v_r, 0.5, 50.0, 0.25, 20.0, worst);
+    let lf = vo_cbf::lie(&cbf, v_r).lf;
+    lf + 0.25 * cbf.h - con.c
+}
+
+#[test]
+fn both_readings_price_the_boundary_at_rho_times_a_thr() {
+    // r = 1 km, D_s = 50 m, d = 0.5: ρ = √(r·D_s) = 223.607 m; v_r on the cone's edge
+    // (angle θ to −p_r with sin θ = ρ/r), so h = 0 and ‖L_g h^th‖ = ρ.
+    let r = 1000.0;
+    let rho = (r * 50.0_f64).sqrt();
+    let th = (rho / r).asin();
+    let p_r = Vec3::new(r, 0.0, 0.0);
+    let v_r = Vec3::new(-th.cos(), th.sin(), 0.0) * 300.0;
+    let cbf = vo_cbf::eval(&p_r, &v_r, 0.5, 50.0);
+    assert!(cbf.h.abs() < 1e-9, "h = {}", cbf.h);
+    // 20 m/s² · 223.607 m, by hand.
+    for worst in [Worst::Boundary, Worst::Everywhere] {
+        let w = worst_term(&p_r, &v_r, worst);
+        assert!((w - 4472.136).abs() < 1e-3, "{worst:?}: {w}");
+    }
+    assert_eq!(worst_term(&p_r, &v_r, Worst::None), 0.0);
+}
+
+#[test]
+fn inside_the_safe_set_the_printed_term_is_rho_and_the_robust_one_larger() {
+    // r = 4 km, v_r across the line of sight: h = s‖v_r‖ > 0. ρ = √(4000·50) = 447.214 m,
+    // s = √(r² − ρ²) = 3974.921 m, ‖L_g h^th‖ = ‖s v̂_r + p_r‖ = √(s² + r²) = 5639.149 m.
+    let p_r = Vec3::new(4000.0, 0.0, 0.0);
+    let v_r = Vec3::new(0.0, 60.0, 0.0);
+    assert!(vo_cbf::eval(&p_r, &v_r, 0.5, 50.0).h > 0.0);
+    let boundary = worst_term(&p_r, &v_r, Worst::Boundary);
+    let everywhere = worst_term(&p_r, &v_r, Worst::Everywhere);
+    assert!((boundary - 8944.272).abs() < 1e-3, "{boundary}");
+    assert!((everywhere - 112_782.977).abs() < 1e-2, "{everywhere}");
+    // The robust reading asks for a dodge of this slow crossing threat, the printed one not.
+    let (cb, _) = vo_cbf::threat_constraint(&p_r, &v_r, 0.5, 50.0, 0.25, 20.0, Worst::Boundary);
+    let (ce, _) = vo_cbf::threat_constraint(&p_r, &v_r, 0.5, 50.0, 0.25, 20.0, Worst::Everywhere);
+    assert!(cb.psi(&Vec3::zeros()) > 0.0 && ce.psi(&Vec3::zeros()) < 0.0);
+}
+
+proptest! {
+    #[test]
+    fn the_printed_term_never_exceeds_the_robust_one((p_r, v_r) in geometry()) {
+        let b = worst_term(&p_r, &v_r, Worst::Boundary);
+        let e = worst_term(&p_r, &v_r, Worst::Everywhere);
+        let cbf = vo_cbf::eval(&p_r, &v_r, 0.5, 50.0);
+        prop_assert!(b.is_finite() && e.is_finite());
+        // ‖L_g h^th‖² = s² + r² + 2s p_rᵀv̂_r ≥ r² − s² = ρ² exactly when h ≥ 0 (equality on
+        // the cone's edge); inside the cone it falls to r − s < ρ, where the printed term is
+        // the larger one.
+        if !cbf.inside && cbf.h >= 0.0 {
+            prop_assert!(b <= e + 1e-9 * (e.abs() + 1.0), "{b} > {e}");
+        }
+    }
+}
+
+#[test]
+fn multi_constrains_a_far_fast_threat_the_nearest_rule_hides() {
+    // Threat 0: 300 m behind, slow, the nearest. Threat 1: 2.5 km ahead, 40 m off the line,
+    // closing at 600 m/s: the paper's (56) constrains threat 0 only and flies on into threat 1.
+    let p = Params::default();
+    let own_vel = Vec3::new(300.0, 0.0, 0.0);
+    let behind = track(0, Vec3::new(-300.0, 0.0, 0.0), Vec3::new(200.0, 0.0, 0.0));
+    let ahead = track(1, Vec3::new(2500.0, 40.0, 0.0), Vec3::new(-300.0, 0.0, 0.0));
+    let threats = [behind, ahead];
+    let run = |m| {
+        filter(
+            m,
+            &Vec3::zeros(),
+            &own_vel,
+            &Vec3::zeros(),
+            &threats,
+            &[],
+            &p,
+        )
+    };
+    let paper = run(SafetyMethod::Proposed);
+    let multi = run(SafetyMethod::VoCbfMulti);
+    assert_eq!(paper.threat, Some(0));
+    assert_eq!(multi.threat, Some(0));
+    let (c_ahead, _) = vo_cbf::threat_constraint(
+        &Vec3::new(2500.0, 40.0, 0.0),
+        &Vec3::new(-600.0, 0.0, 0.0),
+        p.d,
+        p.D_s_thr,
+        p.kappa,
+        p.a_thr_max,
+        Worst::Boundary,
+    );
+    assert!(
+        c_ahead.psi(&paper.u) < 0.0,
+        "the nearest rule ignores the threat ahead"
+    );
+    assert!(multi.threat_active);
+    let tol = 1e-9 * (c_ahead.c.abs() + 1.0);
+    assert!(
+        c_ahead.psi(&multi.u) >= -tol || multi.saturated,
+        "{multi:?}"
+    );
 }

@@ -11,6 +11,12 @@
 //!
 //! Those explicit states hold for one seed only. A resolved scenario therefore carries that
 //! seed as its `seed`, and [`resolve_threats`] refuses to play it for another one.
+//!
+//! A UAV can miss its target with no threat in its way: on seed 50029 of paper-4.1 a UAV–UAV
+//! dodge takes UAV 1 past its target at 32 m, and it never captures it. Its threat is then
+//! placed against its closest pass of the target it held, as if it had arrived there, so the
+//! seed is played like every other: skipping it would drop exactly the seeds on which the
+//! shared guidance fails, and every method meets that UAV's miss alike.
 
 use crate::engine::{run_in_process, Recorder, RunSpec};
 use anyhow::{bail, Context};
@@ -23,6 +29,8 @@ struct PathRecorder {
     flights: Vec<NominalFlight>,
     /// Tick of each UAV's last row.
     last_tick: Vec<u64>,
+    /// Each UAV's closest pass of the target it held then: (distance, time).
+    closest: Vec<Option<(f64, f64)>>,
 }
 
 impl Recorder for PathRecorder {
@@ -36,13 +44,21 @@ impl Recorder for PathRecorder {
                 vel: v3(row.vel),
             });
             self.last_tick[i] = row.tick;
+            if row.target >= 0 {
+                let d = (v3(row.target_pos) - v3(row.pos)).norm();
+                if d.is_finite() && self.closest[i].is_none_or(|(best, _)| d < best) {
+                    self.closest[i] = Some((d, row.t));
+                }
+            }
         }
     }
 }
 
 /// Flies the pilot of `scenario` ([`Scenario::nominal_pilot`]) for `seed` over the scenario's
 /// own `duration` — not a run's `--duration`, so a shortened run meets the threats a full one
-/// would — and returns every UAV's recorded flight (UAV i's at index i).
+/// would — and returns every UAV's recorded flight (UAV i's at index i). A UAV that never
+/// arrived but passed its target gets its closest pass as its arrival (module docs); one that
+/// never held a target, or was still closing on it when the flight ended, has none.
 pub fn fly_nominal(scenario: &Scenario, seed: u64) -> anyhow::Result<Vec<NominalFlight>> {
     let pilot = scenario.nominal_pilot();
     let n = pilot.n_uavs;
@@ -56,10 +72,16 @@ pub fn fly_nominal(scenario: &Scenario, seed: u64) -> anyhow::Result<Vec<Nominal
     let mut rec = PathRecorder {
         flights: vec![NominalFlight::default(); n],
         last_tick: vec![0; n],
+        closest: vec![None; n],
     };
     let world = run_in_process(&spec, &mut rec)?;
-    for ((f, u), &last) in rec.flights.iter_mut().zip(world.uavs()).zip(&rec.last_tick) {
-        f.arrival = u.arrival_time;
+    let uavs = world.uavs().iter().zip(&rec.last_tick).zip(&rec.closest);
+    for (f, ((u, &last), closest)) in rec.flights.iter_mut().zip(uavs) {
+        // A pass, not a UAV still closing when the flight ends (a duration too short to
+        // arrive): the closest point must lie before the last sample.
+        let end = f.samples.last().map(|s| s.t);
+        let passed = closest.map(|(_, t)| t).filter(|&t| Some(t) != end);
+        f.arrival = u.arrival_time.or(passed);
         // The arrival lies within the UAV's last tick; the world keeps the state it ended
         // that tick in, the sample the path's cut at the arrival interpolates toward.
         if u.arrival_time.is_some() && !f.samples.is_empty() {

@@ -167,10 +167,10 @@ fn without_safety_the_threats_kill_within_ten_seeds() {
 const KILLING_SEEDS: [(&str, u64); 6] = [
     ("paper-4.1.toml", 10),
     ("paper-4.1.toml", 12),
-    ("paper-4.1.toml", 20),
+    ("paper-4.1.toml", 15),
     ("paper-4.2.toml", 10),
-    ("paper-4.2.toml", 28),
-    ("paper-4.2.toml", 33),
+    ("paper-4.2.toml", 12),
+    ("paper-4.2.toml", 18),
 ];
 
 #[test]
@@ -191,7 +191,7 @@ fn the_scenario_stays_adversarial_and_the_threat_layer_saves_every_uav() {
                         "{file} seed {seed}: no UAV killed without safety"
                     )
                 }
-                SafetyMethod::Proposed | SafetyMethod::VoCbfHorizon => {
+                SafetyMethod::Proposed | SafetyMethod::VoCbfHorizon | SafetyMethod::VoCbfMulti => {
                     assert_eq!(killed, 0, "{file} seed {seed}: {method} lost a UAV")
                 }
                 _ => {}

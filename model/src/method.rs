@@ -8,7 +8,8 @@ use std::str::FromStr;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum SafetyMethod {
-    /// The paper's velocity-obstacle CBF with the threat's worst-case acceleration (47)–(58).
+    /// The paper's velocity-obstacle CBF with the threat's worst-case acceleration as its
+    /// printed (54) prices it, ρ·a_thr,max: the worst case on the boundary h = 0 (47)–(58).
     #[default]
     Proposed,
     /// No safety layer: u = u_nom.
@@ -19,21 +20,30 @@ pub enum SafetyMethod {
     DistanceCbf,
     /// Ablation: the VO-CBF without the threat-acceleration term.
     VoCbfNothreat,
+    /// The other reading of (48)'s worst case: a_thr,max‖L_g h^th‖ subtracted at every state,
+    /// not only on the boundary (equal to `proposed` at h = 0, larger inside the safe set).
+    VoCbfRobust,
     /// Beyond the paper: the VO-CBF whose threat-acceleration term counts a threat only while
     /// it could reach the danger zone within the horizon T_h.
     VoCbfHorizon,
+    /// Beyond the paper: `vo-cbf-horizon`'s constraint against the nearest threat and every
+    /// other threat that can reach the danger zone within T_h, in one exact QP, kept by
+    /// imminence.
+    VoCbfMulti,
 }
 
 impl SafetyMethod {
     /// Every method, the paper's first. [`FromStr`] accepts exactly their
     /// [`name`](SafetyMethod::name)s.
-    pub const ALL: [SafetyMethod; 6] = [
+    pub const ALL: [SafetyMethod; 8] = [
         SafetyMethod::Proposed,
         SafetyMethod::None,
         SafetyMethod::Apf,
         SafetyMethod::DistanceCbf,
         SafetyMethod::VoCbfNothreat,
+        SafetyMethod::VoCbfRobust,
         SafetyMethod::VoCbfHorizon,
+        SafetyMethod::VoCbfMulti,
     ];
 
     /// The method's name in a scenario's `safety` key and for `--safety` (kebab-case, as
@@ -45,7 +55,9 @@ impl SafetyMethod {
             SafetyMethod::Apf => "apf",
             SafetyMethod::DistanceCbf => "distance-cbf",
             SafetyMethod::VoCbfNothreat => "vo-cbf-nothreat",
+            SafetyMethod::VoCbfRobust => "vo-cbf-robust",
             SafetyMethod::VoCbfHorizon => "vo-cbf-horizon",
+            SafetyMethod::VoCbfMulti => "vo-cbf-multi",
         }
     }
 }

@@ -80,10 +80,25 @@ pub struct Params {
     pub g: f64,
 
     // --- safety-layer extensions (not in the paper) ---
+    /// *Extension*: the danger range D_s (m) of the threat constraints (47), apart from the
+    /// UAV–UAV one (`D_safe_uav`). The paper has one D_s for both; a threat kills within
+    /// `outcome.kill_radius`, and a barrier h ≥ 0 on exactly that radius leaves nothing for the
+    /// one tick in which the state is not checked: at V_uav,max + V_thr,max = 750 m/s and
+    /// dt = 0.01 s the pair closes 7.5 m a tick. Default 50 = the default kill radius 40 plus
+    /// a 10 m margin, more than one tick of the fastest closing speed (docs/errata.md, (47)).
+    pub D_s_thr: f64,
     /// *Extension*: the `apf` baseline's gain, as the distance D_apf (m) at which the
     /// repulsion of one threat alone reaches a_uav,max (the paper gives no gain). Default 250;
     /// the reference implementation of docs/reference-figures.md used 100 (`safety::apf`).
     pub D_apf: f64,
+    /// *Extension*: the `apf` baseline's influence radius R_apf (m): threats farther away do
+    /// not repel (the paper gives none). Its own parameter, so the baseline can be tuned
+    /// without touching the threats' own avoidance range D_avoid_thr of (11). Default 1000.
+    pub R_apf: f64,
+    /// *Extension*: the class-K gain κ of the `distance-cbf` baseline's high-order barrier
+    /// (`safety::distance_cbf`), its own so that the baseline can be tuned without changing
+    /// the VO-CBF's and the peer layer's `kappa`. Default 0.25 (Table 1's κ).
+    pub kappa_dcbf: f64,
     /// *Extension*: horizon T_h (s) of `vo-cbf-horizon`: the worst-case threat term counts a
     /// threat only while it could reach the danger zone within T_h (`safety::horizon`).
     /// Default 10.
@@ -156,7 +171,10 @@ impl Default for Params {
             gamma_tg_deg: 0.0,
             chi_tg_deg: -45.0,
             g: crate::frame::G,
+            D_s_thr: 50.0,
             D_apf: 250.0,
+            R_apf: 1_000.0,
+            kappa_dcbf: 0.25,
             T_h: 10.0,
             peer_rule: PeerRule::Horizon,
             freeze_selection: false,

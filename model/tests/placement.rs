@@ -1,9 +1,10 @@
-//! Threat placement on the nominal path: the straight-flying threat meets the nominal flight
-//! at the drawn offset and time; reproducible per seed; resolved scenarios round-trip; errors.
+//! Threat placement on the nominal path, both rules: the straight-flying threat starts or
+//! meets the nominal flight `distance` before arrival and passes it at the drawn offset at the
+//! UAV's time; reproducible per seed; resolved scenarios round-trip; errors.
 
 use hawk_model::scenario::{
-    place_on_nominal_paths, ErrorKind, NominalFlight, PathSample, Placement, PlacementError,
-    Scenario, ThreatRegion,
+    place_on_nominal_paths, DistanceOf, ErrorKind, NominalFlight, PathSample, Placement,
+    PlacementError, Scenario, ThreatRegion,
 };
 use hawk_model::{ThreatState, Vec3};
 use proptest::prelude::*;
@@ -105,9 +106,91 @@ fn region() -> ThreatRegion {
     }
 }
 
+fn meet_region() -> ThreatRegion {
+    ThreatRegion {
+        distance_of: DistanceOf::Meet,
+        ..region()
+    }
+}
+
+/// The sampled path's state at time `t`, linear between the samples (as the placement reads
+/// it).
+fn path_at(f: &NominalFlight, t: f64) -> Vec3 {
+    let s = &f.samples;
+    let i = s
+        .iter()
+        .position(|x| x.t >= t)
+        .unwrap_or(s.len() - 1)
+        .max(1);
+    let g = (t - s[i - 1].t) / (s[i].t - s[i - 1].t);
+    s[i - 1].pos + (s[i].pos - s[i - 1].pos) * g
+}
+
+/// The first time the UAV's sampled path is `speed`·t from `start`: the test's own root, by
+/// bisection over the whole flight.
+fn meet_time(f: &NominalFlight, start: &Vec3, speed: f64) -> f64 {
+    let g = |t: f64| (path_at(f, t) - start).norm() - speed * t;
+    let (mut lo, mut hi) = (0.0, f.arrival.unwrap());
+    assert!(g(lo) > 0.0 && g(hi) < 0.0);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if g(mid) > 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    hi
+}
+
+#[test]
+fn a_straight_threat_starts_distance_before_arrival_and_passes_at_the_drawn_offset() {
+    let r = region();
+    assert_eq!(r.distance_of, DistanceOf::Start, "the default rule");
+    let p0 = Vec3::new(-20_000.0, 1000.0, -2500.0);
+    let v = Vec3::new(340.0, -20.0, 5.0);
+    let ta = 61.234;
+    let flights = vec![straight(p0, v, ta)];
+    for seed in 0..20 {
+        let threats = place_on_nominal_paths(&r, 3, &flights, seed).unwrap();
+        for (th, d) in threats.iter().zip(draws(&r, seed, 3)) {
+            // It starts at the drawn offset from the point `distance` before arrival...
+            let t_s = ta - d.distance / v.norm();
+            let start = p0 + v * t_s;
+            let off = th.pos - start;
+            assert!(
+                (off.norm() - d.radius).abs() <= 1e-6 * d.radius.max(1.0),
+                "seed {seed}: starts {} off, drawn {}",
+                off.norm(),
+                d.radius
+            );
+            let t_hat = v.normalize();
+            assert!(
+                off.dot(&t_hat).abs() < 1e-6,
+                "the offset is across the path"
+            );
+            assert!(
+                (th.vel + t_hat * d.speed).norm() < 1e-9,
+                "head-on at the drawn speed"
+            );
+            // ...and flown straight, passes the UAV's position at the UAV's time, off it by the
+            // offset: the pair closes at V + speed over the gap of t_s·V.
+            let tm = t_s * v.norm() / (v.norm() + d.speed);
+            let miss = at(th, tm) - (p0 + v * tm);
+            assert!(
+                (miss.norm() - d.radius).abs() <= 1e-6 * d.radius.max(1.0),
+                "seed {seed}: passes {} off, drawn {}",
+                miss.norm(),
+                d.radius
+            );
+            assert!(th.vel.norm() <= d.speed);
+        }
+    }
+}
+
 #[test]
 fn a_straight_threat_meets_a_straight_uav_at_the_drawn_offset_and_time() {
-    let r = region();
+    let r = meet_region();
     let p0 = Vec3::new(-20_000.0, 1000.0, -2500.0);
     let v = Vec3::new(340.0, -20.0, 5.0);
     let ta = 61.234;
@@ -151,8 +234,9 @@ proptest! {
         climb in -15.0f64..15.0,
         arrival in 40.0f64..80.0,
         n_uavs in 1usize..4,
+        start_rule: bool,
     ) {
-        let r = region();
+        let r = if start_rule { region() } else { meet_region() };
         let flights: Vec<NominalFlight> = (0..n_uavs)
             .map(|i| {
                 let w = turn * (1.0 + i as f64);
@@ -176,7 +260,23 @@ proptest! {
         let threats = place_on_nominal_paths(&r, n, &flights, seed).unwrap();
         prop_assert_eq!(threats.len(), n);
         for (k, (th, d)) in threats.iter().zip(draws(&r, seed, n)).enumerate() {
-            let (p, tm, vel) = walk_back(&flights[k % n_uavs], d.distance);
+            let f = &flights[k % n_uavs];
+            let (p, tm, vel) = walk_back(f, d.distance);
+            if start_rule {
+                // Starts at the offset from P, flies straight to pass the path at the UAV's
+                // time, off it by the offset, across its own line of flight.
+                let off = th.pos - p;
+                prop_assert!((off.norm() - d.radius).abs() <= 1e-6 * d.radius.max(1.0));
+                prop_assert!((th.vel.norm() - d.speed).abs() <= 1e-9 * d.speed);
+                prop_assert!(off.dot(&th.vel).abs() <= 1e-6 * d.radius.max(1.0) * d.speed);
+                let t_m = meet_time(f, &p, d.speed);
+                let miss = at(th, t_m) - path_at(f, t_m);
+                prop_assert!(
+                    (miss.norm() - d.radius).abs() <= 1e-5 * d.radius.max(1.0),
+                    "threat {}: passes {} off, drawn {}", k, miss.norm(), d.radius
+                );
+                continue;
+            }
             let miss = at(th, tm) - p;
             prop_assert!(
                 (miss.norm() - d.radius).abs() <= 1e-6 * d.radius.max(1.0),
@@ -392,4 +492,58 @@ fn threats_without_uavs_are_an_error() {
     assert!(place_on_nominal_paths(&region(), 0, &[], 0)
         .unwrap()
         .is_empty());
+}
+
+#[test]
+fn a_threat_stream_of_its_own_draws_other_threats_for_the_same_seed() {
+    let flights = vec![straight(
+        Vec3::new(-20_000.0, 0.0, -2000.0),
+        Vec3::new(350.0, 0.0, 0.0),
+        57.0,
+    )];
+    let own = ThreatRegion {
+        stream: 1,
+        ..region()
+    };
+    let a = place_on_nominal_paths(&region(), 2, &flights, 7).unwrap();
+    let b = place_on_nominal_paths(&own, 2, &flights, 7).unwrap();
+    assert_ne!(a, b);
+    assert_eq!(b, place_on_nominal_paths(&own, 2, &flights, 7).unwrap());
+    // Centre-line threats too, and the UAVs and targets stay the same.
+    let base = Scenario::from_toml_str(SMOKE, "smoke.toml").unwrap();
+    let sets = [("init.threat_region.stream".to_string(), "1".to_string())];
+    let other = Scenario::with_overrides(SMOKE, "smoke.toml", &sets).unwrap();
+    let (x, y) = (base.initial_state(3), other.initial_state(3));
+    assert_eq!((x.uavs, x.targets), (y.uavs, y.targets));
+    if base.n_threats > 0 {
+        assert_ne!(x.threats, y.threats);
+    }
+    assert!(toml::to_string(&other).unwrap().contains("stream = 1"));
+    assert!(!toml::to_string(&base).unwrap().contains("stream"));
+}
+
+#[test]
+fn the_meet_rule_needs_the_nominal_path() {
+    let sets = [
+        (
+            "init.threat_region.placement".to_string(),
+            "centre-line".to_string(),
+        ),
+        (
+            "init.threat_region.distance_of".to_string(),
+            "meet".to_string(),
+        ),
+    ];
+    let e = Scenario::with_overrides(P41, "p41.toml", &sets).unwrap_err();
+    assert_eq!(e.key, "init.threat_region.distance_of", "{e}");
+    assert!(e.reason.contains("nominal-path"), "{e}");
+    let bad = [(
+        "init.threat_region.distance_of".to_string(),
+        "middle".to_string(),
+    )];
+    let e = Scenario::with_overrides(P41, "p41.toml", &bad).unwrap_err();
+    assert!(
+        e.to_string().contains("start") && e.to_string().contains("meet"),
+        "{e}"
+    );
 }

@@ -1,6 +1,6 @@
 //! Scenario schema, validation, overrides and seeded initial states.
 
-use hawk_model::scenario::{predicted_intercept, ErrorKind, Placement, Scenario};
+use hawk_model::scenario::{predicted_intercept, DistanceOf, ErrorKind, Placement, Scenario};
 use hawk_model::{UavState, Vec3};
 
 const P41: &str = include_str!("../../configs/paper-4.1.toml");
@@ -34,12 +34,25 @@ fn all_configs_parse_and_validate() {
     assert_eq!((s41.n_uavs, s41.n_targets, s41.n_threats), (6, 16, 6));
     let s42 = load(P42);
     assert_eq!((s42.n_uavs, s42.n_targets, s42.n_threats), (6, 16, 12));
+    // paper-4.2's threats are its own, not paper-4.1's six plus six.
+    assert_eq!(
+        (s41.init.threat_region.stream, s42.init.threat_region.stream),
+        (0, 1)
+    );
     for s in [&s41, &s42] {
         assert_eq!(s.init.threat_region.placement, Placement::NominalPath);
         assert!(s.needs_pilot());
         assert_eq!(s.dt, 0.01);
         assert_eq!(s.duration, 150.0);
-        assert_eq!(s.params, hawk_model::Params::default());
+        // Table 1's values; only the baselines' tuned extensions differ from the defaults.
+        let tuned = hawk_model::Params {
+            R_apf: 4000.0,
+            D_apf: 500.0,
+            kappa_dcbf: 0.5,
+            ..hawk_model::Params::default()
+        };
+        assert_eq!(s.params, tuned);
+        assert_eq!(s.init.threat_region.distance_of, DistanceOf::Start);
         assert_eq!(s.origin, "test.toml");
     }
     let smoke = load(SMOKE);
@@ -502,9 +515,16 @@ fn safety_extensions_are_validated() {
     let with = |line: &str| Scenario::from_toml_str(&format!("{BASE}\n{line}"), "a.toml");
     let e = with("[params]\nD_apf = 1500.0").unwrap_err();
     assert_eq!(e.key, "params.D_apf", "{e}");
-    assert!(e.reason.contains("D_avoid_thr"), "{e}");
+    assert!(e.reason.contains("R_apf"), "{e}");
     let e = with("[params]\nT_h = 0.0").unwrap_err();
     assert_eq!(e.key, "params.T_h", "{e}");
+    // The APF's radius is its own: a wider one admits a larger D_apf.
+    let s = with("[params]\nD_apf = 1500.0\nR_apf = 4000.0").unwrap();
+    assert_eq!((s.params.D_apf, s.params.R_apf), (1500.0, 4000.0));
+    for key in ["D_s_thr", "kappa_dcbf", "R_apf"] {
+        let e = with(&format!("[params]\n{key} = 0.0")).unwrap_err();
+        assert_eq!(e.key, format!("params.{key}"), "{e}");
+    }
     let e = with("[params]\npeer_rule = \"closest\"").unwrap_err();
     assert_eq!(e.kind, ErrorKind::Schema);
     for name in ["lowest-psi", "nearest", "horizon"] {

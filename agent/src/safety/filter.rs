@@ -1,33 +1,42 @@
-//! The safety layer's one entry point: the paper's filter (56)–(58), its ablation, the
-//! horizon variant and the baselines of §4.2, plus UAV–UAV deconfliction.
+//! The safety layer's one entry point: the paper's filter (56)–(58), its ablation, the other
+//! reading of its worst-case term, the horizon and multi-threat variants and the baselines of
+//! §4.2, plus UAV–UAV deconfliction.
 //!
 //! Every method runs the same pipeline and differs in its threat layer only, so a comparison
 //! varies one thing:
 //! 1. the reference command u_ref = u_nom (`apf` adds its repulsion here);
 //! 2. the threat constraint of the method, against the nearest observed threat (56):
-//!    `proposed` (48) with the worst-case threat term, `vo-cbf-nothreat` without it,
+//!    `proposed` (48) with the worst-case threat term as (54) prints it, `vo-cbf-robust` with
+//!    the term priced at every state ([`vo_cbf::Worst`]), `vo-cbf-nothreat` without it,
 //!    `vo-cbf-horizon` with it weighted by reachability ([`horizon`]), `distance-cbf` the
-//!    high-order distance barrier ([`distance_cbf`]); `none` and `apf` have none;
+//!    high-order distance barrier ([`distance_cbf`]); `vo-cbf-multi` adds `vo-cbf-horizon`'s
+//!    constraint for every other threat that can reach the danger zone within T_h
+//!    ([`multi`]); `none` and `apf` have none. Every threat constraint uses the threat danger
+//!    range `D_s_thr`;
 //! 3. the peer constraint of [`uav_conflict`] — identical in every method, `none` included
 //!    ("no safety layer" means no threat layer: switching UAV–UAV avoidance off too would
 //!    change two things at once);
-//! 4. the QP of [`qp`]: the command nearest u_ref within both half-spaces and ‖u‖ ≤
-//!    a_uav,max, solved exactly. When the three sets do not intersect, the threat constraint
-//!    alone is kept ([`constraint::bound`]: the nearest bounded command satisfying it, or the
+//! 4. the QP of [`qp`]: the command nearest u_ref within every half-space and ‖u‖ ≤
+//!    a_uav,max, solved exactly. When the sets do not intersect, the threat constraint alone
+//!    is kept ([`constraint::bound`]: the nearest bounded command satisfying it, or the
 //!    bounded command with the largest ψ) — the threat is the lethal one; without a threat
-//!    constraint, the peer's.
+//!    constraint, the peer's. `vo-cbf-multi` drops constraints from its least imminent end
+//!    instead, the peer first, until the rest is feasible ([`multi`]).
 //!
 //! `saturated` records that ‖u‖ ≤ a_max was active, after which the constraint may not hold
 //! (the proof of Theorem 1 drops the drift term).
 //!
 //! [`uav_conflict`]: crate::safety::uav_conflict
 //! [`horizon`]: crate::safety::horizon
+//! [`multi`]: crate::safety::multi
 //! [`distance_cbf`]: crate::safety::distance_cbf
 //! [`qp`]: crate::safety::qp
+//! [`vo_cbf::Worst`]: crate::safety::vo_cbf::Worst
 
 use crate::safety::constraint::{self, Constraint};
 use crate::safety::uav_conflict::{PeerContext, PeerTrack};
-use crate::safety::{apf, distance_cbf, horizon, qp, uav_conflict, vo_cbf};
+use crate::safety::vo_cbf::Worst;
+use crate::safety::{apf, distance_cbf, horizon, multi, qp, uav_conflict, vo_cbf};
 use hawk_model::frame::v3;
 use hawk_model::msg::Track;
 use hawk_model::{Params, SafetyMethod, Vec3};
@@ -47,8 +56,9 @@ pub struct SafetyOutput {
     pub psi: f64,
     /// The nearest observed threat (56), if any.
     pub threat: Option<u32>,
-    /// The weight of the worst-case threat term: 1 for `proposed`, w of [`horizon`] for
-    /// `vo-cbf-horizon`, 0 for the others (and without threat).
+    /// The weight of the worst-case threat term: 1 for `proposed` and `vo-cbf-robust`, w of
+    /// [`horizon`] for `vo-cbf-horizon` and `vo-cbf-multi` (its nearest threat's), 0 for the
+    /// others (and without threat).
     pub threat_weight: f64,
     /// The peer whose constraint was enforced, if any.
     pub peer: Option<u32>,
@@ -105,8 +115,8 @@ fn nearest<'a>(own_pos: &Vec3, threats: &'a [Track]) -> Option<&'a Track> {
         })
 }
 
-/// The threat constraint of `method` (with h and the weight of the worst-case term), `None`
-/// for the methods without one.
+/// The threat constraint of `method` against one threat (with h and the weight of the
+/// worst-case term), `None` for the methods without one.
 fn threat_constraint(
     method: SafetyMethod,
     p_r: &Vec3,
@@ -114,33 +124,71 @@ fn threat_constraint(
     own_vel: &Vec3,
     p: &Params,
 ) -> Option<(Constraint, f64, f64)> {
-    let vo = |robust: bool| {
+    let vo = |worst: Worst| {
         let (c, cbf) =
-            vo_cbf::threat_constraint(p_r, v_r, p.d, p.D_safe_uav, p.kappa, p.a_thr_max, robust);
-        (c, cbf.h, if robust { 1.0 } else { 0.0 })
+            vo_cbf::threat_constraint(p_r, v_r, p.d, p.D_s_thr, p.kappa, p.a_thr_max, worst);
+        (c, cbf.h, if worst == Worst::None { 0.0 } else { 1.0 })
     };
     match method {
-        SafetyMethod::Proposed => Some(vo(true)),
-        SafetyMethod::VoCbfNothreat => Some(vo(false)),
-        SafetyMethod::VoCbfHorizon => {
+        SafetyMethod::Proposed => Some(vo(Worst::Boundary)),
+        SafetyMethod::VoCbfRobust => Some(vo(Worst::Everywhere)),
+        SafetyMethod::VoCbfNothreat => Some(vo(Worst::None)),
+        SafetyMethod::VoCbfHorizon | SafetyMethod::VoCbfMulti => {
             let (c, cbf, w) = horizon::threat_constraint(
                 p_r,
                 v_r,
                 own_vel,
                 p.d,
-                p.D_safe_uav,
+                p.D_s_thr,
                 p.kappa,
                 p.a_thr_max,
                 p.V_thr_max,
                 p.T_h,
+                horizon::READING,
             );
             Some((c, cbf.h, w))
         }
         SafetyMethod::DistanceCbf => {
-            let (c, h) = distance_cbf::constraint(p_r, v_r, p.d, p.D_safe_uav, p.kappa);
+            let (c, h) = distance_cbf::constraint(p_r, v_r, p.d, p.D_s_thr, p.kappa_dcbf);
             Some((c, h, 0.0))
         }
         SafetyMethod::Apf | SafetyMethod::None => None,
+    }
+}
+
+/// The multi-threat QP of [`multi`]: the threat constraints, most imminent first, and the
+/// peer's last; the longest feasible prefix is solved exactly. Returns the command, whether a
+/// threat or the peer constraint is active, and saturation; when even the most imminent threat
+/// alone is infeasible, the bounded command nearest to meeting it.
+///
+/// [`multi`]: crate::safety::multi
+fn solve_multi(
+    u_ref: &Vec3,
+    threats: &[multi::ThreatConstraint],
+    peer: Option<&Constraint>,
+    a_max: f64,
+) -> (Vec3, bool, bool, bool) {
+    let mut list: Vec<Constraint> = threats.iter().map(|t| t.constraint).collect();
+    list.truncate(qp::MAX_CONSTRAINTS - 1);
+    let n_thr = list.len();
+    list.extend(peer.copied());
+    let threat_bits = (1u64 << n_thr) - 1;
+    for keep in (1..=list.len()).rev() {
+        if let Some(s) = qp::solve_all(u_ref, &list[..keep], a_max) {
+            let peer_bit = keep > n_thr && s.active & (1 << n_thr) != 0;
+            return (s.u, s.active & threat_bits != 0, peer_bit, s.saturated);
+        }
+    }
+    match list.first() {
+        Some(first) => {
+            let corrected = u_ref + first.correction(u_ref);
+            let b = constraint::bound(&corrected, Some(first), a_max);
+            (b.u, n_thr > 0, n_thr == 0, b.saturated)
+        }
+        None => {
+            let b = constraint::bound(u_ref, None, a_max);
+            (b.u, false, false, b.saturated)
+        }
     }
 }
 
@@ -163,7 +211,7 @@ pub fn filter(method: SafetyMethod, input: &SafetyInput<'_>, p: &Params) -> Safe
     };
     let mut u_ref = u0;
     if method == SafetyMethod::Apf && own_ok {
-        let r0 = p.D_avoid_thr;
+        let r0 = p.R_apf;
         u_ref += apf::repulsion(
             own_pos,
             input.threats,
@@ -184,10 +232,10 @@ pub fn filter(method: SafetyMethod, input: &SafetyInput<'_>, p: &Params) -> Safe
                 &p_r,
                 &v_r,
                 p.d,
-                p.D_safe_uav,
+                p.D_s_thr,
                 p.kappa,
                 p.a_thr_max,
-                true,
+                Worst::Boundary,
             );
             (cbf.h, c.psi(&u_ref), 0.0)
         }
@@ -209,7 +257,20 @@ pub fn filter(method: SafetyMethod, input: &SafetyInput<'_>, p: &Params) -> Safe
     };
     let peer_c = peer.map(|(_, c)| c);
 
-    let (u, threat_tight, peer_tight, saturated) =
+    let multi_threats = (method == SafetyMethod::VoCbfMulti && own_ok).then(|| {
+        let layer = multi::Layer {
+            d: p.d,
+            d_s: p.D_s_thr,
+            kappa: p.kappa,
+            a_thr_max: p.a_thr_max,
+            v_thr_max: p.V_thr_max,
+            t_h: p.T_h,
+        };
+        multi::constraints(own_pos, own_vel, input.threats, thr.map(|t| t.id), &layer)
+    });
+    let (u, threat_tight, peer_tight, saturated) = if let Some(cs) = &multi_threats {
+        solve_multi(&u_ref, cs, peer_c.as_ref(), p.a_uav_max)
+    } else {
         match qp::solve(&u_ref, [threat_c.as_ref(), peer_c.as_ref()], p.a_uav_max) {
             Some(s) => (s.u, s.active[0], s.active[1], s.saturated),
             None => {
@@ -220,7 +281,8 @@ pub fn filter(method: SafetyMethod, input: &SafetyInput<'_>, p: &Params) -> Safe
                 let by_threat = threat_c.is_some();
                 (b.u, by_threat, !by_threat && peer_c.is_some(), b.saturated)
             }
-        };
+        }
+    };
     let u = if finite_vec(&u) { u } else { Vec3::zeros() };
     SafetyOutput {
         u_safe: u - u0,

@@ -51,6 +51,9 @@ use crate::safety::constraint::Constraint;
 use crate::safety::vo_cbf;
 use hawk_model::Vec3;
 
+/// The reading of the worst-case term ([`vo_cbf::Worst`]) that `vo-cbf-horizon` weights.
+pub const READING: vo_cbf::Worst = vo_cbf::Worst::Everywhere;
+
 /// The width of the smoothing of w in metres of reach gap: one second of the threat's flight.
 pub fn band(v_thr_max: f64) -> f64 {
     v_thr_max.max(0.0) * 1.0
@@ -95,7 +98,8 @@ pub fn weight(gap: f64, band: f64) -> f64 {
     1.0 - x * x * (3.0 - 2.0 * x)
 }
 
-/// The horizon constraint ψ_h against one threat, with h and the weight w.
+/// The horizon constraint ψ_h against one threat, with h and the weight w: the worst-case
+/// term of the reading `worst` ([`vo_cbf::Worst`]) weighted by w.
 #[allow(clippy::too_many_arguments)]
 pub fn threat_constraint(
     p_r: &Vec3,
@@ -107,13 +111,14 @@ pub fn threat_constraint(
     a_thr_max: f64,
     v_thr_max: f64,
     t_h: f64,
+    worst: vo_cbf::Worst,
 ) -> (Constraint, vo_cbf::VoCbf, f64) {
     let w = weight(reach_gap(p_r, v_own, v_thr_max, t_h, d_s), band(v_thr_max));
     let cbf = vo_cbf::eval(p_r, v_r, d, d_s);
     let l = vo_cbf::lie(&cbf, v_r);
     let con = Constraint {
         a: l.lg_own,
-        c: l.lf - w * a_thr_max.max(0.0) * l.lg_thr.norm() + kappa * cbf.h,
+        c: l.lf - w * worst.term(&cbf, &l, a_thr_max) + kappa * cbf.h,
     };
     (con, cbf, w)
 }

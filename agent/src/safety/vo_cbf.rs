@@ -114,20 +114,52 @@ pub fn lie(cbf: &VoCbf, v_r: &Vec3) -> Lie {
     }
 }
 
-/// The threat-aware robust constraint (48)/(54) on u_i against one threat, with h.
+/// Which reading of the worst-case threat term of (48)/(54) a constraint subtracts.
 ///
-/// Erratum (48)/(52)–(55): the sign of the threat term flips between lines. The consistent
-/// min–max reading is the worst admissible threat acceleration, min over ‖u_th‖ ≤ a_thr,max
-/// of L_g h^th·u_th = −a_thr,max‖L_g h^th‖, so
+/// The threat's best move against the UAV is min over ‖u_th‖ ≤ a_thr,max of L_g h^th·u_th
+/// = −a_thr,max‖L_g h^th‖ (erratum (48)/(52)–(55): the sign flips between the paper's lines;
+/// this is the consistent min–max reading). The paper derives it on the boundary h = 0, where
+/// v_r lies on the cone and ‖L_g h^th‖ = ‖s v̂_r + p_r‖ = √(r² − s²) = ρ, and prints (54) with
+/// ρ·a_thr,max. Inside the safe set ‖L_g h^th‖ ≥ ρ (up to ~‖p_r‖, ~20× ρ at 4 km), so the two
+/// readings agree on the boundary only.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Worst {
+    /// No threat term (u_th = 0): the `vo-cbf-nothreat` ablation.
+    None,
+    /// The paper's printed (54): ρ·a_thr,max at every state, the worst case on the boundary.
+    /// ψ ≥ 0 at h = 0 gives ḣ ≥ 0 there against every admissible threat, so {h ≥ 0} stays
+    /// forward invariant (Nagumo) while the command is feasible; inside the set it promises
+    /// only ḣ ≥ −κh − a_thr,max(‖L_g h^th‖ − ρ), not the class-K rate. `proposed`.
+    Boundary,
+    /// a_thr,max‖L_g h^th‖ at every state: ḣ ≥ −κh against every admissible threat wherever
+    /// the state is, the robust CBF condition everywhere; it asks a dodge of far, slow threats
+    /// that the boundary reading lets be. `vo-cbf-robust`.
+    Everywhere,
+}
+
+impl Worst {
+    /// The term subtracted from ψ for this reading.
+    pub fn term(self, cbf: &VoCbf, lie: &Lie, a_thr_max: f64) -> f64 {
+        let a = a_thr_max.max(0.0);
+        match self {
+            Worst::None => 0.0,
+            Worst::Boundary => a * cbf.rho,
+            Worst::Everywhere => a * lie.lg_thr.norm(),
+        }
+    }
+}
+
+/// The threat-aware robust constraint (48)/(54) on u_i against one threat, with h:
 ///
-/// ψ(u_i) = L_f h + L_g h^i·u_i − a_thr,max‖L_g h^th‖ + κh ≥ 0.
+/// ψ(u_i) = L_f h + L_g h^i·u_i − W + κh ≥ 0,
 ///
-/// `robust = false` drops the threat term (the `vo-cbf-nothreat` ablation: u_th = 0).
+/// W the worst-case threat term of the reading `worst` ([`Worst`]).
 ///
-/// Behaviour worth knowing (it is the paper's law, kept as is): ‖L_g h^th‖ ≈ ‖p_r‖ grows with
-/// distance like κh ≈ κ‖p_r‖‖v_r‖, so at relative speeds below ~a_thr,max/κ (≈ 80–110 m/s
-/// with Table 1) the filter acts at any range, e.g. against a slow threat chasing from behind
-/// (docs/reference-figures.md). And exactly on the line of sight (v_r ∥ −p_r) ∂h/∂v_r ∥ p_r, so the
+/// Behaviour worth knowing (it is the paper's law, kept as is): under [`Worst::Everywhere`]
+/// ‖L_g h^th‖ ≈ ‖p_r‖ grows with distance like κh ≈ κ‖p_r‖‖v_r‖, so at relative speeds below
+/// ~a_thr,max/κ (≈ 80–110 m/s with Table 1) the filter acts at any range, e.g. against a slow
+/// threat chasing from behind (docs/reference-figures.md); ρ = √(‖p_r‖D_s) grows only with the
+/// square root. And exactly on the line of sight (v_r ∥ −p_r) ∂h/∂v_r ∥ p_r, so the
 /// correction is pure braking — the usual CBF deadlock; any lateral offset (≥ ~1 m at 4 km in
 /// the tests) breaks it, and the exactly head-on case is left as the paper has it.
 pub fn threat_constraint(
@@ -137,18 +169,13 @@ pub fn threat_constraint(
     d_s: f64,
     kappa: f64,
     a_thr_max: f64,
-    robust: bool,
+    worst: Worst,
 ) -> (crate::safety::constraint::Constraint, VoCbf) {
     let cbf = eval(p_r, v_r, d, d_s);
     let l = lie(&cbf, v_r);
-    let worst = if robust {
-        a_thr_max.max(0.0) * l.lg_thr.norm()
-    } else {
-        0.0
-    };
     let con = crate::safety::constraint::Constraint {
         a: l.lg_own,
-        c: l.lf - worst + kappa * cbf.h,
+        c: l.lf - worst.term(&cbf, &l, a_thr_max) + kappa * cbf.h,
     };
     (con, cbf)
 }

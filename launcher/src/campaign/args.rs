@@ -27,9 +27,12 @@ pub struct CampaignArgs {
     /// First seed instead of the scenario's `seed`.
     #[arg(long, value_name = "S")]
     pub first_seed: Option<u64>,
-    /// Safety methods, comma-separated, in table order: proposed, none, apf, distance-cbf,
-    /// vo-cbf-nothreat (the ablation without the threat-acceleration term), vo-cbf-horizon
-    /// (the term only for threats that can arrive within T_h).
+    /// Safety methods, comma-separated, in table order: proposed (the paper's (54) as printed),
+    /// none, apf, distance-cbf, vo-cbf-nothreat (the ablation without the threat-acceleration
+    /// term), vo-cbf-robust (the term priced at every state, the other reading of (48)),
+    /// vo-cbf-horizon (the term only for threats that can arrive within T_h), vo-cbf-multi
+    /// (every threat that can arrive within T_h constrained, not only the nearest). Every
+    /// method is tested against proposed on the same seeds (McNemar's exact p).
     #[arg(
         long,
         value_delimiter = ',',

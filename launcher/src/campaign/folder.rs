@@ -24,6 +24,11 @@ pub fn json_path(dir: &Path, plan: &Plan) -> PathBuf {
     dir.join(format!("{}.json", plan.kind.stem()))
 }
 
+/// The table CSV of `plan` in `dir`: `compare_table.csv` or `sweep_table.csv`.
+pub fn table_csv_path(dir: &Path, plan: &Plan) -> PathBuf {
+    dir.join(format!("{}_table.csv", plan.kind.stem()))
+}
+
 /// The plot of `plan` in `dir`: `compare.png` or `sweep.png`.
 pub fn png_path(dir: &Path, plan: &Plan) -> PathBuf {
     dir.join(format!("{}.png", plan.kind.stem()))

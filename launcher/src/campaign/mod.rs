@@ -68,8 +68,11 @@ summed over the UAVs), arrival_spread_s, min_threat_distance_m, end_time_s, wall
 rows start with the swept value.
 
 The table and the JSON give per method the failed runs, for each cause the runs with at least
-one such UAV and the UAVs over all runs, and the mean churn per run. --resume refuses a CSV
-of the format before failure causes (start over with --force).";
+one such UAV and the UAVs over all runs, and the mean churn per run. When `proposed` is among
+the methods, every other method is paired with it seed by seed: the seeds only it succeeded on
+(+), those only `proposed` succeeded on (−), and McNemar's exact two-sided p-value (JSON:
+`paired`). compare_table.csv (sweep_table.csv) holds the table, one row per method (and value).
+--resume refuses a CSV of the format before failure causes (start over with --force).";
 
 /// How a campaign is carried out (none of it changes the results).
 #[derive(Debug, Clone)]
@@ -192,6 +195,10 @@ fn write_outputs(
     let mut rows = f.records.clone();
     rows.extend_from_slice(foreign);
     write_atomic(&folder::csv_path(dir, plan), folder::csv_text(&rows, sweep))?;
+    write_atomic(
+        &folder::table_csv_path(dir, plan),
+        report::table_csv(&f.table, sweep),
+    )?;
 
     let scenario = plan
         .points

@@ -218,7 +218,7 @@ fn opt(x: Option<f64>) -> String {
 }
 
 /// RFC 4180 quoting, needed only for swept values such as `[1, 2]`.
-fn quote(field: &str) -> String {
+pub(super) fn quote(field: &str) -> String {
     if field.contains([',', '"', '\n', '\r']) {
         format!("\"{}\"", field.replace('"', "\"\""))
     } else {

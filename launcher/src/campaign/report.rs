@@ -1,6 +1,6 @@
 //! The aggregate table of a campaign: one row per (value, method), printed and as JSON.
 //!
-//! Definitions (the issue leaves them open):
+//! Definitions:
 //! - success rate: runs in which every UAV arrived and none was killed or collided, with a 95%
 //!   Wilson score interval over the runs;
 //! - survival: UAVs neither killed by a threat nor collided, over all UAVs of all runs (UAVs
@@ -15,13 +15,18 @@
 //!   that cause, and the UAVs of that cause over all runs. A run can have several causes, so
 //!   the runs of the causes add up to the failed runs or more;
 //! - churn: anchor changes and target switches per run (summed over its UAVs), mean over
-//!   all runs (see [`super::churn`]).
+//!   all runs (see [`super::churn`]);
+//! - paired test: every method against `proposed` on the same seeds, McNemar's exact
+//!   two-sided p-value over the seeds where exactly one of the two succeeded ([`Paired`]).
+//!   The outcomes of a seed are paired (every method meets the same UAVs, targets and
+//!   threats), so this is the comparison; overlapping Wilson intervals understate it.
 //!
 //! Wall-clock times never enter the table, so the same runs give the same table.
 
 use super::plan::Plan;
 use super::record::RunRecord;
-use super::stats::{mean, median, quantile, wilson, Z95};
+use super::stats::{mcnemar_exact, mean, median, quantile, wilson, Z95};
+use hawk_model::SafetyMethod;
 use hawk_world::referee::FailureCause;
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -122,6 +127,46 @@ pub struct MethodStats {
     pub mean_anchor_changes: Option<f64>,
     /// Target switches per run, summed over its UAVs: mean over the runs.
     pub mean_target_switches: Option<f64>,
+    /// McNemar's exact test of this method's successes against `proposed`'s on the same
+    /// seeds; absent for `proposed` itself and when the campaign does not run it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub paired: Option<Paired>,
+}
+
+/// One method's outcomes against another's, paired by seed ([`mcnemar_exact`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Paired {
+    /// The method compared against.
+    pub against: String,
+    /// Seeds both methods finished.
+    pub pairs: u64,
+    /// Seeds on which only this method succeeded.
+    pub only_this: u64,
+    /// Seeds on which only the other succeeded.
+    pub only_other: u64,
+    /// McNemar's exact two-sided p-value.
+    pub p: f64,
+}
+
+/// `records` (of one method) against `other`'s, seed by seed.
+pub fn paired(against: &str, records: &[&RunRecord], other: &[&RunRecord]) -> Paired {
+    let theirs: std::collections::BTreeMap<u64, bool> =
+        other.iter().map(|r| (r.seed, r.success)).collect();
+    let (mut pairs, mut only_this, mut only_other) = (0, 0, 0);
+    for r in records {
+        if let Some(&s) = theirs.get(&r.seed) {
+            pairs += 1;
+            only_this += u64::from(r.success && !s);
+            only_other += u64::from(!r.success && s);
+        }
+    }
+    Paired {
+        against: against.to_string(),
+        pairs,
+        only_this,
+        only_other,
+        p: mcnemar_exact(only_this, only_other),
+    }
 }
 
 /// The table rows of one point (a compare has one point, with `value = None`).
@@ -172,6 +217,7 @@ pub fn aggregate(method: &str, records: &[&RunRecord]) -> MethodStats {
         failures: ByCause::of(records.iter().copied()),
         mean_anchor_changes: mean(&anchors),
         mean_target_switches: mean(&targets),
+        paired: None,
     }
 }
 
@@ -192,19 +238,35 @@ pub fn table(plan: &Plan, records: &[RunRecord]) -> Vec<PointStats> {
         .enumerate()
         .map(|(pi, p)| PointStats {
             value: p.value.clone(),
-            methods: plan
-                .methods
-                .iter()
-                .enumerate()
-                .map(|(mi, m)| {
-                    let rows: Vec<&RunRecord> = keyed
+            methods: {
+                let rows_of = |mi: usize| -> Vec<&RunRecord> {
+                    keyed
                         .iter()
                         .filter(|(j, _)| j.point == pi && j.method == mi)
                         .map(|(_, r)| *r)
-                        .collect();
-                    aggregate(m.name(), &rows)
-                })
-                .collect(),
+                        .collect()
+                };
+                let base = plan
+                    .methods
+                    .iter()
+                    .position(|&m| m == SafetyMethod::Proposed)
+                    .map(|bi| (bi, rows_of(bi)));
+                plan.methods
+                    .iter()
+                    .enumerate()
+                    .map(|(mi, m)| {
+                        let rows = rows_of(mi);
+                        let mut stats = aggregate(m.name(), &rows);
+                        if let Some((bi, base_rows)) = &base {
+                            if *bi != mi {
+                                stats.paired =
+                                    Some(paired(SafetyMethod::Proposed.name(), &rows, base_rows));
+                            }
+                        }
+                        stats
+                    })
+                    .collect()
+            },
         })
         .collect()
 }
@@ -212,6 +274,81 @@ pub fn table(plan: &Plan, records: &[RunRecord]) -> Vec<PointStats> {
 fn num(x: Option<f64>, prec: usize) -> String {
     x.map(|v| format!("{v:.prec$}"))
         .unwrap_or_else(|| "–".into())
+}
+
+/// The table as CSV, one row per (value, method): what [`render`] prints, for pandas. The
+/// `value` column only in a sweep; empty cells where a number is undefined (no runs, no
+/// pairing).
+pub fn table_csv(points: &[PointStats], sweep: bool) -> String {
+    let mut head: Vec<String> = Vec::new();
+    if sweep {
+        head.push("value".into());
+    }
+    head.extend(
+        [
+            "method",
+            "runs",
+            "successes",
+            "success_rate",
+            "success_ci95_lo",
+            "success_ci95_hi",
+            "survival_rate",
+            "min_threat_distance_median_m",
+        ]
+        .map(String::from),
+    );
+    for c in FailureCause::ALL {
+        head.push(format!("{}_runs", c.name()));
+        head.push(format!("{}_uavs", c.name()));
+    }
+    head.extend(["paired_against", "only_this", "only_other", "mcnemar_p"].map(String::from));
+    let opt = |x: Option<f64>| x.map(|v| v.to_string()).unwrap_or_default();
+    let mut out = head.join(",") + "\n";
+    for p in points {
+        for m in &p.methods {
+            let mut row: Vec<String> = Vec::new();
+            if sweep {
+                row.push(super::record::quote(p.value.as_deref().unwrap_or("")));
+            }
+            row.extend([
+                m.method.clone(),
+                m.runs.to_string(),
+                m.successes.to_string(),
+                opt(m.success_rate),
+                m.success_ci95[0].to_string(),
+                m.success_ci95[1].to_string(),
+                opt(m.survival_rate),
+                opt(m.min_threat_distance_median_m),
+            ]);
+            for c in FailureCause::ALL {
+                let n = m.failures.get(c);
+                row.push(n.runs.to_string());
+                row.push(n.uavs.to_string());
+            }
+            match &m.paired {
+                Some(q) => row.extend([
+                    q.against.clone(),
+                    q.only_this.to_string(),
+                    q.only_other.to_string(),
+                    q.p.to_string(),
+                ]),
+                None => row.extend([String::new(), String::new(), String::new(), String::new()]),
+            }
+            out += &(row.join(",") + "\n");
+        }
+    }
+    out
+}
+
+/// A p-value in a table cell: three significant digits, or `< 1e-6`.
+pub fn p_value(p: f64) -> String {
+    if p < 1e-6 {
+        "< 1e-6".into()
+    } else if p >= 0.01 {
+        format!("{p:.3}")
+    } else {
+        format!("{p:.2e}")
+    }
 }
 
 /// `cells` as aligned columns under `head` and a rule: the first column left-aligned, the
@@ -259,6 +396,7 @@ pub fn render(kind_key: Option<&str>, points: &[PointStats]) -> String {
         "spread med/p90 (s)",
         "min thr dist med (m)",
         "mean sim t (s)",
+        "vs proposed: +/− (McNemar p)",
     ];
     let mut causes_head = vec!["method", "failed"];
     causes_head.extend(FailureCause::ALL.iter().map(|c| c.name()));
@@ -291,6 +429,10 @@ pub fn render(kind_key: Option<&str>, points: &[PointStats]) -> String {
                     ),
                     num(m.min_threat_distance_median_m, 1),
                     num(m.mean_sim_time_s, 1),
+                    m.paired
+                        .as_ref()
+                        .map(|q| format!("+{} / −{} ({})", q.only_this, q.only_other, p_value(q.p)))
+                        .unwrap_or_else(|| "–".into()),
                 ]
             })
             .collect();

@@ -157,6 +157,6 @@ fn play(run: &RunArgs, prepared: Prepared, folder: &FolderOptions) -> Result<boo
         p.late_ticks = timings.late_ticks;
         summary.realtime = Some(Realtime::from_pacer(&p, x, 0));
     }
-    finish_run(folder, &summary, rec, &spec.scenario).runtime()?;
+    finish_run(folder, &summary, rec, &spec.played_scenario()).runtime()?;
     Ok(summary.success)
 }

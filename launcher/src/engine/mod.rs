@@ -37,6 +37,17 @@ pub struct RunSpec {
 }
 
 impl RunSpec {
+    /// The scenario as this run played it: its own, with the run's method, seed and
+    /// duration, so that a run folder's `scenario.toml` replays the run whatever flags chose
+    /// them.
+    pub fn played_scenario(&self) -> Scenario {
+        let mut s = self.scenario.clone();
+        s.safety = self.method;
+        s.seed = self.seed;
+        s.duration = self.duration;
+        s
+    }
+
     /// The world's configuration ([`WorldConfig::of_scenario`]).
     pub fn world_config(&self) -> WorldConfig {
         WorldConfig::of_scenario(&self.scenario, self.duration, self.seed)

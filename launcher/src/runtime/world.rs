@@ -199,7 +199,7 @@ pub fn host<W: ProcessWorld>(
     }
     processes.deaths = procs.deaths.clone();
     summary.processes = Some(processes);
-    finish_run(&folder, &summary, rec, &spec.scenario).runtime()?;
+    finish_run(&folder, &summary, rec, &spec.played_scenario()).runtime()?;
     Ok(summary.success)
 }
 

@@ -25,6 +25,12 @@ const TARGET_STREAM: u64 = 1;
 const UAV_STREAM: u64 = 2;
 pub(super) const THREAT_STREAM: u64 = 3;
 
+/// The id of threat stream `k` of `[init.threat_region] stream` (0: [`THREAT_STREAM`]). The
+/// ids step by 16 from it, so no threat stream is the targets' or the UAVs'.
+pub(super) fn threat_stream(k: u64) -> u64 {
+    THREAT_STREAM.wrapping_add(k.wrapping_mul(16))
+}
+
 pub(super) fn stream(seed: u64, id: u64) -> ChaCha8Rng {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     rng.set_stream(id);
@@ -221,7 +227,7 @@ fn threats(s: &Scenario, seed: u64, uavs: &[UavState], centre: Vec3) -> Vec<Thre
     }
     let r = &s.init.threat_region;
     let v_tg = target_velocity(s);
-    let mut rng = stream(seed, THREAT_STREAM);
+    let mut rng = stream(seed, threat_stream(r.stream));
     (0..s.n_threats)
         .map(|k| {
             let uav = &uavs[k % uavs.len()];

@@ -28,6 +28,7 @@ pub use generate::{comm_connected, predicted_intercept, InitialState};
 pub use load::split_override;
 pub use placement::{place_on_nominal_paths, NominalFlight, PathSample, PlacementError};
 pub use schema::{
-    Init, Outcome, Placement, Range, Scenario, TargetInit, TargetRegion, ThreatInit, ThreatRegion,
-    UavInit, UavRegion, MAX_RECORDING_BYTES, MAX_TARGETS, MAX_THREATS, MAX_TICKS, MAX_UAVS,
+    DistanceOf, Init, Outcome, Placement, Range, Scenario, TargetInit, TargetRegion, ThreatInit,
+    ThreatRegion, UavInit, UavRegion, MAX_RECORDING_BYTES, MAX_TARGETS, MAX_THREATS, MAX_TICKS,
+    MAX_UAVS,
 };

@@ -9,13 +9,23 @@
 //! this module is the pure rule from the recorded flight to the threats' initial states.
 //!
 //! The rule, for threat k guarding UAV k mod N, from the seed's threat stream (the stream and
-//! the order of draws of the centre-line rule: distance, offset radius, offset angle, speed):
-//! - the meet point P lies `distance` of flown arc length before the UAV's nominal arrival,
-//!   and t_m is the time the UAV passes P (both interpolated between the flight's samples);
-//! - the offset has radius `off_line`·√u (uniform over the disc) at a uniform angle, in the
-//!   plane perpendicular to the UAV's nominal velocity at P, whose unit vector is t̂;
-//! - the threat flies straight head-on, velocity −speed·t̂, from
-//!   start = P + offset + speed·t̂·t_m, so that at t_m it is at P + offset.
+//! the order of draws of the centre-line rule: distance, offset radius, offset angle, speed).
+//! P is the point `distance` of flown arc length before the UAV's nominal arrival
+//! (interpolated between the flight's samples); the offset has radius `off_line`·√u (uniform
+//! over the disc) at a uniform angle, in the plane perpendicular to the threat's line of
+//! flight. The threat flies straight at the drawn speed, head-on along the UAV's path, and
+//! passes the UAV's nominal position, off it by the offset, at the moment the UAV is there.
+//! Which point P is, is `distance_of`:
+//! - **`start`**: the threat starts at P + offset. It meets the UAV at the time t_m when the
+//!   UAV's nominal position M = pos(t_m) is exactly speed·t_m from P (the UAV is still short
+//!   of P then; [`meeting`]), flying along M − P, so it is at M + offset at t_m.
+//! - **`meet`**: P is where they meet: t_m is the time the UAV passes P, the threat flies
+//!   along −t̂ (t̂ the UAV's unit velocity at P) and starts at P + offset + speed·t̂·t_m.
+//!
+//! The two rules differ in where the pair closes. Under `start` a threat drawn 3–7 km before
+//! arrival meets its UAV some 10 km out, before the converging swarm is within the threat's
+//! detection range D_det,thr of the other UAVs, whose attraction in the sum of (9) pulls a threat
+//! off the UAV it was placed against; under `meet` it meets it 3–7 km out, inside that range.
 //!
 //! Arc length rather than straight-line distance from the arrival point: it grows
 //! monotonically along the path, so a distance names exactly one point even where the path
@@ -32,8 +42,8 @@ use rand::Rng;
 use thiserror::Error;
 
 use super::error::ScenarioError;
-use super::generate::{perpendicular_basis, stream, uniform, THREAT_STREAM};
-use super::schema::{Placement, Scenario, ThreatInit, ThreatRegion};
+use super::generate::{perpendicular_basis, stream, threat_stream, uniform};
+use super::schema::{DistanceOf, Placement, Scenario, ThreatInit, ThreatRegion};
 use crate::frame::{arr, unit_or_none, Vec3};
 use crate::{SafetyMethod, ThreatState};
 
@@ -94,7 +104,8 @@ pub enum PlacementError {
         uav: usize,
         /// Arc length (m) the UAV flew before its nominal arrival.
         length: f64,
-        /// The drawn distance (m) of flown path before arrival at which the threat should meet it.
+        /// The drawn distance (m) of flown path before arrival at which the threat should start
+        /// or meet it.
         distance: f64,
     },
 }
@@ -205,7 +216,7 @@ pub fn place_on_nominal_paths(
     if flights.is_empty() {
         return Err(PlacementError::NoUavs { n_threats });
     }
-    let mut rng = stream(seed, THREAT_STREAM);
+    let mut rng = stream(seed, threat_stream(region.stream));
     (0..n_threats)
         .map(|k| {
             let uav = k % flights.len();
@@ -222,16 +233,81 @@ pub fn place_on_nominal_paths(
             if path.is_empty() {
                 return Err(PlacementError::NoSamples { threat: k, uav });
             }
-            let meet =
+            let point =
                 before_end(&path, distance).map_err(|length| PlacementError::PathTooShort {
                     threat: k,
                     uav,
                     length,
                     distance,
                 })?;
-            Ok(head_on(&meet, &path, radius, angle, speed))
+            Ok(match region.distance_of {
+                DistanceOf::Meet => head_on(&point, &path, radius, angle, speed),
+                DistanceOf::Start => from_start(&point, &path, radius, angle, speed),
+            })
         })
         .collect()
+}
+
+/// The time t_m at which a threat leaving `start.pos` at t = 0, flying straight at `speed`,
+/// can meet the UAV on its path, and the UAV's state then: the first root of
+/// f(t) = ‖pos(t) − start‖ − speed·t, pos(t) the path interpolated between its samples, at or
+/// before the time the UAV passes the start. f(0) ≥ 0 and f = −speed·t ≤ 0 there, so a root
+/// exists; the first sample with f ≤ 0 brackets it, and bisection on that segment finds it
+/// to round-off (f is continuous along a segment).
+fn meeting(path: &[PathSample], start: &PathSample, speed: f64) -> PathSample {
+    let f = |s: &PathSample| (s.pos - start.pos).norm() - speed * s.t;
+    let j = path
+        .iter()
+        .position(|s| s.t >= start.t || f(s) <= 0.0)
+        .unwrap_or(path.len() - 1);
+    if j == 0 {
+        return path[0];
+    }
+    let (a, b) = (&path[j - 1], &path[j]);
+    let (mut lo, mut hi) = (0.0_f64, 1.0_f64);
+    for _ in 0..64 {
+        let mid = 0.5 * (lo + hi);
+        if f(&lerp(a, b, mid)) > 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lerp(a, b, hi)
+}
+
+/// The threat that starts at `start.pos` + the offset and flies straight at `speed` to pass
+/// the UAV's nominal position, off it by the offset, when the UAV is there ([`meeting`]).
+fn from_start(
+    start: &PathSample,
+    path: &[PathSample],
+    radius: f64,
+    angle: f64,
+    speed: f64,
+) -> ThreatState {
+    let meet = meeting(path, start, speed);
+    // Head-on along the path; the fall-backs (the UAV's own direction there, then the chord of
+    // the path, then +x) only guard against a degenerate recording or a zero speed.
+    let along = unit_or_none(&(start.pos - meet.pos), 1e-9)
+        .or_else(|| unit_or_none(&start.vel, 1e-9))
+        .or_else(|| unit_or_none(&(path[path.len() - 1].pos - path[0].pos), 1e-9))
+        .unwrap_or_else(Vec3::x);
+    let (e1, e2) = perpendicular_basis(&along);
+    let offset = (e1 * angle.cos() + e2 * angle.sin()) * radius;
+    ThreatState {
+        pos: start.pos + offset,
+        vel: capped(-along * speed, speed),
+    }
+}
+
+/// `vel`, shrunk by ulps until its norm is at most `speed`: rounding may leave ‖vel‖ a hair
+/// above the draw, and an explicit threat faster than V_thr,max is rejected when the scenario
+/// is loaded again.
+fn capped(mut vel: Vec3, speed: f64) -> Vec3 {
+    while vel.norm() > speed {
+        vel *= 1.0 - f64::EPSILON;
+    }
+    vel
 }
 
 /// The threat that flies straight head-on through `meet.pos` + the offset at `meet.t`.
@@ -249,15 +325,9 @@ fn head_on(
         .unwrap_or_else(Vec3::x);
     let (e1, e2) = perpendicular_basis(&along);
     let offset = (e1 * angle.cos() + e2 * angle.sin()) * radius;
-    let mut vel = -along * speed;
-    // Rounding may leave ‖vel‖ a hair above `speed`; an explicit threat faster than
-    // V_thr,max is rejected when the scenario is loaded again, so never exceed the draw.
-    while vel.norm() > speed {
-        vel *= 1.0 - f64::EPSILON;
-    }
     ThreatState {
         pos: meet.pos + offset + along * (speed * meet.t),
-        vel,
+        vel: capped(-along * speed, speed),
     }
 }
 

@@ -40,7 +40,8 @@ pub struct Scenario {
     /// Simulated duration (s).
     pub duration: f64,
     /// Lower-layer safety method (`proposed`, `none`, `apf`, `distance-cbf`, `vo-cbf-nothreat`,
-    /// `vo-cbf-horizon`).
+    /// `vo-cbf-robust`, `vo-cbf-horizon`, `vo-cbf-multi`). A run folder's `scenario.toml` holds
+    /// the method the run played.
     #[serde(default)]
     pub safety: SafetyMethod,
     /// Number of UAVs (≥ 1).
@@ -195,15 +196,17 @@ impl Default for UavRegion {
 }
 
 /// `[init.threat_region]`: one threat per UAV corridor (threat k guards UAV k mod N_uav), drawn
-/// from the seed's threat stream. Where the corridor runs is [`Placement`]'s choice; both
-/// placements draw the same numbers in the same order (distance, offset radius, offset angle,
-/// speed), so for one seed they differ only in the geometry the numbers are applied to.
+/// from the seed's threat stream. Where the corridor runs is [`Placement`]'s choice, and which
+/// point of it `distance` names is [`DistanceOf`]'s; every rule draws the same numbers in the
+/// same order (distance, offset radius, offset angle, speed), so for one seed and stream they
+/// differ only in the geometry the numbers are applied to.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ThreatRegion {
-    /// How far back from the corridor's end the threat meets the UAV (m): from the predicted
-    /// intercept point along the line (`centre-line`), or along the flown path before the
-    /// UAV's nominal arrival (`nominal-path`). Default `[3000, 7000]`.
+    /// How far back from the corridor's end (m) lies the point [`DistanceOf`] names — the
+    /// threat's start (`distance_of = "start"`) or where it meets its UAV (`"meet"`): from the
+    /// predicted intercept point along the line (`centre-line`), or along the flown path before
+    /// the UAV's nominal arrival (`nominal-path`). Default `[3000, 7000]`.
     pub distance: Range,
     /// Largest displacement off the corridor (m), uniform over the disc of that radius
     /// perpendicular to it. Default 100.
@@ -215,6 +218,21 @@ pub struct ThreatRegion {
     /// written before the key existed is unchanged.
     #[serde(skip_serializing_if = "Placement::is_centre_line")]
     pub placement: Placement,
+    /// Which point of the corridor lies `distance` back from its end. Default `start`; `meet`
+    /// needs `placement = "nominal-path"` (the centre-line rule has no flown path to meet on).
+    /// Left out of the serialised form when it is the default.
+    #[serde(skip_serializing_if = "DistanceOf::is_start")]
+    pub distance_of: DistanceOf,
+    /// Which of the seed's threat streams the threats are drawn from. Default 0; a scenario
+    /// whose threats must not repeat another scenario's for the same seed (paper-4.2 against
+    /// paper-4.1, which share UAVs and targets) takes a stream of its own. Left out of the
+    /// serialised form when 0.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub stream: u64,
+}
+
+fn is_zero(x: &u64) -> bool {
+    *x == 0
 }
 
 impl Default for ThreatRegion {
@@ -224,6 +242,8 @@ impl Default for ThreatRegion {
             off_line: 100.0,
             speed: [150.0, 250.0],
             placement: Placement::CentreLine,
+            distance_of: DistanceOf::Start,
+            stream: 0,
         }
     }
 }
@@ -234,23 +254,54 @@ impl Default for ThreatRegion {
 pub enum Placement {
     /// On the straight line from the UAV to its predicted intercept point I — the target
     /// group's centre extrapolated at the targets' velocity to the time the UAV, flying
-    /// straight at its initial speed, can reach it — `distance` back from I, flying head-on
-    /// toward the UAV. Every UAV flies to its own target, ~1.2 km from the centre on median,
-    /// so these threats miss the flown paths by ~350 m on median (docs/reference-figures.md) and
-    /// rarely matter to a UAV that does not dodge.
+    /// straight at its initial speed, can reach it — starting `distance` back from I, flying
+    /// head-on toward the UAV. Every UAV flies to its own target, ~1.2 km from the centre on
+    /// median, so these threats miss the flown paths by ~350 m on median
+    /// (docs/reference-figures.md) and rarely matter to a UAV that does not dodge.
     #[default]
     CentreLine,
     /// On each UAV's nominal path — its flight in the same scenario and seed with no threats
-    /// and no faults — `distance` of flown arc length before its arrival, timed to be there,
-    /// off the path by the drawn offset, when the UAV is, flying straight head-on. Needs that
-    /// flight first: the launcher flies it and stores the result as explicit `[[init.threat]]`
-    /// states ([`Scenario::with_nominal_threats`]).
+    /// and no faults — `distance` of flown arc length before its arrival, flying straight
+    /// head-on so that it passes the UAV's nominal position, off it by the drawn offset, at the
+    /// moment the UAV is there ([`DistanceOf`] says whether `distance` names the threat's start
+    /// or that meeting point). Needs that flight first: the launcher flies it and stores the
+    /// result as explicit `[[init.threat]]` states ([`Scenario::with_nominal_threats`]).
     NominalPath,
 }
 
 impl Placement {
     fn is_centre_line(&self) -> bool {
         *self == Placement::CentreLine
+    }
+}
+
+/// `init.threat_region.distance_of`: which point of a threat's corridor lies `distance` back
+/// from the corridor's end.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DistanceOf {
+    /// The threat's start. On the nominal path the threat then flies to meet the UAV farther
+    /// out, where the UAV still is when the two close: it meets it before the converging swarm
+    /// is inside the threat's detection sphere D_det,thr and pulls it off through the sum of
+    /// (9).
+    #[default]
+    Start,
+    /// The point where the threat meets its UAV (`nominal-path` only): the threat starts
+    /// farther back, by the distance it flies until then.
+    Meet,
+}
+
+impl DistanceOf {
+    fn is_start(&self) -> bool {
+        *self == DistanceOf::Start
+    }
+
+    /// The rule's value of the `distance_of` key (kebab-case, as serialised).
+    pub fn name(self) -> &'static str {
+        match self {
+            DistanceOf::Start => "start",
+            DistanceOf::Meet => "meet",
+        }
     }
 }
 

@@ -4,7 +4,8 @@ use super::error::ScenarioError;
 use super::faults::MAX_DELAY_TICKS;
 use super::generate::try_generate_uavs;
 use super::schema::{
-    Range, Scenario, MAX_RECORDING_BYTES, MAX_TARGETS, MAX_THREATS, MAX_TICKS, MAX_UAVS,
+    DistanceOf, Placement, Range, Scenario, MAX_RECORDING_BYTES, MAX_TARGETS, MAX_THREATS,
+    MAX_TICKS, MAX_UAVS,
 };
 
 type Res = Result<(), ScenarioError>;
@@ -355,12 +356,23 @@ impl Scenario {
             p.D_apf,
             "the APF gain is set by the range where its repulsion reaches a_uav_max",
         )?;
-        if p.D_apf >= p.D_avoid_thr {
+        c.positive("params.R_apf", p.R_apf, "the APF's influence radius")?;
+        if p.D_apf >= p.R_apf {
             return Err(c.err(
                 "params.D_apf",
-                format!("D_apf = {} must be < D_avoid_thr = {}: the APF's influence radius is D_avoid_thr and its repulsion is 0 there", p.D_apf, p.D_avoid_thr),
+                format!("D_apf = {} must be < R_apf = {}: R_apf is the APF's influence radius and its repulsion is 0 there", p.D_apf, p.R_apf),
             ));
         }
+        c.positive(
+            "params.D_s_thr",
+            p.D_s_thr,
+            "the danger range of the threat constraints (47)",
+        )?;
+        c.positive(
+            "params.kappa_dcbf",
+            p.kappa_dcbf,
+            "the class-K gain of the distance CBF",
+        )?;
         c.positive("params.T_h", p.T_h, "the horizon of vo-cbf-horizon")
     }
 
@@ -467,6 +479,12 @@ impl Scenario {
                 p.V_thr_max,
                 "initial threat speeds must be within [0, V_thr_max]",
             )?;
+            if t.distance_of == DistanceOf::Meet && t.placement != Placement::NominalPath {
+                return Err(c.err(
+                    "init.threat_region.distance_of",
+                    "distance_of = \"meet\" needs placement = \"nominal-path\": the centre-line rule has no flown path to meet the UAV on, and puts the threat's start `distance` back from the intercept point",
+                ));
+            }
             if init.uav.is_none() && t.distance[1] >= init.uav_region.distance[0] {
                 return Err(c.err(
                     "init.threat_region.distance",
