@@ -1,6 +1,7 @@
 //! `hawk bench --quick` end to end, over both transports in one invocation: it runs, exits 0
 //! and writes bench.json with every leg's figures for each (never a time asserted: only
 //! that they are finite and positive).
+#![cfg(feature = "zenoh")]
 
 use serde_json::Value;
 use std::process::Command;

@@ -2,6 +2,7 @@
 //! kills, a lost agent seen through liveliness, a vanished world, two runs at once, and
 //! every error path giving one clear line and exit 2 or 3. All traffic on 127.0.0.1, on
 //! ports chosen free at run time.
+#![cfg(feature = "zenoh")]
 
 mod common;
 

@@ -2,7 +2,7 @@
 //!
 //! One interface ([`transport`]) with three implementations: [`memory`] (one process, the
 //! in-process engine), [`ipc`] (iceoryx2 shared memory between the processes of one host) and
-//! [`zenoh`] (TCP, between processes on one host or many). Guidance code never sees
+//! [`zenoh`] (TCP, between processes on one host or many; the `zenoh` feature). Guidance code never sees
 //! a transport: the agent side of a transport hands it only the peer messages the radio
 //! medium delivered.
 #![warn(missing_docs)]

@@ -43,6 +43,15 @@ impl Failure {
     }
 }
 
+/// The failure of a command that needs the zenoh transport, in a build without it: bad
+/// input (exit 2), in one line that says how to build it in.
+pub fn without_zenoh(command: &str) -> Failure {
+    Failure::BadInput(anyhow::anyhow!(
+        "{command} needs the zenoh transport, which this build of hawk leaves out; \
+         build it in with `cargo build --release -p hawk --features zenoh`"
+    ))
+}
+
 /// Says which kind of [`Failure`] an error is, at the call site.
 pub trait Classify<T> {
     /// The error, if any, as [`Failure::BadInput`].
@@ -74,5 +83,21 @@ mod tests {
         let run = io.runtime().unwrap_err();
         assert_eq!(run.exit_code(), 3);
         assert_eq!(run.headline(), "runtime failure");
+    }
+
+    #[test]
+    fn a_missing_zenoh_is_bad_input_saying_how_to_build_it_in() {
+        let missing = without_zenoh("hawk world");
+        assert_eq!(missing.exit_code(), 2);
+        let text = missing.to_string();
+        assert!(!text.contains('\n'), "{text}");
+        assert!(
+            text.starts_with("hawk world needs the zenoh transport"),
+            "{text}"
+        );
+        assert!(
+            text.contains("cargo build --release -p hawk --features zenoh"),
+            "{text}"
+        );
     }
 }

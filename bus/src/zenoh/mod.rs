@@ -38,21 +38,35 @@
 //! session connected to the world's router could publish on `radio/{j}`; frames are checked
 //! for consistency (the key's sender is the payload's), not authenticated. Put the world's
 //! endpoint on a network you trust.
+//!
+//! Without the `zenoh` feature only [`Endpoint`] is here, so the command line still parses
+//! and checks the endpoints it names.
 
+#[cfg(feature = "zenoh")]
 pub mod agent;
+#[cfg(feature = "zenoh")]
 pub mod bare;
+#[cfg(feature = "zenoh")]
 pub mod join;
+#[cfg(feature = "zenoh")]
 pub mod world;
 
+#[cfg(feature = "zenoh")]
 pub use agent::ZenohAgent;
+#[cfg(feature = "zenoh")]
 pub use join::{join, JoinError, JoinRequest, Joined, Setup};
+#[cfg(feature = "zenoh")]
 pub use world::{Killer, ZenohWorld};
 
+#[cfg(feature = "zenoh")]
 use crate::transport::TransportError;
+#[cfg(feature = "zenoh")]
 use ::zenoh::qos::CongestionControl;
+#[cfg(feature = "zenoh")]
 use ::zenoh::Wait;
 use std::fmt;
 use std::net::{IpAddr, ToSocketAddrs};
+#[cfg(feature = "zenoh")]
 use std::time::Duration;
 
 /// Where `hawk world` listens when not told: loopback, zenoh's usual port.
@@ -120,12 +134,14 @@ impl fmt::Display for Endpoint {
     }
 }
 
+#[cfg(feature = "zenoh")]
 /// The key expressions of one run (see the module table).
 #[derive(Debug, Clone)]
 pub(crate) struct Keys {
     prefix: String,
 }
 
+#[cfg(feature = "zenoh")]
 impl Keys {
     pub(crate) fn new(run: &str) -> Keys {
         Keys {
@@ -164,22 +180,26 @@ impl Keys {
     }
 }
 
+#[cfg(feature = "zenoh")]
 /// The key of agent `i`'s join query.
 pub(crate) fn join_key(i: u32) -> String {
     format!("hawk/join/{i}")
 }
 
+#[cfg(feature = "zenoh")]
 /// The number at the end of a key (`…/report/7` → 7).
 pub(crate) fn last_number(key: &str) -> Option<u32> {
     key.rsplit_once('/')?.1.parse().ok()
 }
 
+#[cfg(feature = "zenoh")]
 fn set(config: &mut ::zenoh::Config, key: &str, value: &str) -> Result<(), TransportError> {
     config
         .insert_json5(key, value)
         .map_err(|e| TransportError::Other(format!("zenoh config {key} = {value}: {e}")))
 }
 
+#[cfg(feature = "zenoh")]
 /// What every hawk session has: explicit endpoints only (no multicast or gossip scouting,
 /// which would reach other runs' sessions on the network), no admin space.
 fn base_config(mode: &str) -> Result<::zenoh::Config, TransportError> {
@@ -190,6 +210,7 @@ fn base_config(mode: &str) -> Result<::zenoh::Config, TransportError> {
     Ok(config)
 }
 
+#[cfg(feature = "zenoh")]
 /// The world's session: a router listening on `listen` only.
 pub(crate) fn open_router(listen: &Endpoint) -> Result<::zenoh::Session, TransportError> {
     let mut config = base_config("router")?;
@@ -207,6 +228,7 @@ pub(crate) fn open_router(listen: &Endpoint) -> Result<::zenoh::Session, Transpo
     })
 }
 
+#[cfg(feature = "zenoh")]
 /// An agent's session: a client of the world's router at `world`; fails once `timeout`
 /// passed without reaching it (zenoh would otherwise wait forever, DESIGN §5).
 pub(crate) fn open_client(
@@ -236,16 +258,19 @@ pub(crate) fn open_client(
     })
 }
 
+#[cfg(feature = "zenoh")]
 /// zenoh errors carry the source location on a second line.
 fn first_line(text: &str) -> &str {
     let line = text.lines().next().unwrap_or(text);
     line.split(" at /").next().unwrap_or(line)
 }
 
+#[cfg(feature = "zenoh")]
 pub(crate) fn zerr(what: &str, e: impl fmt::Display) -> TransportError {
     TransportError::Other(format!("{what}: {}", first_line(&e.to_string())))
 }
 
+#[cfg(feature = "zenoh")]
 /// A publisher that blocks when the link's queue is full instead of dropping (zenoh's
 /// default for puts): the radio's delivery contract allows no loss.
 pub(crate) fn publisher(
@@ -259,6 +284,7 @@ pub(crate) fn publisher(
         .map_err(|e| zerr(&format!("declaring publisher {key}"), e))
 }
 
+#[cfg(feature = "zenoh")]
 pub(crate) fn put(
     publisher: &::zenoh::pubsub::Publisher<'static>,
     frame: &[u8],
@@ -295,6 +321,7 @@ mod tests {
         }
     }
 
+    #[cfg(feature = "zenoh")]
     #[test]
     fn keys_end_in_the_agent_id() {
         let k = Keys::new("r1");

@@ -1,5 +1,5 @@
 //! The floor of `hawk bench`: the cost of the transport alone, below which the multi-process
-//! runtime cannot go (over zenoh too: [`run_floor_zenoh`]). It is a bare iceoryx2 lockstep barrier with the runtime's process count,
+//! runtime cannot go (over zenoh too, in a build with it: `run_floor_zenoh`). It is a bare iceoryx2 lockstep barrier with the runtime's process count,
 //! services, wake-ups and frame sizes, but no codec and no guidance, so the runtime's time
 //! over the floor's is what hawk itself adds (BENCHMARKS.md reports it as that ratio). The
 //! `hawk bench` process plays the world; each agent is a `hawk floor-agent` process.
@@ -62,7 +62,12 @@ pub fn floor_agent_main(args: &FloorAgentArgs) -> Result<(), Failure> {
         .runtime()?;
     crate::process::raise_open_files();
     if let Some(endpoint) = &args.connect {
+        #[cfg(feature = "zenoh")]
         return zenoh_floor_agent(args, endpoint);
+        #[cfg(not(feature = "zenoh"))]
+        return Err(crate::error::without_zenoh(&format!(
+            "hawk floor-agent --connect {endpoint}"
+        )));
     }
     let run = RunId::new(&args.run_id).bad_input()?;
     let mut port = ipc::agent_port(&run, args.id, args.n)
@@ -90,6 +95,7 @@ pub fn floor_agent_main(args: &FloorAgentArgs) -> Result<(), Failure> {
 /// radio frame and a report frame (the runtime's order) until the world ends the ticks.
 /// Peer frames arrive whether read or not (zenoh delivers them all to the agent's channel),
 /// so there is nothing to drain.
+#[cfg(feature = "zenoh")]
 fn zenoh_floor_agent(args: &FloorAgentArgs, endpoint: &str) -> Result<(), Failure> {
     let endpoint = zenoh::Endpoint::parse(endpoint)
         .map_err(|e| anyhow!("--connect {e}"))
@@ -117,6 +123,7 @@ fn zenoh_floor_agent(args: &FloorAgentArgs, endpoint: &str) -> Result<(), Failur
 
 /// Plays `ticks` lockstep ticks with `n` floor-agent processes over zenoh on 127.0.0.1: the
 /// same barrier as [`run_floor`], through a zenoh router instead of shared memory.
+#[cfg(feature = "zenoh")]
 pub fn run_floor_zenoh(n: usize, ticks: u64, frames: &Frames) -> anyhow::Result<FloorRun> {
     let sampler = RssSampler::start(std::process::id());
     let run = RunId::unique("floor");
@@ -162,6 +169,7 @@ impl FloorWorld for ipc::IpcWorld {
     }
 }
 
+#[cfg(feature = "zenoh")]
 impl FloorWorld for zenoh::ZenohWorld {
     fn publish_raw(&mut self, frames: &[Vec<u8>]) -> Result<(), TransportError> {
         zenoh::ZenohWorld::publish_raw(self, frames)

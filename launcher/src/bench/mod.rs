@@ -72,6 +72,9 @@ pub fn bench_main(args: &BenchArgs) -> Result<bool, Failure> {
             "--n: every swarm size must be at least 1"
         )));
     }
+    if args.transport.contains(&Transport::Zenoh) && !cfg!(feature = "zenoh") {
+        return Err(crate::error::without_zenoh("hawk bench --transport zenoh"));
+    }
     let duration = args.duration.unwrap_or(if args.quick { 0.5 } else { 3.0 });
     if !(duration.is_finite() && duration > 0.0) {
         return Err(Failure::BadInput(anyhow!("--duration must be positive")));
@@ -145,7 +148,10 @@ fn bench_n(config: &Path, out: &Path, n: usize, legs: &Legs) -> anyhow::Result<V
         for r in 0..repeat {
             let floor = match transport {
                 Transport::Iceoryx2 => floor::run_floor(n, inproc.ticks, &inproc.frames),
+                #[cfg(feature = "zenoh")]
                 Transport::Zenoh => floor::run_floor_zenoh(n, inproc.ticks, &inproc.frames),
+                #[cfg(not(feature = "zenoh"))]
+                Transport::Zenoh => Err(crate::error::without_zenoh("a zenoh floor").into()),
             };
             floors.push(floor.with_context(|| format!("floor leg ({name})"))?);
             let dir = out.join("runs").join(format!("{name}-n{n}-r{r}"));

@@ -96,6 +96,9 @@ fn default_out(spec: &RunSpec) -> PathBuf {
 /// Runs `hawk run`; Ok(true) when the mission succeeded. With `--rerun`, the recording is
 /// written from the finished folder, by the code of `hawk view`.
 pub fn execute(run: &RunArgs) -> Result<bool, Failure> {
+    if run.transport == Transport::Zenoh && !cfg!(feature = "zenoh") {
+        return Err(crate::error::without_zenoh("hawk run --transport zenoh"));
+    }
     let args = &run.play;
     let prepared = prepare(args)?;
     let rerun = prepared.rerun.clone();

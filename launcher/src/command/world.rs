@@ -5,21 +5,25 @@
 //! ([`crate::runtime::world::host`]) and writes the run folder here.
 
 use super::play::PlayArgs;
-use super::run::{prepare, Prepared};
-use crate::error::{Classify, Failure};
-use crate::process::raise_open_files;
-use crate::runtime::args::{host_name, seconds};
-use crate::runtime::child::tie_to_parent;
-use crate::runtime::setup::RunSetup;
-use crate::runtime::stale::RUN_LABEL;
-use crate::runtime::world::{host, AgentProcesses, Hosting};
-use crate::summary::Processes;
-use anyhow::{anyhow, Context};
+use crate::error::Failure;
 use clap::Args;
-use hawk_bus::ipc::RunId;
-use hawk_bus::zenoh::{Endpoint, Setup, ZenohWorld};
-use hawk_model::msg::PROTOCOL_VERSION;
-use std::time::Instant;
+#[cfg(feature = "zenoh")]
+use {
+    super::run::{prepare, Prepared},
+    crate::error::Classify,
+    crate::process::raise_open_files,
+    crate::runtime::args::{host_name, seconds},
+    crate::runtime::child::tie_to_parent,
+    crate::runtime::setup::RunSetup,
+    crate::runtime::stale::RUN_LABEL,
+    crate::runtime::world::{host, AgentProcesses, Hosting},
+    crate::summary::Processes,
+    anyhow::{anyhow, Context},
+    hawk_bus::ipc::RunId,
+    hawk_bus::zenoh::{Endpoint, Setup, ZenohWorld},
+    hawk_model::msg::PROTOCOL_VERSION,
+    std::time::Instant,
+};
 
 /// `hawk world CONFIG --listen tcp/ADDR:PORT`: the world of a run whose agents join it over
 /// zenoh, from this host or others.
@@ -50,7 +54,14 @@ pub struct HostArgs {
     pub parent: Option<u32>,
 }
 
+/// `hawk world` in a build without the zenoh transport: exit 2, saying how to build it in.
+#[cfg(not(feature = "zenoh"))]
+pub fn host_main(_args: &HostArgs) -> Result<bool, Failure> {
+    Err(crate::error::without_zenoh("hawk world"))
+}
+
 /// Runs `hawk world`; Ok(true) when the mission succeeded.
+#[cfg(feature = "zenoh")]
 pub fn host_main(args: &HostArgs) -> Result<bool, Failure> {
     if let Some(parent) = args.parent {
         tie_to_parent(parent)?;

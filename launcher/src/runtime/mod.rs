@@ -18,14 +18,23 @@
 pub mod agent;
 pub mod args;
 pub mod child;
+#[cfg(feature = "zenoh")]
 pub mod join;
 pub mod launch;
+#[cfg(feature = "zenoh")]
 pub mod setup;
 pub mod stale;
 pub mod world;
 
 pub use agent::agent_main;
 pub use args::{AgentArgs, ChildArgs, JoinArgs, WorldArgs};
+#[cfg(feature = "zenoh")]
 pub use join::join_main;
 pub use launch::{launch, LaunchOptions, Transport};
 pub use world::world_main;
+
+/// `hawk agent` in a build without the zenoh transport: exit 2, saying how to build it in.
+#[cfg(not(feature = "zenoh"))]
+pub fn join_main(_args: &JoinArgs) -> Result<(), crate::error::Failure> {
+    Err(crate::error::without_zenoh("hawk agent"))
+}

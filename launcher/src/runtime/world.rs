@@ -30,6 +30,7 @@ use crate::summary::{
 use anyhow::{anyhow, Context};
 use hawk_bus::ipc::{self, RunId};
 use hawk_bus::transport::{AgentTick, ProcessWorld};
+#[cfg(feature = "zenoh")]
 use hawk_bus::zenoh::Killer;
 use hawk_model::msg::AgentFinal;
 use nix::sys::signal::{kill, Signal};
@@ -230,8 +231,10 @@ pub struct AgentProcesses<'a> {
     spec: &'a RunSpec,
     pids: Vec<u32>,
     /// Per agent: its process runs on another host (its pid means nothing here).
+    #[cfg(feature = "zenoh")]
     remote: Vec<bool>,
     /// Tells remote agents to die.
+    #[cfg(feature = "zenoh")]
     killer: Option<Killer>,
     started: Instant,
     kill_sent: Vec<bool>,
@@ -256,7 +259,9 @@ impl<'a> AgentProcesses<'a> {
                 CpuMeter::start(&pids)
             },
             pids,
+            #[cfg(feature = "zenoh")]
             remote: vec![false; n],
+            #[cfg(feature = "zenoh")]
             killer: None,
             started: Instant::now(),
             kill_sent: vec![false; n],
@@ -267,6 +272,7 @@ impl<'a> AgentProcesses<'a> {
 
     /// Supervises agents of which those marked `remote` run on other hosts: they are killed
     /// by `killer`'s order, and their CPU is not metered.
+    #[cfg(feature = "zenoh")]
     pub fn with_remote(
         spec: &'a RunSpec,
         pids: Vec<u32>,
@@ -298,15 +304,13 @@ impl Supervisor for AgentProcesses<'_> {
         let faults = &self.spec.scenario.faults;
         for i in 0..self.pids.len() {
             if faults.killed(i as u32, t) && !std::mem::replace(&mut self.kill_sent[i], true) {
-                match (&self.killer, self.remote[i]) {
-                    (Some(killer), true) => {
-                        let _ = killer.kill(i as u32);
-                    }
-                    _ => {
-                        if let Ok(pid) = i32::try_from(self.pids[i]) {
-                            let _ = kill(Pid::from_raw(pid), Signal::SIGKILL);
-                        }
-                    }
+                #[cfg(feature = "zenoh")]
+                if let (Some(killer), true) = (&self.killer, self.remote[i]) {
+                    let _ = killer.kill(i as u32);
+                    continue;
+                }
+                if let Ok(pid) = i32::try_from(self.pids[i]) {
+                    let _ = kill(Pid::from_raw(pid), Signal::SIGKILL);
                 }
             }
         }
