@@ -179,6 +179,18 @@ pub fn constraints(
 mod tests {
     use super::*;
 
+    /// Table 1's values, D_s_thr = 50 m and T_h = 10 s.
+    fn table_1_layer() -> Layer {
+        Layer {
+            d: 0.5,
+            d_s: 50.0,
+            kappa: 0.25,
+            a_thr_max: 20.0,
+            v_thr_max: 350.0,
+            t_h: 10.0,
+        }
+    }
+
     /// The first t on a fine grid at which the reach condition holds.
     fn reach_by_grid(p_r: &Vec3, v: &Vec3, vt: f64, ds: f64, t_max: f64) -> f64 {
         (0..=400_000)
@@ -269,14 +281,7 @@ mod tests {
     fn a_threat_on_a_collision_course_comes_before_a_sooner_one_passing_wide() {
         let own = Vec3::zeros();
         let vel = Vec3::new(300.0, 0.0, 0.0);
-        let layer = Layer {
-            d: 0.5,
-            d_s: 50.0,
-            kappa: 0.25,
-            a_thr_max: 20.0,
-            v_thr_max: 350.0,
-            t_h: 10.0,
-        };
+        let layer = table_1_layer();
         // A: 1.2 km ahead, 400 m to the side (outside its cone, ρ ≈ 245 m). B: 1.6 km ahead,
         // 20 m off the line: on a collision course, though A could reach the UAV sooner.
         let a = Track {
@@ -308,14 +313,7 @@ mod tests {
             // Far to the side, receding: out of the horizon.
             track(2, [0.0, 3900.0, 0.0], [0.0, 250.0, 0.0]),
         ];
-        let layer = Layer {
-            d: 0.5,
-            d_s: 50.0,
-            kappa: 0.25,
-            a_thr_max: 20.0,
-            v_thr_max: 350.0,
-            t_h: 10.0,
-        };
+        let layer = table_1_layer();
         let cs = constraints(&own, &vel, &threats, Some(0), &layer);
         let ids: Vec<u32> = cs.iter().map(|c| c.id).collect();
         assert_eq!(ids, vec![1, 0]);
