@@ -51,8 +51,7 @@ pub enum MessageKind {
     AgentReport = 3,
     /// The world's tick for one agent: observation and the radio's delivery list.
     AgentTick = 4,
-    /// An agent's end-of-run account (since protocol 2; with `decide_cpu` since 3, `lost_wakeups`
-    /// since 4).
+    /// An agent's end-of-run account.
     AgentFinal = 5,
 }
 
@@ -671,19 +670,20 @@ impl Wire for AgentFinal {
     fn validate(&self, n_agents: usize) -> Result<(), CodecError> {
         agent_id("final.agent", self.agent, n_agents)?;
         for (field, h) in [
-            ("final.allocation", &self.allocation),
-            ("final.selection", &self.selection),
-            ("final.guidance", &self.guidance),
-            ("final.safety", &self.safety),
-            ("final.decide", &self.decide),
-            ("final.decide_cpu", &self.decide_cpu),
-            ("final.observe_to_publish", &self.observe_to_publish),
+            ("final.allocation", &self.timings.allocation),
+            ("final.selection", &self.timings.selection),
+            ("final.guidance", &self.timings.guidance),
+            ("final.safety", &self.timings.safety),
+            ("final.decide", &self.timings.decide),
+            ("final.decide_cpu", &self.timings.decide_cpu),
+            ("final.observe_to_publish", &self.timings.observe_to_publish),
         ] {
             latency_stats(field, h)?;
         }
         // The CPU-time clock times the very decisions the wall clock times, or none at all
         // (no such clock): any other count is not this agent's account.
-        if self.decide_cpu.count != 0 && self.decide_cpu.count != self.decide.count {
+        let t = &self.timings;
+        if t.decide_cpu.count != 0 && t.decide_cpu.count != t.decide.count {
             return Err(CodecError::Inconsistent {
                 field: "final.decide_cpu",
                 other: "final.decide",

@@ -7,7 +7,7 @@
 //!
 //! `run-in-process-scaled/n<N>` is the in-process leg of `hawk bench` (paper-4.1 scaled to N
 //! UAVs, N + 4 targets, N threats, 2 s of sim time: the auction's busiest stretch), with the
-//! agent-ticks as criterion's elements, so its throughput is the inverse of issue 16's
+//! agent-ticks as criterion's elements, so its throughput is the inverse of `hawk bench`'s
 //! "µs per agent-tick".
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};

@@ -1,4 +1,4 @@
-//! Why a UAV missed: the last dodge before it passed its target (issue 13).
+//! Why a UAV missed: the last dodge before it passed its target.
 //!
 //! A *dodge* is a run of consecutive ticks in which the safety layer changed the command by at
 //! least [`DODGE_MIN`] (‖u_safe‖). For each UAV the log keeps, at the tick where the UAV came
@@ -15,7 +15,7 @@
 
 use hawk_model::msg::{ObjectKind, Telemetry, WorldRow};
 use hawk_model::Vec3;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// ‖u_safe‖ (m/s²) from which a tick counts as dodging: well above round-off and the
 /// lightest touch of the peer layer, well below a manoeuvre that moves a 350 m/s UAV off its
@@ -23,7 +23,7 @@ use serde::Serialize;
 pub const DODGE_MIN: f64 = 1.0;
 
 /// What a dodge reacted to.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum DodgeCause {
     /// A threat: the filter's threat constraint acted.
@@ -46,7 +46,7 @@ impl DodgeCause {
 }
 
 /// One dodge, as it began.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Dodge {
     /// When it began (s).
     pub t_s: f64,
@@ -69,7 +69,7 @@ pub struct Dodge {
 }
 
 /// A UAV's pass of its target.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Pass {
     /// The target it was flying for at its closest approach.
     pub target: i32,

@@ -11,7 +11,9 @@
 //! agent descheduled mid-decide — 65 processes on 2 cores — adds wall time, not CPU time).
 
 use hawk_agent::decide::{tick_timed, Layer, Memory, Stopwatch};
-use hawk_model::msg::{AgentFinal, AgentReport, LatencyStats, Observation, PeerMessage};
+use hawk_model::msg::{
+    AgentFinal, AgentReport, DecisionLatency, LatencyStats, Observation, PeerMessage,
+};
 use hdrhistogram::Histogram;
 use nix::time::{clock_gettime, ClockId};
 use std::time::{Duration, Instant};
@@ -286,19 +288,21 @@ impl AgentTimings {
         }
         AgentFinal {
             agent,
-            allocation: stats(&self.allocation),
-            selection: stats(&self.selection),
-            guidance: stats(&self.guidance),
-            safety: stats(&self.safety),
-            decide: stats(&self.decide),
-            // A CPU clock that failed on some tick leaves the distribution short of ticks:
-            // report none rather than one over different decisions than `decide`'s.
-            decide_cpu: if self.decide_cpu.len() == self.decide.len() {
-                stats(&self.decide_cpu)
-            } else {
-                LatencyStats::default()
+            timings: DecisionLatency {
+                allocation: stats(&self.allocation),
+                selection: stats(&self.selection),
+                guidance: stats(&self.guidance),
+                safety: stats(&self.safety),
+                decide: stats(&self.decide),
+                // A CPU clock that failed on some tick leaves the distribution short of ticks:
+                // report none rather than one over different decisions than `decide`'s.
+                decide_cpu: if self.decide_cpu.len() == self.decide.len() {
+                    stats(&self.decide_cpu)
+                } else {
+                    LatencyStats::default()
+                },
+                observe_to_publish: stats(&self.observe_to_publish),
             },
-            observe_to_publish: stats(&self.observe_to_publish),
             rejected: Vec::new(),
             skipped_ticks: 0,
             missing_peers: 0,
@@ -523,9 +527,12 @@ mod tests {
                 t.put(Timed::DecideCpu, Duration::from_micros(cpu));
             }
         }
-        assert_eq!(t.account(0, None).decide_cpu, LatencyStats::default());
+        assert_eq!(
+            t.account(0, None).timings.decide_cpu,
+            LatencyStats::default()
+        );
         t.put(Timed::DecideCpu, Duration::from_micros(25));
-        let a = t.account(0, None);
+        let a = t.account(0, None).timings;
         assert_eq!(a.decide_cpu.count, 3);
         assert_eq!(a.decide.count, 3);
         assert!(a.decide_cpu.p50 <= a.decide.p50, "{a:?}");
@@ -558,7 +565,7 @@ mod tests {
                         }
                     }
                 }
-                let a = batched.account(3, None);
+                let a = batched.account(3, None).timings;
                 let want: Vec<LatencyStats> = direct.iter().map(stats).collect();
                 prop_assert_eq!(a.allocation, want[0]);
                 prop_assert_eq!(a.selection, want[1]);

@@ -3,8 +3,8 @@
 //! From the top down: [`cli`] parses the command line into a [`command`] (or a campaign,
 //! bench or process command) and maps its [`error::Failure`] to the exit code; commands read
 //! their input through [`input`], play it with the [`engine`] in this process or with the
-//! [`runtime`] in one process per UAV, and write through [`output`]. No module imports one
-//! above it.
+//! [`runtime`] in one process per UAV, and write through [`output`]; hawk's own JSON files
+//! are written and read back through [`json_file`]. No module imports one above it.
 
 #![warn(missing_docs)]
 
@@ -16,6 +16,7 @@ pub mod diagnose;
 pub mod engine;
 pub mod error;
 pub mod input;
+pub mod json_file;
 pub mod latency;
 pub mod output;
 pub mod pace;

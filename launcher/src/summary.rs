@@ -5,18 +5,20 @@
 //! is timing), `processes` (pids, startup time, when a dead process was seen) and
 //! `realtime`. Compare summaries without those ([`WALL_CLOCK_FIELDS`]).
 
+use crate::json_file::{self, JsonFileError};
 use crate::pace::Pacer;
-use hawk_model::msg::LatencyStats;
+use hawk_model::msg::{DecisionLatency, LatencyStats};
 use hawk_model::scenario::{Faults, GilbertElliott};
 use hawk_world::{MessageCounts, World, WorldEvent, WorldEventKind};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+use std::path::Path;
 
 /// One injected agent fault and what the world made of it.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FaultRecord {
     /// `kill` or `stall`.
-    pub kind: &'static str,
+    pub kind: String,
     /// The agent (and UAV) it was injected into.
     pub agent: u32,
     /// When it was injected (s).
@@ -30,7 +32,7 @@ pub struct FaultRecord {
 }
 
 /// The radio faults of the run (`[faults]` link settings).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LinkFaults {
     /// `faults.drop_probability`: independent loss of each message on each link, in [0, 1].
     pub drop_probability: f64,
@@ -42,13 +44,13 @@ pub struct LinkFaults {
 }
 
 /// One UAV's outcome (`uavs[]` of `summary.json`); replays exactly.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct UavSummary {
     /// The UAV's id, the same as its agent's.
     pub id: u32,
     /// Its status at the end: `flying`, `arrived`, `killed`, `collided` or `lost`
     /// ([`UavStatus`](hawk_world::referee::UavStatus)).
-    pub status: &'static str,
+    pub status: String,
     /// The last anchor its agent reported (−1: none): its CBBA allocation, the paper's (21)–(23).
     pub anchor: i32,
     /// The last target its agent reported (−1: none): its selection, (24)–(31), the only target
@@ -72,14 +74,14 @@ pub struct UavSummary {
 
 /// `summary.json`: the outcome of one run. Every field replays for the same scenario and
 /// seed except those of [`WALL_CLOCK_FIELDS`].
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     /// The scenario's `name`.
     pub scenario: String,
     /// The run's seed: of the initial state and of every fault decision.
     pub seed: u64,
     /// `in-process` or `multi-process` (one process per UAV and one for the world).
-    pub mode: &'static str,
+    pub mode: String,
     /// The safety method played, by name (`--safety`: `proposed`, `none`, `apf`, …).
     pub method: String,
     /// Whether the mission succeeded: no failure cause, i.e. every UAV arrived, each at a
@@ -119,6 +121,9 @@ pub struct Summary {
     /// The processes of a multi-process run; absent for an in-process run.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub processes: Option<Processes>,
+    /// The run folder is still being written: its `summary.json` says `true` until every other
+    /// file is in place, so a folder left by a kill mid-write says so.
+    pub interrupted: bool,
 }
 
 /// The fields of `summary.json` that depend on the wall clock, not on the scenario and seed.
@@ -126,10 +131,10 @@ pub const WALL_CLOCK_FIELDS: [&str; 5] = ["wall_time_s", "latency", "bus", "proc
 
 /// `latency`: microseconds, per agent and for the world's tick. A wall-clock section: it does
 /// not replay.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LatencySection {
     /// Always `"us"`.
-    pub unit: &'static str,
+    pub unit: String,
     /// Whether ticks and decisions were timed; `false` under `--no-latency`, where every
     /// distribution below has `count` 0 and only the CPU and peak-RSS figures are measured.
     pub timed: bool,
@@ -148,7 +153,7 @@ pub struct LatencySection {
 /// scheduler's accounts (`/proc/<pid>/schedstat`, the world's and each agent's main thread,
 /// read when the first tick starts and when the last one ends). Tick *times* on a shared
 /// machine move with whatever else runs; what a tick costs in CPU moves far less.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CpuSection {
     /// World and agents together.
     pub per_tick_us: f64,
@@ -177,26 +182,14 @@ impl CpuSection {
 }
 
 /// One agent's timings.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AgentLatency {
     /// The agent's id (the UAV it flies).
     pub id: u32,
-    /// Time per decision in the CBBA allocation layer, (21)–(23).
-    pub allocation: LatencyStats,
-    /// Time per decision in target selection, (24)–(31).
-    pub selection: LatencyStats,
-    /// Time per decision in the guidance law: PN+PP and the time-to-go consensus, (32)–(46).
-    pub guidance: LatencyStats,
-    /// Time per decision in the safety filter of the method, (47)–(58) for the proposed one.
-    pub safety: LatencyStats,
-    /// The whole decision (all layers and the integration of the own dynamics), wall clock:
-    /// preemption included (on a loaded machine an agent descheduled mid-decide shows here).
-    pub decide: LatencyStats,
-    /// The same decisions in the agent thread's CPU time: what the code costs. Each sample is
-    /// at most its wall-clock sample; all zero (`count` 0) where the OS has no such clock.
-    pub decide_cpu: LatencyStats,
-    /// From the observation in hand to the state published.
-    pub observe_to_publish: LatencyStats,
+    /// Its decisions' timings, as its [`AgentFinal`](hawk_model::msg::AgentFinal) carried
+    /// them (inline in the JSON, beside `id`).
+    #[serde(flatten)]
+    pub timings: DecisionLatency,
     /// Ticks whose report missed the world's deadline (real time: the tick period; lockstep:
     /// the `--deadline` of the world process).
     pub deadline_misses: u64,
@@ -206,7 +199,7 @@ pub struct AgentLatency {
 
 /// `bus`: the transport's counters, world side and each agent's side. A wall-clock section
 /// (which frames raced which is timing): it does not replay.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BusSection {
     /// The world process's side.
     pub world: WorldBus,
@@ -215,7 +208,7 @@ pub struct BusSection {
 }
 
 /// [`hawk_bus::ipc::WorldStats`] as JSON.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct WorldBus {
     /// Report frames rejected, by cause.
     pub rejected: BTreeMap<String, u64>,
@@ -229,7 +222,7 @@ pub struct WorldBus {
 }
 
 /// [`hawk_bus::ipc::AgentStats`] of one agent as JSON.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AgentBus {
     /// The agent's id.
     pub id: u32,
@@ -245,7 +238,7 @@ pub struct AgentBus {
 }
 
 /// `realtime`: the world ticked on the wall clock. A wall-clock section: it does not replay.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Realtime {
     /// Simulated seconds per wall second.
     pub speed: f64,
@@ -273,12 +266,12 @@ impl Realtime {
 
 /// `processes`: who took part in a multi-process run. A wall-clock section (pids, startup
 /// time, when a dead process was seen): it does not replay.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Processes {
     /// The run's id: its iceoryx2 namespace, or the prefix of its zenoh keys.
     pub run_id: String,
     /// The transport between the processes: `iceoryx2` or `zenoh`.
-    pub transport: &'static str,
+    pub transport: String,
     /// Process id of the `hawk run` launcher.
     pub launcher_pid: u32,
     /// Process id of the world process (`hawk world`).
@@ -287,7 +280,7 @@ pub struct Processes {
     pub agent_pids: Vec<u32>,
     /// Per agent, the host its process runs on, when it told (over zenoh; empty over
     /// iceoryx2: all on the world's host).
-    #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub agent_hosts: Vec<String>,
     /// From the world's start until every agent was connected (s).
     pub startup_s: f64,
@@ -296,7 +289,7 @@ pub struct Processes {
 }
 
 /// An agent process that died during the run.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ProcessDeath {
     /// The agent's id.
     pub agent: u32,
@@ -317,6 +310,16 @@ fn finite_min(d: f64) -> Option<f64> {
 }
 
 impl Summary {
+    /// The text of `summary.json` ([`json_file::to_sorted_text`]: keys in lexical order).
+    pub fn to_text(&self) -> serde_json::Result<String> {
+        json_file::to_sorted_text(self)
+    }
+
+    /// Reads the `summary.json` at `path`; an error names the file and the key.
+    pub fn read(path: &Path) -> Result<Summary, JsonFileError> {
+        json_file::read(path)
+    }
+
     /// Fills each UAV's `pass` from the run's rows.
     pub fn with_passes(mut self, passes: &[Option<crate::diagnose::Pass>]) -> Summary {
         for (u, p) in self.uavs.iter_mut().zip(passes) {
@@ -341,7 +344,7 @@ impl Summary {
             .iter()
             .map(|u| UavSummary {
                 id: u.id,
-                status: u.status.name(),
+                status: u.status.name().to_owned(),
                 anchor: u.anchor,
                 target: u.target,
                 arrival_time_s: u.arrival_time,
@@ -359,7 +362,7 @@ impl Summary {
         Summary {
             scenario: scenario.to_string(),
             seed,
-            mode,
+            mode: mode.to_owned(),
             method: method.to_string(),
             success,
             failure,
@@ -376,6 +379,7 @@ impl Summary {
             bus: None,
             realtime: None,
             processes: None,
+            interrupted: false,
         }
     }
 }
@@ -401,7 +405,7 @@ pub fn fault_records(f: &Faults, events: &[WorldEvent]) -> Vec<FaultRecord> {
             .map(|e| e.t)
     };
     let kills = f.kill.iter().map(|k| FaultRecord {
-        kind: "kill",
+        kind: "kill".to_owned(),
         agent: k.agent,
         at_s: k.at_s,
         duration_s: None,
@@ -412,7 +416,7 @@ pub fn fault_records(f: &Faults, events: &[WorldEvent]) -> Vec<FaultRecord> {
         let detected = first(s.agent, WorldEventKind::Lost, s.from_s)
             .filter(|&t| t <= s.from_s + s.duration_s + 1e-9);
         FaultRecord {
-            kind: "stall",
+            kind: "stall".to_owned(),
             agent: s.agent,
             at_s: s.from_s,
             duration_s: Some(s.duration_s),
@@ -463,4 +467,59 @@ fn failure_reason(uavs: &[UavSummary], m: &MessageCounts, shared: &[(i32, Vec<u3
         ));
     }
     parts.join("; ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `summary.json` files as hawk wrote them: a multi-process run in real time with a kill, a
+    /// stall, lossy links and a dodge; an in-process run.
+    const FILES: [(&str, &str); 2] = [
+        (
+            "summary-multi-process.json",
+            include_str!("../tests/data/summary-multi-process.json"),
+        ),
+        (
+            "summary-in-process.json",
+            include_str!("../tests/data/summary-in-process.json"),
+        ),
+    ];
+
+    #[test]
+    fn summary_json_reads_back_into_the_bytes_it_was_read_from() {
+        for (name, text) in FILES {
+            let file: Summary = json_file::from_text(Path::new(name), text).unwrap();
+            let written = file.to_text().unwrap();
+            assert_eq!(written, text, "{name}");
+            let again: Summary = json_file::from_text(Path::new(name), &written).unwrap();
+            assert_eq!(again, file, "{name}");
+        }
+        let (name, text) = FILES[0];
+        let s = json_file::from_text::<Summary>(Path::new(name), text).unwrap();
+        assert!(s.realtime.is_some() && s.bus.is_some() && !s.faults.is_empty());
+        let lat = s.latency.expect("a latency section");
+        assert!(lat.agents.iter().all(|a| a.timings.decide.count > 0));
+    }
+
+    #[test]
+    fn a_malformed_summary_is_refused_naming_the_file_and_the_key() {
+        let (name, text) = FILES[0];
+        let bad = text.replacen("\"ticks\": 75,", "\"ticks\": \"75\",", 1);
+        let e = json_file::from_text::<Summary>(Path::new(name), &bad).unwrap_err();
+        let msg = e.to_string();
+        assert!(
+            msg.starts_with(&format!("{name}: key `ticks`: invalid type: string \"75\"")),
+            "{msg}"
+        );
+        let bad = text.replacen("\"deadline_misses\": ", "\"deadline_missed\": ", 1);
+        let msg = json_file::from_text::<Summary>(Path::new(name), &bad)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            msg.starts_with(&format!("{name}: key `latency.agents[0]"))
+                && msg.contains("missing field `deadline_misses`"),
+            "{msg}"
+        );
+    }
 }

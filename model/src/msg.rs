@@ -301,30 +301,42 @@ pub struct LatencyStats {
     pub max: f64,
 }
 
-/// What an agent process sends the world once, after its last tick (protocol 4: protocol 2
-/// plus `decide_cpu` (3) and `lost_wakeups` (4)): its own timings of every tick and what its
-/// transport saw.
+/// One agent's timings of its decisions over the run, layer by layer: what its
+/// [`AgentFinal`] carries to the world and what `summary.json` reports of it (its
+/// `latency.agents[]`, flattened there beside the agent's id).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct DecisionLatency {
+    /// Upper layer, CBBA allocation, (21)–(23).
+    pub allocation: LatencyStats,
+    /// Upper layer, target selection, (24)–(31).
+    pub selection: LatencyStats,
+    /// Middle layer, pursuit + time synchronisation: PN+PP and the time-to-go consensus,
+    /// (32)–(46).
+    pub guidance: LatencyStats,
+    /// Lower layer, the safety filter of the method, (47)–(58) for the proposed one.
+    pub safety: LatencyStats,
+    /// The whole decision with the integration of the own dynamics (wall clock: what the
+    /// swarm waits for, preemption included; on a loaded machine an agent descheduled
+    /// mid-decide shows here).
+    pub decide: LatencyStats,
+    /// The same decisions in the thread's CPU time (`CLOCK_THREAD_CPUTIME_ID`): what the code
+    /// costs, free of the time the agent spent descheduled. One sample per `decide` sample
+    /// (`count` equal, each at most its wall-clock sample), or none (`count` 0) where the OS
+    /// has no such clock.
+    pub decide_cpu: LatencyStats,
+    /// From the observation in hand to the state published.
+    pub observe_to_publish: LatencyStats,
+}
+
+/// What an agent process sends the world once, after its last tick: its own timings of every
+/// tick and what its transport saw. The timings are a nested struct, which the codec's
+/// bincode lays out exactly as the same fields written inline.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AgentFinal {
     /// The reporting agent (UAV id).
     pub agent: u32,
-    /// Upper layer, CBBA allocation.
-    pub allocation: LatencyStats,
-    /// Upper layer, target selection.
-    pub selection: LatencyStats,
-    /// Middle layer, pursuit + time synchronisation.
-    pub guidance: LatencyStats,
-    /// Lower layer, the safety filter.
-    pub safety: LatencyStats,
-    /// The whole decision with the integration of the own dynamics (wall clock: what the
-    /// swarm waits for, preemption included).
-    pub decide: LatencyStats,
-    /// The same decisions in the thread's CPU time (`CLOCK_THREAD_CPUTIME_ID`): what the code
-    /// costs, free of the time the agent spent descheduled. One sample per `decide` sample
-    /// (`count` equal), or none (`count` 0) where the OS has no such clock.
-    pub decide_cpu: LatencyStats,
-    /// From the observation in hand to the state published.
-    pub observe_to_publish: LatencyStats,
+    /// Its decisions' timings.
+    pub timings: DecisionLatency,
     /// Frames rejected by cause (cause names are short ASCII labels).
     pub rejected: Vec<(String, u64)>,
     /// Ticks skipped because a newer one was waiting.

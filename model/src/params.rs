@@ -119,9 +119,9 @@ pub struct Params {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum PeerRule {
-    /// The lowest ψ_peer at the command among every peer heard within D_com (hawk before
-    /// issue 13): in the synchronised final approach some conflict is always predicted for
-    /// around or after arrival, and it steers.
+    /// The lowest ψ_peer at the command among every peer heard within D_com: in the
+    /// synchronised final approach some conflict is always predicted for around or after
+    /// arrival, and it steers.
     LowestPsi,
     /// The nearest peer within D_det,uav, like the nearest threat of (56).
     Nearest,

@@ -13,13 +13,13 @@ use crate::faults::{Fate, FaultModel};
 use hawk_model::comm::in_range;
 use hawk_model::scenario::Faults;
 use hawk_model::Vec3;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 /// Message counters, per (sender, receiver) pair:
 /// `sent = delivered + dropped_range + dropped_fault + expired + in_flight`, and
 /// `delivered_late ≤ delivered`.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct MessageCounts {
     /// Broadcasts, counted once per potential receiver (every other agent on the air).
     pub sent: u64,

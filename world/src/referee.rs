@@ -10,6 +10,9 @@
 
 pub use crate::truth::UavStatus;
 use crate::truth::UavTruth;
+/// The referee's radii (m): the scenario's `[outcome]` table itself, each radius compared with
+/// the closest approach within a tick ([`closest_approach_at`]).
+pub use hawk_model::scenario::Outcome;
 use hawk_model::{TargetState, ThreatState, UavState, Vec3};
 use serde::Serialize;
 
@@ -146,19 +149,6 @@ impl Failures {
             .collect::<Vec<_>>()
             .join("+")
     }
-}
-
-/// Outcome radii (m) from the scenario's `[outcome]` table, each compared with the closest
-/// approach within a tick ([`closest_approach_at`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Outcome {
-    /// A live threat this close kills the UAV (m). The paper-4.1 scenario uses D_safe,uav =
-    /// 40 m, the radius the safety layer (47)–(58) keeps threats out of.
-    pub kill_radius: f64,
-    /// The UAV's selected target this close counts as captured: the UAV arrived (m).
-    pub capture_radius: f64,
-    /// Two flying UAVs this close collide (m).
-    pub collision_radius: f64,
 }
 
 /// The segment [t_k, t_{k+1}] of one tick as the referee sees it: every vehicle at both ends.

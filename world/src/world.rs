@@ -36,7 +36,7 @@ use hawk_model::scenario::{InitialState, Scenario};
 use hawk_model::target::step_target;
 use hawk_model::threat::{step_threat, threat_accel};
 use hawk_model::{Params, TargetState, ThreatState, UavState, Vec3};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// What the world needs from a scenario.
 #[derive(Debug, Clone)]
@@ -66,11 +66,7 @@ impl WorldConfig {
     pub fn of_scenario(scenario: &Scenario, duration: f64, seed: u64) -> WorldConfig {
         WorldConfig {
             params: scenario.params.clone(),
-            outcome: Outcome {
-                kill_radius: scenario.outcome.kill_radius,
-                capture_radius: scenario.outcome.capture_radius,
-                collision_radius: scenario.outcome.collision_radius,
-            },
+            outcome: scenario.outcome,
             dt: scenario.dt,
             duration,
             faults: scenario.faults.clone(),
@@ -86,7 +82,7 @@ impl WorldConfig {
 pub const LOST_AFTER_MISSED_DEFAULT: u32 = 25;
 
 /// Kind of a world event.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum WorldEventKind {
     /// The agent missed M reports in a row (or its process died): status `lost`.
@@ -96,7 +92,7 @@ pub enum WorldEventKind {
 }
 
 /// Something the world noticed about an agent.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct WorldEvent {
     /// The tick during which the world noticed (its `end_tick`, or the tick of a
     /// [`World::mark_lost`]).

@@ -174,17 +174,49 @@ impl Cbba {
     /// and winner ids in range; anything else is ignored whole (a malformed or foreign table
     /// must not corrupt ours, and never panic).
     fn usable(&self, sender: u32, t: &CbbaTables) -> bool {
+        self.usable_frame(sender, t) && self.claims_in_range(t)
+    }
+
+    /// [`Cbba::usable`] but for the bids and winners: sender, generation, sizes and stamps.
+    fn usable_frame(&self, sender: u32, t: &CbbaTables) -> bool {
         (sender as usize) < self.n_agents
             && sender != self.id
             && t.generation == self.generation
             && t.winners.len() == self.n_tasks
             && t.bids.len() == self.n_tasks
             && t.stamps.len() == self.n_agents
-            && all_of(&t.bids, |b| b.is_finite())
             && all_of(&t.stamps, |s| !s.is_nan())
+    }
+
+    /// The rest of [`Cbba::usable`]: finite bids, winner ids in range.
+    fn claims_in_range(&self, t: &CbbaTables) -> bool {
+        all_of(&t.bids, |b| b.is_finite())
             && all_of(&t.winners, |&w| {
                 (-1..self.n_agents as i64).contains(&i64::from(w))
             })
+    }
+
+    /// Whether `t` holds every entry exactly as we do: the same winner and the same bid bit
+    /// for bit, for every task (and as many tasks). Our own bids are always finite and our
+    /// winners in range, so such a table passes [`Cbba::claims_in_range`] without looking.
+    fn same_claims(&self, t: &CbbaTables) -> bool {
+        t.winners.len() == self.n_tasks
+            && t.bids.len() == self.n_tasks
+            && self.same_winners(t)
+            && t.bids
+                .iter()
+                .zip(&self.bids)
+                .fold(true, |acc, (y, b)| acc & (y.to_bits() == b.to_bits()))
+    }
+
+    /// Whether `t` names the same winner as we do for every task, `t.winners` as long as ours.
+    /// A fold without early exits (vector code): once converged the tables agree everywhere.
+    fn same_winners(&self, t: &CbbaTables) -> bool {
+        t.winners.len() == self.winners.len()
+            && t.winners
+                .iter()
+                .zip(&self.winners)
+                .fold(true, |acc, (&z, w)| acc & (z == w.map_or(-1, |x| x as i32)))
     }
 
     fn who(&self, k: u32, w: Option<u32>) -> Who {
@@ -308,13 +340,21 @@ impl Cbba {
         // checking each message where it is used picks the same ones as checking all first.
         // The first pass remembers its verdicts (bit i for message i; a message past the 64th
         // is simply checked again) so that the second need not re-scan the tables.
+        //
+        // A table that agrees with ours entry for entry (the converged auction, most of a run)
+        // is usable exactly when its frame is (see `same_claims`), and the shortcut would skip
+        // every one of its entries: it is settled by one comparison of the tables.
         let mut usable_mask = 0u64;
         for (i, &(k, t)) in msgs.iter().enumerate() {
-            if !self.usable(k, t) {
+            let agreed = shortcut && self.same_claims(t);
+            if !(self.usable_frame(k, t) && (agreed || self.claims_in_range(t))) {
                 continue;
             }
             if i < 64 {
                 usable_mask |= 1 << i;
+            }
+            if agreed {
+                continue;
             }
             for j in 0..self.n_tasks {
                 let yk = t.bids[j];
@@ -349,12 +389,12 @@ impl Cbba {
                 continue;
             }
             // s_in = max(s_in, s_kn) for n ≠ i: merged over every n, then s_ii put back (a
-            // loop without the exception compiles to vector max; no stamp is NaN here).
+            // loop without the exception compiles to vector max; no stamp is NaN here). A
+            // select, not a conditional store: which stamps are newer changes every tick, so
+            // a branch on it is mispredicted.
             let own = self.stamps[me];
             for (o, &s) in self.stamps.iter_mut().zip(&t.stamps) {
-                if s > *o {
-                    *o = s;
-                }
+                *o = if s > *o { s } else { *o };
             }
             self.stamps[me] = own;
             self.stamps[k as usize] = self.stamps[k as usize].max(now);
@@ -386,14 +426,17 @@ impl Cbba {
     /// [`Cbba::conflict_free_with`] over any sequence of tables, comparing in place (no copy
     /// of the own tables: it runs every tick).
     pub fn agrees_with<'a>(&self, others: impl IntoIterator<Item = &'a CbbaTables>) -> bool {
+        // Whole-table folds without early exits (vector code); the tables are a few entries
+        // wide and, once converged, agree everywhere, so an early exit would save nothing.
         others.into_iter().all(|t| {
             t.generation == self.generation
                 && t.winners.len() == self.winners.len()
-                && t.winners
+                && t.bids.len() == self.bids.len()
+                && self.same_winners(t)
+                && t.bids
                     .iter()
-                    .zip(&self.winners)
-                    .all(|(&z, w)| z == w.map_or(-1, |x| x as i32))
-                && t.bids[..] == self.bids[..]
+                    .zip(&self.bids)
+                    .fold(true, |acc, (y, b)| acc & (y == b))
         })
     }
 

@@ -47,7 +47,7 @@ use hawk_model::{Params, Vec3};
 
 use super::cbba::{Cbba, NEVER};
 use super::sphere::{
-    anchor_point, anchor_points, anchor_score, task_sphere_with, SphereOrder, TaskSphere,
+    anchor_dir, anchor_on, anchor_points, anchor_score, task_sphere_with, SphereOrder, TaskSphere,
 };
 
 /// Default T_loss (s): a peer with no news for this long is taken as lost. Long against a
@@ -134,6 +134,9 @@ pub struct Allocator {
     reopens: u64,
     /// (anchor, bid) at the last locally converged step.
     settled: Option<(Option<usize>, f64)>,
+    /// (N, m, direction) of the anchor flown for last tick: its direction depends on (N, m)
+    /// alone, and it rarely changes, so its sine and cosine are not taken again every tick.
+    dir: Option<(usize, usize, Vec3)>,
 }
 
 impl Allocator {
@@ -160,6 +163,7 @@ impl Allocator {
             pending: None,
             reopens: 0,
             settled: None,
+            dir: None,
         }
     }
 
@@ -285,7 +289,7 @@ impl Allocator {
             _ => (self.cbba.assigned(), self.cbba.winning_bid()),
         };
         let anchor_pos = match (anchor, &sphere) {
-            (Some(m), Some(s)) => anchor_point(s, n_tasks, m),
+            (Some(m), Some(s)) => self.anchor_dir(n_tasks, m).map(|d| anchor_on(s, &d)),
             _ => None,
         };
         AllocationStep {
@@ -294,6 +298,18 @@ impl Allocator {
             bid,
             converged,
             sphere,
+        }
+    }
+
+    /// [`anchor_dir`]`(n, m)`, kept from the last call with the same (n, m).
+    fn anchor_dir(&mut self, n: usize, m: usize) -> Option<Vec3> {
+        match self.dir {
+            Some((kn, km, d)) if (kn, km) == (n, m) => Some(d),
+            _ => {
+                let d = anchor_dir(n, m)?;
+                self.dir = Some((n, m, d));
+                Some(d)
+            }
         }
     }
 
@@ -307,10 +323,13 @@ impl Allocator {
             }
             self.last_news[k] = self.last_news[k].max(now);
             if t.stamps.len() == self.n_agents {
-                for (n, &s) in t.stamps.iter().enumerate() {
-                    if s.is_finite() && s > self.last_news[n] {
-                        self.last_news[n] = s.min(now);
-                    }
+                // A select, not a conditional store (as in the stamps' merge of the consensus).
+                for (last, &s) in self.last_news.iter_mut().zip(&t.stamps) {
+                    *last = if s.is_finite() && s > *last {
+                        s.min(now)
+                    } else {
+                        *last
+                    };
                 }
             }
         }

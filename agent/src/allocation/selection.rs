@@ -106,8 +106,11 @@ fn usable(targets: &[Track], out: &mut Vec<Tg>) {
 pub struct SelectionScratch {
     all: Vec<Tg>,
     avail: Vec<usize>,
+    /// The targets named by a claim that beats ours.
+    lost: Vec<u32>,
     pool: Vec<usize>,
-    /// Per usable target: distance to the own anchor.
+    /// Per usable target: distance to the own anchor (read only where it is set: see
+    /// [`select_target_with`]).
     to_anchor: Vec<f64>,
     /// Per usable target (only those in the pool are set): margin and density scores.
     margin: Vec<f64>,
@@ -115,18 +118,24 @@ pub struct SelectionScratch {
 }
 
 /// Whether a peer's claim takes `target` away from agent `id` with claim `strength`.
+#[cfg(test)]
 fn claimed_away(id: u32, strength: f64, target: u32, claims: &[Claim]) -> bool {
+    claims
+        .iter()
+        .any(|c| c.target == target && outclaims(id, strength, c))
+}
+
+/// Whether claim `c` beats agent `id`'s own claim of strength `strength` (on whatever target
+/// it names): a peer's, not NaN, stronger, or as strong from a lower id.
+fn outclaims(id: u32, strength: f64, c: &Claim) -> bool {
     let own = if strength.is_nan() {
         f64::NEG_INFINITY
     } else {
         strength
     };
-    claims.iter().any(|c| {
-        c.sender != id
-            && c.target == target
-            && !c.strength.is_nan()
-            && (c.strength > own || (c.strength == own && c.sender < id))
-    })
+    c.sender != id
+        && !c.strength.is_nan()
+        && (c.strength > own || (c.strength == own && c.sender < id))
 }
 
 /// Index in `pool` of the largest `score` (NaN never wins; ties: lower target id).
@@ -157,6 +166,17 @@ struct NeighbourSums {
     n: usize,
 }
 
+/// A bound on squared distances beyond which `sq.sqrt() <= d` is certainly false, so the
+/// square root need not be taken. With d⁺ the next double above d, a square above (d⁺)²
+/// has an exact root above d⁺, which the correctly rounded `sqrt` cannot round below d⁺ > d;
+/// the bound is the rounded (d⁺)² moved up one step, so at least (d⁺)². Infinite or NaN
+/// for an infinite or NaN `d` (nothing is skipped); for a negative `d` nothing is within
+/// anyway.
+fn surely_beyond(d: f64) -> f64 {
+    let up = d.next_up();
+    (up * up).next_up()
+}
+
 fn neighbour_sums(j: usize, all: &[Tg], d_nei: f64) -> NeighbourSums {
     let pj = all[j].p;
     let mut out = NeighbourSums {
@@ -167,12 +187,22 @@ fn neighbour_sums(j: usize, all: &[Tg], d_nei: f64) -> NeighbourSums {
     };
     // Neighbours N_nei,j (26)–(28): the other targets within D_nei. ‖p_j − p_k‖ is both the
     // neighbour test and the unit vector's length (bit for bit the ‖p_k − p_j‖ of the test:
-    // negation is exact), so it is computed once.
+    // negation is exact), so it is computed once — and not at all for a target that
+    // `surely_beyond` puts out of reach from its square.
+    let far = surely_beyond(d_nei);
     for (i, k) in all.iter().enumerate() {
+        if i == j {
+            continue;
+        }
         let d = pj - k.p;
-        let nd = d.norm();
+        let sq = d.norm_squared();
+        if sq > far {
+            continue;
+        }
+        // `norm()` is `norm_squared().sqrt()`: the same bits.
+        let nd = sq.sqrt();
         let within = nd <= d_nei; // false for a NaN distance: no neighbour
-        if i == j || !within {
+        if !within {
             continue;
         }
         // Coincident targets have no direction between them.
@@ -273,6 +303,7 @@ pub fn select_target_with(
     let SelectionScratch {
         all,
         avail,
+        lost,
         pool,
         to_anchor: anchor_d,
         margin,
@@ -286,20 +317,48 @@ pub fn select_target_with(
         return none;
     }
 
-    avail.clear();
-    avail.extend(
-        (0..all.len()).filter(|&j| !claimed_away(inp.id, inp.strength, all[j].id, inp.claims)),
+    // A target is claimed away when some claim that beats ours names it: the claims are
+    // judged once, not once per target.
+    lost.clear();
+    lost.extend(
+        inp.claims
+            .iter()
+            .filter(|c| outclaims(inp.id, inp.strength, c))
+            .map(|c| c.target),
     );
+    avail.clear();
+    avail.extend((0..all.len()).filter(|&j| !lost.contains(&all[j].id)));
     if avail.is_empty() {
         avail.extend(0..all.len());
     }
 
-    // Each distance once: the pool test, the fallback sort and T_i1 all read it.
+    // Each distance once: the pool test, the fallback sort and T_i1 all read it. They read
+    // it only for the pool, or for every available target when the pool is empty, so the
+    // square root is taken only there: a target `surely_beyond` D_env from its square is
+    // out of the pool without it (`norm()` is `norm_squared().sqrt()`, the same bits).
     anchor_d.clear();
-    anchor_d.extend(all.iter().map(|t| (t.p - inp.anchor).norm()));
-    let to_anchor = |j: usize| anchor_d[j];
+    anchor_d.extend(all.iter().map(|t| (t.p - inp.anchor).norm_squared()));
+    let far = surely_beyond(inp.d_env);
     pool.clear();
-    pool.extend(avail.iter().copied().filter(|&j| to_anchor(j) <= inp.d_env));
+    for &j in avail.iter() {
+        let sq = anchor_d[j];
+        if sq > far {
+            continue;
+        }
+        anchor_d[j] = sq.sqrt();
+        if anchor_d[j] <= inp.d_env {
+            pool.push(j);
+        } else {
+            anchor_d[j] = sq;
+        }
+    }
+    // Now a root for every target of the pool, a square for every other.
+    if pool.is_empty() {
+        for &j in avail.iter() {
+            anchor_d[j] = anchor_d[j].sqrt();
+        }
+    }
+    let to_anchor = |j: usize| anchor_d[j];
     if pool.is_empty() {
         pool.extend_from_slice(avail);
         pool.sort_by(|&a, &b| {
@@ -354,7 +413,11 @@ pub fn select_target_with(
 
     let kept = inp.current.and_then(|cur| {
         let j = avail.iter().copied().find(|&j| all[j].id == cur)?;
-        let c_cur = cost(j);
+        // `cost` depends on j alone: a candidate's is already known.
+        let c_cur = match picks.iter().position(|&p| p == Some(j)) {
+            Some(slot) => out.costs[slot],
+            None => cost(j),
+        };
         match best {
             Some((_, bc)) if bc < (1.0 - SWITCH_MARGIN) * c_cur => None,
             _ => Some(all[j].id),
@@ -408,6 +471,45 @@ mod tests {
         assert!((sa - 100.0 / (1.0 + (-1.0f64).exp())).abs() < 1e-9);
         assert!((sb - 100.0 / (1.0 + (-3.0f64).exp())).abs() < 1e-9);
         assert!(sb > sa);
+    }
+
+    #[test]
+    fn beyond_the_bound_the_root_is_beyond_the_radius() {
+        let radii = [0.0, -0.0, 1e-300, 5e-324, 1.0, 1600.0, 1e154, 1e300, -3.0];
+        for d in radii {
+            let far = surely_beyond(d);
+            // The squares just above the bound, and just below it.
+            let mut sq = far;
+            for _ in 0..64 {
+                sq = sq.next_up();
+                assert!(sq.sqrt() > d, "d = {d}, sq = {sq}");
+            }
+        }
+        // Nothing is ever beyond these bounds.
+        assert_eq!(surely_beyond(f64::INFINITY), f64::INFINITY);
+        assert!(surely_beyond(f64::NAN).is_nan());
+    }
+
+    proptest::proptest! {
+        /// Skipping the root beyond the bound never skips a neighbour.
+        #[test]
+        fn the_bound_never_skips_a_neighbour(d in 0.0f64..1e6, sq in 0.0f64..1e13) {
+            if sq > surely_beyond(d) {
+                proptest::prop_assert!(sq.sqrt() > d);
+            }
+        }
+
+        /// Near the radius, where the rounding matters: every square whose root is within
+        /// stays under the bound.
+        #[test]
+        fn the_bound_is_above_every_square_within(d in 1.0f64..1e6, steps in 0u32..2000) {
+            let mut x = d;
+            for _ in 0..steps {
+                x = x.next_down();
+            }
+            let sq = x * x;
+            proptest::prop_assert!(sq.sqrt() > d || sq <= surely_beyond(d));
+        }
     }
 
     #[test]

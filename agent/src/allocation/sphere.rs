@@ -63,12 +63,18 @@ pub fn task_sphere_with(
     // list the same targets differently still get the same bits. The order is total
     // (total_cmp), and two targets that compare equal are bit-identical, so the sorted
     // sequence of positions — and the sum — do not depend on where the sort started.
-    order.sort_by(|&a, &b| {
+    let canonical = |&a: &usize, &b: &usize| {
         let (a, b) = (&targets[a], &targets[b]);
         a.x.total_cmp(&b.x)
-            .then(a.y.total_cmp(&b.y))
-            .then(a.z.total_cmp(&b.z))
-    });
+            .then_with(|| a.y.total_cmp(&b.y))
+            .then_with(|| a.z.total_cmp(&b.z))
+    };
+    // Most ticks last tick's order still holds: one inlined pass confirms it, where the sort
+    // would make a call per element to find nothing to move. Sorting a sorted slice leaves it
+    // as it is, so skipping the sort then changes nothing.
+    if !order.is_sorted_by(|a, b| canonical(a, b).is_le()) {
+        order.sort_by(canonical);
+    }
     let sum = order.iter().fold(Vec3::zeros(), |acc, &i| acc + targets[i]);
     let center = sum / targets.len() as f64;
     let d_env = targets
@@ -108,6 +114,13 @@ pub fn anchor_points(s: &TaskSphere, n: usize) -> Vec<Vec3> {
 /// Anchor `m` of [`anchor_points`]`(s, n)` alone (each anchor depends only on its own index),
 /// for the hot path that needs just the own one; `None` when m ≥ n.
 pub fn anchor_point(s: &TaskSphere, n: usize, m: usize) -> Option<Vec3> {
+    anchor_dir(n, m).map(|dir| anchor_on(s, &dir))
+}
+
+/// The unit direction from the centre of anchor `m` of `n` ([`anchor_points`]): it depends on
+/// (n, m) alone, so a caller that needs the same anchor every tick can keep it. `None` when
+/// m ≥ n.
+pub fn anchor_dir(n: usize, m: usize) -> Option<Vec3> {
     if m >= n {
         return None;
     }
@@ -117,8 +130,13 @@ pub fn anchor_point(s: &TaskSphere, n: usize, m: usize) -> Option<Vec3> {
     let up = 1.0 - (2.0 * mf + 1.0) / nf;
     let ring = (1.0 - up * up).max(0.0).sqrt();
     let (sin_phi, cos_phi) = (mf * golden).sin_cos();
-    let dir = Vec3::new(ring * cos_phi, ring * sin_phi, -up);
-    Some(s.center + dir * s.d_task)
+    Some(Vec3::new(ring * cos_phi, ring * sin_phi, -up))
+}
+
+/// The anchor of unit direction `dir` ([`anchor_dir`]) on sphere `s`: p_env,m = centre +
+/// D_task·dir, bit for bit what [`anchor_point`] gives.
+pub fn anchor_on(s: &TaskSphere, dir: &Vec3) -> Vec3 {
+    s.center + dir * s.d_task
 }
 
 /// Score B_im of UAV i for anchor m, (23): B = K_B·|N_em| / ‖p_i − p_env,m‖ with

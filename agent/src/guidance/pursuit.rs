@@ -6,7 +6,7 @@
 //!
 //! Sign convention of (34)/(37): with δ = ∠(r, v) · (r × v)/‖r × v‖, the PP term
 //! u_pp = −K_pp (δ × v) points from v toward r (for v = x̂, r = ŷ: δ ∝ −ẑ, −δ × v ∝ +ŷ), so the
-//! printed signs are consistent and are kept; `tests/guidance.rs` checks it.
+//! printed signs are consistent and are kept; `tests/it/guidance.rs` checks it.
 
 use hawk_model::{Params, Vec3};
 

@@ -3,8 +3,8 @@
 //!
 //! ρ is the proposed method's adaptive danger radius of (47), ρ = D_s (r/D_s)^d (the paper
 //! writes this h with ρ_ij), so the baseline differs from the proposed filter in the barrier
-//! only: distance instead of velocity obstacle, and no threat acceleration. (hawk before
-//! issue 13 used the constant ρ = D_s; `d = 0` in `[params]` still gives it, for every method.)
+//! only: distance instead of velocity obstacle, and no threat acceleration. (`d = 0` in
+//! `[params]` gives the constant ρ = D_s, for every method.)
 //!
 //! For the double integrator (2)/(50) h has relative degree 2 (ḣ does not contain u, so
 //! L_g h = 0): a first-order CBF as in (18) cannot act (docs/errata.md, (18) the distance-CBF

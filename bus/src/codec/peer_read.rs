@@ -2,8 +2,8 @@
 //! the same bytes, the same values, the same refusals, several times faster. An agent decodes
 //! every message a tick delivers — at N = 64 about nine 64-wide CBBA tables a tick, at
 //! N = 256 about a hundred 256-wide ones — and serde's visitor, one call chain per element,
-//! made decoding the largest cost of an agent's own beside `decide` (BENCHMARKS.md,
-//! "Issue 16, session 9").
+//! made decoding the largest cost of an agent's own beside `decide` (measured in
+//! BENCHMARKS.md).
 //!
 //! The encoding (bincode 2, `config::standard()`): fields in declaration order; integers as
 //! varints — one byte up to 250, else a tag 251 / 252 / 253 and a little-endian u16 / u32 /

@@ -23,8 +23,8 @@ pub const RUN_PREFIX: &str = "hawk_";
 /// as every agent opens every peer's radio): in tmpfs, beside the run's shared memory,
 /// instead of iceoryx2's default `/tmp/iceoryx2/`. On a disk file system creating those
 /// files was most of a run's start-up — 2.0 to 6.1 s at N = 64 on ext4, where each new inode
-/// scans for recently deleted ones, against 0.3 to 0.4 s here (BENCHMARKS.md, "Issue 16,
-/// session 10") — and nothing of it needs to outlive the machine's uptime.
+/// scans for recently deleted ones, against 0.3 to 0.4 s here (measured in BENCHMARKS.md) —
+/// and nothing of it needs to outlive the machine's uptime.
 pub const ROOT_PATH: &str = "/dev/shm/hawk-iceoryx2/";
 
 /// Longest run id accepted; iceoryx2 prefixes every file name with it, and file names are

@@ -140,8 +140,8 @@ mod tests {
     use super::*;
     use crate::transport::AgentTick;
     use hawk_model::msg::{
-        AgentFinal, AgentReport, CbbaTables, LatencyStats, Observation, PeerMessage, StateMsg,
-        Telemetry, Track,
+        AgentFinal, AgentReport, CbbaTables, DecisionLatency, LatencyStats, Observation,
+        PeerMessage, StateMsg, Telemetry, Track,
     };
 
     /// Values whose encodings are as long as the codec allows them to be.
@@ -257,13 +257,15 @@ mod tests {
         };
         AgentFinal {
             agent: n as u32 - 1,
-            allocation: stats,
-            selection: stats,
-            guidance: stats,
-            safety: stats,
-            decide: stats,
-            decide_cpu: stats,
-            observe_to_publish: stats,
+            timings: DecisionLatency {
+                allocation: stats,
+                selection: stats,
+                guidance: stats,
+                safety: stats,
+                decide: stats,
+                decide_cpu: stats,
+                observe_to_publish: stats,
+            },
             rejected: (0..codec::MAX_CAUSES)
                 .map(|i| {
                     let mut label = "a".repeat(codec::MAX_CAUSE_LEN - 1);

@@ -2,10 +2,11 @@
 
 use super::probe::RssSampler;
 use crate::engine::{run_in_process, run_in_process_tapped, NullRecorder, Recorder, RunSpec, Tap};
+use crate::summary::{LatencySection, Summary};
 use anyhow::{anyhow, Context};
 use hawk_bus::codec;
 use hawk_model::msg::{AgentReport, PeerMessage, StateMsg, Telemetry, WorldRow};
-use serde_json::Value;
+use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::Instant;
@@ -194,8 +195,8 @@ pub struct Runtime {
     pub wall_s: f64,
     /// From the world's start until every agent was connected (s, `processes.startup_s`).
     pub startup_s: Option<f64>,
-    /// The summary's `latency` section, when the build writes one.
-    pub latency: Option<Value>,
+    /// The summary's `latency` section, when the run wrote one.
+    pub latency: Option<LatencySection>,
     /// The world process's peak RSS (KiB, VmHWM) as sampled from /proc while it ran.
     pub sampled_world_rss_kib: Option<u64>,
     /// The largest agent process's peak RSS (KiB, VmHWM) as sampled from /proc while it ran.
@@ -247,21 +248,18 @@ pub fn runtime(
     if !matches!(status.code(), Some(0 | 1)) {
         return Err(anyhow!("hawk run failed ({status})"));
     }
-    let path = out.join("summary.json");
-    let text =
-        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    let summary: Value = serde_json::from_str(&text).context("parsing summary.json")?;
-    let ticks = summary["ticks"]
-        .as_u64()
-        .ok_or_else(|| anyhow!("summary.json has no ticks"))?;
-    let wall_s = summary["wall_time_s"]
-        .as_f64()
-        .ok_or_else(|| anyhow!("summary.json has no wall_time_s"))?;
+    read_runtime(out, &peaks)
+}
+
+/// The runtime leg's figures from the run folder `out` (its summary.json) and the RSS `peaks`
+/// sampled while it ran.
+fn read_runtime(out: &Path, peaks: &BTreeMap<String, u64>) -> anyhow::Result<Runtime> {
+    let summary = Summary::read(&out.join("summary.json"))?;
     Ok(Runtime {
-        ticks,
-        wall_s,
-        startup_s: summary["processes"]["startup_s"].as_f64(),
-        latency: summary.get("latency").filter(|v| v.is_object()).cloned(),
+        ticks: summary.ticks,
+        wall_s: summary.wall_time_s,
+        startup_s: summary.processes.map(|p| p.startup_s),
+        latency: summary.latency,
         sampled_world_rss_kib: peaks.get("world").copied(),
         sampled_agent_rss_kib: peaks.get("agent").copied(),
     })
@@ -274,6 +272,36 @@ mod tests {
     use crate::input::load_scenario;
     use hawk_model::msg::{Telemetry, WorldRow};
     use std::path::Path;
+
+    /// The runtime leg reads the child's summary.json into the typed summary; a malformed one
+    /// is refused naming the file and the key.
+    #[test]
+    fn the_runtime_leg_reads_summary_json_typed() {
+        let dir = std::env::temp_dir().join(format!("hawk-bench-summary-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let text = include_str!("../../tests/data/summary-multi-process.json");
+        std::fs::write(dir.join("summary.json"), text).unwrap();
+        let peaks = std::collections::BTreeMap::from([("agent".to_owned(), 7u64)]);
+        let r = super::read_runtime(&dir, &peaks).unwrap();
+        assert_eq!(r.ticks, 75);
+        assert!(r.wall_s > 0.0 && r.startup_s.is_some());
+        assert_eq!(r.latency.as_ref().map(|l| l.agents.len()), Some(1));
+        assert_eq!(
+            (r.sampled_agent_rss_kib, r.sampled_world_rss_kib),
+            (Some(7), None)
+        );
+        std::fs::write(
+            dir.join("summary.json"),
+            text.replacen("\"wall_time_s\": ", "\"wall_time_s\": \"soon\", \"x\": ", 1),
+        )
+        .unwrap();
+        let e = super::read_runtime(&dir, &peaks).err().unwrap().to_string();
+        std::fs::remove_dir_all(&dir).ok();
+        assert!(
+            e.contains("summary.json: key `wall_time_s`: invalid type"),
+            "{e}"
+        );
+    }
 
     /// Every delivery of the run, by (tick, receiver).
     #[derive(Default)]

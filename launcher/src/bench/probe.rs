@@ -1,7 +1,7 @@
 //! What `hawk bench` reads from the operating system: peak RSS of processes (sampled from
 //! `/proc`, since a grandchild's rusage never reaches us) and the machine it ran on.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -91,7 +91,7 @@ impl RssSampler {
 }
 
 /// The machine a benchmark ran on.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Machine {
     /// Logical CPUs this process may use.
     pub nproc: usize,

@@ -4,14 +4,16 @@
 use super::floor::FloorRun;
 use super::measure::{median, percentile, InProcess, Runtime};
 use super::probe::Machine;
+use crate::json_file::{self, JsonFileError};
+use crate::summary::LatencySection;
 use anyhow::Context;
-use serde::Serialize;
-use serde_json::Value;
+use hawk_model::msg::{DecisionLatency, LatencyStats};
+use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::Path;
 
 /// `bench.json`: everything one `hawk bench` measured.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Bench {
     /// The machine it ran on.
     pub machine: Machine,
@@ -24,7 +26,7 @@ pub struct Bench {
 }
 
 /// Frame sizes of one swarm size (bytes), as the runtime encodes them.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Frames {
     /// The largest tick frame (world → agent) of the world's first tick.
     pub tick_bytes: usize,
@@ -37,9 +39,10 @@ pub struct Frames {
 
 /// The iceoryx2 floor leg: the bare lockstep barrier with frames of the runtime's sizes and no
 /// work ([`super::floor`]).
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FloorFigures {
     /// Median over repeats.
+    #[serde(deserialize_with = "json_file::nan_if_null")]
     pub ticks_per_s: f64,
     /// Tick critical path (publish → every reply in), p50 (µs), median over repeats.
     pub tick_p50_us: Option<f64>,
@@ -55,9 +58,10 @@ pub struct FloorFigures {
 
 /// The multi-process runtime leg: `hawk run` of the scenario as a child, read back from its
 /// summary.json.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RuntimeFigures {
     /// Median over repeats: ticks / the world loop's wall time.
+    #[serde(deserialize_with = "json_file::nan_if_null")]
     pub ticks_per_s: f64,
     /// From the world's start until every agent was connected (s, `processes.startup_s`),
     /// median over repeats.
@@ -85,11 +89,13 @@ pub struct RuntimeFigures {
 }
 
 /// The in-process engine leg: the same scenario played in this process, with no recorder.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct InProcessFigures {
     /// Ticks per wall second, median over repeats.
+    #[serde(deserialize_with = "json_file::nan_if_null")]
     pub ticks_per_s: f64,
     /// Wall time per agent per tick (µs): 10⁶ / (`ticks_per_s` · N).
+    #[serde(deserialize_with = "json_file::nan_if_null")]
     pub us_per_agent_tick: f64,
 }
 
@@ -97,7 +103,7 @@ pub struct InProcessFigures {
 /// is the arithmetic of the paper (which the floor, by design, does not do) and what is hawk's
 /// own overhead (codec, transport code, instrumentation, and the dearer wake-ups and colder
 /// caches of processes that do work). BENCHMARKS.md, "what the floor cannot see".
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Split {
     /// The least `runtime_over_floor_cpu` any multi-process runtime doing the engine's
     /// arithmetic could reach: (floor CPU per tick + the in-process tick) / floor CPU per tick,
@@ -150,12 +156,12 @@ impl Split {
 }
 
 /// Every figure of one swarm size.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Row {
     /// Swarm size N: UAVs, and agent processes in the floor and runtime legs.
     pub n: usize,
     /// The transport of the floor and runtime legs (`iceoryx2`, `zenoh`).
-    pub transport: &'static str,
+    pub transport: String,
     /// Ticks each run played (the in-process run's count; the floor plays as many).
     pub ticks: u64,
     /// Sizes of the frames the floor reproduces.
@@ -168,6 +174,7 @@ pub struct Row {
     pub in_process: InProcessFigures,
     /// Median over repeats of (runtime mean tick time / floor mean tick time), each pair
     /// measured back to back.
+    #[serde(deserialize_with = "json_file::nan_if_null")]
     pub runtime_over_floor: f64,
     /// The same with the p50 tick times, when the runtime reports them.
     pub runtime_over_floor_p50: Option<f64>,
@@ -175,6 +182,7 @@ pub struct Row {
     /// whatever else the machine was doing.
     pub runtime_over_floor_cpu: Option<f64>,
     /// Multi-process mean tick time / in-process mean tick time.
+    #[serde(deserialize_with = "json_file::nan_if_null")]
     pub multi_over_in_process: f64,
     /// Where the runtime's CPU goes, against the floor's, per agent and tick.
     pub split: Split,
@@ -183,41 +191,31 @@ pub struct Row {
     pub cbba_rounds: Option<u64>,
 }
 
-/// The figure at `path` of the latency section; none inside a distribution of `count` 0
-/// (nothing was timed: `--no-latency`).
-fn lat(l: &Option<Value>, path: &[&str]) -> Option<f64> {
-    let mut v = l.as_ref()?;
-    for p in path {
-        if v.get("count").and_then(Value::as_u64) == Some(0) {
-            return None;
-        }
-        v = v.get(p)?;
-    }
-    v.as_f64()
+/// A distribution that holds samples; none of `count` 0 (nothing was timed: `--no-latency`,
+/// or `decide_cpu` without a CPU clock), which is no figure.
+fn timed(s: &LatencyStats) -> Option<&LatencyStats> {
+    (s.count > 0).then_some(s)
 }
 
-/// Per-agent figure `field.key` of the latency section, one per agent that has samples (a
-/// distribution of `count` 0 — e.g. `decide_cpu` without a CPU clock — is no figure).
-fn per_agent(l: &Option<Value>, field: &str, key: Option<&str>) -> Vec<f64> {
-    let Some(agents) = l
-        .as_ref()
-        .and_then(|v| v.get("agents"))
-        .and_then(Value::as_array)
-    else {
-        return Vec::new();
-    };
-    agents
-        .iter()
-        .filter_map(|a| {
-            let v = a.get(field)?;
-            if v.get("count").and_then(Value::as_u64) == Some(0) {
-                return None;
-            }
-            match key {
-                Some(k) => v.get(k)?.as_f64(),
-                None => v.as_f64(),
-            }
-        })
+/// Figure `pick` of the world's tick distribution.
+fn world_tick(l: &Option<LatencySection>, pick: fn(&LatencyStats) -> f64) -> Option<f64> {
+    timed(&l.as_ref()?.world_tick).map(pick)
+}
+
+/// Figure `pick` of the CPU section.
+fn cpu(l: &Option<LatencySection>, pick: fn(&crate::summary::CpuSection) -> f64) -> Option<f64> {
+    l.as_ref()?.cpu.as_ref().map(pick)
+}
+
+/// Per agent, figure `pick` of its distribution `of`, one per agent that has samples.
+fn per_agent(
+    l: &Option<LatencySection>,
+    of: fn(&DecisionLatency) -> &LatencyStats,
+    pick: fn(&LatencyStats) -> f64,
+) -> Vec<f64> {
+    l.iter()
+        .flat_map(|l| &l.agents)
+        .filter_map(|a| timed(of(&a.timings)).map(pick))
         .collect()
 }
 
@@ -253,7 +251,7 @@ impl Row {
             floors.iter().map(|f| percentile(&f.tick_us, 0.5)).collect();
         let rt_p50: Vec<Option<f64>> = rts
             .iter()
-            .map(|r| lat(&r.latency, &["world_tick", "p50"]))
+            .map(|r| world_tick(&r.latency, |s| s.p50))
             .collect();
         let pair_mean: Vec<f64> = floor_tps.iter().zip(&rt_tps).map(|(f, r)| f / r).collect();
         let pair_p50: Vec<f64> = floor_p50
@@ -263,7 +261,7 @@ impl Row {
             .collect();
         let rt_cpu: Vec<Option<f64>> = rts
             .iter()
-            .map(|r| lat(&r.latency, &["cpu", "per_tick_us"]))
+            .map(|r| cpu(&r.latency, |c| c.per_tick_us))
             .collect();
         let pair_cpu: Vec<f64> = floors
             .iter()
@@ -274,13 +272,17 @@ impl Row {
         let rt_med = median_or_nan(&rt_tps);
         let ip_med = median_or_nan(&ip_tps);
         let agent_rss = |r: &Runtime| {
-            max(&per_agent(&r.latency, "peak_rss_kib", None))
-                .map(|k| k as u64)
+            r.latency
+                .iter()
+                .flat_map(|l| &l.agents)
+                .filter_map(|a| a.peak_rss_kib)
+                .max()
                 .or(r.sampled_agent_rss_kib)
         };
         let world_rss = |r: &Runtime| {
-            lat(&r.latency, &["world_peak_rss_kib"])
-                .map(|k| k as u64)
+            r.latency
+                .as_ref()
+                .and_then(|l| l.world_peak_rss_kib)
                 .or(r.sampled_world_rss_kib)
         };
         let floor = FloorFigures {
@@ -300,27 +302,27 @@ impl Row {
             ticks_per_s: rt_med,
             startup_s: med_opt(rts.iter().map(|r| r.startup_s)),
             tick_p50_us: med_opt(rt_p50.iter().copied()),
-            tick_p99_us: med_opt(rts.iter().map(|r| lat(&r.latency, &["world_tick", "p99"]))),
+            tick_p99_us: med_opt(rts.iter().map(|r| world_tick(&r.latency, |s| s.p99))),
             cpu_per_tick_us: med_opt(rt_cpu.iter().copied()),
             cpu_agents_per_tick_us: med_opt(
                 rts.iter()
-                    .map(|r| lat(&r.latency, &["cpu", "agents_per_tick_us"])),
+                    .map(|r| cpu(&r.latency, |c| c.agents_per_tick_us)),
             ),
             decide_p50_us: med_opt(
                 rts.iter()
-                    .map(|r| median(&per_agent(&r.latency, "decide", Some("p50")))),
+                    .map(|r| median(&per_agent(&r.latency, |t| &t.decide, |s| s.p50))),
             ),
             decide_p99_us: med_opt(
                 rts.iter()
-                    .map(|r| max(&per_agent(&r.latency, "decide", Some("p99")))),
+                    .map(|r| max(&per_agent(&r.latency, |t| &t.decide, |s| s.p99))),
             ),
             decide_cpu_p50_us: med_opt(
                 rts.iter()
-                    .map(|r| median(&per_agent(&r.latency, "decide_cpu", Some("p50")))),
+                    .map(|r| median(&per_agent(&r.latency, |t| &t.decide_cpu, |s| s.p50))),
             ),
             decide_cpu_p99_us: med_opt(
                 rts.iter()
-                    .map(|r| max(&per_agent(&r.latency, "decide_cpu", Some("p99")))),
+                    .map(|r| max(&per_agent(&r.latency, |t| &t.decide_cpu, |s| s.p99))),
             ),
             world_peak_rss_kib: rts.iter().filter_map(world_rss).max(),
             agent_peak_rss_kib: rts.iter().filter_map(agent_rss).max(),
@@ -328,7 +330,7 @@ impl Row {
         let split = Split::new(n, &floor, &runtime, &in_process, runtime_over_floor_cpu);
         Row {
             n,
-            transport,
+            transport: transport.to_owned(),
             ticks,
             frames: Frames {
                 tick_bytes: ip.frames.ticks.iter().map(Vec::len).max().unwrap_or(0),
@@ -511,7 +513,15 @@ pub fn markdown(b: &Bench) -> String {
     out
 }
 
-/// Writes `bench.json` and `bench.md` into `dir`.
+impl Bench {
+    /// Reads the `bench.json` at `path`; an error names the file and the key.
+    pub fn read(path: &Path) -> Result<Bench, JsonFileError> {
+        json_file::read(path)
+    }
+}
+
+/// Writes `bench.json` and `bench.md` into `dir`. `bench.json` keeps its fields in the order
+/// the types declare them (it is not written through [`json_file::to_sorted_text`]).
 pub fn write(b: &Bench, dir: &Path) -> anyhow::Result<()> {
     let json = serde_json::to_string_pretty(b).context("serialising bench.json")?;
     std::fs::write(dir.join("bench.json"), json + "\n").context("writing bench.json")?;
@@ -557,6 +567,53 @@ mod tests {
             ticks_per_s: 10_000.0,
             us_per_agent_tick: us,
         }
+    }
+
+    /// `bench.json` as hawk wrote it.
+    const BENCH: &str = include_str!("../../tests/data/bench.json");
+
+    #[test]
+    fn bench_json_reads_back_into_its_bytes() {
+        let b: Bench = json_file::from_text(Path::new("bench.json"), BENCH).unwrap();
+        assert_eq!(serde_json::to_string_pretty(&b).unwrap() + "\n", BENCH);
+        assert_eq!(b.rows.len(), 1);
+    }
+
+    #[test]
+    fn an_unmeasured_ratio_reads_back_as_nan() {
+        let text = BENCH.replacen(
+            "\"runtime_over_floor\": ",
+            "\"runtime_over_floor\": null, \"was\": ",
+            1,
+        );
+        let b: Bench = json_file::from_text(Path::new("bench.json"), &text).unwrap();
+        assert!(b.rows[0].runtime_over_floor.is_nan());
+    }
+
+    #[test]
+    fn the_runtime_figures_come_from_the_typed_latency_section() {
+        let path = Path::new("summary.json");
+        let text = include_str!("../../tests/data/summary-multi-process.json");
+        let lat = json_file::from_text::<crate::summary::Summary>(path, text)
+            .unwrap()
+            .latency;
+        let l = lat.as_ref().unwrap();
+        assert_eq!(world_tick(&lat, |s| s.p99), Some(l.world_tick.p99));
+        assert_eq!(
+            cpu(&lat, |c| c.per_tick_us),
+            l.cpu.as_ref().map(|c| c.per_tick_us)
+        );
+        let p50 = per_agent(&lat, |t| &t.decide, |s| s.p50);
+        assert_eq!(p50.len(), l.agents.len());
+        // Nothing timed (`--no-latency`): no figure, not a zero.
+        let mut untimed = lat.clone();
+        for a in &mut untimed.as_mut().unwrap().agents {
+            a.timings.decide = LatencyStats::default();
+        }
+        untimed.as_mut().unwrap().world_tick = LatencyStats::default();
+        assert!(per_agent(&untimed, |t| &t.decide, |s| s.p50).is_empty());
+        assert_eq!(world_tick(&untimed, |s| s.p50), None);
+        assert_eq!(world_tick(&None, |s| s.p50), None);
     }
 
     #[test]

@@ -1,12 +1,14 @@
-//! The campaign folder: `campaign.json` (what the campaign is), the results CSV (appended as
-//! runs finish, so an interrupted campaign keeps them), and the final JSON and PNG.
+//! The campaign folder: `campaign.json` (what the campaign is, [`super::manifest`]), the
+//! results CSV (appended as runs finish, so an interrupted campaign keeps them), and the final
+//! JSON ([`super::results`]) and PNG.
 
+use super::manifest::Manifest;
 use super::plan::Plan;
 use super::record::{from_line, header, is_legacy_header, to_line, RunRecord};
 use super::shard::Shard;
+use crate::json_file;
 use crate::output::atomic::write_atomic;
 use anyhow::{anyhow, bail, Context};
-use serde_json::{json, Value};
 use std::fs::{self, File, OpenOptions};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -32,51 +34,6 @@ pub fn table_csv_path(dir: &Path, plan: &Plan) -> PathBuf {
 /// The plot of `plan` in `dir`: `compare.png` or `sweep.png`.
 pub fn png_path(dir: &Path, plan: &Plan) -> PathBuf {
     dir.join(format!("{}.png", plan.kind.stem()))
-}
-
-/// What `campaign.json` says of `plan` (and of its shard). A shard's also holds the shard
-/// and the effective scenario of every point, so `hawk merge` can rebuild the plan without
-/// the scenario file.
-pub fn manifest(plan: &Plan, shard: Option<Shard>) -> Value {
-    let values: Vec<Option<&str>> = plan.points.iter().map(|p| p.value.as_deref()).collect();
-    let mut doc = json!({
-        "kind": plan.kind.stem(),
-        "key": match &plan.kind { super::plan::Kind::Sweep { key } => Some(key), _ => None },
-        "values": values,
-        "config": plan.config,
-        "scenario": plan.points.first().map(|p| p.scenario.name.clone()),
-        "fingerprint": plan.fingerprint(),
-        "methods": plan.methods.iter().map(|m| m.name()).collect::<Vec<_>>(),
-    });
-    if let Some(shard) = shard {
-        doc["shard"] = json!(shard);
-        doc["points"] = plan
-            .points
-            .iter()
-            .map(|p| json!({ "value": p.value, "scenario": p.scenario }))
-            .collect();
-    }
-    doc
-}
-
-/// How the campaign of manifest `theirs` differs from `ours` (their fingerprints differ), in
-/// words: `it holds a sweep`, `its methods are …`, `it sweeps … over …` or `its scenario …`.
-pub fn how_differs(theirs: &Value, ours: &Value) -> String {
-    if theirs.get("kind") != ours.get("kind") {
-        format!(
-            "it holds a {}",
-            theirs["kind"].as_str().unwrap_or("different campaign")
-        )
-    } else if theirs.get("methods") != ours.get("methods") {
-        format!("its methods are {}", theirs["methods"])
-    } else if theirs.get("key") != ours.get("key") || theirs.get("values") != ours.get("values") {
-        format!("it sweeps {} over {}", theirs["key"], theirs["values"])
-    } else {
-        format!(
-            "its scenario ({}, after overrides) differs",
-            theirs["config"].as_str().unwrap_or("?")
-        )
-    }
 }
 
 /// The default folder: `runs/<scenario>-compare` or `runs/<scenario>-sweep-<key>`; a new
@@ -167,27 +124,27 @@ pub fn prepare(
 ) -> anyhow::Result<Vec<RunRecord>> {
     let manifest_path = dir.join(MANIFEST);
     let sweep = plan.kind.is_sweep();
-    let ours = manifest(plan, shard);
+    let ours = Manifest::of(plan, shard);
     if resume {
-        let text = fs::read_to_string(&manifest_path).map_err(|_| {
-            anyhow!(
+        if !manifest_path.exists() {
+            bail!(
                 "--resume: {} holds no campaign ({} is missing)",
                 dir.display(),
                 MANIFEST
-            )
-        })?;
-        let theirs: Value = serde_json::from_str(&text)
-            .map_err(|e| anyhow!("--resume: {}: unreadable: {e}", manifest_path.display()))?;
-        if theirs.get("fingerprint") != ours.get("fingerprint") {
-            let what = how_differs(&theirs, &ours);
+            );
+        }
+        let theirs: Manifest =
+            json_file::read(&manifest_path).map_err(|e| anyhow!("--resume: unreadable: {e}"))?;
+        if theirs.fingerprint != ours.fingerprint {
+            let what = theirs.how_differs(&ours);
             bail!(
                 "--resume: {} is a different campaign: {what} (start a new one with another --out, or --force to replace it)",
                 dir.display()
             );
         }
-        if theirs.get("shard") != ours.get("shard") {
-            let what = |m: &Value| match m.get("shard") {
-                Some(s) => format!("shard {}/{} of the campaign", s["index"], s["count"]),
+        if theirs.shard != ours.shard {
+            let what = |m: &Manifest| match m.shard {
+                Some(s) => format!("shard {s} of the campaign"),
                 None => "the whole campaign".to_string(),
             };
             bail!(
@@ -234,10 +191,7 @@ pub fn prepare(
             fs::remove_file(&p).with_context(|| format!("cannot replace {}", p.display()))?;
         }
     }
-    write_atomic(
-        &manifest_path,
-        &(serde_json::to_string_pretty(&ours)? + "\n"),
-    )?;
+    write_atomic(&manifest_path, &json_file::to_sorted_text(&ours)?)?;
     write_atomic(&csv_path(dir, plan), csv_text(&[], sweep))?;
     Ok(Vec::new())
 }

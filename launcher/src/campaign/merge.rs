@@ -18,17 +18,17 @@
 //! The plan is rebuilt from the first shard's `campaign.json` (which holds the effective
 //! scenarios) and its JSON (the seeds); it must give the fingerprints recorded there.
 
-use super::folder::{self, how_differs, MANIFEST};
-use super::plan::{Job, Kind, Plan, Point};
+use super::folder::{self, MANIFEST};
+use super::manifest::Manifest;
+use super::plan::{Job, Kind, Plan};
 use super::record::RunRecord;
+use super::results::{self, Results, Seeds};
 use super::shard::Shard;
 use super::{report, write_outputs, Finished, Options};
 use crate::error::{Classify, Failure};
-use anyhow::{anyhow, bail, Context};
+use crate::json_file;
+use anyhow::{anyhow, bail};
 use clap::Args;
-use hawk_model::scenario::Scenario;
-use serde::Deserialize;
-use serde_json::Value;
 use std::collections::{BTreeMap, HashSet};
 use std::path::{Path, PathBuf};
 
@@ -51,63 +51,56 @@ pub struct MergeArgs {
     pub quiet: bool,
 }
 
-/// One point of a shard's `campaign.json`.
-#[derive(Deserialize)]
-struct StoredPoint {
-    value: Option<String>,
-    scenario: Scenario,
-}
-
 /// One shard folder, read and checked on its own.
 struct ShardFolder {
     dir: PathBuf,
-    manifest: Value,
-    json: Value,
+    manifest: Manifest,
+    results: Results<()>,
     shard: Shard,
     campaign: String,
 }
 
-fn read_json(path: &Path) -> anyhow::Result<Value> {
-    let text = std::fs::read_to_string(path)?;
-    Ok(serde_json::from_str(&text)?)
-}
-
 fn read_shard(dir: &Path) -> anyhow::Result<ShardFolder> {
     let d = dir.display();
-    let manifest = read_json(&dir.join(MANIFEST))
-        .map_err(|e| anyhow!("{d}: not a shard folder (its {MANIFEST}: {e})"))?;
-    let shard: Shard = match manifest.get("shard") {
-        Some(s) => serde_json::from_value(s.clone())
-            .map_err(|e| anyhow!("{d}: {MANIFEST}: unreadable shard: {e}"))?,
-        None => bail!("{d}: holds a whole campaign, not a shard (it was not run with --shard)"),
+    let manifest_path = dir.join(MANIFEST);
+    if !manifest_path.exists() {
+        bail!("{d}: not a shard folder (it has no {MANIFEST})");
+    }
+    let manifest: Manifest =
+        json_file::read(&manifest_path).map_err(|e| anyhow!("{d}: not a shard folder ({e})"))?;
+    let Some(shard) = manifest.shard else {
+        bail!("{d}: holds a whole campaign, not a shard (it was not run with --shard)");
     };
-    let stem = manifest["kind"].as_str().unwrap_or("compare");
-    let json_path = dir.join(format!("{stem}.json"));
-    let json = read_json(&json_path).map_err(|e| {
-        anyhow!("{d}: shard {shard} is not finished ({}: {e}; `--resume --shard {shard} --out {d}` finishes it)", json_path.display())
-    })?;
-    if json["complete"] != Value::Bool(true) {
+    let json_path = dir.join(format!("{}.json", manifest.kind));
+    if !json_path.exists() {
         bail!(
-            "{d}: shard {shard} is not complete ({} of {} runs finished; `--resume --shard {shard} --out {d}` finishes it)",
-            json["runs_finished"],
-            json["runs_planned"]
+            "{d}: shard {shard} is not finished (it has no {}; `--resume --shard {shard} --out {d}` finishes it)",
+            json_path.display()
         );
     }
-    let marked: Option<Shard> = serde_json::from_value(json["shard"].clone()).ok();
-    if marked != Some(shard) {
+    let results = results::read(&json_path, &manifest.kind)?;
+    if !results.complete {
+        bail!(
+            "{d}: shard {shard} is not complete ({} of {} runs finished; `--resume --shard {shard} --out {d}` finishes it)",
+            results.runs_finished,
+            results.runs_planned
+        );
+    }
+    let Some(campaign) = results
+        .shard
+        .as_ref()
+        .filter(|r| r.shard() == shard)
+        .map(|r| r.campaign.clone())
+    else {
         bail!(
             "{d}: {} is not the JSON of shard {shard} ({MANIFEST} and it disagree)",
             json_path.display()
         );
-    }
-    let campaign = json["shard"]["campaign"]
-        .as_str()
-        .ok_or_else(|| anyhow!("{d}: {}: no campaign fingerprint", json_path.display()))?
-        .to_string();
+    };
     Ok(ShardFolder {
         dir: dir.to_path_buf(),
         manifest,
-        json,
+        results,
         shard,
         campaign,
     })
@@ -116,53 +109,18 @@ fn read_shard(dir: &Path) -> anyhow::Result<ShardFolder> {
 /// The campaign's plan, from a shard's `campaign.json` and JSON.
 fn plan_of(s: &ShardFolder) -> anyhow::Result<Plan> {
     let d = s.dir.display();
-    let m = &s.manifest;
-    let kind = match m["kind"].as_str() {
-        Some("compare") => Kind::Compare,
-        Some("sweep") => Kind::Sweep {
-            key: m["key"]
-                .as_str()
-                .ok_or_else(|| anyhow!("{d}: {MANIFEST}: a sweep without its key"))?
-                .to_string(),
-        },
-        k => bail!("{d}: {MANIFEST}: unknown campaign kind {k:?}"),
+    let Seeds {
+        first: Some(first),
+        count,
+    } = s.results.seeds
+    else {
+        bail!("{d}: its JSON does not say the first seed (key `seeds.first` is null)");
     };
-    let points: Vec<StoredPoint> = serde_json::from_value(m["points"].clone())
-        .with_context(|| format!("{d}: {MANIFEST}: unreadable points"))?;
-    let methods = m["methods"]
-        .as_array()
-        .ok_or_else(|| anyhow!("{d}: {MANIFEST}: no methods"))?
-        .iter()
-        .map(|v| {
-            v.as_str()
-                .unwrap_or_default()
-                .parse()
-                .map_err(|e| anyhow!("{d}: {MANIFEST}: {e}"))
-        })
-        .collect::<anyhow::Result<Vec<_>>>()?;
-    let (first, count) = match (
-        s.json["seeds"]["first"].as_u64(),
-        s.json["seeds"]["count"].as_u64(),
-    ) {
-        (Some(f), Some(c)) => (f, c),
-        _ => bail!("{d}: its JSON does not say the seeds"),
-    };
-    let plan = Plan {
-        kind,
-        config: m["config"].as_str().unwrap_or_default().to_string(),
-        points: points
-            .into_iter()
-            .map(|p| Point {
-                value: p.value,
-                scenario: p.scenario,
-            })
-            .collect(),
-        methods,
-        seeds: (0..count).map(|k| first + k).collect(),
-    };
-    if Some(plan.fingerprint().as_str()) != m["fingerprint"].as_str()
-        || plan.campaign_fingerprint() != s.campaign
-    {
+    let plan = s
+        .manifest
+        .plan((0..count).map(|k| first + k).collect())
+        .map_err(|e| anyhow!("{d}: {MANIFEST}: {e}"))?;
+    if plan.fingerprint() != s.manifest.fingerprint || plan.campaign_fingerprint() != s.campaign {
         bail!("{d}: {MANIFEST} does not give back the campaign's fingerprint (edited by hand?)");
     }
     Ok(plan)
@@ -176,12 +134,14 @@ fn check_set(shards: &[ShardFolder]) -> anyhow::Result<()> {
     for s in shards {
         let d = s.dir.display();
         if s.campaign != first.campaign {
-            let what = if s.manifest.get("fingerprint") != first.manifest.get("fingerprint") {
-                how_differs(&s.manifest, &first.manifest)
+            let what = if s.manifest.fingerprint != first.manifest.fingerprint {
+                s.manifest.how_differs(&first.manifest)
             } else {
+                let seeds = s.results.seeds;
                 format!(
                     "its seeds are {} from {}",
-                    s.json["seeds"]["count"], s.json["seeds"]["first"]
+                    seeds.count,
+                    seeds.first.map_or("null".to_owned(), |f| f.to_string())
                 )
             };
             bail!(
@@ -287,26 +247,20 @@ pub fn merge_main(args: &MergeArgs) -> Result<(), Failure> {
     keyed.sort_by_key(|(j, _)| *j);
     let records: Vec<RunRecord> = keyed.into_iter().map(|(_, r)| r).collect();
 
-    let sum = |key: &str| -> u64 { shards.iter().filter_map(|s| s.json[key].as_u64()).sum() };
+    let sum =
+        |of: fn(&Results<()>) -> usize| -> usize { shards.iter().map(|s| of(&s.results)).sum() };
     let finished = Finished {
         table: report::table(&plan, &records),
-        executed: sum("runs_executed") as usize,
-        resumed: sum("runs_resumed") as usize,
+        executed: sum(|r| r.runs_executed),
+        resumed: sum(|r| r.runs_resumed),
         planned: plan.jobs().len(),
         interrupted: false,
         records,
-        wall_s: shards
-            .iter()
-            .filter_map(|s| s.json["wall_s"].as_f64())
-            .sum(),
+        wall_s: shards.iter().map(|s| s.results.wall_s).sum(),
     };
     let opts = Options {
         out: args.out.clone(),
-        jobs: shards
-            .iter()
-            .filter_map(|s| s.json["jobs"].as_u64())
-            .max()
-            .unwrap_or(1) as usize,
+        jobs: shards.iter().map(|s| s.results.jobs).max().unwrap_or(1),
         resume: false,
         force: args.force,
         plots: !args.no_plots,
@@ -336,4 +290,71 @@ pub fn merge_main(args: &MergeArgs) -> Result<(), Failure> {
         println!("campaign folder: {}", opts.out.display());
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MANIFEST_TEXT: &str = include_str!("../../tests/data/campaign-compare-shard-1-of-2.json");
+    const COMPARE_SHARD: &str = include_str!("../../tests/data/compare-shard-1-of-2.json");
+
+    /// A shard folder holding the fixture's `campaign.json` and `compare` as its JSON.
+    fn shard_dir(name: &str, compare: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("hawk-merge-{}-{name}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join(MANIFEST), MANIFEST_TEXT).unwrap();
+        std::fs::write(dir.join("compare.json"), compare).unwrap();
+        dir
+    }
+
+    fn refusal(name: &str, compare: &str) -> (PathBuf, String) {
+        let dir = shard_dir(name, compare);
+        let e = read_shard(&dir).err().expect("refused").to_string();
+        std::fs::remove_dir_all(&dir).ok();
+        (dir.join("compare.json"), e)
+    }
+
+    #[test]
+    fn a_shard_reads_typed_and_rebuilds_its_plan() {
+        let dir = shard_dir("good", COMPARE_SHARD);
+        let s = read_shard(&dir).unwrap();
+        std::fs::remove_dir_all(&dir).ok();
+        assert_eq!(s.shard, Shard { index: 1, count: 2 });
+        assert!(s.results.complete);
+        let plan = plan_of(&s).unwrap();
+        assert_eq!(plan.seeds, [3, 4, 5, 6]);
+        assert_eq!(plan.campaign_fingerprint(), s.campaign);
+    }
+
+    #[test]
+    fn a_malformed_compare_json_is_refused_naming_the_file_and_the_key() {
+        let cases = [
+            (
+                "\"complete\": true",
+                "\"complete\": \"yes\"",
+                "key `complete`: invalid type: string \"yes\", expected a boolean",
+            ),
+            ("  \"jobs\": 2,\n", "", "missing field `jobs`"),
+            (
+                "\"first\": 3",
+                "\"first\": -3",
+                "key `seeds.first`: invalid value: integer `-3`",
+            ),
+            (
+                "\"failed_runs\": ",
+                "\"failed_runs\": \"none\", \"x\": ",
+                "key `table[0].failed_runs`: invalid type: string \"none\"",
+            ),
+        ];
+        for (i, (from, to, want)) in cases.into_iter().enumerate() {
+            assert!(COMPARE_SHARD.contains(from), "{from}");
+            let bad = COMPARE_SHARD.replacen(from, to, 1);
+            let (file, e) = refusal(&format!("bad{i}"), &bad);
+            assert!(
+                e.starts_with(&format!("{}: ", file.display())) && e.contains(want),
+                "{e}\nwanted {want}"
+            );
+        }
+    }
 }

@@ -1,7 +1,7 @@
 //! `hawk compare` and `hawk sweep`: many in-process runs, in parallel, aggregated into a table
 //! with confidence intervals, a CSV of every run, a JSON of the table and a plot.
 //!
-//! Decisions (the issue leaves them open):
+//! Decisions:
 //! - Seeds: the scenario's `seed` (or `--first-seed`), seed+1, …, seed+K−1, the same for every
 //!   method and swept value, so methods are compared on identical initial states.
 //! - Reproducibility: each run is a pure function of (scenario, method, seed); results are put
@@ -17,6 +17,8 @@
 //!   method); allocation churn: [`churn`].
 //! - Many machines: `--shard I/K` plays one shard of the runs into its own folder and
 //!   `hawk merge` puts the shards together ([`shard`] has the rule, [`merge`] the checks).
+//! - The folder's files: [`manifest`] (`campaign.json`), [`results`] (`compare.json`,
+//!   `sweep.json`), [`folder`] (the CSV, paths, `--resume`).
 //! - `hawk compare --figure SEED` draws the paper's Figure 5 for one seed instead of running a
 //!   campaign ([`figure`]).
 
@@ -24,12 +26,14 @@ pub mod args;
 pub mod churn;
 pub mod figure;
 pub mod folder;
+pub mod manifest;
 pub mod merge;
 pub mod plan;
 pub mod plot;
 pub mod progress;
 pub mod record;
 pub mod report;
+pub mod results;
 pub mod runner;
 pub mod shard;
 pub mod stats;
@@ -205,64 +209,9 @@ fn write_outputs(
         .first()
         .map(|p| p.scenario.name.clone())
         .unwrap_or_default();
-    let methods: Vec<&str> = plan.methods.iter().map(|m| m.name()).collect();
-    let mut doc = serde_json::json!({
-        "kind": plan.kind.stem(),
-        "config": plan.config,
-        "scenario": scenario,
-        "fingerprint": plan.fingerprint(),
-        "methods": methods,
-        "seeds": {
-            "first": plan.seeds.first(),
-            "count": plan.seeds.len(),
-        },
-        "command_line": opts.command_line,
-        "runs_planned": f.planned,
-        "runs_finished": f.records.len(),
-        "complete": !f.interrupted,
-        "runs_resumed": f.resumed,
-        "runs_executed": f.executed,
-        "jobs": opts.jobs,
-        "wall_s": f.wall_s,
-    });
-    if let Some(shard) = opts.shard {
-        let runs: Vec<serde_json::Value> = f
-            .records
-            .iter()
-            .map(|r| {
-                let mut run = serde_json::json!({ "method": r.method.name(), "seed": r.seed });
-                if let Some(v) = &r.value {
-                    run["value"] = v.clone().into();
-                }
-                run
-            })
-            .collect();
-        doc["shard"] = serde_json::json!({
-            "index": shard.index,
-            "count": shard.count,
-            "campaign": plan.campaign_fingerprint(),
-            "run_count": f.planned,
-            "runs": runs,
-        });
-    }
-    match &plan.kind {
-        Kind::Compare => {
-            doc["table"] = serde_json::to_value(f.table.first().map(|p| &p.methods))?;
-        }
-        Kind::Sweep { key } => {
-            doc["key"] = key.clone().into();
-            doc["values"] = plan
-                .points
-                .iter()
-                .map(|p| p.value.clone())
-                .collect::<Vec<_>>()
-                .into();
-            doc["table"] = serde_json::to_value(&f.table)?;
-        }
-    }
     write_atomic(
         &folder::json_path(dir, plan),
-        &(serde_json::to_string_pretty(&doc)? + "\n"),
+        &results::text(plan, opts, f)?,
     )?;
 
     if opts.plots {

@@ -28,11 +28,11 @@ use super::record::RunRecord;
 use super::stats::{mcnemar_exact, mean, median, quantile, wilson, Z95};
 use hawk_model::SafetyMethod;
 use hawk_world::referee::FailureCause;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 
 /// One failure cause over a method's runs.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct CauseCount {
     /// Runs with at least one UAV of this cause.
     pub runs: u64,
@@ -41,7 +41,7 @@ pub struct CauseCount {
 }
 
 /// The failure causes of a method's runs; in the JSON an object keyed by cause name.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct ByCause {
     /// `killed`: UAVs killed by a threat.
     pub killed: CauseCount,
@@ -90,7 +90,7 @@ impl ByCause {
 }
 
 /// Aggregate of one method's runs at one point.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MethodStats {
     /// The method's name (`--methods`).
     pub method: String,
@@ -134,7 +134,7 @@ pub struct MethodStats {
 }
 
 /// One method's outcomes against another's, paired by seed ([`mcnemar_exact`]).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Paired {
     /// The method compared against.
     pub against: String,
@@ -170,7 +170,7 @@ pub fn paired(against: &str, records: &[&RunRecord], other: &[&RunRecord]) -> Pa
 }
 
 /// The table rows of one point (a compare has one point, with `value = None`).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PointStats {
     /// The swept value as given; absent in a compare.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -530,9 +530,12 @@ mod tests {
             "{text}"
         );
 
-        let json = serde_json::to_value(&m).unwrap();
-        assert_eq!(json["failures"]["missed"]["uavs"], 4);
-        assert_eq!(json["failures"]["duplicate"]["runs"], 1);
-        assert_eq!(json["failed_runs"], 3);
+        // The JSON's names of the causes, and the same stats read back.
+        let json = serde_json::to_string(&m).unwrap();
+        assert!(
+            json.contains(r#""failed_runs":3,"failures":{"killed":{"runs":2,"uavs":3},"collided":{"runs":0,"uavs":0},"missed":{"runs":2,"uavs":4},"duplicate":{"runs":1,"uavs":2}}"#),
+            "{json}"
+        );
+        assert_eq!(serde_json::from_str::<MethodStats>(&json).unwrap(), m);
     }
 }

@@ -69,6 +69,12 @@ pub enum FolderError {
     Unfinished(PathBuf),
 }
 
+/// The `interrupted` mark of a `summary.json` ([`crate::summary::Summary::interrupted`]).
+#[derive(serde::Deserialize)]
+struct WritingMark {
+    interrupted: Option<bool>,
+}
+
 /// Checks that `dir` is a finished run folder the recording script can read.
 pub fn check_run_folder(dir: &Path) -> Result<(), FolderError> {
     if !dir.is_dir() {
@@ -78,11 +84,13 @@ pub fn check_run_folder(dir: &Path) -> Result<(), FolderError> {
         dir: dir.to_path_buf(),
         reason,
     };
-    let text = std::fs::read_to_string(dir.join("summary.json"))
-        .map_err(|e| not_a_run(format!("summary.json: {e}")))?;
-    let summary: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| not_a_run(format!("summary.json: {e}")))?;
-    match summary.get("interrupted").and_then(|v| v.as_bool()) {
+    let path = dir.join("summary.json");
+    let text =
+        std::fs::read_to_string(&path).map_err(|e| not_a_run(format!("summary.json: {e}")))?;
+    // Only the mark is read: a folder still being written holds `{"interrupted": true}` alone.
+    let mark: WritingMark =
+        crate::json_file::from_text(&path, &text).map_err(|e| not_a_run(e.to_string()))?;
+    match mark.interrupted {
         Some(false) => {}
         Some(true) => return Err(FolderError::Unfinished(dir.to_path_buf())),
         None => {

@@ -128,7 +128,7 @@ pub fn host_main(args: &HostArgs) -> Result<bool, Failure> {
     let remote: Vec<bool> = hosts.iter().map(|h| *h != me).collect();
     let processes = Processes {
         run_id: run.to_string(),
-        transport: "zenoh",
+        transport: "zenoh".to_owned(),
         launcher_pid: args.parent.unwrap_or_else(std::process::id),
         world_pid: std::process::id(),
         agent_pids: pids.clone(),

@@ -82,27 +82,18 @@ impl EngineTimings {
     /// run in the world's own thread; no RSS: one process holds everything).
     pub fn section(&self) -> LatencySection {
         LatencySection {
-            unit: "us",
+            unit: "us".to_owned(),
             timed: true,
             world_tick: stats(&self.world_tick),
             agents: self
                 .agents
                 .iter()
                 .enumerate()
-                .map(|(i, t)| {
-                    let a = t.account(i as u32, None);
-                    AgentLatency {
-                        id: i as u32,
-                        allocation: a.allocation,
-                        selection: a.selection,
-                        guidance: a.guidance,
-                        safety: a.safety,
-                        decide: a.decide,
-                        decide_cpu: a.decide_cpu,
-                        observe_to_publish: a.observe_to_publish,
-                        deadline_misses: 0,
-                        peak_rss_kib: None,
-                    }
+                .map(|(i, t)| AgentLatency {
+                    id: i as u32,
+                    timings: t.account(i as u32, None).timings,
+                    deadline_misses: 0,
+                    peak_rss_kib: None,
                 })
                 .collect(),
             world_peak_rss_kib: None,

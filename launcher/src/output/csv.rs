@@ -304,11 +304,12 @@ mod tests {
         // Around every power of two and of ten in range, values with short exact expansions
         // (k/2^j, the ties' home), and random and typical magnitudes.
         for e in -1074..=1023 {
+            // Below 2^-1023 powi is 1/2^|e| = 1/inf = 0, which has no predecessor.
             let p = 2f64.powi(e);
             xs.extend([
                 p,
                 f64::from_bits(p.to_bits() + 1),
-                f64::from_bits(p.to_bits() - 1),
+                f64::from_bits(p.to_bits().saturating_sub(1)),
             ]);
         }
         for j in 0..40 {

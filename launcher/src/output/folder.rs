@@ -275,11 +275,11 @@ fn commit_partial(tmp: &Path, out: &Path, force: bool) -> anyhow::Result<()> {
 
 /// `summary.json` text; `interrupted` marks a folder whose writing has not completed.
 fn summary_text(summary: &Summary, interrupted: bool) -> anyhow::Result<String> {
-    let mut v = serde_json::to_value(summary)?;
-    if let Some(map) = v.as_object_mut() {
-        map.insert("interrupted".into(), interrupted.into());
-    }
-    Ok(serde_json::to_string_pretty(&v)? + "\n")
+    let file = Summary {
+        interrupted,
+        ..summary.clone()
+    };
+    Ok(file.to_text()?)
 }
 
 /// Fills the temporary folder. Its `summary.json` says `"interrupted": true` until every

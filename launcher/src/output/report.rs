@@ -51,11 +51,11 @@ pub fn print_report(s: &Summary, out: &Path) {
             println!(
                 "  {:>3} {:>9.1} {:>9.1}  ({:>9.1} {:>9.1})  [{:>11.1}]  {}",
                 a.id,
-                a.decide.p50,
-                a.decide.p99,
-                a.decide_cpu.p50,
-                a.decide_cpu.p99,
-                a.observe_to_publish.p99,
+                a.timings.decide.p50,
+                a.timings.decide.p99,
+                a.timings.decide_cpu.p50,
+                a.timings.decide_cpu.p99,
+                a.timings.observe_to_publish.p99,
                 a.deadline_misses
             );
         }

@@ -65,7 +65,7 @@ pub fn world_main(args: &WorldArgs) -> Result<bool, Failure> {
         .runtime()?;
     let processes = Processes {
         run_id: run.to_string(),
-        transport: "iceoryx2",
+        transport: "iceoryx2".to_owned(),
         launcher_pid: args.child.parent,
         world_pid: std::process::id(),
         agent_pids: args.agent_pids.clone(),
@@ -167,7 +167,7 @@ pub fn host<W: ProcessWorld>(
         wall,
     );
     summary.latency = Some(LatencySection {
-        unit: "us",
+        unit: "us".to_owned(),
         timed,
         world_tick: stats(&played.world_tick),
         agents: finals.iter().map(|f| agent_latency(f, &played)).collect(),
@@ -211,13 +211,7 @@ fn owned<'a>(it: impl Iterator<Item = (&'a str, u64)>) -> std::collections::BTre
 fn agent_latency(f: &AgentFinal, played: &Played) -> AgentLatency {
     AgentLatency {
         id: f.agent,
-        allocation: f.allocation,
-        selection: f.selection,
-        guidance: f.guidance,
-        safety: f.safety,
-        decide: f.decide,
-        decide_cpu: f.decide_cpu,
-        observe_to_publish: f.observe_to_publish,
+        timings: f.timings,
         deadline_misses: played.misses.get(f.agent as usize).copied().unwrap_or(0),
         peak_rss_kib: f.peak_rss_kib,
     }

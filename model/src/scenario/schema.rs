@@ -77,11 +77,13 @@ fn default_dt() -> f64 {
     0.01
 }
 
-/// `[outcome]`: how the referee decides kills, captures and collisions.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// `[outcome]`: how the referee decides kills, captures and collisions. The world's referee
+/// plays these radii as they are (`hawk_world::referee::Outcome` is this type).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Outcome {
-    /// A threat within this distance of a UAV kills it (m). Default 40 = D_safe,uav.
+    /// A live threat within this distance of a UAV kills it (m). Default 40 = D_safe,uav, the
+    /// radius the safety layer (47)–(58) keeps threats out of.
     pub kill_radius: f64,
     /// A UAV within this distance of its target has captured ("arrived at") it (m). Default 20:
     /// at ≤ 400 m/s and dt = 0.01 s a UAV moves ≤ 4 m a tick, so sampling once a tick cannot

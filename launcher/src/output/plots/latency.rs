@@ -118,9 +118,9 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, lat: &LatencySection)
         lat.agents.iter().map(|a| (a.id, f(a))).collect()
     };
     let (wall, cpu, o2p) = (
-        of(|a| a.decide),
-        of(|a| a.decide_cpu),
-        of(|a| a.observe_to_publish),
+        of(|a| a.timings.decide),
+        of(|a| a.timings.decide_cpu),
+        of(|a| a.timings.observe_to_publish),
     );
     // The two clocks of the same decisions on one axis.
     let decide_axis = axis(&[&wall, &cpu]);

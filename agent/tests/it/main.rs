@@ -1,0 +1,6 @@
+//! hawk-agent's integration tests, one binary: one module per concern.
+mod cbba;
+mod decide;
+mod guidance;
+mod safety;
+mod selection;
