@@ -6,7 +6,8 @@
 //! Threads of one process, so this is a lower bound on what N processes achieve (a thread
 //! wake costs less than a process wake on another core).
 
-use hawk_bus::ipc::{self, RunId};
+use hawk_bus::ipc;
+use hawk_bus::run::RunId;
 use hawk_bus::transport::{AgentPort, AgentTick, WorldPort};
 use hawk_model::msg::{AgentReport, Observation, PeerMessage, StateMsg, Telemetry};
 use std::time::{Duration, Instant};

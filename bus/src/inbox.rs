@@ -93,7 +93,7 @@ pub(crate) struct HeardFrames {
     by_sender: Vec<Vec<Heard>>,
     max_delay: u64,
     /// Frames kept per sender: one more than a radio subscriber of iceoryx2 holds
-    /// ([`crate::transport::radio_buffer`]), as a frame is filed before the tick that may deliver
+    /// ([`crate::run::radio_buffer`]), as a frame is filed before the tick that may deliver
     /// it has been read. An honest sender never has more waiting; beyond it the oldest goes.
     keep: usize,
     spare_frames: Vec<Vec<u8>>,
@@ -106,7 +106,7 @@ impl HeardFrames {
         HeardFrames {
             by_sender: (0..n_agents).map(|_| Vec::new()).collect(),
             max_delay,
-            keep: crate::transport::radio_buffer(max_delay).saturating_add(1),
+            keep: crate::run::radio_buffer(max_delay).saturating_add(1),
             spare_frames: Vec::new(),
             spare_messages: Vec::new(),
         }
@@ -259,7 +259,7 @@ mod tests {
     #[test]
     fn a_sender_keeps_at_most_one_more_than_a_radio_subscriber() {
         let (mut h, mut stats, mut out) = (HeardFrames::new(N, 0), AgentStats::default(), vec![]);
-        let keep = crate::transport::radio_buffer(0) + 1;
+        let keep = crate::run::radio_buffer(0) + 1;
         for t in 0..(keep as u64 + 2) {
             h.file(2, 100 + t, &frame(2, 100 + t, t as f64), &mut stats);
         }

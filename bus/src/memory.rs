@@ -149,10 +149,11 @@ impl WorldPort for MemoryWorld {
         let mut sh = self.shared.borrow_mut();
         for t in ticks {
             let i = t.observation.agent as usize;
-            let slot = sh
-                .ticks
-                .get_mut(i)
-                .ok_or_else(|| TransportError::Other(format!("no agent {i}")))?;
+            let n_agents = sh.ticks.len();
+            let slot = sh.ticks.get_mut(i).ok_or(TransportError::NoAgent {
+                id: t.observation.agent,
+                n_agents,
+            })?;
             copy_tick(slot, t);
             sh.ready[i] = true;
         }
@@ -251,7 +252,10 @@ impl AgentPort for MemoryAgent {
         let mut sh = self.shared.borrow_mut();
         let i = self.id as usize;
         if i >= sh.reports.len() {
-            return Err(TransportError::Other(format!("no agent {i}")));
+            return Err(TransportError::NoAgent {
+                id: self.id,
+                n_agents: sh.reports.len(),
+            });
         }
         sh.reports[i] = Some(report.clone());
         let history = sh.history;

@@ -8,6 +8,7 @@ use std::collections::BTreeMap;
 /// such as `"impostor"`).
 pub type Rejections = BTreeMap<&'static str, u64>;
 
+#[cfg_attr(not(any(feature = "iceoryx2", feature = "zenoh")), allow(dead_code))]
 pub(crate) fn count(rejections: &mut Rejections, cause: &'static str) {
     *rejections.entry(cause).or_insert(0) += 1;
 }
@@ -21,7 +22,7 @@ pub struct WorldStats {
     pub stale_reports: u64,
     /// Agents that missed a `collect` deadline (summed over ticks).
     pub missed: u64,
-    /// Reports found by the periodic re-check ([`crate::ipc::RECHECK`]) instead of by an
+    /// Reports found by the periodic re-check (`ipc::RECHECK`) instead of by an
     /// agent's wake-up: notifications iceoryx2 lost (or, rarely, one still on its way, as for
     /// the agents' `lost_wakeups`). Always 0 over zenoh, whose deliveries are the wake-ups.
     pub lost_wakeups: u64,
@@ -38,7 +39,7 @@ pub struct AgentStats {
     /// Peer messages listed in `deliver_from` or `late` that had not arrived (sender late or
     /// dead).
     pub missing_peers: u64,
-    /// Ticks found by the periodic re-check ([`crate::ipc::RECHECK`]) instead of by the
+    /// Ticks found by the periodic re-check (`ipc::RECHECK`) instead of by the
     /// world's wake-up: notifications iceoryx2 lost (or, rarely, one still on its way: a
     /// frame is published a few µs before its wake-up is sent, and the re-check can fall in
     /// between). Always 0 over zenoh.

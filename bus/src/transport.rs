@@ -34,9 +34,67 @@ pub enum TransportError {
     /// the world cannot SIGKILL): its process must end at once, without an account.
     #[error("killed by the world (a scheduled kill)")]
     Killed,
-    /// Anything else the transport failed at, described.
-    #[error("transport failure: {0}")]
-    Other(String),
+    /// The world's side vanished without ending the run (its process or its host is gone).
+    #[error("the world is gone: it vanished without ending the run")]
+    WorldGone,
+    /// This process's own side of the transport shut down under it.
+    #[error("this process's transport session closed")]
+    SessionClosed,
+    /// A run id that cannot name a run ([`crate::run::RunId::new`]).
+    #[error("run id {0:?} must be 1..={max} characters of [A-Za-z0-9_-]", max = crate::run::MAX_RUN_ID)]
+    InvalidRunId(String),
+    /// An agent count the transport cannot carry.
+    #[error("n_agents = {0} must be in 1..={max}", max = crate::run::MAX_AGENTS)]
+    AgentCount(usize),
+    /// An agent id the run does not have.
+    #[error("no agent {id} in a run of {n_agents}")]
+    NoAgent {
+        /// The id asked for.
+        id: u32,
+        /// The run's agents.
+        n_agents: usize,
+    },
+    /// An agent tried to send as another ([`crate::run`]: an agent speaks only as itself).
+    #[error("agent {id} cannot send as agent {claimed}")]
+    NotOwn {
+        /// The sending agent.
+        id: u32,
+        /// The id its message carried.
+        claimed: u32,
+    },
+    /// A frame larger than the channel's samples; refused, never truncated.
+    #[error("frame of {len} bytes exceeds the service's {max}-byte samples")]
+    FrameTooLarge {
+        /// The frame's length.
+        len: usize,
+        /// The largest frame the channel carries.
+        max: usize,
+    },
+    /// The run could not start: agents died, left, or had not connected in time.
+    #[error("{0}")]
+    NotStarted(String),
+    /// A tick published after the world ended the ticks.
+    #[error("publish after end_ticks: the run's ticks are over")]
+    TicksOver,
+    /// The run's resources are still held by live processes.
+    #[error("run {run} still has {alive} live node(s)")]
+    RunInUse {
+        /// The run.
+        run: String,
+        /// Its live nodes.
+        alive: usize,
+    },
+    /// An endpoint that could not be opened or reached.
+    #[error("{0}")]
+    Unreachable(String),
+    /// The transport's backend (iceoryx2, zenoh) failed at something.
+    #[error("{what}: {detail}")]
+    Backend {
+        /// What was being done.
+        what: String,
+        /// The backend's error.
+        detail: String,
+    },
 }
 
 /// The world's side of a transport.
@@ -131,41 +189,4 @@ pub trait ProcessAgent: AgentPort {
     fn stats(&self) -> &AgentStats;
     /// Sends the world this agent's end-of-run account (after the last tick).
     fn send_final(&mut self, account: &AgentFinal) -> Result<(), TransportError>;
-}
-
-/// An agent process sends only as itself: its report and its peer message must carry its
-/// own id (checked by every process transport before anything goes out).
-pub(crate) fn own_messages(
-    id: u32,
-    report: &AgentReport,
-    peer: &PeerMessage,
-) -> Result<(), TransportError> {
-    if report.agent != id || peer.sender != id {
-        return Err(TransportError::Other(format!(
-            "agent {id} cannot send as {} / {}",
-            report.agent, peer.sender
-        )));
-    }
-    Ok(())
-}
-
-/// [`own_messages`] for the end-of-run account.
-pub(crate) fn own_account(id: u32, account: &AgentFinal) -> Result<(), TransportError> {
-    if account.agent != id {
-        return Err(TransportError::Other(format!(
-            "agent {id} cannot send the account of {}",
-            account.agent
-        )));
-    }
-    Ok(())
-}
-
-/// Radio messages kept per sender: every transport keeps each sender's last `max_delay + 2`
-/// (`hawk_model::scenario::MAX_DELAY_TICKS`) — in lockstep one is in flight, one more absorbs a
-/// sender's message of tick k+1 that lands before the receiver drained the one of tick k. An
-/// agent the world stalls drains nothing meanwhile, and the tick it resumes with may deliver
-/// messages sent up to `max_delay + 1` ticks before: with 2 alone they were overwritten, and a
-/// stalled run with delays did not replay the in-process one.
-pub(crate) fn radio_buffer(max_delay: u64) -> usize {
-    2usize.saturating_add(usize::try_from(max_delay).unwrap_or(usize::MAX))
 }

@@ -17,7 +17,8 @@ mod common;
 
 use common::{peer_message, report};
 
-use hawk_bus::ipc::{self, RunId};
+use hawk_bus::ipc;
+use hawk_bus::run::RunId;
 use hawk_bus::transport::{AgentPort, AgentTick, WorldPort};
 use hawk_model::msg::{AgentReport, PeerMessage, Track};
 use std::alloc::{GlobalAlloc, Layout, System};

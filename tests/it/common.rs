@@ -2,7 +2,8 @@
 //! process group under a watchdog, killed and reaped whatever happens, and unique output folders.
 #![allow(dead_code)]
 
-use hawk_bus::ipc::{self, RunId};
+use hawk_bus::ipc;
+use hawk_bus::run::RunId;
 use nix::sys::signal::{killpg, Signal};
 use nix::unistd::Pid;
 use std::os::unix::process::CommandExt;
@@ -149,9 +150,9 @@ pub fn group_members(pgid: Pid) -> Vec<(i32, String)> {
 }
 
 /// The group's children playing `role` (`world` or `agent`): their subcommand is the role
-/// (zenoh) or `ipc-<role>` (iceoryx2).
+/// (`hawk agent` over zenoh) or `run-<role>` (the launcher's hidden roles).
 pub fn children(g: &Group, role: &str) -> Vec<(i32, String)> {
-    let ipc = format!("ipc-{role}");
+    let ipc = format!("run-{role}");
     group_members(g.pid())
         .into_iter()
         .filter(|(pid, cmd)| {
@@ -171,12 +172,17 @@ pub fn wait_for_children(g: &Group, n: usize) -> RunId {
         let agents = children(g, "agent");
         let world = children(g, "world");
         if agents.len() >= n && !world.is_empty() {
-            let id = world[0]
+            // The run file is named after the run: `hawk-<run id>.run.json`.
+            let file = world[0]
                 .1
                 .split_whitespace()
-                .skip_while(|a| *a != "--run-id")
+                .skip_while(|a| *a != "--run")
                 .nth(1)
-                .expect("--run-id on the world's command line");
+                .expect("--run on the world's command line");
+            let id = Path::new(file)
+                .file_name()
+                .and_then(|n| n.to_str()?.strip_prefix("hawk-")?.strip_suffix(".run.json"))
+                .expect("a run file named after its run");
             return RunId::new(id).unwrap();
         }
         assert!(start.elapsed() < WATCHDOG, "children never started");

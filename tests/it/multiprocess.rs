@@ -6,7 +6,8 @@
 use crate::common;
 
 use common::*;
-use hawk_bus::ipc::{self, RunId};
+use hawk_bus::ipc;
+use hawk_bus::run::RunId;
 use nix::sys::signal::{kill, Signal};
 use nix::unistd::Pid;
 use std::path::{Path, PathBuf};
@@ -238,7 +239,7 @@ fn a_crashed_agent_is_recorded_lost_and_the_run_goes_on() {
     let run_id = wait_until_playing(&g, 6);
     let agent = group_members(g.pid())
         .into_iter()
-        .find(|(_, cmd)| cmd.contains(" ipc-agent --id 1 "))
+        .find(|(_, cmd)| cmd.contains(" run-agent ") && cmd.trim_end().ends_with(" --id 1"))
         .expect("agent 1's process");
     kill(Pid::from_raw(agent.0), Signal::SIGKILL).unwrap();
     let pgid = g.pid();
@@ -272,29 +273,77 @@ fn a_crashed_agent_is_recorded_lost_and_the_run_goes_on() {
     }
 }
 
+/// A run file for `hawk run-agent` as the launcher writes it, with `edit` applied to its JSON.
+/// The folder holds the file; it goes when the folder is dropped.
+fn run_file(name: &str, edit: impl FnOnce(&mut serde_json::Value)) -> (OutDir, PathBuf) {
+    use hawk_launcher::runtime::setup::{RunFile, RunSetup, WorldDuties};
+    let dir = out_dir(name);
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = RunFile {
+        setup: RunSetup {
+            run_id: "run-file-check".to_owned(),
+            protocol: hawk_model::msg::PROTOCOL_VERSION,
+            scenario: std::fs::read_to_string("configs/smoke.toml").unwrap(),
+            seed: 1,
+            safety: "proposed".to_owned(),
+            duration: 1.0,
+            realtime_speed: None,
+            no_latency: false,
+        },
+        world: WorldDuties {
+            out: dir.join("run"),
+            force: false,
+            plots: false,
+            quiet: true,
+            log_deliveries: false,
+            log_anchors: false,
+            ready_timeout: 1.0,
+            deadline: 1.0,
+        },
+        startup_timeout: 1.0,
+    };
+    let mut json = serde_json::to_value(&file).unwrap();
+    edit(&mut json);
+    let path = dir.join("run.json");
+    std::fs::write(&path, json.to_string()).unwrap();
+    (dir, path)
+}
+
 #[test]
 fn a_child_of_another_protocol_version_refuses_clearly() {
+    let (_dir, path) = run_file("proto", |j| j["setup"]["protocol"] = 999.into());
     let o = run(&[
-        "ipc-agent",
+        "run-agent",
+        "--run",
+        path.to_str().unwrap(),
         "--id",
         "0",
-        "--seed",
-        "1",
-        "--safety",
-        "proposed",
-        "--duration",
-        "1",
-        "--run-id",
-        "proto-check",
-        "--protocol",
-        "999",
         "--parent",
         "1",
-        "configs/smoke.toml",
     ]);
     assert_eq!(code(o.status), Some(2), "{o:?}");
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("protocol version mismatch"), "{err}");
+}
+
+#[test]
+fn a_bad_run_file_is_refused_naming_the_file_and_the_key() {
+    let (_dir, path) = run_file("badrunfile", |j| j["world"]["deadline"] = "soon".into());
+    let o = run(&[
+        "run-world",
+        "--run",
+        path.to_str().unwrap(),
+        "--parent",
+        "1",
+        "--agent-pids",
+        "1",
+    ]);
+    assert_eq!(code(o.status), Some(2), "{o:?}");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("run.json") && err.contains("world.deadline"),
+        "{err}"
+    );
 }
 
 #[test]

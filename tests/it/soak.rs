@@ -7,7 +7,8 @@
 use crate::common;
 
 use common::*;
-use hawk_bus::ipc::{self, RunId};
+use hawk_bus::ipc;
+use hawk_bus::run::RunId;
 use hawk_launcher::engine::{run_in_process, MemoryRecorder, RunSpec};
 use hawk_launcher::output::csv::{write_agents_csv, write_world_csv};
 use hawk_launcher::summary::Summary;

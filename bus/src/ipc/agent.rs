@@ -73,11 +73,7 @@ pub fn agent_port_with(
     max_delay: u64,
 ) -> Result<IpcAgent, TransportError> {
     check_n(n_agents)?;
-    if id as usize >= n_agents {
-        return Err(TransportError::Other(format!(
-            "agent id {id} in a run of {n_agents}"
-        )));
-    }
+    crate::run::check_id(id, n_agents)?;
     let node = create_node(run, &node_name_agent(id))?;
     let config = run_config(run)?;
     let n_peers = (n_agents - 1).max(1);
@@ -194,7 +190,7 @@ impl IpcAgent {
     /// Send the world this agent's end-of-run account, on the report service (after the
     /// last tick: the world collects it with [`super::IpcWorld::collect_finals`]).
     pub fn send_final(&mut self, account: &AgentFinal) -> Result<(), TransportError> {
-        crate::transport::own_account(self.id, account)?;
+        crate::run::own_account(self.id, account)?;
         self.encode_and_send(OwnService::Report, account, "encoding final account")?;
         self.wake_world()
     }
@@ -406,7 +402,7 @@ impl AgentPort for IpcAgent {
     }
 
     fn send(&mut self, report: &AgentReport, peer: &PeerMessage) -> Result<(), TransportError> {
-        crate::transport::own_messages(self.id, report, peer)?;
+        crate::run::own_messages(self.id, report, peer)?;
         // The peer message goes first: once the world holds every report of tick k, every
         // peer message of tick k is already in its receivers' queues, so tick k+1's
         // deliveries never race the radio.

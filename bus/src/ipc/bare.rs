@@ -10,15 +10,6 @@ use super::config::other;
 use super::*;
 use std::time::Duration;
 
-/// One of an agent's own publishing services (see [`IpcAgent::send_raw`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum OwnService {
-    /// The agent's radio service, which its peers subscribe to.
-    Radio,
-    /// The agent's report service, which the world subscribes to.
-    Report,
-}
-
 impl IpcWorld {
     /// Test hook: the next `n` wake-ups of the agents [`WorldPort::publish`](crate::transport::WorldPort::publish) would send are
     /// not sent, as if iceoryx2 had lost them (the ticks themselves are published).
@@ -60,9 +51,7 @@ impl IpcWorld {
             send_frame(publisher, frame)?;
         }
         let Some(wake) = &self.wake_agents else {
-            return Err(TransportError::Other(
-                "publish after end_ticks: the run's ticks are over".into(),
-            ));
+            return Err(TransportError::TicksOver);
         };
         wake.notify().map_err(|e| other("waking agents", e))?;
         Ok(())

@@ -5,17 +5,16 @@
 //! runs (or two tests) on one machine never see each other, and a dead node's resources are
 //! cleaned with the same config that created them (ARCHITECTURE.md, "iceoryx2 facts").
 
+use crate::run::RunId;
 use crate::transport::TransportError;
 use iceoryx2::config::Config;
 use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 use std::fmt;
 use std::path::{Path, PathBuf};
-use std::str::FromStr;
-use std::sync::atomic::{AtomicU64, Ordering};
 
 /// What the name of every shared-memory object and file of every run starts with, before
-/// the run id ([`RunId::prefix`]).
+/// the run id ([`run_prefix`]).
 pub const RUN_PREFIX: &str = "hawk_";
 
 /// Where iceoryx2 keeps the files of every run (its `global.root-path`: node and service
@@ -27,81 +26,16 @@ pub const RUN_PREFIX: &str = "hawk_";
 /// and nothing of it needs to outlive the machine's uptime.
 pub const ROOT_PATH: &str = "/dev/shm/hawk-iceoryx2/";
 
-/// Longest run id accepted; iceoryx2 prefixes every file name with it, and file names are
-/// limited to 255 bytes.
-const MAX_RUN_ID: usize = 48;
-
-/// The name of one run, passed to every process of the run (e.g. on the command line).
-///
-/// Only ASCII letters, digits, `-` and `_`, so it is a valid file-name prefix everywhere.
-#[derive(Debug, Clone, PartialEq, Eq, Hash)]
-pub struct RunId(String);
-
-impl RunId {
-    /// A run id as given (e.g. passed to a child process); refused unless it is 1 to
-    /// `MAX_RUN_ID` characters of `[A-Za-z0-9_-]`.
-    pub fn new(id: &str) -> Result<Self, TransportError> {
-        let ok = !id.is_empty()
-            && id.len() <= MAX_RUN_ID
-            && id
-                .bytes()
-                .all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_');
-        if ok {
-            Ok(RunId(id.to_owned()))
-        } else {
-            Err(TransportError::Other(format!(
-                "run id {id:?} must be 1..={MAX_RUN_ID} characters of [A-Za-z0-9_-]"
-            )))
-        }
-    }
-
-    /// A fresh id, unique on this machine: `label`, the process id, the wall clock and a
-    /// per-process counter (so threads of one process starting together still differ).
-    pub fn unique(label: &str) -> Self {
-        static COUNTER: AtomicU64 = AtomicU64::new(0);
-        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-        let nanos = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| d.as_nanos() as u64)
-            .unwrap_or(0);
-        let clean: String = label
-            .chars()
-            .filter(|c| c.is_ascii_alphanumeric() || *c == '-' || *c == '_')
-            .take(16)
-            .collect();
-        RunId(format!(
-            "{clean}-{}-{:x}-{n}",
-            std::process::id(),
-            nanos & 0xffff_ffff_ffff
-        ))
-    }
-
-    /// The id as text.
-    pub fn as_str(&self) -> &str {
-        &self.0
-    }
-
-    /// The iceoryx2 `global.prefix` of the run: [`RUN_PREFIX`], the id, `_`.
-    pub fn prefix(&self) -> String {
-        format!("{RUN_PREFIX}{}_", self.0)
-    }
-}
-
-impl fmt::Display for RunId {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl FromStr for RunId {
-    type Err = TransportError;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        RunId::new(s)
-    }
+/// The iceoryx2 `global.prefix` of `run`: [`RUN_PREFIX`], the id, `_`.
+pub fn run_prefix(run: &RunId) -> String {
+    format!("{RUN_PREFIX}{}_", run.as_str())
 }
 
 pub(crate) fn other(context: &str, e: impl fmt::Debug) -> TransportError {
-    TransportError::Other(format!("{context}: {e:?}"))
+    TransportError::Backend {
+        what: context.to_owned(),
+        detail: format!("{e:?}"),
+    }
 }
 
 /// Connections a subscriber keeps to publishers that have left while it still had their
@@ -125,7 +59,7 @@ const EXPIRED_CONNECTIONS: usize = 4;
 pub fn run_config(run: &RunId) -> Result<Config, TransportError> {
     let mut config = Config::default();
     config.global.prefix =
-        FileName::new(run.prefix().as_bytes()).map_err(|e| other("run prefix", e))?;
+        FileName::new(run_prefix(run).as_bytes()).map_err(|e| other("run prefix", e))?;
     config.global.set_root_path(
         &iceoryx2::prelude::Path::new(ROOT_PATH.as_bytes()).map_err(|e| other("root path", e))?,
     );
@@ -268,7 +202,7 @@ pub fn runs_on_disk() -> Vec<String> {
 /// Every file of the run still on disk or in shared memory.
 pub fn leftover_files(run: &RunId) -> Result<Vec<PathBuf>, TransportError> {
     let config = run_config(run)?;
-    let prefix = run.prefix();
+    let prefix = run_prefix(run);
     let mut out = Vec::new();
     for dir in run_dirs(&config) {
         prefixed_files(&dir, &prefix, &mut out);
@@ -286,10 +220,10 @@ pub fn leftover_files(run: &RunId) -> Result<Vec<PathBuf>, TransportError> {
 pub fn remove_run(run: &RunId) -> Result<CleanupReport, TransportError> {
     let mut report = clean_dead_nodes(run)?;
     if report.alive > 0 {
-        return Err(TransportError::Other(format!(
-            "run {run} still has {} live node(s)",
-            report.alive
-        )));
+        return Err(TransportError::RunInUse {
+            run: run.to_string(),
+            alive: report.alive,
+        });
     }
     for path in leftover_files(run)? {
         // A file that vanished in between (another cleaner) is fine.
@@ -307,20 +241,9 @@ mod tests {
     use super::*;
 
     #[test]
-    fn run_ids_are_validated() {
-        assert!(RunId::new("paper-4_1").is_ok());
-        assert!(RunId::new("").is_err());
-        assert!(RunId::new("a/b").is_err());
-        assert!(RunId::new("a b").is_err());
-        assert!(RunId::new(&"x".repeat(MAX_RUN_ID + 1)).is_err());
-    }
-
-    #[test]
-    fn unique_ids_differ_and_parse() {
+    fn a_run_has_its_own_prefix_and_config() {
         let a = RunId::unique("t");
-        let b = RunId::unique("t");
-        assert_ne!(a, b);
-        assert_eq!(a.as_str().parse::<RunId>().unwrap(), a);
+        assert_eq!(run_prefix(&a), format!("hawk_{a}_"));
         assert!(run_config(&a).is_ok());
     }
 }

@@ -14,9 +14,7 @@
 
 use crate::codec::{self, HEADER_LEN};
 
-/// Most agents a run may have on this transport. The CBBA tables of a peer message grow with
-/// N (21 bytes per agent); at this N a radio frame is ~21 KiB, well inside the codec's 1 MiB.
-pub const MAX_AGENTS: usize = 1024;
+use crate::run::MAX_AGENTS;
 
 const U32: usize = 5;
 const I32: usize = 5;

@@ -34,12 +34,11 @@ pub mod world;
 
 pub use crate::stats::{AgentStats, Rejections, WorldStats};
 pub use agent::{agent_port, agent_port_with, IpcAgent};
-pub use bare::OwnService;
 pub use config::{
     alive_node_names, clean_dead_nodes, dead_node_names, leftover_files, remove_run, run_config,
-    CleanupReport, RunId,
+    run_prefix, CleanupReport,
 };
-pub use frames::{max_radio_frame, max_tick_frame, TickLimits, MAX_AGENTS, MAX_REPORT_FRAME};
+pub use frames::{max_radio_frame, max_tick_frame, TickLimits, MAX_REPORT_FRAME};
 pub use world::{world_port, world_port_with, IpcWorld};
 
 use crate::transport::TransportError;
@@ -83,7 +82,7 @@ const INITIAL_SLICE: usize = 4096;
 /// frame of tick k+1 that lands before this agent drained the one of tick k.
 const BUFFER: usize = 2;
 
-pub(crate) use crate::transport::radio_buffer;
+pub(crate) use crate::run::{check_n, radio_buffer, OwnService, RunId};
 
 /// Samples a subscriber holds at once, and a publisher loans at once: every drain loop drops
 /// each sample before it receives the next, and [`send_frame`] sends each loan before the
@@ -232,10 +231,10 @@ pub(crate) fn send_frame(
 ) -> Result<(), TransportError> {
     let max = publisher.initial_max_slice_len();
     if frame.len() > max {
-        return Err(TransportError::Other(format!(
-            "frame of {} bytes exceeds the service's {max}-byte samples",
-            frame.len()
-        )));
+        return Err(TransportError::FrameTooLarge {
+            len: frame.len(),
+            max,
+        });
     }
     let sample = publisher
         .loan_slice_uninit(frame.len())
@@ -260,14 +259,3 @@ pub(crate) const WAKE_AGENTS: &str = "hawk/wake/agents";
 pub(crate) const WAKE_WORLD: &str = "hawk/wake/world";
 
 pub(crate) use crate::stats::count;
-
-/// An agent count the transport can carry: every service needs ≥ 1 port, and the frame
-/// bounds ([`frames`]) are proven up to [`MAX_AGENTS`].
-pub(crate) fn check_n(n_agents: usize) -> Result<(), TransportError> {
-    if n_agents == 0 || n_agents > MAX_AGENTS {
-        return Err(TransportError::Other(format!(
-            "n_agents = {n_agents} must be in 1..={MAX_AGENTS}"
-        )));
-    }
-    Ok(())
-}

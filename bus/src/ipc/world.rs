@@ -213,14 +213,14 @@ impl IpcWorld {
                 looked = Instant::now();
                 let dead = self.dead_agents().unwrap_or_default();
                 if !dead.is_empty() {
-                    return Err(TransportError::Other(format!(
+                    return Err(TransportError::NotStarted(format!(
                         "agent process(es) {dead:?} died before the run started"
                     )));
                 }
             }
             if start.elapsed() >= timeout {
                 let missing = self.unconnected_agents();
-                return Err(TransportError::Other(if missing.is_empty() {
+                return Err(TransportError::NotStarted(if missing.is_empty() {
                     format!(
                         "after {timeout:?} every agent had its ports but not all had subscribed \
                          to their peers and the wake-up"
@@ -360,21 +360,14 @@ impl WorldPort for IpcWorld {
         }
         for tick in ticks {
             let i = tick.observation.agent as usize;
-            if i >= self.n_agents {
-                return Err(TransportError::Other(format!(
-                    "tick for agent {i} in a run of {}",
-                    self.n_agents
-                )));
-            }
+            crate::run::check_id(i as u32, self.n_agents)?;
             self.frame.clear();
             codec::encode_into(tick, self.n_agents, &mut self.frame)
                 .map_err(|e| other("encoding tick", e))?;
             send_frame(&self.ticks[i], &self.frame)?;
         }
         let Some(wake) = &self.wake_agents else {
-            return Err(TransportError::Other(
-                "publish after end_ticks: the run's ticks are over".into(),
-            ));
+            return Err(TransportError::TicksOver);
         };
         if self.withheld > 0 {
             self.withheld -= 1;

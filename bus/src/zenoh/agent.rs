@@ -68,11 +68,7 @@ impl ZenohAgent {
         id: u32,
     ) -> Result<ZenohAgent, TransportError> {
         let n_agents = setup.n_agents;
-        if id as usize >= n_agents {
-            return Err(TransportError::Other(format!(
-                "agent id {id} in a run of {n_agents}"
-            )));
-        }
+        crate::run::check_id(id, n_agents)?;
         let keys = Keys::new(&setup.run);
         let (tx, inbound) = mpsc::channel();
         let mut subscribers = Vec::with_capacity(4);
@@ -143,7 +139,7 @@ impl ZenohAgent {
 
     /// Sends the world this agent's end-of-run account, on its report key.
     pub fn send_final(&mut self, account: &AgentFinal) -> Result<(), TransportError> {
-        crate::transport::own_account(self.id, account)?;
+        crate::run::own_account(self.id, account)?;
         self.frame.clear();
         codec::encode_into(account, self.n_agents, &mut self.frame)
             .map_err(|e| zerr("encoding final account", e))?;
@@ -232,25 +228,21 @@ impl ZenohAgent {
                 Ok(Inbound::Radio(..)) => {}
                 Ok(Inbound::End) => return Err(TransportError::Closed),
                 Ok(Inbound::Kill) => return Err(TransportError::Killed),
-                Ok(Inbound::WorldGone) => {
-                    return Err(TransportError::Other("the world is gone".into()))
-                }
+                Ok(Inbound::WorldGone) => return Err(TransportError::WorldGone),
                 Err(RecvTimeoutError::Timeout) => return Err(TransportError::Timeout(timeout)),
-                Err(RecvTimeoutError::Disconnected) => {
-                    return Err(TransportError::Other("the agent's session closed".into()))
-                }
+                Err(RecvTimeoutError::Disconnected) => return Err(TransportError::SessionClosed),
             }
         }
     }
 
     pub(super) fn put_own(
         &mut self,
-        to: crate::ipc::OwnService,
+        to: crate::run::OwnService,
         frame: &[u8],
     ) -> Result<(), TransportError> {
         match to {
-            crate::ipc::OwnService::Radio => put(&self.radio, frame),
-            crate::ipc::OwnService::Report => put(&self.report, frame),
+            crate::run::OwnService::Radio => put(&self.radio, frame),
+            crate::run::OwnService::Report => put(&self.report, frame),
         }
     }
 }
@@ -281,9 +273,7 @@ impl AgentPort for ZenohAgent {
                 return Err(TransportError::Closed);
             }
             if self.world_gone {
-                return Err(TransportError::Other(
-                    "the world is gone: its presence vanished without ending the run".into(),
-                ));
+                return Err(TransportError::WorldGone);
             }
             let left = timeout.saturating_sub(start.elapsed());
             let what = match self.inbound.recv_timeout(left) {
@@ -297,9 +287,7 @@ impl AgentPort for ZenohAgent {
                         None => TransportError::Timeout(timeout),
                     })
                 }
-                Err(RecvTimeoutError::Disconnected) => {
-                    return Err(TransportError::Other("the agent's session closed".into()))
-                }
+                Err(RecvTimeoutError::Disconnected) => return Err(TransportError::SessionClosed),
             };
             found = self.handle(what, tick, false)?;
         }
@@ -312,7 +300,7 @@ impl AgentPort for ZenohAgent {
     }
 
     fn send(&mut self, report: &AgentReport, peer: &PeerMessage) -> Result<(), TransportError> {
-        crate::transport::own_messages(self.id, report, peer)?;
+        crate::run::own_messages(self.id, report, peer)?;
         // The peer message first: see the module's "Why radio frames never race the ticks".
         self.frame.clear();
         codec::encode_into(peer, self.n_agents, &mut self.frame)

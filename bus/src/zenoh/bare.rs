@@ -1,12 +1,12 @@
 //! Not the transport: the bare barrier of `hawk bench --transport zenoh`'s floor — opaque
 //! frames through the very keys, router and channels of [`ZenohWorld`] and [`ZenohAgent`],
 //! no encoding, decoding or validation — so the floor over zenoh costs what zenoh and the
-//! lockstep cost and nothing else (as [`crate::ipc::bare`] over iceoryx2). The runtime calls
+//! lockstep cost and nothing else (as the `ipc::bare` module over iceoryx2). The runtime calls
 //! none of this.
 
 use super::agent::ZenohAgent;
 use super::world::ZenohWorld;
-use crate::ipc::OwnService;
+use crate::run::OwnService;
 use crate::transport::TransportError;
 use std::time::Duration;
 

@@ -196,7 +196,10 @@ pub(crate) fn last_number(key: &str) -> Option<u32> {
 fn set(config: &mut ::zenoh::Config, key: &str, value: &str) -> Result<(), TransportError> {
     config
         .insert_json5(key, value)
-        .map_err(|e| TransportError::Other(format!("zenoh config {key} = {value}: {e}")))
+        .map_err(|e| TransportError::Backend {
+            what: format!("zenoh config {key} = {value}"),
+            detail: e.to_string(),
+        })
 }
 
 #[cfg(feature = "zenoh")]
@@ -221,7 +224,7 @@ pub(crate) fn open_router(listen: &Endpoint) -> Result<::zenoh::Session, Transpo
     )?;
     set(&mut config, "listen/exit_on_failure", "true")?;
     ::zenoh::open(config).wait().map_err(|e| {
-        TransportError::Other(format!(
+        TransportError::Unreachable(format!(
             "cannot listen on {listen}: {}",
             first_line(&e.to_string())
         ))
@@ -252,7 +255,7 @@ pub(crate) fn open_client(
         "{ period_init_ms: 20, period_max_ms: 200, period_increase_factor: 1.5 }",
     )?;
     ::zenoh::open(config).wait().map_err(|_| {
-        TransportError::Other(format!(
+        TransportError::Unreachable(format!(
             "cannot reach the world at {world} (nothing answered within {timeout:?})"
         ))
     })
@@ -267,7 +270,10 @@ fn first_line(text: &str) -> &str {
 
 #[cfg(feature = "zenoh")]
 pub(crate) fn zerr(what: &str, e: impl fmt::Display) -> TransportError {
-    TransportError::Other(format!("{what}: {}", first_line(&e.to_string())))
+    TransportError::Backend {
+        what: what.to_owned(),
+        detail: first_line(&e.to_string()).to_owned(),
+    }
 }
 
 #[cfg(feature = "zenoh")]

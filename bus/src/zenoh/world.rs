@@ -89,12 +89,7 @@ impl ZenohWorld {
     /// (whose `run` prefixes every key and whose `n_agents` agents are awaited).
     pub fn listen(endpoint: &Endpoint, setup: Setup) -> Result<ZenohWorld, TransportError> {
         let n_agents = setup.n_agents;
-        if n_agents == 0 || n_agents > crate::ipc::MAX_AGENTS {
-            return Err(TransportError::Other(format!(
-                "n_agents = {n_agents} must be in 1..={}",
-                crate::ipc::MAX_AGENTS
-            )));
-        }
+        crate::run::check_n(n_agents)?;
         let keys = Keys::new(&setup.run);
         let session = open_router(endpoint)?;
         let (tx, events) = mpsc::channel();
@@ -214,9 +209,7 @@ impl ZenohWorld {
             match self.events.recv_timeout(wait) {
                 Ok(ev) => Some(ev),
                 Err(RecvTimeoutError::Timeout) => None,
-                Err(RecvTimeoutError::Disconnected) => {
-                    return Err(TransportError::Other("the world's session closed".into()))
-                }
+                Err(RecvTimeoutError::Disconnected) => return Err(TransportError::SessionClosed),
             }
         };
         let Some(first) = first else {
@@ -267,7 +260,7 @@ impl ZenohWorld {
         loop {
             self.pump(Duration::ZERO)?;
             if let Some(i) = self.presence.iter().position(|p| *p == Presence::Gone) {
-                return Err(TransportError::Other(format!(
+                return Err(TransportError::NotStarted(format!(
                     "agent {i} left before the run started"
                 )));
             }
@@ -281,7 +274,7 @@ impl ZenohWorld {
                 let missing: Vec<usize> = (0..self.n_agents)
                     .filter(|&i| claimed[i].is_none() || self.presence[i] != Presence::Alive)
                     .collect();
-                return Err(TransportError::Other(format!(
+                return Err(TransportError::NotStarted(format!(
                     "after {timeout:?} agents {missing:?} had not joined the world at {}",
                     self.endpoint
                 )));
@@ -405,12 +398,7 @@ impl WorldPort for ZenohWorld {
         self.ensure_ready()?;
         for tick in ticks {
             let i = tick.observation.agent as usize;
-            if i >= self.n_agents {
-                return Err(TransportError::Other(format!(
-                    "tick for agent {i} in a run of {}",
-                    self.n_agents
-                )));
-            }
+            crate::run::check_id(i as u32, self.n_agents)?;
             self.frame.clear();
             codec::encode_into(tick, self.n_agents, &mut self.frame)
                 .map_err(|e| zerr("encoding tick", e))?;

@@ -21,7 +21,8 @@ use crate::common;
 use common::{peer_message, report};
 
 use hawk_bus::codec::{self, CodecError, HEADER_LEN, MAGIC};
-use hawk_bus::ipc::{self, AgentStats, OwnService, RunId, MAX_REPORT_FRAME};
+use hawk_bus::ipc::{self, AgentStats, MAX_REPORT_FRAME};
+use hawk_bus::run::{OwnService, RunId};
 use hawk_bus::transport::{AgentPort, AgentTick, WorldPort};
 use hawk_model::msg::{AgentReport, Observation, PeerMessage, Track};
 use std::collections::BTreeMap;

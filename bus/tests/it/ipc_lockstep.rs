@@ -7,7 +7,8 @@ use crate::common;
 
 use common::{peer_message, report};
 
-use hawk_bus::ipc::{self, RunId};
+use hawk_bus::ipc;
+use hawk_bus::run::RunId;
 use hawk_bus::transport::{AgentPort, AgentTick, TransportError, WorldPort};
 use hawk_model::msg::{
     AgentFinal, AgentReport, DecisionLatency, LatencyStats, Observation, PeerMessage, Track,
@@ -83,7 +84,7 @@ fn assert_clean(run: &RunId) {
         ipc::leftover_files(run).unwrap(),
         Vec::<std::path::PathBuf>::new()
     );
-    let prefix = run.prefix();
+    let prefix = ipc::run_prefix(run);
     let shm: Vec<String> = std::fs::read_dir("/dev/shm")
         .unwrap()
         .flatten()
@@ -377,7 +378,7 @@ fn connected_counts_only_processes_with_all_their_ports() {
 /// is refused with an error naming both sizes (never truncated), on the radio and on ticks.
 #[test]
 fn frames_up_to_the_bound_go_out_and_larger_ones_are_refused() {
-    use hawk_bus::ipc::OwnService;
+    use hawk_bus::run::OwnService;
     const N: usize = 3;
     let run = RunId::unique("bounds");
     let limits = ipc::TickLimits {

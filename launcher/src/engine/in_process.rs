@@ -84,8 +84,9 @@ impl<'t> InProcess<'t> {
     }
 
     fn run_agent(&mut self, id: u32) -> Result<(), TransportError> {
+        let n_agents = self.agents.len();
         let Some((port, step)) = self.agents.get_mut(id as usize) else {
-            return Err(TransportError::Other(format!("no agent {id}")));
+            return Err(TransportError::NoAgent { id, n_agents });
         };
         port.next_into(Duration::ZERO, &mut self.tick, &mut self.inbox)?;
         let (_, peer) = step.answer(port, &self.tick, &self.inbox)?;

@@ -1,19 +1,20 @@
-//! `hawk agent --id i`: one UAV in its own process. It builds its initial state from the
+//! One UAV in its own process, over any transport (an [`AgentLink`]). It builds its initial state from the
 //! seed with the same pure code as the world, then answers ticks with the one agent step
 //! ([`AgentStep`], which also re-syncs over ticks the world played without it) until the
 //! world says stop or leaves; then it sends the world its account ([`AgentFinal`]: latency
 //! and transport counters). It only ever blocks in the transport's timed event wait.
 
-use super::args::{seconds, AgentArgs};
-use super::child::start_child;
+use super::setup::RunSetup;
 use crate::engine::step::AgentStep;
+use crate::engine::RunSpec;
 use crate::error::{Classify, Failure};
 use crate::latency::{peak_rss_kib, AgentTimings};
+use crate::process::raise_open_files;
 use anyhow::{anyhow, bail, Context};
 use hawk_agent::decide::Memory;
-use hawk_bus::ipc::{self, RunId};
 use hawk_bus::transport::{AgentPort, AgentTick, ProcessAgent, TransportError};
 use hawk_model::msg::AgentFinal;
+use nix::sys::signal::{raise, Signal};
 use std::time::{Duration, Instant};
 
 /// How long one wait for a tick lasts before the agent checks that the world still exists.
@@ -42,26 +43,54 @@ pub enum AgentEnd {
     Killed,
 }
 
-/// `hawk agent`: plays one UAV's agent process until the world stops the run or leaves it.
-pub fn agent_main(args: &AgentArgs) -> Result<(), Failure> {
-    start_child(&args.child)?;
-    let spec = args.child.spec().bad_input()?;
-    let run = RunId::new(&args.child.run_id).bad_input()?;
+/// What an agent learns when it connects to its run: the run, the spec built from it, and
+/// its side of the transport.
+pub struct Joined<P> {
+    /// The run, as the launcher or the world described it.
+    pub setup: RunSetup,
+    /// The run spec built from it.
+    pub spec: RunSpec,
+    /// The agent's side of the transport.
+    pub port: P,
+}
+
+/// The transport between an agent process and its world, as the one agent entry
+/// ([`agent_main`]) uses it: learn the run and open the agent's side.
+pub trait AgentLink {
+    /// The agent's side of the transport.
+    type Port: ProcessAgent;
+    /// Connects agent `id` to its run.
+    fn connect(self, id: u32) -> Result<Joined<Self::Port>, Failure>;
+}
+
+/// One UAV's agent process, over any transport: plays it until the world stops the run or
+/// leaves it, then sends the world its account. A scheduled kill the world orders over the
+/// transport ends the process as a SIGKILL would, at once and without an account.
+pub fn agent_main<L: AgentLink>(
+    link: L,
+    id: u32,
+    startup_timeout: Duration,
+) -> Result<(), Failure> {
+    raise_open_files();
+    let Joined {
+        setup,
+        spec,
+        mut port,
+    } = link.connect(id)?;
     let init = spec.scenario.initial_state(spec.seed);
     let n = init.uavs.len();
-    let id = args.id;
     let Some(initial) = init.uavs.get(id as usize) else {
         return Err(Failure::BadInput(anyhow!("agent id {id} in a run of {n}")));
     };
     let mem = Memory::new(spec.agent_config(id, n), *initial);
-    let mut port = ipc::agent_port_with(&run, id, n, spec.scenario.faults.max_delay())
-        .with_context(|| format!("agent {id}: opening ports"))
-        .runtime()?;
-    let hold = args.child.realtime_speed.is_some();
-    let mut step = AgentStep::new(mem, hold, !args.child.no_latency);
-    serve(&mut port, &mut step, seconds(args.startup_timeout))
+    let mut step = AgentStep::new(mem, setup.realtime_speed.is_some(), !setup.no_latency);
+    let end = serve(&mut port, &mut step, startup_timeout)
         .with_context(|| format!("agent {id}"))
         .runtime()?;
+    if end == AgentEnd::Killed {
+        let _ = raise(Signal::SIGKILL);
+        return Err(Failure::Runtime(anyhow!("agent {id}: killed")));
+    }
     let timings = step.timings().cloned().unwrap_or_default();
     // The world may have gone already; an account nobody reads is no failure.
     let _ = port.send_final(&final_account(&port, &timings));

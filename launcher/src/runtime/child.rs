@@ -1,28 +1,21 @@
-//! What every child process of a run (`hawk world`, `hawk agent`) does first: agree on the
-//! protocol, tie its life to the launcher's, and make room for the run's shared-memory file
-//! descriptors.
+//! What every child process the launcher starts (`hawk run-world`, `hawk run-agent`) does
+//! first: read its run file, agree on the protocol, and tie its life to the launcher's.
 
-use super::args::ChildArgs;
+use super::setup::RunFile;
 use crate::error::{Classify, Failure};
-use crate::process::raise_open_files;
 use anyhow::anyhow;
-use hawk_model::msg::PROTOCOL_VERSION;
 use nix::sys::prctl::set_pdeathsig;
 use nix::sys::signal::Signal;
 use nix::unistd::getppid;
+use std::path::Path;
 
-/// The start of `hawk world` / `hawk agent`: a protocol mismatch is bad input (exit 2); a
-/// launcher that is already gone is a runtime failure (exit 3).
-pub fn start_child(args: &ChildArgs) -> Result<(), Failure> {
-    if args.protocol != PROTOCOL_VERSION {
-        return Err(Failure::BadInput(anyhow!(
-            "protocol version mismatch: the launcher speaks {}, this hawk binary speaks {PROTOCOL_VERSION}",
-            args.protocol
-        )));
-    }
-    tie_to_parent(args.parent)?;
-    raise_open_files();
-    Ok(())
+/// The start of a launcher's child: an unreadable run file or another protocol is bad input
+/// (exit 2); a launcher that is already gone is a runtime failure (exit 3).
+pub fn start_child(run: &Path, parent: u32) -> Result<RunFile, Failure> {
+    let file = RunFile::read(run).bad_input()?;
+    file.setup.check_protocol().bad_input()?;
+    tie_to_parent(parent)?;
+    Ok(file)
 }
 
 /// A child of a launcher dies with it: SIGKILL when the launcher (`parent`) goes, and a

@@ -1,19 +1,20 @@
-//! `hawk run` in multi-process mode: start the world and one process per UAV (this same
-//! executable: `hawk ipc-world` / `hawk ipc-agent` over iceoryx2, `hawk world --listen` /
-//! `hawk agent --connect` on 127.0.0.1 over zenoh), watch them, and clean the run's shared
-//! memory whatever happens.
+//! `hawk run` in multi-process mode: write the run file, start the world and one process per
+//! UAV (this same executable: `hawk run-world` and `hawk run-agent` over iceoryx2; over zenoh
+//! on 127.0.0.1, `hawk run-world --listen` and `hawk agent --connect`), watch them, and clean
+//! the run's shared memory whatever happens.
 
-use super::args::ChildArgs;
+use super::setup::{RunFile, RunSetup, WorldDuties, TICK_DEADLINE_S};
 use super::stale::{clean_stale_runs, RUN_LABEL};
 use crate::engine::RunSpec;
 use crate::error::{Classify, Failure};
-use crate::output::folder::{partial_name, scenario_toml, FolderOptions};
+use crate::output::folder::{partial_name, FolderOptions};
 use crate::process::{describe, Children};
 use anyhow::{anyhow, Context};
-use hawk_bus::ipc::{self, RunId};
+use hawk_bus::ipc;
+use hawk_bus::run::RunId;
 use hawk_bus::zenoh::Endpoint;
-use hawk_model::msg::PROTOCOL_VERSION;
 use std::ffi::OsString;
+use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -64,18 +65,34 @@ pub fn launch(
             .runtime()?;
     }
     let run = RunId::unique(RUN_LABEL);
-    // The children load exactly the scenario the launcher validated, fault flags and the
-    // threats it placed on the nominal paths included.
-    let scenario_file = super::stale::scenario_file(&std::env::temp_dir(), run.as_str());
-    let written = scenario_toml(&spec.scenario).and_then(|text| {
-        std::fs::write(&scenario_file, text)
-            .with_context(|| format!("writing {}", scenario_file.display()))
-    });
+    // The children play exactly the run the launcher validated, fault flags and the threats
+    // it placed on the nominal paths included.
+    let path = super::stale::run_file(&std::env::temp_dir(), run.as_str());
+    let n = spec.scenario.n_uavs;
+    let startup = startup_timeout(n);
+    let written =
+        RunSetup::of(spec, &run, opts.realtime_speed, opts.no_latency).and_then(|setup| {
+            RunFile {
+                setup,
+                world: WorldDuties {
+                    out: folder.out.clone(),
+                    force: folder.force,
+                    plots: folder.plots,
+                    quiet: folder.quiet,
+                    log_deliveries: opts.log_deliveries,
+                    log_anchors: opts.log_anchors,
+                    ready_timeout: startup,
+                    deadline: TICK_DEADLINE_S,
+                },
+                startup_timeout: startup,
+            }
+            .write(&path)
+        });
     let result = match written {
-        Ok(()) => supervise(opts, spec, folder, &run, &scenario_file, &stop),
+        Ok(()) => supervise(opts, spec, folder, &run, &path, &stop),
         Err(e) => Err(Failure::Runtime(e)),
     };
-    let _ = std::fs::remove_file(&scenario_file);
+    let _ = std::fs::remove_file(&path);
     // Every child has been reaped by now (`Children`'s drop), so no node of the run is alive.
     let cleaned =
         ipc::remove_run(&run).map_err(|e| anyhow!("cleaning the run's shared memory: {e}"));
@@ -86,25 +103,33 @@ pub fn launch(
     }
 }
 
+/// Starts the children — agents first, so that the world's command line can carry their pids
+/// — each with the run file and its identity only, and watches them.
 fn supervise(
     opts: &LaunchOptions,
     spec: &RunSpec,
     folder: &FolderOptions,
     run: &RunId,
-    scenario_file: &std::path::Path,
+    run_file: &Path,
     stop: &AtomicBool,
 ) -> Result<bool, Failure> {
     let n = spec.scenario.n_uavs;
-    let startup = (60.0 + 0.5 * n as f64).to_string();
     let mut family = Children::with_capacity(n + 1);
-    let mut w: Vec<OsString> = Vec::new();
+    let file: OsString = run_file.as_os_str().to_owned();
+    let parent: OsString = std::process::id().to_string().into();
+    let role = |role: &str| -> Vec<OsString> {
+        vec![
+            role.into(),
+            "--run".into(),
+            file.clone(),
+            "--parent".into(),
+            parent.clone(),
+        ]
+    };
+    let mut w = role("run-world");
     match opts.transport {
         Transport::Iceoryx2 => {
-            let limits = ipc::TickLimits {
-                targets: spec.scenario.n_targets,
-                threats: spec.scenario.n_threats,
-                max_delay: spec.scenario.faults.max_delay(),
-            };
+            let limits = super::ipc::tick_limits(spec);
             let samples = usize::try_from(limits.max_delay).unwrap_or(usize::MAX - 3) + 3;
             crate::process::check_capacity(
                 n,
@@ -113,39 +138,20 @@ fn supervise(
                 ipc::max_tick_frame(n, &limits),
             )
             .runtime()?;
-            let mut child = ChildArgs::for_run(
-                scenario_file,
-                spec,
-                run.as_str(),
-                PROTOCOL_VERSION,
-                opts.realtime_speed,
-            );
-            child.no_latency = opts.no_latency;
-            let common = child.to_args();
-            // Agents first: the world's command line carries their pids for the summary.
             for id in 0..n {
-                let mut a: Vec<OsString> =
-                    vec!["ipc-agent".into(), "--id".into(), id.to_string().into()];
-                a.extend(["--startup-timeout".into(), startup.clone().into()]);
-                a.extend(common.iter().cloned());
+                let mut a = role("run-agent");
+                a.extend(["--id".into(), id.to_string().into()]);
                 family.spawn(&format!("agent {id}"), &a).runtime()?;
             }
             let pids: Vec<String> = family.pids().iter().map(u32::to_string).collect();
-            w.extend([
-                "ipc-world".into(),
-                "--agent-pids".into(),
-                pids.join(",").into(),
-                "--ready-timeout".into(),
-                startup.into(),
-            ]);
-            w.extend(folder_flags(opts, folder));
-            w.extend(common.iter().cloned());
+            w.extend(["--agent-pids".into(), pids.join(",").into()]);
         }
         Transport::Zenoh => {
+            // Local zenoh agents join as an agent on another host would (`hawk agent`): the
+            // world's join answer tells them the run. They keep trying to reach the world's
+            // endpoint until it listens.
             let endpoint = free_loopback_endpoint()?;
-            let parent = std::process::id().to_string();
-            // Agents first, as over iceoryx2 (the world is the last child); they keep
-            // trying to reach the world's endpoint until it listens.
+            let startup = startup_timeout(n).to_string();
             for id in 0..n {
                 let a: Vec<OsString> = vec![
                     "agent".into(),
@@ -156,38 +162,13 @@ fn supervise(
                     "--run-id".into(),
                     run.as_str().into(),
                     "--parent".into(),
-                    parent.clone().into(),
+                    parent.clone(),
                     "--startup-timeout".into(),
                     startup.clone().into(),
                 ];
                 family.spawn(&format!("agent {id}"), &a).runtime()?;
             }
-            w.extend([
-                "world".into(),
-                "--listen".into(),
-                endpoint.to_string().into(),
-                "--run-id".into(),
-                run.as_str().into(),
-                "--parent".into(),
-                parent.into(),
-                "--ready-timeout".into(),
-                startup.into(),
-                "--seed".into(),
-                spec.seed.to_string().into(),
-                "--safety".into(),
-                spec.method.name().into(),
-                // `{}` of an f64 is its shortest round-trip form: the world parses the same bits.
-                "--duration".into(),
-                spec.duration.to_string().into(),
-            ]);
-            if let Some(x) = opts.realtime_speed {
-                w.extend(["--realtime".into(), "--speed".into(), x.to_string().into()]);
-            }
-            if opts.no_latency {
-                w.push("--no-latency".into());
-            }
-            w.extend(folder_flags(opts, folder));
-            w.extend(["--".into(), scenario_file.as_os_str().to_owned()]);
+            w.extend(["--listen".into(), endpoint.to_string().into()]);
         }
     }
     let world = family.spawn("world", &w).runtime()?;
@@ -202,21 +183,10 @@ fn supervise(
     outcome
 }
 
-/// The world's flags for the run folder and what it writes.
-fn folder_flags(opts: &LaunchOptions, folder: &FolderOptions) -> Vec<OsString> {
-    let mut w: Vec<OsString> = vec!["--out".into(), folder.out.clone().into_os_string()];
-    for (flag, on) in [
-        ("--force", folder.force),
-        ("--no-plots", !folder.plots),
-        ("--quiet", folder.quiet),
-        ("--log-deliveries", opts.log_deliveries),
-        ("--log-anchors", opts.log_anchors),
-    ] {
-        if on {
-            w.push(flag.into());
-        }
-    }
-    w
+/// How long the world waits for its agents and an agent for its world (s): a minute, and
+/// more for a big swarm, whose processes take longer to start.
+fn startup_timeout(n: usize) -> f64 {
+    60.0 + 0.5 * n as f64
 }
 
 /// A TCP endpoint on 127.0.0.1 with a port that was free a moment ago (the OS's choice). The

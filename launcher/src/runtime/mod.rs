@@ -3,13 +3,15 @@
 //! talk in lockstep over iceoryx2 shared memory ([`hawk_bus::ipc`], one host) or zenoh
 //! ([`hawk_bus::zenoh`], TCP, one host or many).
 //!
-//! All three are the one `hawk` executable: `hawk run` starts `hawk ipc-world` and
-//! `hawk ipc-agent --id i` (hidden subcommands) — or, with `--transport zenoh`, the public
-//! `hawk world --listen` and `hawk agent --connect`, which a user can also start by hand on
-//! several hosts — via [`std::env::current_exe`], so a fresh build of `hawk` is all a run
-//! needs.
+//! All three are the one `hawk` executable: `hawk run` writes one run file
+//! ([`setup::RunFile`]) and starts `hawk run-world` and `hawk run-agent --id i` (hidden
+//! roles, [`role`]) — or, with `--transport zenoh`, `hawk run-world --listen` and the public
+//! `hawk agent --connect`, which a user can also start by hand on several hosts beside
+//! `hawk world` — via [`std::env::current_exe`], so a fresh build of `hawk` is all a run
+//! needs. Every world is one entry ([`world::world_main`]) and every agent another
+//! ([`agent::agent_main`]), over a transport's link ([`ipc`], `zenoh`).
 //!
-//! Lifecycle: each run has its own iceoryx2 namespace ([`hawk_bus::ipc::RunId`], passed to
+//! Lifecycle: each run has its own iceoryx2 namespace ([`hawk_bus::run::RunId`], passed to
 //! every child); children die with the launcher (parent-death signal) and refuse a launcher
 //! of another protocol version; SIGINT/SIGTERM to the launcher stops every child; the run's
 //! shared memory is removed at the end whatever happened, and a crashed earlier run's at the
@@ -18,20 +20,22 @@
 pub mod agent;
 pub mod args;
 pub mod child;
+pub mod ipc;
 #[cfg(feature = "zenoh")]
 pub mod join;
 pub mod launch;
-#[cfg(feature = "zenoh")]
+pub mod role;
 pub mod setup;
 pub mod stale;
 pub mod world;
+#[cfg(feature = "zenoh")]
+pub mod zenoh;
 
-pub use agent::agent_main;
-pub use args::{AgentArgs, ChildArgs, JoinArgs, WorldArgs};
+pub use args::{JoinArgs, RunAgentArgs, RunWorldArgs};
 #[cfg(feature = "zenoh")]
 pub use join::join_main;
 pub use launch::{launch, LaunchOptions, Transport};
-pub use world::world_main;
+pub use role::{run_agent_main, run_world_main};
 
 /// `hawk agent` in a build without the zenoh transport: exit 2, saying how to build it in.
 #[cfg(not(feature = "zenoh"))]

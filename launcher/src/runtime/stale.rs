@@ -6,7 +6,8 @@
 
 use crate::process::pid_alive;
 use hawk_bus::ipc::config::runs_on_disk;
-use hawk_bus::ipc::{self, CleanupReport, RunId};
+use hawk_bus::ipc::{self, CleanupReport};
+use hawk_bus::run::RunId;
 use std::path::{Path, PathBuf};
 
 /// The label of the launcher's run ids; with no `_` in it, a file name's run id ends at the
@@ -25,19 +26,19 @@ pub fn run_id_launcher(id: &str) -> Option<u32> {
     pid.parse().ok()
 }
 
-/// The launcher's copy of a run's scenario for its children, in the temp dir
-/// (`hawk-<run id>.scenario.toml`). The launcher removes it when the run ends; a SIGKILLed
-/// one cannot, and a zenoh run leaves nothing in shared memory to be found by, so
+/// The launcher's run file for its children ([`super::setup::RunFile`]), in the temp dir
+/// (`hawk-<run id>.run.json`). The launcher removes it when the run ends; a SIGKILLed one
+/// cannot, and a zenoh run leaves nothing in shared memory to be found by, so
 /// [`clean_stale_runs`] sweeps these by their run id.
-pub fn scenario_file(dir: &Path, run: &str) -> PathBuf {
-    dir.join(format!("hawk-{run}{SCENARIO_SUFFIX}"))
+pub fn run_file(dir: &Path, run: &str) -> PathBuf {
+    dir.join(format!("hawk-{run}{RUN_FILE_SUFFIX}"))
 }
 
-const SCENARIO_SUFFIX: &str = ".scenario.toml";
+const RUN_FILE_SUFFIX: &str = ".run.json";
 
-/// Removes the scenario files in `dir` ([`scenario_file`]) of runs whose launcher is gone;
-/// returns how many.
-pub fn clean_stale_scenario_files(dir: &Path) -> usize {
+/// Removes the run files in `dir` ([`run_file`]) of runs whose launcher is gone; returns how
+/// many.
+pub fn clean_stale_run_files(dir: &Path) -> usize {
     let Ok(entries) = std::fs::read_dir(dir) else {
         return 0;
     };
@@ -46,7 +47,7 @@ pub fn clean_stale_scenario_files(dir: &Path) -> usize {
         let name = entry.file_name();
         let Some(run) = name
             .to_str()
-            .and_then(|n| n.strip_prefix("hawk-")?.strip_suffix(SCENARIO_SUFFIX))
+            .and_then(|n| n.strip_prefix("hawk-")?.strip_suffix(RUN_FILE_SUFFIX))
         else {
             continue;
         };
@@ -60,12 +61,12 @@ pub fn clean_stale_scenario_files(dir: &Path) -> usize {
     removed
 }
 
-/// Removes every stale run; returns the ids removed and what was cleaned. Stale scenario
-/// files ([`scenario_file`]) in the temp dir go too.
+/// Removes every stale run; returns the ids removed and what was cleaned. Stale run files
+/// ([`run_file`]) in the temp dir go too.
 pub fn clean_stale_runs() -> Vec<(String, CleanupReport)> {
-    let swept = clean_stale_scenario_files(&std::env::temp_dir());
+    let swept = clean_stale_run_files(&std::env::temp_dir());
     if swept > 0 {
-        tracing::info!(files = swept, "removed stale scenario files");
+        tracing::info!(files = swept, "removed stale run files");
     }
     let mut cleaned = Vec::new();
     for id in runs_on_disk() {
@@ -99,23 +100,23 @@ mod tests {
         assert_eq!(run_id_launcher("x-notapid-ff-0"), None);
     }
 
-    /// A SIGKILLed launcher's scenario file is swept; a live launcher's, and files of other
+    /// A SIGKILLed launcher's run file is swept; a live launcher's, and files of other
     /// names, are not.
     #[test]
-    fn stale_scenario_files_are_swept() {
+    fn stale_run_files_are_swept() {
         let dir = std::env::temp_dir().join(format!("hawk-stale-sweep-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
         let mut child = std::process::Command::new("true").spawn().unwrap();
         let dead = child.id();
         child.wait().unwrap();
-        let gone = scenario_file(&dir, &format!("hawk-{dead}-3b43eb06a30-0"));
-        let live = scenario_file(&dir, RunId::unique(RUN_LABEL).as_str());
+        let gone = run_file(&dir, &format!("hawk-{dead}-3b43eb06a30-0"));
+        let live = run_file(&dir, RunId::unique(RUN_LABEL).as_str());
         let other = dir.join(format!("hawk-{dead}.toml"));
         for f in [&gone, &live, &other] {
             std::fs::write(f, "name = \"x\"\n").unwrap();
         }
-        assert_eq!(clean_stale_scenario_files(&dir), 1);
+        assert_eq!(clean_stale_run_files(&dir), 1);
         assert!(!gone.exists());
         assert!(live.exists() && other.exists());
         std::fs::remove_dir_all(&dir).unwrap();

@@ -1,6 +1,6 @@
 //! The world process. It owns the ground truth and plays the one lockstep loop
-//! ([`crate::engine::play`]) with the agents in other processes behind a transport
-//! ([`hawk_bus::ipc`] here, [`hawk_bus::zenoh`] in [`crate::command::world`]), supervised by
+//! ([`crate::engine::play`]) with the agents in other processes behind a transport (a
+//! [`WorldLink`]: iceoryx2 in [`super::ipc`], zenoh in `super::zenoh`), supervised by
 //! [`AgentProcesses`]; then it collects the agents' accounts (latency, transport counters)
 //! and writes the run folder the same way the in-process run does ([`host`]).
 //!
@@ -16,19 +16,19 @@
 //! - crash (unscheduled): a flying agent whose report is missing while its node is dead is
 //!   dropped from the wait like a killed one and recorded, and the run goes on.
 
-use super::args::{seconds, WorldArgs};
-use super::child::start_child;
+use super::setup::{seconds, RunSetup, WorldDuties};
 use crate::engine::{play, Pace, Played, RunSpec, Supervisor};
 use crate::error::{Classify, Failure};
 use crate::latency::{peak_rss_kib, stats, CpuMeter, CpuUse};
 use crate::output::folder::{finish_run, FolderOptions, FolderRecorder};
 use crate::pace::Pacer;
+use crate::process::raise_open_files;
 use crate::summary::{
     AgentBus, AgentLatency, BusSection, CpuSection, LatencySection, ProcessDeath, Processes,
     Realtime, Summary, WorldBus,
 };
-use anyhow::{anyhow, Context};
-use hawk_bus::ipc::{self, RunId};
+use anyhow::Context;
+use hawk_bus::run::RunId;
 use hawk_bus::transport::{AgentTick, ProcessWorld};
 #[cfg(feature = "zenoh")]
 use hawk_bus::zenoh::Killer;
@@ -39,54 +39,69 @@ use std::time::{Duration, Instant};
 /// How long the agents may take to send their accounts after the last tick.
 const FINALS_DEADLINE: Duration = Duration::from_secs(5);
 
-/// Runs the world process of an iceoryx2 run; Ok(true) when the mission succeeded.
-pub fn world_main(args: &WorldArgs) -> Result<bool, Failure> {
-    start_child(&args.child)?;
-    let spec = args.child.spec().bad_input()?;
-    let run = RunId::new(&args.child.run_id).bad_input()?;
-    let n = spec.scenario.n_uavs;
-    if args.agent_pids.len() != n {
-        return Err(Failure::BadInput(anyhow!(
-            "{} agent pids for {n} UAVs",
-            args.agent_pids.len()
-        )));
-    }
+/// A run's world, whatever carries its frames: what it plays and what it writes.
+pub struct WorldPlan {
+    /// The run, as its agents are told it.
+    pub setup: RunSetup,
+    /// The run spec built from it.
+    pub spec: RunSpec,
+    /// The run folder and the waits.
+    pub duties: WorldDuties,
+    /// The launcher's pid, when a launcher started this world.
+    pub parent: Option<u32>,
+}
+
+/// The agents a world's transport found at the start: agent i's pid and host at index i.
+pub struct Roster {
+    /// Process ids (0 where the transport cannot know one).
+    pub pids: Vec<u32>,
+    /// Host names (empty: every agent runs on the world's host).
+    pub hosts: Vec<String>,
+    /// Count every thread of each agent process (a transport with threads of its own).
+    pub threads: bool,
+    /// Agents on other hosts, and how to kill them (a SIGKILL cannot reach them).
+    #[cfg(feature = "zenoh")]
+    pub remote: Option<(Vec<bool>, Killer)>,
+}
+
+/// The transport between a world process and its agents, as the one world entry
+/// ([`world_main`]) uses it: open the world's side and wait until every agent is there.
+pub trait WorldLink {
+    /// The world's side of the transport.
+    type Port: ProcessWorld;
+    /// The transport's name in `summary.json`.
+    const NAME: &'static str;
+    /// Opens the world's side of run `run` and waits (at most `plan.duties.ready_timeout`)
+    /// for every agent.
+    fn open(self, plan: &WorldPlan, run: &RunId) -> Result<(Self::Port, Roster), Failure>;
+}
+
+/// The world process, over any transport: opens the link, waits for the agents, plays the
+/// run ([`host`]) and writes its folder; Ok(true) when the mission succeeded.
+pub fn world_main<L: WorldLink>(link: L, plan: WorldPlan) -> Result<bool, Failure> {
+    raise_open_files();
+    let run = plan.setup.run().bad_input()?;
     let started = Instant::now();
-    let limits = ipc::TickLimits {
-        targets: spec.scenario.n_targets,
-        threats: spec.scenario.n_threats,
-        max_delay: spec.scenario.faults.max_delay(),
-    };
-    let mut port = ipc::world_port_with(&run, n, &limits)
-        .context("opening the world's ports")
-        .runtime()?;
-    port.wait_for_agents(seconds(args.ready_timeout))
-        .context("waiting for every agent to connect")
-        .runtime()?;
+    let (mut port, roster) = link.open(&plan, &run)?;
     let processes = Processes {
         run_id: run.to_string(),
-        transport: "iceoryx2".to_owned(),
-        launcher_pid: args.child.parent,
+        transport: L::NAME.to_owned(),
+        launcher_pid: plan.parent.unwrap_or_else(std::process::id),
         world_pid: std::process::id(),
-        agent_pids: args.agent_pids.clone(),
-        agent_hosts: Vec::new(),
+        agent_pids: roster.pids.clone(),
+        agent_hosts: roster.hosts.clone(),
         startup_s: started.elapsed().as_secs_f64(),
         deaths: Vec::new(),
     };
-    let mut procs = AgentProcesses::new(&spec, args.agent_pids.clone(), false);
+    let mut procs = AgentProcesses::of(&plan.spec, roster);
     let hosting = Hosting {
-        spec: &spec,
-        folder: FolderOptions {
-            out: args.out.clone(),
-            plots: !args.no_plots,
-            force: args.force,
-            quiet: args.quiet,
-        },
-        log_deliveries: args.log_deliveries,
-        log_anchors: args.log_anchors,
-        deadline: seconds(args.deadline),
-        realtime_speed: args.child.realtime_speed,
-        timed: !args.child.no_latency,
+        spec: &plan.spec,
+        folder: plan.duties.folder(),
+        log_deliveries: plan.duties.log_deliveries,
+        log_anchors: plan.duties.log_anchors,
+        deadline: seconds(plan.duties.deadline),
+        realtime_speed: plan.setup.realtime_speed,
+        timed: !plan.setup.no_latency,
         processes,
     };
     host(&mut port, &mut procs, hosting)
@@ -131,8 +146,7 @@ pub fn host<W: ProcessWorld>(
         mut processes,
     } = hosting;
     let n = spec.scenario.n_uavs;
-    let pacer =
-        Pacer::for_speed(spec.scenario.dt, realtime_speed, "--realtime-speed").bad_input()?;
+    let pacer = Pacer::for_speed(spec.scenario.dt, realtime_speed, "--speed").bad_input()?;
     let mut rec = FolderRecorder::new(log_deliveries, log_anchors).streaming_to(
         &folder.out,
         n,
@@ -240,50 +254,41 @@ pub struct AgentProcesses<'a> {
 }
 
 impl<'a> AgentProcesses<'a> {
-    /// Supervises the agents of `spec` running as `pids` (agent i at index i) on this host.
-    /// `threads`: count the CPU of every thread of each process (zenoh's runtime works on
-    /// threads of its own), not only of the thread that plays.
-    pub fn new(spec: &'a RunSpec, pids: Vec<u32>, threads: bool) -> AgentProcesses<'a> {
-        let n = pids.len();
-        AgentProcesses {
-            spec,
-            meter: if threads {
-                CpuMeter::start_all_threads(&pids)
-            } else {
-                CpuMeter::start(&pids)
-            },
-            pids,
-            #[cfg(feature = "zenoh")]
-            remote: vec![false; n],
-            #[cfg(feature = "zenoh")]
-            killer: None,
-            started: Instant::now(),
-            kill_sent: vec![false; n],
-            deaths: Vec::new(),
-            cpu: None,
-        }
-    }
-
-    /// Supervises agents of which those marked `remote` run on other hosts: they are killed
-    /// by `killer`'s order, and their CPU is not metered.
-    #[cfg(feature = "zenoh")]
-    pub fn with_remote(
-        spec: &'a RunSpec,
-        pids: Vec<u32>,
-        remote: Vec<bool>,
-        killer: Killer,
-    ) -> AgentProcesses<'a> {
-        let local: Vec<u32> = pids
+    /// Supervises the agents of `spec` that `roster` lists; the local ones' CPU is metered.
+    pub fn of(spec: &'a RunSpec, roster: Roster) -> AgentProcesses<'a> {
+        let n = roster.pids.len();
+        #[cfg(feature = "zenoh")]
+        let (remote, killer) = match roster.remote {
+            Some((remote, killer)) => (remote, Some(killer)),
+            None => (vec![false; n], None),
+        };
+        #[cfg(feature = "zenoh")]
+        let local: Vec<u32> = roster
+            .pids
             .iter()
             .zip(&remote)
             .filter(|(_, r)| !**r)
             .map(|(p, _)| *p)
             .collect();
-        let mut procs = AgentProcesses::new(spec, pids, true);
-        procs.meter = CpuMeter::start_all_threads(&local);
-        procs.remote = remote;
-        procs.killer = Some(killer);
-        procs
+        #[cfg(not(feature = "zenoh"))]
+        let local = roster.pids.clone();
+        AgentProcesses {
+            spec,
+            meter: if roster.threads {
+                CpuMeter::start_all_threads(&local)
+            } else {
+                CpuMeter::start(&local)
+            },
+            pids: roster.pids,
+            #[cfg(feature = "zenoh")]
+            remote,
+            #[cfg(feature = "zenoh")]
+            killer,
+            started: Instant::now(),
+            kill_sent: vec![false; n],
+            deaths: Vec::new(),
+            cpu: None,
+        }
     }
 
     /// Whether agent `id`'s process was sent its scheduled SIGKILL.

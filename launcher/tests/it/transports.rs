@@ -4,7 +4,8 @@
 //! the same order as the in-process engine — with message loss, delays, a stall and a kill.
 
 use hawk_agent::decide::Memory;
-use hawk_bus::ipc::{self, RunId, TickLimits};
+use hawk_bus::ipc::{self, TickLimits};
+use hawk_bus::run::RunId;
 use hawk_launcher::engine::step::AgentStep;
 use hawk_launcher::engine::{play, run_in_process, Pace, Recorder, RunSpec, Unsupervised};
 use hawk_launcher::pilot::resolve_threats;

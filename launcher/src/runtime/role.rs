@@ -1,0 +1,55 @@
+//! The hidden roles the launcher starts its children as: `hawk run-world` and
+//! `hawk run-agent`. Each reads the run file and enters the one world or agent entry over the
+//! run's transport; `hawk world` and `hawk agent` are the same entries started by hand.
+
+use super::agent::agent_main;
+use super::args::{RunAgentArgs, RunWorldArgs};
+use super::child::start_child;
+use super::ipc::{IpcAgentLink, IpcWorldLink};
+use super::setup::seconds;
+use super::world::{world_main, WorldPlan};
+use crate::error::{Classify, Failure};
+
+/// `hawk run-world`: the world of a run the launcher started; Ok(true) on mission success.
+pub fn run_world_main(args: &RunWorldArgs) -> Result<bool, Failure> {
+    let file = start_child(&args.run, args.parent)?;
+    let plan = WorldPlan {
+        spec: file.setup.spec().bad_input()?,
+        setup: file.setup,
+        duties: file.world,
+        parent: Some(args.parent),
+    };
+    match &args.listen {
+        None => world_main(
+            IpcWorldLink {
+                agent_pids: args.agent_pids.clone(),
+            },
+            plan,
+        ),
+        Some(listen) => zenoh_world(listen, plan),
+    }
+}
+
+#[cfg(feature = "zenoh")]
+fn zenoh_world(listen: &str, plan: WorldPlan) -> Result<bool, Failure> {
+    let endpoint = hawk_bus::zenoh::Endpoint::parse(listen)
+        .map_err(|e| anyhow::anyhow!("--listen {e}"))
+        .bad_input()?;
+    let link = super::zenoh::ZenohWorldLink {
+        endpoint,
+        announce: false,
+    };
+    world_main(link, plan)
+}
+
+#[cfg(not(feature = "zenoh"))]
+fn zenoh_world(_listen: &str, _plan: WorldPlan) -> Result<bool, Failure> {
+    Err(crate::error::without_zenoh("hawk run-world --listen"))
+}
+
+/// `hawk run-agent --id I`: one UAV of a run the launcher started, over iceoryx2.
+pub fn run_agent_main(args: &RunAgentArgs) -> Result<(), Failure> {
+    let file = start_child(&args.run, args.parent)?;
+    let startup = seconds(file.startup_timeout);
+    agent_main(IpcAgentLink { setup: file.setup }, args.id, startup)
+}
