@@ -13,6 +13,8 @@
 //! and every wait finds its frame already there), so a thread-local switch can count exactly
 //! the allocations of those calls.
 
+// The builders are shared with the `it` binary, which uses them all; this one needs two.
+#[allow(dead_code)]
 mod common;
 
 use common::{peer_message, report};

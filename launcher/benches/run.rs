@@ -2,7 +2,7 @@
 //! per run and per agent-tick. `cargo bench -p hawk-launcher --bench run`.
 //!
 //! `<file>` is [`run_in_process`] (no clock read); `<file>/timed` is
-//! [`run_in_process_timed`], what `hawk run --in-process` does: the same run plus the clock
+//! [`run_in_process_with`] timed, what `hawk run --in-process` does: the same run plus the clock
 //! reads and histogram records of the latency section.
 //!
 //! `run-in-process-scaled/n<N>` is the in-process leg of `hawk bench` (paper-4.1 scaled to N
@@ -12,7 +12,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use hawk_launcher::bench::scaled_sets;
-use hawk_launcher::engine::{run_in_process, run_in_process_timed, NullRecorder, RunSpec};
+use hawk_launcher::engine::{run_in_process, run_in_process_with, InProcessOptions, RunSpec};
 use hawk_launcher::input::load_scenario;
 use hawk_launcher::pilot::resolve_threats;
 use hawk_model::scenario::Scenario;
@@ -39,7 +39,7 @@ fn bench_run(c: &mut Criterion) {
     for file in ["paper-4.1.toml", "paper-4.2.toml"] {
         let s = spec(file);
         // Agent-ticks of this run, to turn the time per run into a time per agent-tick.
-        let world = run_in_process(&s, &mut NullRecorder).unwrap();
+        let world = run_in_process(&s, &mut ()).unwrap();
         let agent_ticks: u64 = world
             .uavs()
             .iter()
@@ -53,11 +53,21 @@ fn bench_run(c: &mut Criterion) {
             world.tick()
         );
         g.bench_function(file, |b| {
-            b.iter(|| black_box(run_in_process(black_box(&s), &mut NullRecorder).unwrap()))
+            b.iter(|| black_box(run_in_process(black_box(&s), &mut ()).unwrap()))
         });
         g.bench_function(format!("{file}/timed"), |b| {
             b.iter(|| {
-                black_box(run_in_process_timed(black_box(&s), &mut NullRecorder, None).unwrap())
+                black_box(
+                    run_in_process_with(
+                        black_box(&s),
+                        &mut (),
+                        InProcessOptions {
+                            timed: true,
+                            ..InProcessOptions::default()
+                        },
+                    )
+                    .unwrap(),
+                )
             })
         });
     }
@@ -76,10 +86,10 @@ fn bench_scaled(c: &mut Criterion) {
             duration: 2.0,
             scenario,
         };
-        let ticks = run_in_process(&s, &mut NullRecorder).unwrap().tick();
+        let ticks = run_in_process(&s, &mut ()).unwrap().tick();
         g.throughput(Throughput::Elements(ticks * n as u64));
         g.bench_function(format!("n{n}"), |b| {
-            b.iter(|| black_box(run_in_process(black_box(&s), &mut NullRecorder).unwrap()))
+            b.iter(|| black_box(run_in_process(black_box(&s), &mut ()).unwrap()))
         });
     }
     g.finish();

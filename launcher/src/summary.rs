@@ -5,7 +5,9 @@
 //! is timing), `processes` (pids, startup time, when a dead process was seen) and
 //! `realtime`. Compare summaries without those ([`WALL_CLOCK_FIELDS`]).
 
+use crate::engine::EngineTimings;
 use crate::json_file::{self, JsonFileError};
+use crate::latency::stats;
 use crate::pace::Pacer;
 use hawk_model::msg::{DecisionLatency, LatencyStats};
 use hawk_model::scenario::{Faults, GilbertElliott};
@@ -149,6 +151,31 @@ pub struct LatencySection {
     pub cpu: Option<CpuSection>,
 }
 
+impl LatencySection {
+    /// The summary's `latency` section of an in-process run (no deadline misses: the agents
+    /// run in the world's own thread; no RSS: one process holds everything).
+    pub fn of_engine(timings: &EngineTimings) -> LatencySection {
+        LatencySection {
+            unit: "us".to_owned(),
+            timed: true,
+            world_tick: stats(&timings.world_tick),
+            agents: timings
+                .agents
+                .iter()
+                .enumerate()
+                .map(|(i, t)| AgentLatency {
+                    id: i as u32,
+                    timings: t.account(i as u32, None).timings,
+                    deadline_misses: 0,
+                    peak_rss_kib: None,
+                })
+                .collect(),
+            world_peak_rss_kib: None,
+            cpu: None,
+        }
+    }
+}
+
 /// CPU time of the run's processes while the ticks were played, per tick (µs), from the
 /// scheduler's accounts (`/proc/<pid>/schedstat`, the world's and each agent's main thread,
 /// read when the first tick starts and when the last one ends). Tick *times* on a shared
@@ -167,7 +194,7 @@ pub struct CpuSection {
 
 impl CpuSection {
     /// The section of the CPU time `used` over `ticks` ticks; `None` when no tick was played.
-    pub fn new(used: &crate::latency::CpuUse, ticks: u64) -> Option<CpuSection> {
+    pub fn new(used: &crate::meter::CpuUse, ticks: u64) -> Option<CpuSection> {
         if ticks == 0 {
             return None;
         }

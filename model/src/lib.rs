@@ -4,6 +4,19 @@
 //!
 //! Nothing here touches a clock, a file, a process or a transport: every function is a pure
 //! function of its arguments, so the same inputs give the same bits.
+//!
+//! A scenario loaded and its seeded initial state drawn:
+//!
+//! ```
+//! use hawk_model::scenario::Scenario;
+//! let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs/paper-4.1.toml");
+//! let scenario = Scenario::from_toml_str(&std::fs::read_to_string(path).unwrap(), path).unwrap();
+//! assert_eq!(scenario.n_uavs, 6);
+//! let init = scenario.initial_state(scenario.seed);
+//! assert_eq!(init.uavs.len(), scenario.n_uavs);
+//! // Same seed, same bits.
+//! assert_eq!(init.uavs, scenario.initial_state(scenario.seed).uavs);
+//! ```
 
 #![warn(missing_docs)]
 

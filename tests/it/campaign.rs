@@ -531,7 +531,7 @@ fn churn_is_counted_from_the_telemetry() {
     let pilots = Pilots::new(&plan);
     let mut total = (0, 0);
     for job in plan.jobs() {
-        let r = runner::play(&plan, &pilots, job).unwrap();
+        let r = runner::run_job(&plan, &pilots, job).unwrap();
         let mut rec = MemoryRecorder::default();
         run_in_process(&pilots.spec(&plan, job).unwrap(), &mut rec).unwrap();
         let want = recount(&rec.agents);
@@ -553,7 +553,7 @@ fn rows_that_disagree_with_themselves_are_refused() {
         &["duration=1"],
         &["--seeds", "1", "--methods", "none"],
     ));
-    let r = runner::play(&plan, &Pilots::new(&plan), plan.jobs()[0]).unwrap();
+    let r = runner::run_job(&plan, &Pilots::new(&plan), plan.jobs()[0]).unwrap();
     let line = to_line(&r, false);
     assert!(line.contains(",false,missed,"), "{line}");
     assert_eq!(from_line(&line, false).unwrap(), r);

@@ -42,7 +42,7 @@ fn sha256_hex(path: &Path) -> String {
 }
 
 /// Plays `scenario` at its own seed and returns the digest of each recording.
-fn play(scenario: &str, in_process: bool) -> BTreeMap<String, String> {
+fn digests(scenario: &str, in_process: bool) -> BTreeMap<String, String> {
     let mode = if in_process { "ip" } else { "mp" };
     let out = out_dir(&format!("golden-{scenario}-{mode}"));
     let config = format!("configs/{scenario}.toml");
@@ -73,7 +73,7 @@ fn paper_recordings_match_the_golden_digest_in_both_modes() {
              # Re-minted only by a commit whose message says why the simulation changed.\n",
         );
         for s in SCENARIOS {
-            for (file, hex) in play(s, true) {
+            for (file, hex) in digests(s, true) {
                 text.push_str(&format!("{s} {file} {hex}\n"));
             }
         }
@@ -83,7 +83,7 @@ fn paper_recordings_match_the_golden_digest_in_both_modes() {
     let want = expected();
     for s in SCENARIOS {
         for in_process in [true, false] {
-            for (file, hex) in play(s, in_process) {
+            for (file, hex) in digests(s, in_process) {
                 let key = (s.to_owned(), file.clone());
                 let mode = if in_process {
                     "in-process"

@@ -6,7 +6,7 @@ use crate::common;
 use common::*;
 use std::path::Path;
 
-fn play(out: &Path, extra: &[&str]) {
+fn run_into(out: &Path, extra: &[&str]) {
     let mut args = vec![
         "run",
         "configs/paper-4.1.toml",
@@ -37,9 +37,9 @@ fn untimed_runs_record_the_same_bytes_and_no_percentiles() {
     let timed = out_dir("nolat-timed");
     let ip = out_dir("nolat-ip");
     let mp = out_dir("nolat-mp");
-    play(&timed, &["--in-process"]);
-    play(&ip, &["--in-process", "--no-latency"]);
-    play(&mp, &["--no-latency"]);
+    run_into(&timed, &["--in-process"]);
+    run_into(&ip, &["--in-process", "--no-latency"]);
+    run_into(&mp, &["--no-latency"]);
     same_recordings(&timed, &ip);
     same_recordings(&timed, &mp);
 

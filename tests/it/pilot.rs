@@ -7,7 +7,7 @@ use crate::common;
 
 use common::{hawk, out_dir};
 use hawk_launcher::campaign::plan::{Kind, Pilots, Plan, Point};
-use hawk_launcher::engine::{run_in_process, NullRecorder, RunSpec};
+use hawk_launcher::engine::{run_in_process, RunSpec};
 use hawk_launcher::pilot::{fly_nominal, resolve_threats};
 use hawk_model::scenario::{NominalFlight, Placement, Scenario};
 use hawk_model::{SafetyMethod, ThreatState, Vec3};
@@ -144,7 +144,7 @@ fn a_campaign_places_the_threats_of_each_seed_once_for_all_its_methods() {
         let direct = resolve_threats(&nominal, j.seed).unwrap();
         assert_eq!(spec.scenario, direct, "{j:?}");
         assert_eq!(spec.method, plan.methods[j.method]);
-        run_in_process(spec, &mut NullRecorder).unwrap();
+        run_in_process(spec, &mut ()).unwrap();
     }
     // A centre-line plan plays its scenario as it is.
     let mut centre = plan.clone();
@@ -174,9 +174,7 @@ fn unresolved_and_mismatched_scenarios_are_refused() {
         duration: 1.0,
         scenario: nominal.clone(),
     };
-    let e = run_in_process(&spec, &mut NullRecorder)
-        .unwrap_err()
-        .to_string();
+    let e = run_in_process(&spec, &mut ()).unwrap_err().to_string();
     assert!(
         e.contains("paper-4.1.toml") && e.contains("init.threat_region.placement"),
         "{e}"

@@ -28,7 +28,7 @@ fn free_port() -> u16 {
 }
 
 /// `hawk run CONFIG MODE… EXTRA… --out OUT`; panics unless the run finished (exit 0 or 1).
-fn play(config: &str, mode: &[&str], extra: &[&str], out: &Path) {
+fn run_mode(config: &str, mode: &[&str], extra: &[&str], out: &Path) {
     let mut a = vec!["run", config, "--no-plots", "--quiet", "--force"];
     a.extend_from_slice(mode);
     a.extend_from_slice(extra);
@@ -62,9 +62,9 @@ fn three_modes(config: &str, extra: &[&str], name: &str) -> common::OutDir {
     let z = out_dir(&format!("{name}-zenoh"));
     let i = out_dir(&format!("{name}-ipc"));
     let p = out_dir(&format!("{name}-inproc"));
-    play(config, &["--transport", "zenoh"], extra, &z);
-    play(config, &[], extra, &i);
-    play(config, &["--in-process"], extra, &p);
+    run_mode(config, &["--transport", "zenoh"], extra, &z);
+    run_mode(config, &[], extra, &i);
+    run_mode(config, &["--in-process"], extra, &p);
     assert_same(&z, &p);
     assert_same(&i, &p);
     let s = summary(&z);
@@ -84,6 +84,11 @@ fn paper_4_1_is_byte_identical_over_zenoh_iceoryx2_and_in_process() {
         .as_object()
         .unwrap()
         .is_empty());
+    // An honest run rejects nothing on the agents' side either (an agent hearing its own
+    // radio frames would count them as an impostor's).
+    for a in s["bus"]["agents"].as_array().unwrap() {
+        assert!(a["rejected"].as_object().unwrap().is_empty(), "{a}");
+    }
 }
 
 #[test]
@@ -186,7 +191,7 @@ fn agents_started_by_hand_as_if_on_other_hosts_play_the_same_run() {
     // Agent 1 died of the world's order as a SIGKILLed process does.
     assert_eq!(ends[1].status.signal(), Some(9), "{:?}", ends[1]);
     let reference = out_dir("by-hand-inproc");
-    play("configs/smoke.toml", &["--in-process"], &extra, &reference);
+    run_mode("configs/smoke.toml", &["--in-process"], &extra, &reference);
     assert_same(&out, &reference);
     let s = summary(&out);
     assert_eq!(s["processes"]["agent_hosts"][1], "far-away", "{s}");
@@ -271,7 +276,7 @@ fn two_zenoh_runs_at_once_do_not_interfere() {
         assert!(matches!(code(&o), Some(0 | 1)), "{x:?}: {o:?}");
     }
     let p = out_dir("twice-inproc");
-    play(
+    run_mode(
         "configs/paper-4.1.toml",
         &["--in-process"],
         &["--duration", "3"],
@@ -364,7 +369,7 @@ fn a_second_agent_for_one_id_another_run_or_an_id_out_of_range_is_refused() {
         assert_eq!(code(&o), Some(0), "{o:?}");
     }
     let reference = out_dir("refusals-inproc");
-    play(
+    run_mode(
         "configs/smoke.toml",
         &["--in-process"],
         &duration,
@@ -386,13 +391,13 @@ fn a_stall_with_delayed_messages_over_zenoh_is_the_in_process_run() {
     ];
     let z = out_dir("stall-zenoh");
     let p = out_dir("stall-inproc");
-    play(
+    run_mode(
         "configs/paper-4.1.toml",
         &["--transport", "zenoh"],
         &extra,
         &z,
     );
-    play("configs/paper-4.1.toml", &["--in-process"], &extra, &p);
+    run_mode("configs/paper-4.1.toml", &["--in-process"], &extra, &p);
     assert_same(&z, &p);
     let log = std::fs::read(z.join("deliveries.csv")).unwrap();
     assert!(log == std::fs::read(p.join("deliveries.csv")).unwrap());
@@ -410,7 +415,7 @@ fn a_stall_with_delayed_messages_over_zenoh_is_the_in_process_run() {
 fn a_realtime_run_over_zenoh_completes_with_every_agents_latency() {
     let out = out_dir("realtime-zenoh");
     let started = Instant::now();
-    play(
+    run_mode(
         "configs/smoke.toml",
         &["--transport", "zenoh"],
         &["--realtime", "--speed", "2"],

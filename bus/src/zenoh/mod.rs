@@ -63,6 +63,8 @@ use crate::transport::TransportError;
 #[cfg(feature = "zenoh")]
 use ::zenoh::qos::CongestionControl;
 #[cfg(feature = "zenoh")]
+use ::zenoh::sample::Locality;
+#[cfg(feature = "zenoh")]
 use ::zenoh::Wait;
 use std::fmt;
 use std::net::{IpAddr, ToSocketAddrs};
@@ -286,6 +288,9 @@ pub(crate) fn publisher(
     session
         .declare_publisher(key.clone())
         .congestion_control(CongestionControl::Block)
+        // No hawk session hears itself: an agent subscribes to every radio key, its own
+        // included, and its own frames coming back would count as an impostor's.
+        .allowed_destination(Locality::Remote)
         .wait()
         .map_err(|e| zerr(&format!("declaring publisher {key}"), e))
 }

@@ -1,6 +1,8 @@
 //! Message builders shared by the bus's live-transport tests.
 
-use hawk_model::msg::{AgentReport, PeerMessage, StateMsg, Telemetry};
+use hawk_model::msg::{
+    AgentFinal, AgentReport, DecisionLatency, LatencyStats, PeerMessage, StateMsg, Telemetry,
+};
 
 /// The report agent `agent` sends at `tick` in these tests (a recognisable, valid report).
 pub fn report(tick: u64, agent: u32) -> AgentReport {
@@ -36,5 +38,34 @@ pub fn peer_message(tick: u64, sender: u32) -> PeerMessage {
         target: -1,
         target_claim: 0.0,
         cbba: Default::default(),
+    }
+}
+
+/// Agent `agent`'s end-of-run account in these tests.
+pub fn account(agent: u32) -> AgentFinal {
+    let h = LatencyStats {
+        count: 1,
+        p50: 3.0,
+        p90: 3.0,
+        p99: 3.0,
+        p999: 3.0,
+        max: 3.0,
+    };
+    AgentFinal {
+        agent,
+        timings: DecisionLatency {
+            allocation: h,
+            selection: h,
+            guidance: h,
+            safety: h,
+            decide: h,
+            decide_cpu: h,
+            observe_to_publish: h,
+        },
+        rejected: vec![],
+        skipped_ticks: 0,
+        missing_peers: 0,
+        lost_wakeups: 0,
+        peak_rss_kib: Some(1000 + u64::from(agent)),
     }
 }

@@ -5,14 +5,12 @@
 
 use crate::common;
 
-use common::{peer_message, report};
+use common::{account, peer_message, report};
 
 use hawk_bus::ipc;
 use hawk_bus::run::RunId;
 use hawk_bus::transport::{AgentPort, AgentTick, TransportError, WorldPort};
-use hawk_model::msg::{
-    AgentFinal, AgentReport, DecisionLatency, LatencyStats, Observation, PeerMessage, Track,
-};
+use hawk_model::msg::{AgentReport, Observation, PeerMessage, Track};
 use std::time::Duration;
 
 const WAIT: Duration = Duration::from_secs(10);
@@ -245,38 +243,9 @@ fn a_silent_agent_is_absent_after_the_deadline() {
     assert_clean(&run);
 }
 
-/// Agent `agent`'s end-of-run account in these tests.
-fn account(agent: u32) -> AgentFinal {
-    let h = LatencyStats {
-        count: 1,
-        p50: 3.0,
-        p90: 3.0,
-        p99: 3.0,
-        p999: 3.0,
-        max: 3.0,
-    };
-    AgentFinal {
-        agent,
-        timings: DecisionLatency {
-            allocation: h,
-            selection: h,
-            guidance: h,
-            safety: h,
-            decide: h,
-            decide_cpu: h,
-            observe_to_publish: h,
-        },
-        rejected: vec![],
-        skipped_ticks: 0,
-        missing_peers: 0,
-        lost_wakeups: 0,
-        peak_rss_kib: Some(1000 + u64::from(agent)),
-    }
-}
-
 /// An agent sends its account right after its stop tick's report, so the world can find both
 /// queued when it drains that tick's reports: the account must be kept for `collect_finals`,
-/// not rejected as a malformed report (it was, and `hawk run --realtime` lost every account).
+/// not rejected as a malformed report (rejected, `hawk run --realtime` would lose every account).
 #[test]
 fn an_account_queued_behind_the_last_report_is_kept() {
     let run = RunId::unique("final");

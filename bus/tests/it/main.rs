@@ -4,6 +4,8 @@ mod codec_props;
 #[cfg(feature = "iceoryx2")]
 #[path = "../common/mod.rs"]
 mod common;
+#[cfg(feature = "iceoryx2")]
+mod contract;
 mod final_account;
 #[cfg(feature = "iceoryx2")]
 mod hostile_live;

@@ -11,7 +11,7 @@
 
 use super::probe::RssSampler;
 use crate::error::{Classify, Failure};
-use crate::latency::CpuMeter;
+use crate::meter::CpuMeter;
 use crate::process::Children;
 use crate::summary::CpuSection;
 use anyhow::{anyhow, Context};
@@ -337,14 +337,14 @@ pub struct FloorRun {
 /// Plays `ticks` lockstep ticks with `n` floor-agent processes.
 pub fn run_floor(n: usize, ticks: u64, frames: &Frames) -> anyhow::Result<FloorRun> {
     let run = RunId::unique("floor");
-    let result = play(&run, n, ticks, frames);
+    let result = floor_run(&run, n, ticks, frames);
     let cleaned = ipc::remove_run(&run);
     let r = result?;
     cleaned.map_err(|e| anyhow!("cleaning the floor's shared memory: {e}"))?;
     Ok(r)
 }
 
-fn play(run: &RunId, n: usize, ticks: u64, frames: &Frames) -> anyhow::Result<FloorRun> {
+fn floor_run(run: &RunId, n: usize, ticks: u64, frames: &Frames) -> anyhow::Result<FloorRun> {
     let sampler = RssSampler::start(std::process::id());
     let samples = usize::try_from(frames.limits.max_delay).unwrap_or(usize::MAX - 3) + 3;
     let tick_bytes = frames.ticks.iter().map(Vec::len).max().unwrap_or(0);

@@ -1,7 +1,9 @@
 //! The runtime and in-process legs of `hawk bench`, and what they report.
 
 use super::probe::RssSampler;
-use crate::engine::{run_in_process, run_in_process_tapped, NullRecorder, Recorder, RunSpec, Tap};
+use crate::engine::{
+    run_in_process, run_in_process_with, InProcessOptions, Recorder, RunSpec, Tap,
+};
 use crate::summary::{LatencySection, Summary};
 use anyhow::{anyhow, Context};
 use hawk_bus::codec;
@@ -147,14 +149,18 @@ pub fn in_process(spec: &RunSpec, repeat: usize) -> anyhow::Result<InProcess> {
         reads: Vec::new(),
     };
     let mut radio = RadioSize { n, bytes: 0 };
-    let world = run_in_process_tapped(spec, &mut cap, &mut radio)?;
+    let opts = InProcessOptions {
+        tap: Some(&mut radio),
+        ..InProcessOptions::default()
+    };
+    let (world, _) = run_in_process_with(spec, &mut cap, opts)?;
     cap.radio_bytes = radio.bytes;
     cap.close_tick();
     let ticks = world.tick();
     let mut wall_s = Vec::with_capacity(repeat);
     for _ in 0..repeat {
         let t0 = Instant::now();
-        run_in_process(spec, &mut NullRecorder)?;
+        run_in_process(spec, &mut ())?;
         wall_s.push(t0.elapsed().as_secs_f64());
     }
     // Tick frames: the world's first tick, each listing as many peers as it ever delivered.

@@ -6,7 +6,7 @@
 //!
 //! Counted from the telemetry rows (`anchor` and `target` per UAV per tick) by
 //! [`ChurnRecorder`], which keeps two integers per UAV and nothing else, so a campaign run
-//! costs what it cost with the `NullRecorder` (one comparison per agent-tick).
+//! costs what it cost with `()` as the recorder (one comparison per agent-tick).
 //!
 //! "None" (−1) is not an assignment: the first anchor a UAV wins and the first target it
 //! chooses are not changes, and neither is losing one (reporting −1 for a while). A change is

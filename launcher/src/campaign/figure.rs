@@ -90,7 +90,7 @@ impl Recorder for ThinRecorder {
 }
 
 /// One method's run of the figure: its final world and the rows kept.
-struct Played {
+struct Sampled {
     method: SafetyMethod,
     world: World,
     agents: Vec<Telemetry>,
@@ -146,13 +146,13 @@ pub fn marks(world: &World) -> Vec<Mark> {
         .collect()
 }
 
-fn play(spec: &RunSpec, samples: u64) -> anyhow::Result<Played> {
+fn fly_sampled(spec: &RunSpec, samples: u64) -> anyhow::Result<Sampled> {
     let ticks = (spec.duration / spec.scenario.dt).ceil() as u64;
     let mut rec = ThinRecorder::new(ticks, samples);
     let world = run_in_process(spec, &mut rec)
         .map_err(|e| anyhow!("{} seed {}: {e:#}", spec.method.name(), spec.seed))?;
     let (agents, rows) = rec.finish();
-    Ok(Played {
+    Ok(Sampled {
         method: spec.method,
         world,
         agents,
@@ -196,14 +196,14 @@ pub fn figure(plan: &Plan, seed: u64, dir: &Path, jobs: usize) -> Result<FigureO
         })
         .collect();
     let next = AtomicUsize::new(0);
-    let done: Mutex<Vec<Option<anyhow::Result<Played>>>> =
+    let done: Mutex<Vec<Option<anyhow::Result<Sampled>>>> =
         Mutex::new(specs.iter().map(|_| None).collect());
     std::thread::scope(|scope| {
         for _ in 0..jobs.clamp(1, specs.len().max(1)) {
             scope.spawn(|| loop {
                 let i = next.fetch_add(1, Ordering::SeqCst);
                 let Some(spec) = specs.get(i) else { break };
-                let played = play(spec, opts.max_points as u64);
+                let played = fly_sampled(spec, opts.max_points as u64);
                 if let Ok(mut d) = done.lock() {
                     d[i] = Some(played);
                 }
@@ -216,7 +216,7 @@ pub fn figure(plan: &Plan, seed: u64, dir: &Path, jobs: usize) -> Result<FigureO
         .runtime()?
         .into_iter()
         .map(|r| r.unwrap_or_else(|| Err(anyhow!("a figure run did not finish"))))
-        .collect::<anyhow::Result<Vec<Played>>>()
+        .collect::<anyhow::Result<Vec<Sampled>>>()
         .runtime()?;
 
     let mut worlds = Vec::with_capacity(runs.len());

@@ -27,7 +27,7 @@ pub struct PoolOutcome {
 
 /// Plays one job in this thread, counting its allocation churn on the way; `pilots` places
 /// its seed's nominal-path threats.
-pub fn play(plan: &Plan, pilots: &Pilots, job: Job) -> anyhow::Result<RunRecord> {
+pub fn run_job(plan: &Plan, pilots: &Pilots, job: Job) -> anyhow::Result<RunRecord> {
     let spec = pilots.spec(plan, job)?;
     let started = Instant::now();
     let mut churn = ChurnRecorder::default();
@@ -77,7 +77,7 @@ pub fn execute(
                 }
                 let i = next.fetch_add(1, Ordering::SeqCst);
                 let Some(&job) = todo.get(i) else { break };
-                let result = play(plan, pilots, job);
+                let result = run_job(plan, pilots, job);
                 let failed = result.is_err();
                 if tx.send(result).is_err() || failed {
                     break;

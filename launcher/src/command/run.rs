@@ -3,13 +3,13 @@
 //! UAV ([`crate::runtime::launch()`]), and write the run folder ([`crate::output::folder`]).
 
 use super::play::{PlayArgs, Transport};
-use crate::engine::{run_in_process_with, RunSpec};
+use crate::engine::{run_in_process_with, InProcessOptions, RunSpec};
 use crate::error::{Classify, Failure};
 use crate::input::{load_run_scenario, spec_from_args};
 use crate::output::folder::{finish_run, FolderOptions, FolderRecorder};
 use crate::pace::Pacer;
 use crate::runtime::launch::{launch, LaunchOptions};
-use crate::summary::{Realtime, Summary};
+use crate::summary::{LatencySection, Realtime, Summary};
 use anyhow::anyhow;
 use clap::Args;
 use std::path::PathBuf;
@@ -103,7 +103,7 @@ pub fn execute(run: &RunArgs) -> Result<bool, Failure> {
     let prepared = prepare(args)?;
     let rerun = prepared.rerun.clone();
     let folder = args.folder(prepared.out.clone());
-    let success = play(run, prepared, &folder)?;
+    let success = run_prepared(run, prepared, &folder)?;
     if let Some(rrd) = rerun {
         let notes = crate::command::view::write_recording(&folder.out, &rrd)?;
         crate::command::view::report(&rrd, &notes, args.quiet);
@@ -112,7 +112,11 @@ pub fn execute(run: &RunArgs) -> Result<bool, Failure> {
 }
 
 /// Plays the prepared run in the mode the flags ask for and writes its folder.
-fn play(run: &RunArgs, prepared: Prepared, folder: &FolderOptions) -> Result<bool, Failure> {
+fn run_prepared(
+    run: &RunArgs,
+    prepared: Prepared,
+    folder: &FolderOptions,
+) -> Result<bool, Failure> {
     let args = &run.play;
     let Prepared {
         spec,
@@ -139,7 +143,12 @@ fn play(run: &RunArgs, prepared: Prepared, folder: &FolderOptions) -> Result<boo
         spec.scenario.dt,
     );
     let timed = !args.no_latency;
-    let (world, timings) = run_in_process_with(&spec, &mut rec, pacer.clone(), timed).runtime()?;
+    let opts = InProcessOptions {
+        pacer: pacer.clone(),
+        timed,
+        tap: None,
+    };
+    let (world, timings) = run_in_process_with(&spec, &mut rec, opts).runtime()?;
     let wall = started.elapsed().as_secs_f64();
     let mut summary = Summary::from_world(
         &spec.scenario.name,
@@ -149,10 +158,10 @@ fn play(run: &RunArgs, prepared: Prepared, folder: &FolderOptions) -> Result<boo
         &world,
         wall,
     );
-    let mut latency = timings.section();
+    let mut latency = LatencySection::of_engine(&timings);
     latency.timed = timed;
     // One process holds the world, every agent and the recording.
-    latency.world_peak_rss_kib = crate::latency::peak_rss_kib();
+    latency.world_peak_rss_kib = crate::meter::peak_rss_kib();
     summary.latency = Some(latency);
     if let (Some(p), Some(x)) = (&pacer, speed) {
         // In one thread nobody misses a deadline; only the world itself can be late.

@@ -27,9 +27,7 @@ pub trait Tap {
 }
 
 /// Taps nothing.
-pub struct NoTap;
-
-impl Tap for NoTap {}
+impl Tap for () {}
 
 /// The world's port of an in-process run, holding every agent.
 pub struct InProcess<'t> {

@@ -28,7 +28,7 @@ const HUNG_WAIT: Duration = Duration::from_millis(2);
 const KILL_CHECK: Duration = Duration::from_millis(10);
 
 /// What a process runtime does around the loop. The in-process engine has nothing to
-/// supervise and uses [`Unsupervised`].
+/// supervise and uses `()`.
 pub trait Supervisor {
     /// Tick `k` at sim time `t` is about to be built: inject the faults due now (SIGKILL).
     fn before_tick(&mut self, _k: u64, _t: f64) {}
@@ -47,9 +47,7 @@ pub trait Supervisor {
 }
 
 /// No process to supervise.
-pub struct Unsupervised;
-
-impl Supervisor for Unsupervised {}
+impl Supervisor for () {}
 
 /// How the loop keeps time.
 #[derive(Debug, Clone, Default)]

@@ -9,13 +9,12 @@ pub mod lockstep;
 pub mod recorder;
 pub mod step;
 
-pub use in_process::{InProcess, NoTap, Tap};
-pub use lockstep::{play, Pace, Played, Supervisor, Unsupervised};
-pub use recorder::{MemoryRecorder, NullRecorder, Recorder};
+pub use in_process::{InProcess, Tap};
+pub use lockstep::{play, Pace, Played, Supervisor};
+pub use recorder::{MemoryRecorder, Recorder};
 
-use crate::latency::{stats, AgentTimings};
+use crate::latency::AgentTimings;
 use crate::pace::Pacer;
-use crate::summary::{AgentLatency, LatencySection};
 use anyhow::Result;
 use hawk_agent::decide::{AgentConfig, Memory};
 use hawk_model::scenario::Scenario;
@@ -77,78 +76,40 @@ pub struct EngineTimings {
     pub late_ticks: u64,
 }
 
-impl EngineTimings {
-    /// The summary's `latency` section of an in-process run (no deadline misses: the agents
-    /// run in the world's own thread; no RSS: one process holds everything).
-    pub fn section(&self) -> LatencySection {
-        LatencySection {
-            unit: "us".to_owned(),
-            timed: true,
-            world_tick: stats(&self.world_tick),
-            agents: self
-                .agents
-                .iter()
-                .enumerate()
-                .map(|(i, t)| AgentLatency {
-                    id: i as u32,
-                    timings: t.account(i as u32, None).timings,
-                    deadline_misses: 0,
-                    peak_rss_kib: None,
-                })
-                .collect(),
-            world_peak_rss_kib: None,
-            cpu: None,
-        }
-    }
+/// How an in-process run is played beyond its spec; the default reads no clock, keeps no
+/// wall-clock pace and taps nothing.
+#[derive(Default)]
+pub struct InProcessOptions<'t> {
+    /// Tick on the wall clock (`--realtime`).
+    pub pacer: Option<Pacer>,
+    /// Time every tick and decision. Off, no clock is read per agent (nobody would see the
+    /// timings): the same bytes, without ~8 clock reads and histogram records per
+    /// agent-tick.
+    pub timed: bool,
+    /// Shown what every agent heard and sent.
+    pub tap: Option<&'t mut dyn Tap>,
 }
 
-/// Runs one scenario in this process; returns the final world. Reads no clock per agent
-/// (nobody would see the timings): the same bytes as [`run_in_process_timed`], without its
-/// ~8 clock reads and histogram records per agent-tick. A scenario whose threats are still
-/// to be placed on the nominal paths is an error: resolve it first
-/// ([`crate::pilot::resolve_threats`]).
+/// Runs one scenario in this process, untimed and untapped; returns the final world. A
+/// scenario whose threats are still to be placed on the nominal paths is an error: resolve it
+/// first ([`crate::pilot::resolve_threats`]).
 pub fn run_in_process(spec: &RunSpec, rec: &mut dyn Recorder) -> Result<World> {
-    run_in_process_tapped(spec, rec, &mut NoTap)
+    run_in_process_with(spec, rec, InProcessOptions::default()).map(|(world, _)| world)
 }
 
-/// [`run_in_process`], showing `tap` what every agent heard and sent.
-pub fn run_in_process_tapped(
-    spec: &RunSpec,
-    rec: &mut dyn Recorder,
-    tap: &mut dyn Tap,
-) -> Result<World> {
-    run(spec, rec, tap, None, false).map(|(world, _)| world)
-}
-
-/// [`run_in_process`], timing every tick and decision; with `pacer`, on the wall clock
-/// (`--realtime`).
-pub fn run_in_process_timed(
-    spec: &RunSpec,
-    rec: &mut dyn Recorder,
-    pacer: Option<Pacer>,
-) -> Result<(World, EngineTimings)> {
-    run(spec, rec, &mut NoTap, pacer, true)
-}
-
-/// [`run_in_process_timed`] when `timed`, else the same run reading no clock per tick (on
-/// the wall clock only with `pacer`): `hawk run --in-process [--no-latency]`. The timings
-/// are empty when not timed.
+/// [`run_in_process`] as `opts` say (`hawk run --in-process [--realtime] [--no-latency]`);
+/// the timings are empty when not timed.
 pub fn run_in_process_with(
     spec: &RunSpec,
     rec: &mut dyn Recorder,
-    pacer: Option<Pacer>,
-    timed: bool,
+    opts: InProcessOptions,
 ) -> Result<(World, EngineTimings)> {
-    run(spec, rec, &mut NoTap, pacer, timed)
-}
-
-fn run(
-    spec: &RunSpec,
-    rec: &mut dyn Recorder,
-    tap: &mut dyn Tap,
-    pacer: Option<Pacer>,
-    timed: bool,
-) -> Result<(World, EngineTimings)> {
+    let InProcessOptions { pacer, timed, tap } = opts;
+    let mut untapped = ();
+    let tap: &mut dyn Tap = match tap {
+        Some(tap) => tap,
+        None => &mut untapped,
+    };
     crate::placement::ensure_resolved(&spec.scenario)?;
     let init = spec.scenario.initial_state(spec.seed);
     let n = init.uavs.len();
@@ -166,7 +127,7 @@ fn run(
         pacer,
         timed,
     };
-    let played = play(spec, &mut port, &mut Unsupervised, rec, pace)?;
+    let played = play(spec, &mut port, &mut (), rec, pace)?;
     let timings = EngineTimings {
         world_tick: played.world_tick,
         agents: port.timings(),

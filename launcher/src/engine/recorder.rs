@@ -21,9 +21,7 @@ pub trait Recorder {
 }
 
 /// Keeps nothing: for campaigns and benchmarks.
-pub struct NullRecorder;
-
-impl Recorder for NullRecorder {
+impl Recorder for () {
     fn world_rows(&mut self, _rows: &[WorldRow]) {}
     fn agent_row(&mut self, _row: &Telemetry) {}
 }

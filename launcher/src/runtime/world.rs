@@ -19,7 +19,8 @@
 use super::setup::{seconds, RunSetup, WorldDuties};
 use crate::engine::{play, Pace, Played, RunSpec, Supervisor};
 use crate::error::{Classify, Failure};
-use crate::latency::{peak_rss_kib, stats, CpuMeter, CpuUse};
+use crate::latency::stats;
+use crate::meter::{peak_rss_kib, CpuMeter, CpuUse};
 use crate::output::folder::{finish_run, FolderOptions, FolderRecorder};
 use crate::pace::Pacer;
 use crate::process::raise_open_files;

@@ -1,6 +1,6 @@
 //! The in-process engine end to end: determinism, limited communication, finite outputs.
 
-use hawk_launcher::engine::{run_in_process, MemoryRecorder, NullRecorder, Recorder, RunSpec};
+use hawk_launcher::engine::{run_in_process, MemoryRecorder, Recorder, RunSpec};
 use hawk_launcher::output::csv::{write_agents_csv, write_world_csv};
 use hawk_launcher::pilot::resolve_threats;
 use hawk_model::msg::{Telemetry, WorldRow};
@@ -135,7 +135,7 @@ fn outputs_are_finite_for_every_method_and_scenario() {
 fn paper_scenarios_succeed_with_the_proposed_method() {
     for file in ["paper-4.1.toml", "paper-4.2.toml"] {
         let s = spec(file, SafetyMethod::Proposed, None);
-        let world = run_in_process(&s, &mut NullRecorder).unwrap();
+        let world = run_in_process(&s, &mut ()).unwrap();
         let statuses: Vec<_> = world.uavs().iter().map(|u| u.status).collect();
         assert!(world.success(), "{file}: {statuses:?}");
         // Synchronised: the UAVs start 18–24 km out at 300–380 m/s, tens of seconds apart
@@ -153,7 +153,7 @@ fn without_safety_the_threats_kill_within_ten_seeds() {
         let base = scenario(file).seed;
         let killed = (0..10).any(|k| {
             let s = spec(file, SafetyMethod::None, Some(base + k));
-            let world = run_in_process(&s, &mut NullRecorder).unwrap();
+            let world = run_in_process(&s, &mut ()).unwrap();
             world
                 .uavs()
                 .iter()
@@ -178,7 +178,7 @@ fn the_scenario_stays_adversarial_and_the_threat_layer_saves_every_uav() {
     for (file, seed) in KILLING_SEEDS {
         for method in SafetyMethod::ALL {
             let s = spec(file, method, Some(seed));
-            let world = run_in_process(&s, &mut NullRecorder).unwrap();
+            let world = run_in_process(&s, &mut ()).unwrap();
             let killed = world
                 .uavs()
                 .iter()

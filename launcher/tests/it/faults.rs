@@ -1,6 +1,6 @@
 //! Faults in-process: lossy, bursty and late radio; killed and stalled agents; total loss.
 
-use hawk_launcher::engine::{run_in_process_tapped, Recorder, RunSpec, Tap};
+use hawk_launcher::engine::{run_in_process_with, InProcessOptions, Recorder, RunSpec, Tap};
 use hawk_launcher::input::{parse_kill, parse_stall};
 use hawk_launcher::output::csv::{write_agents_csv, write_world_csv};
 use hawk_launcher::pilot::resolve_threats;
@@ -84,7 +84,11 @@ impl Tap for Heard {
 fn run(s: &RunSpec) -> (World, Rec) {
     let mut rec = Rec::default();
     let mut heard = Heard::default();
-    let world = run_in_process_tapped(s, &mut rec, &mut heard).unwrap();
+    let opts = InProcessOptions {
+        tap: Some(&mut heard),
+        ..InProcessOptions::default()
+    };
+    let (world, _) = run_in_process_with(s, &mut rec, opts).unwrap();
     rec.inbox = heard.inbox;
     rec.sent = heard.sent;
     (world, rec)

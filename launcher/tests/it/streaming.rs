@@ -25,7 +25,7 @@ fn out(name: &str) -> PathBuf {
 }
 
 /// Plays `spec` in-process into `out` with `rec`; returns whether it streamed.
-fn play(spec: &RunSpec, out: &Path, rec: FolderRecorder) -> bool {
+fn record(spec: &RunSpec, out: &Path, rec: FolderRecorder) -> bool {
     let mut rec = rec;
     let world = run_in_process(spec, &mut rec).unwrap();
     let streamed = rec.streamed();
@@ -68,10 +68,10 @@ fn a_streamed_recording_is_the_buffered_one() {
     let dt = spec.scenario.dt;
     let buffered = out("buffered");
     let streamed = out("streamed");
-    assert!(!play(&spec, &buffered, FolderRecorder::new(true, true)));
+    assert!(!record(&spec, &buffered, FolderRecorder::new(true, true)));
     // Chunks of a few ticks: the run streams some 60 chunks.
     let rec = FolderRecorder::new(true, true).streaming_in_chunks(&streamed, n, dt, 20_000);
-    assert!(play(&spec, &streamed, rec));
+    assert!(record(&spec, &streamed, rec));
     same_files(
         &buffered,
         &streamed,
@@ -86,7 +86,7 @@ fn a_streamed_recording_is_the_buffered_one() {
     // The default chunk holds this whole run: nothing streams, nothing changes.
     let default = out("default");
     let rec = FolderRecorder::new(true, true).streaming_to(&default, n, dt);
-    assert!(!play(&spec, &default, rec));
+    assert!(!record(&spec, &default, rec));
     same_files(
         &buffered,
         &default,

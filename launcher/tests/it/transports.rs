@@ -7,7 +7,7 @@ use hawk_agent::decide::Memory;
 use hawk_bus::ipc::{self, TickLimits};
 use hawk_bus::run::RunId;
 use hawk_launcher::engine::step::AgentStep;
-use hawk_launcher::engine::{play, run_in_process, Pace, Recorder, RunSpec, Unsupervised};
+use hawk_launcher::engine::{play, run_in_process, Pace, Recorder, RunSpec};
 use hawk_launcher::pilot::resolve_threats;
 use hawk_launcher::runtime::agent::serve;
 use hawk_model::msg::{Telemetry, WorldRow};
@@ -105,7 +105,7 @@ fn over_iceoryx2(spec: &RunSpec) -> EventLog {
             pacer: None,
             timed: false,
         };
-        play(spec, &mut port, &mut Unsupervised, &mut log, pace).expect("play");
+        play(spec, &mut port, &mut (), &mut log, pace).expect("play");
         port.end_ticks();
         for a in agents {
             a.join().expect("agent thread");
