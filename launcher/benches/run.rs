@@ -11,10 +11,10 @@
 //! "µs per agent-tick".
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use hawk_engine::pilot::resolve_threats;
+use hawk_engine::{run_in_process, run_in_process_with, InProcessOptions, RunSpec};
 use hawk_launcher::bench::scaled_sets;
-use hawk_launcher::engine::{run_in_process, run_in_process_with, InProcessOptions, RunSpec};
 use hawk_launcher::input::load_scenario;
-use hawk_launcher::pilot::resolve_threats;
 use hawk_model::scenario::Scenario;
 use hawk_model::SafetyMethod;
 use std::hint::black_box;

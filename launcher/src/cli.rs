@@ -30,13 +30,13 @@ pub enum Command {
     World(crate::command::world::HostArgs),
     /// One UAV's agent, joining a world over zenoh (`hawk world --listen`) from any host:
     /// the world sends it the scenario.
-    Agent(crate::runtime::JoinArgs),
+    Agent(hawk_runtime::JoinArgs),
     /// The world process of a multi-process run (started by `hawk run`).
     #[command(name = "run-world", hide = true)]
-    RunWorld(crate::runtime::RunWorldArgs),
+    RunWorld(hawk_runtime::RunWorldArgs),
     /// One UAV's process of an iceoryx2 run (started by `hawk run`).
     #[command(name = "run-agent", hide = true)]
-    RunAgent(crate::runtime::RunAgentArgs),
+    RunAgent(hawk_runtime::RunAgentArgs),
     /// The paper's method against its baselines over many seeds: a table with 95% intervals
     /// and the causes of the failures, compare.csv / compare.json / compare.png; or, with
     /// --figure SEED, the paper's Figure 5 for one seed.
@@ -68,9 +68,9 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run(args) => crate::command::run::execute(&args),
         Command::World(args) => crate::command::world::host_main(&args),
-        Command::Agent(args) => crate::runtime::join_main(&args).map(|()| true),
-        Command::RunWorld(args) => crate::runtime::run_world_main(&args),
-        Command::RunAgent(args) => crate::runtime::run_agent_main(&args).map(|()| true),
+        Command::Agent(args) => hawk_runtime::join_main(&args).map(|()| true),
+        Command::RunWorld(args) => hawk_runtime::run_world_main(&args),
+        Command::RunAgent(args) => hawk_runtime::run_agent_main(&args).map(|()| true),
         Command::Compare(args) => return crate::campaign::compare_main(&args),
         Command::Sweep(args) => return crate::campaign::sweep_main(&args),
         Command::View(args) => crate::command::view::view_main(&args).map(|()| true),

@@ -4,8 +4,8 @@
 //! run or writes a file, so every command and every process of a run reads its input the same
 //! way.
 
-use crate::engine::RunSpec;
 use anyhow::{anyhow, bail, Context};
+use hawk_engine::RunSpec;
 use hawk_model::scenario::{Kill, Scenario, Stall};
 use hawk_model::SafetyMethod;
 use std::fs;

@@ -1,31 +1,23 @@
-//! The `hawk` launcher as a library: the CLI, the in-process engine, run folders and outputs.
+//! The `hawk` command line as a library: its commands, campaigns and benchmarks.
 //!
 //! From the top down: [`cli`] parses the command line into a [`command`] (or a campaign,
-//! bench or process command) and maps its [`error::Failure`] to the exit code; commands read
-//! their input through [`input`], play it with the [`engine`] in this process or with the
-//! [`runtime`] in one process per UAV, and write through [`output`]; hawk's own JSON files
-//! are written and read back through [`json_file`]. No module imports one above it.
+//! bench or process command) and maps its `hawk_runtime::error::Failure` to the exit code;
+//! commands read their input through [`input`], play it with the engine (`hawk-engine`) in
+//! this process or with the runtime (`hawk-runtime`) in one process per UAV, and write
+//! through `hawk-output`. The crates stand in that order, each importing only those below it.
 //!
-//! The one lockstep loop over the in-process port, as `hawk run --in-process` plays it:
+//! A scenario's flags read as `hawk run` reads them:
 //!
 //! ```
-//! use hawk_launcher::engine::{run_in_process, MemoryRecorder, RunSpec};
-//! use hawk_launcher::input::load_scenario;
-//! let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs/smoke.toml");
-//! let scenario = load_scenario(std::path::Path::new(path), &[]).unwrap();
-//! let spec = RunSpec {
-//!     method: scenario.safety,
-//!     seed: 3,
-//!     duration: 2.0,
-//!     scenario,
-//! };
-//! let mut rec = MemoryRecorder::default();
-//! let world = run_in_process(&spec, &mut rec).unwrap();
-//! assert!(world.time() >= 2.0 || world.is_done());
-//! // Same seed, same bytes.
-//! let mut again = MemoryRecorder::default();
-//! run_in_process(&spec, &mut again).unwrap();
-//! assert_eq!(rec.agents, again.agents);
+//! use hawk_launcher::input::{load_run_scenario, spec_from_args, FaultFlags, SpecFlags};
+//! let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../configs/smoke.toml"));
+//! let kills = vec!["1@2.5".to_owned()];
+//! let faults = FaultFlags { drop: Some(0.1), delay: None, kill: &kills, stall: &[] };
+//! let scenario = load_run_scenario(path, &[], &faults).unwrap();
+//! assert_eq!(scenario.faults.drop_probability, 0.1);
+//! let flags = SpecFlags { seed: Some(9), safety: Some("apf"), duration: None };
+//! let spec = spec_from_args(scenario, &flags).unwrap();
+//! assert_eq!((spec.seed, spec.method.name()), (9, "apf"));
 //! ```
 
 #![warn(missing_docs)]
@@ -34,17 +26,4 @@ pub mod bench;
 pub mod campaign;
 pub mod cli;
 pub mod command;
-pub mod diagnose;
-pub mod engine;
-pub mod error;
 pub mod input;
-pub mod json_file;
-pub mod latency;
-pub mod meter;
-pub mod output;
-pub mod pace;
-pub mod pilot;
-pub mod placement;
-pub mod process;
-pub mod runtime;
-pub mod summary;

@@ -4,6 +4,7 @@
 use crate::common;
 
 use clap::Parser;
+use hawk_engine::{run_in_process, MemoryRecorder};
 use hawk_launcher::campaign::args::{
     compare_plan, parse_methods, split_values, sweep_plan, sweep_sets,
 };
@@ -12,10 +13,9 @@ use hawk_launcher::campaign::record::{from_line, header, to_line, RunRecord};
 use hawk_launcher::campaign::stats::{median, quantile, wilson, Z95};
 use hawk_launcher::campaign::{run_campaign, runner, Finished, Options};
 use hawk_launcher::cli::{Cli, Command};
-use hawk_launcher::engine::{run_in_process, MemoryRecorder};
-use hawk_launcher::error::Failure;
-use hawk_launcher::output::plots::fig5_size;
 use hawk_model::SafetyMethod;
+use hawk_output::plots::fig5_size;
+use hawk_runtime::error::Failure;
 use hawk_world::FailureCause;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};

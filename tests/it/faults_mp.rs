@@ -8,8 +8,8 @@
 use crate::common;
 
 use common::{out_dir, repo, summary, Group};
-use hawk_launcher::summary::WALL_CLOCK_FIELDS;
 use hawk_model::scenario::Scenario;
+use hawk_output::summary::WALL_CLOCK_FIELDS;
 use serde_json::Value;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
@@ -364,7 +364,7 @@ fn the_effective_scenario_round_trips_through_its_toml() {
             ),
         ];
         let scn = Scenario::with_overrides(&text, "x", &overrides).unwrap();
-        let written = hawk_launcher::output::folder::scenario_toml(&scn).unwrap();
+        let written = hawk_output::folder::scenario_toml(&scn).unwrap();
         let back = Scenario::from_toml_str(&written, "x").unwrap();
         assert_eq!(back, scn, "{}", path.display());
     }

@@ -276,7 +276,7 @@ fn a_crashed_agent_is_recorded_lost_and_the_run_goes_on() {
 /// A run file for `hawk run-agent` as the launcher writes it, with `edit` applied to its JSON.
 /// The folder holds the file; it goes when the folder is dropped.
 fn run_file(name: &str, edit: impl FnOnce(&mut serde_json::Value)) -> (OutDir, PathBuf) {
-    use hawk_launcher::runtime::setup::{RunFile, RunSetup, WorldDuties};
+    use hawk_runtime::setup::{RunFile, RunSetup, WorldDuties};
     let dir = out_dir(name);
     std::fs::create_dir_all(&dir).unwrap();
     let file = RunFile {

@@ -6,9 +6,9 @@
 use crate::common;
 
 use common::{hawk, out_dir};
+use hawk_engine::pilot::{fly_nominal, resolve_threats};
+use hawk_engine::{run_in_process, RunSpec};
 use hawk_launcher::campaign::plan::{Kind, Pilots, Plan, Point};
-use hawk_launcher::engine::{run_in_process, RunSpec};
-use hawk_launcher::pilot::{fly_nominal, resolve_threats};
 use hawk_model::scenario::{NominalFlight, Placement, Scenario};
 use hawk_model::{SafetyMethod, ThreatState, Vec3};
 

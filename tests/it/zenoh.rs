@@ -7,7 +7,7 @@
 use crate::common;
 
 use common::{out_dir, run, summary, Group, WATCHDOG};
-use hawk_launcher::summary::WALL_CLOCK_FIELDS;
+use hawk_output::summary::WALL_CLOCK_FIELDS;
 use nix::sys::signal::{kill, killpg, Signal};
 use serde_json::Value;
 use std::io::{BufRead, BufReader};

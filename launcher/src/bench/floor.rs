@@ -10,16 +10,16 @@
 //! little endian — and the floor agent reads them back ([`read_reads`]).
 
 use super::probe::RssSampler;
-use crate::error::{Classify, Failure};
-use crate::meter::CpuMeter;
-use crate::process::Children;
-use crate::summary::CpuSection;
 use anyhow::{anyhow, Context};
 use clap::Args;
 use hawk_bus::ipc;
 use hawk_bus::run::{OwnService, RunId};
 use hawk_bus::transport::TransportError;
 use hawk_bus::zenoh;
+use hawk_engine::meter::CpuMeter;
+use hawk_output::summary::CpuSection;
+use hawk_runtime::error::{Classify, Failure};
+use hawk_runtime::process::Children;
 use nix::sys::prctl::set_pdeathsig;
 use nix::sys::signal::Signal;
 use std::ffi::OsString;
@@ -61,12 +61,12 @@ pub fn floor_agent_main(args: &FloorAgentArgs) -> Result<(), Failure> {
     set_pdeathsig(Signal::SIGKILL)
         .map_err(|e| anyhow!("pdeathsig: {e}"))
         .runtime()?;
-    crate::process::raise_open_files();
+    hawk_runtime::process::raise_open_files();
     if let Some(endpoint) = &args.connect {
         #[cfg(feature = "zenoh")]
         return zenoh_floor_agent(args, endpoint);
         #[cfg(not(feature = "zenoh"))]
-        return Err(crate::error::without_zenoh(&format!(
+        return Err(hawk_runtime::error::without_zenoh(&format!(
             "hawk floor-agent --connect {endpoint}"
         )));
     }
@@ -348,7 +348,7 @@ fn floor_run(run: &RunId, n: usize, ticks: u64, frames: &Frames) -> anyhow::Resu
     let sampler = RssSampler::start(std::process::id());
     let samples = usize::try_from(frames.limits.max_delay).unwrap_or(usize::MAX - 3) + 3;
     let tick_bytes = frames.ticks.iter().map(Vec::len).max().unwrap_or(0);
-    crate::process::check_capacity(n, frames.radio_bytes, samples, tick_bytes)?;
+    hawk_runtime::process::check_capacity(n, frames.radio_bytes, samples, tick_bytes)?;
     let mut world =
         ipc::world_port_with(run, n, &frames.limits).context("opening the floor world's ports")?;
     let kids = spawn_agents(run, n, frames, None)?;

@@ -1,13 +1,11 @@
 //! The runtime and in-process legs of `hawk bench`, and what they report.
 
 use super::probe::RssSampler;
-use crate::engine::{
-    run_in_process, run_in_process_with, InProcessOptions, Recorder, RunSpec, Tap,
-};
-use crate::summary::{LatencySection, Summary};
 use anyhow::{anyhow, Context};
 use hawk_bus::codec;
+use hawk_engine::{run_in_process, run_in_process_with, InProcessOptions, Recorder, RunSpec, Tap};
 use hawk_model::msg::{AgentReport, PeerMessage, StateMsg, Telemetry, WorldRow};
+use hawk_output::summary::{LatencySection, Summary};
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -215,7 +213,7 @@ pub struct RuntimeLeg {
     /// With `--no-latency`.
     pub no_latency: bool,
     /// Over this transport.
-    pub transport: crate::runtime::Transport,
+    pub transport: hawk_runtime::Transport,
 }
 
 /// `hawk run` of the scenario as a child (the real launcher, world and agents), into `out`.
@@ -274,8 +272,8 @@ fn read_runtime(out: &Path, peaks: &BTreeMap<String, u64>) -> anyhow::Result<Run
 #[cfg(test)]
 mod tests {
     use super::in_process;
-    use crate::engine::{run_in_process, Recorder, RunSpec};
     use crate::input::load_scenario;
+    use hawk_engine::{run_in_process, Recorder, RunSpec};
     use hawk_model::msg::{Telemetry, WorldRow};
     use std::path::Path;
 
@@ -285,7 +283,7 @@ mod tests {
     fn the_runtime_leg_reads_summary_json_typed() {
         let dir = std::env::temp_dir().join(format!("hawk-bench-summary-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        let text = include_str!("../../tests/data/summary-multi-process.json");
+        let text = include_str!("../../../output/tests/data/summary-multi-process.json");
         std::fs::write(dir.join("summary.json"), text).unwrap();
         let peaks = std::collections::BTreeMap::from([("agent".to_owned(), 7u64)]);
         let r = super::read_runtime(&dir, &peaks).unwrap();

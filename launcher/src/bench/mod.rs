@@ -8,13 +8,13 @@ pub mod measure;
 pub mod probe;
 pub mod report;
 
-use crate::engine::RunSpec;
-use crate::error::{Classify, Failure};
 use crate::input::load_scenario;
-use crate::runtime::Transport;
 use anyhow::{anyhow, Context};
 use clap::Args;
+use hawk_engine::RunSpec;
 use hawk_model::SafetyMethod;
+use hawk_runtime::error::{Classify, Failure};
+use hawk_runtime::Transport;
 use std::path::{Path, PathBuf};
 
 pub use floor::{floor_agent_main, FloorAgentArgs};
@@ -73,7 +73,9 @@ pub fn bench_main(args: &BenchArgs) -> Result<bool, Failure> {
         )));
     }
     if args.transport.contains(&Transport::Zenoh) && !cfg!(feature = "zenoh") {
-        return Err(crate::error::without_zenoh("hawk bench --transport zenoh"));
+        return Err(hawk_runtime::error::without_zenoh(
+            "hawk bench --transport zenoh",
+        ));
     }
     let duration = args.duration.unwrap_or(if args.quick { 0.5 } else { 3.0 });
     if !(duration.is_finite() && duration > 0.0) {
@@ -151,7 +153,7 @@ fn bench_n(config: &Path, out: &Path, n: usize, legs: &Legs) -> anyhow::Result<V
                 #[cfg(feature = "zenoh")]
                 Transport::Zenoh => floor::run_floor_zenoh(n, inproc.ticks, &inproc.frames),
                 #[cfg(not(feature = "zenoh"))]
-                Transport::Zenoh => Err(crate::error::without_zenoh("a zenoh floor").into()),
+                Transport::Zenoh => Err(hawk_runtime::error::without_zenoh("a zenoh floor").into()),
             };
             floors.push(floor.with_context(|| format!("floor leg ({name})"))?);
             let dir = out.join("runs").join(format!("{name}-n{n}-r{r}"));

@@ -4,10 +4,10 @@
 use super::floor::FloorRun;
 use super::measure::{median, percentile, InProcess, Runtime};
 use super::probe::Machine;
-use crate::json_file::{self, JsonFileError};
-use crate::summary::LatencySection;
 use anyhow::Context;
 use hawk_model::msg::{DecisionLatency, LatencyStats};
+use hawk_output::json_file::{self, JsonFileError};
+use hawk_output::summary::LatencySection;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -203,7 +203,10 @@ fn world_tick(l: &Option<LatencySection>, pick: fn(&LatencyStats) -> f64) -> Opt
 }
 
 /// Figure `pick` of the CPU section.
-fn cpu(l: &Option<LatencySection>, pick: fn(&crate::summary::CpuSection) -> f64) -> Option<f64> {
+fn cpu(
+    l: &Option<LatencySection>,
+    pick: fn(&hawk_output::summary::CpuSection) -> f64,
+) -> Option<f64> {
     l.as_ref()?.cpu.as_ref().map(pick)
 }
 
@@ -593,8 +596,8 @@ mod tests {
     #[test]
     fn the_runtime_figures_come_from_the_typed_latency_section() {
         let path = Path::new("summary.json");
-        let text = include_str!("../../tests/data/summary-multi-process.json");
-        let lat = json_file::from_text::<crate::summary::Summary>(path, text)
+        let text = include_str!("../../../output/tests/data/summary-multi-process.json");
+        let lat = json_file::from_text::<hawk_output::summary::Summary>(path, text)
             .unwrap()
             .latency;
         let l = lat.as_ref().unwrap();

@@ -13,7 +13,7 @@
 //! counted when a UAV reports an anchor (target) different from the last one it reported, so
 //! 3 → −1 → 3 counts nothing and 3 → −1 → 4 counts one.
 
-use crate::engine::Recorder;
+use hawk_engine::Recorder;
 use hawk_model::msg::{Telemetry, WorldRow};
 
 /// Changes of one run, summed over its UAVs.

@@ -10,13 +10,13 @@
 //! 150 s run would hold ~300 MB.
 
 use super::plan::Plan;
-use crate::engine::{run_in_process, Recorder, RunSpec};
-use crate::error::{Classify, Failure};
-use crate::output::atomic::create_atomic;
-use crate::output::plots::{render_fig5, Fig5Panel, Mark, MarkKind, PlotOptions};
 use anyhow::{anyhow, Context};
+use hawk_engine::{run_in_process, Recorder, RunSpec};
 use hawk_model::msg::{Telemetry, WorldRow};
 use hawk_model::SafetyMethod;
+use hawk_output::atomic::create_atomic;
+use hawk_output::plots::{render_fig5, Fig5Panel, Mark, MarkKind, PlotOptions};
+use hawk_runtime::error::{Classify, Failure};
 use hawk_world::referee::UavStatus;
 use hawk_world::World;
 use std::path::{Path, PathBuf};
@@ -182,7 +182,7 @@ pub fn figure(plan: &Plan, seed: u64, dir: &Path, jobs: usize) -> Result<FigureO
     let opts = PlotOptions::default();
     // One pilot flight places the seed's nominal-path threats for every method, as in a
     // campaign.
-    let scenario = crate::pilot::resolve_threats(&point.scenario, seed)
+    let scenario = hawk_engine::pilot::resolve_threats(&point.scenario, seed)
         .with_context(|| format!("--figure {seed}"))
         .bad_input()?;
     let specs: Vec<RunSpec> = plan

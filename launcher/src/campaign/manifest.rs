@@ -130,7 +130,7 @@ fn compact<T: Serialize>(v: &T) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::json_file;
+    use hawk_output::json_file;
     use std::path::Path;
 
     /// `campaign.json` of a compare, and of shard 1/2 of a compare and of a sweep, as hawk

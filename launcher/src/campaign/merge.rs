@@ -25,10 +25,10 @@ use super::record::RunRecord;
 use super::results::{self, Results, Seeds};
 use super::shard::Shard;
 use super::{report, write_outputs, Finished, Options};
-use crate::error::{Classify, Failure};
-use crate::json_file;
 use anyhow::{anyhow, bail};
 use clap::Args;
+use hawk_output::json_file;
+use hawk_runtime::error::{Classify, Failure};
 use std::collections::{BTreeMap, HashSet};
 use std::path::{Path, PathBuf};
 

@@ -40,8 +40,8 @@ pub mod stats;
 
 pub use args::{CampaignArgs, CompareArgs, SweepArgs};
 
-use crate::error::{Classify, Failure};
-use crate::output::atomic::write_atomic;
+use hawk_output::atomic::write_atomic;
+use hawk_runtime::error::{Classify, Failure};
 use plan::{Job, Kind, Plan};
 use record::RunRecord;
 use report::PointStats;

@@ -1,7 +1,7 @@
 //! What a campaign runs: scenario points × methods × seeds, in a fixed order.
 
-use crate::engine::RunSpec;
 use anyhow::anyhow;
+use hawk_engine::RunSpec;
 use hawk_model::scenario::Scenario;
 use hawk_model::SafetyMethod;
 use serde::Serialize;
@@ -182,7 +182,8 @@ impl Pilots {
             .filter(|&i| i < self.resolved.len())
             .ok_or_else(|| anyhow!("seed {} is not in the campaign's plan", job.seed))?;
         let resolved = self.resolved[at].get_or_init(|| {
-            crate::pilot::resolve_threats(&spec.scenario, job.seed).map_err(|e| format!("{e:#}"))
+            hawk_engine::pilot::resolve_threats(&spec.scenario, job.seed)
+                .map_err(|e| format!("{e:#}"))
         });
         spec.scenario = resolved
             .as_ref()

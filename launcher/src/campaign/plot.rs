@@ -2,10 +2,10 @@
 //! the tab10 colours; a method keeps its colour in every figure).
 
 use super::report::{MethodStats, PointStats};
-use crate::output::plots::legend::{self, Entry, Swatch};
-use crate::output::plots::style::{uav_colour, CAPTION_PX, LABEL_PX, TITLE_PX};
-use crate::output::plots::{register_fonts, FONT};
 use hawk_model::SafetyMethod;
+use hawk_output::plots::legend::{self, Entry, Swatch};
+use hawk_output::plots::style::{uav_colour, CAPTION_PX, LABEL_PX, TITLE_PX};
+use hawk_output::plots::{register_fonts, FONT};
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;

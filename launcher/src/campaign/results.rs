@@ -5,7 +5,7 @@ use super::plan::{Kind, Plan};
 use super::report::{MethodStats, PointStats};
 use super::shard::Shard;
 use super::{Finished, Options};
-use crate::json_file::{self, JsonFileError};
+use hawk_output::json_file::{self, JsonFileError};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 

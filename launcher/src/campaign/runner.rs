@@ -10,8 +10,8 @@
 use super::churn::ChurnRecorder;
 use super::plan::{Job, Pilots, Plan};
 use super::record::RunRecord;
-use crate::engine::run_in_process;
 use anyhow::anyhow;
+use hawk_engine::run_in_process;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::Instant;

@@ -3,11 +3,11 @@
 //! and the transports between a run's processes ([`Transport`]).
 
 use crate::input::{realtime_speed, FaultFlags, SpecFlags};
-use crate::output::folder::FolderOptions;
 use clap::Args;
+use hawk_output::folder::FolderOptions;
 use std::path::PathBuf;
 
-pub use crate::runtime::Transport;
+pub use hawk_runtime::Transport;
 
 /// The flags of `hawk run` that say what is played and where it is written; `hawk world`
 /// takes the same.

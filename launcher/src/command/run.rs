@@ -1,17 +1,17 @@
 //! `hawk run`: its flags ([`RunArgs`]) and what it does with them ([`execute`]): check the
 //! input, place nominal-path threats, play the scenario in this process or in one process per
-//! UAV ([`crate::runtime::launch()`]), and write the run folder ([`crate::output::folder`]).
+//! UAV ([`hawk_runtime::launch()`]), and write the run folder ([`hawk_output::folder`]).
 
 use super::play::{PlayArgs, Transport};
-use crate::engine::{run_in_process_with, InProcessOptions, RunSpec};
-use crate::error::{Classify, Failure};
 use crate::input::{load_run_scenario, spec_from_args};
-use crate::output::folder::{finish_run, FolderOptions, FolderRecorder};
-use crate::pace::Pacer;
-use crate::runtime::launch::{launch, LaunchOptions};
-use crate::summary::{LatencySection, Realtime, Summary};
 use anyhow::anyhow;
 use clap::Args;
+use hawk_engine::pace::Pacer;
+use hawk_engine::{run_in_process_with, InProcessOptions, RunSpec};
+use hawk_output::folder::{finish_run, FolderOptions, FolderRecorder};
+use hawk_output::summary::{LatencySection, Realtime, Summary};
+use hawk_runtime::error::{Classify, Failure};
+use hawk_runtime::launch::{launch, LaunchOptions};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -45,7 +45,7 @@ pub struct Prepared {
 }
 
 /// Checks the flags, loads the scenario, picks the run folder and places nominal-path threats
-/// (flying the seed's pilot, [`crate::pilot`]): everything a run needs before it starts,
+/// (flying the seed's pilot, [`hawk_engine::pilot`]): everything a run needs before it starts,
 /// whichever mode plays it.
 pub fn prepare(args: &PlayArgs) -> Result<Prepared, Failure> {
     let scn = load_run_scenario(&args.config, &args.set, &args.faults()).bad_input()?;
@@ -73,7 +73,7 @@ pub fn prepare(args: &PlayArgs) -> Result<Prepared, Failure> {
     };
     // Once, here: the run (in-process, or every process of a multi-process one, which load
     // the effective scenario written from this) plays the explicit threats it resolved to.
-    spec.scenario = crate::pilot::resolve_threats(&spec.scenario, spec.seed).bad_input()?;
+    spec.scenario = hawk_engine::pilot::resolve_threats(&spec.scenario, spec.seed).bad_input()?;
     Ok(Prepared {
         spec,
         out,
@@ -97,7 +97,9 @@ fn default_out(spec: &RunSpec) -> PathBuf {
 /// written from the finished folder, by the code of `hawk view`.
 pub fn execute(run: &RunArgs) -> Result<bool, Failure> {
     if run.transport == Transport::Zenoh && !cfg!(feature = "zenoh") {
-        return Err(crate::error::without_zenoh("hawk run --transport zenoh"));
+        return Err(hawk_runtime::error::without_zenoh(
+            "hawk run --transport zenoh",
+        ));
     }
     let args = &run.play;
     let prepared = prepare(args)?;
@@ -161,7 +163,7 @@ fn run_prepared(
     let mut latency = LatencySection::of_engine(&timings);
     latency.timed = timed;
     // One process holds the world, every agent and the recording.
-    latency.world_peak_rss_kib = crate::meter::peak_rss_kib();
+    latency.world_peak_rss_kib = hawk_engine::meter::peak_rss_kib();
     summary.latency = Some(latency);
     if let (Some(p), Some(x)) = (&pacer, speed) {
         // In one thread nobody misses a deadline; only the world itself can be late.

@@ -15,10 +15,10 @@
 //! what to install); the script failing otherwise is a runtime failure (exit 3). The `.rrd`
 //! is written under a temporary name and renamed when complete.
 
-use crate::error::{Classify, Failure};
-use crate::output::{AGENT_COLUMNS, WORLD_COLUMNS};
 use anyhow::{anyhow, Context};
 use clap::Args;
+use hawk_output::{AGENT_COLUMNS, WORLD_COLUMNS};
+use hawk_runtime::error::{Classify, Failure};
 use std::ffi::OsString;
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
@@ -69,7 +69,7 @@ pub enum FolderError {
     Unfinished(PathBuf),
 }
 
-/// The `interrupted` mark of a `summary.json` ([`crate::summary::Summary::interrupted`]).
+/// The `interrupted` mark of a `summary.json` ([`hawk_output::summary::Summary::interrupted`]).
 #[derive(serde::Deserialize)]
 struct WritingMark {
     interrupted: Option<bool>,
@@ -89,7 +89,7 @@ pub fn check_run_folder(dir: &Path) -> Result<(), FolderError> {
         std::fs::read_to_string(&path).map_err(|e| not_a_run(format!("summary.json: {e}")))?;
     // Only the mark is read: a folder still being written holds `{"interrupted": true}` alone.
     let mark: WritingMark =
-        crate::json_file::from_text(&path, &text).map_err(|e| not_a_run(e.to_string()))?;
+        hawk_output::json_file::from_text(&path, &text).map_err(|e| not_a_run(e.to_string()))?;
     match mark.interrupted {
         Some(false) => {}
         Some(true) => return Err(FolderError::Unfinished(dir.to_path_buf())),

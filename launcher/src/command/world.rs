@@ -1,23 +1,23 @@
 //! `hawk world CONFIG --listen tcp/ADDR:PORT`: the world of a run over zenoh. It prepares
 //! the run exactly as `hawk run` does (scenario, flags, threats placed, run folder), then
-//! enters the one world entry ([`crate::runtime::world::world_main`]) over zenoh: it listens,
+//! enters the one world entry ([`hawk_runtime::world::world_main`]) over zenoh: it listens,
 //! admits the scenario's N agents as they join (`hawk agent --connect`, from any host: each
 //! is sent the run), plays the one lockstep loop and writes the run folder here.
 
 use super::play::PlayArgs;
-use crate::error::Failure;
 use clap::Args;
+use hawk_runtime::error::Failure;
 #[cfg(feature = "zenoh")]
 use {
     super::run::{prepare, Prepared},
-    crate::error::Classify,
-    crate::runtime::setup::{RunSetup, WorldDuties},
-    crate::runtime::stale::RUN_LABEL,
-    crate::runtime::world::{world_main, WorldPlan},
-    crate::runtime::zenoh::ZenohWorldLink,
     anyhow::anyhow,
     hawk_bus::run::RunId,
     hawk_bus::zenoh::Endpoint,
+    hawk_runtime::error::Classify,
+    hawk_runtime::setup::{RunSetup, WorldDuties},
+    hawk_runtime::stale::RUN_LABEL,
+    hawk_runtime::world::{world_main, WorldPlan},
+    hawk_runtime::zenoh::ZenohWorldLink,
 };
 
 /// `hawk world CONFIG --listen tcp/ADDR:PORT`: the world of a run whose agents join it over
@@ -36,7 +36,7 @@ pub struct HostArgs {
     #[arg(long, value_name = "S", default_value_t = 300.0)]
     pub ready_timeout: f64,
     /// How long to wait for the agents' reports of one tick (s).
-    #[arg(long, value_name = "S", default_value_t = crate::runtime::setup::TICK_DEADLINE_S)]
+    #[arg(long, value_name = "S", default_value_t = hawk_runtime::setup::TICK_DEADLINE_S)]
     pub deadline: f64,
     /// The run's id, which `hawk agent --run-id` can insist on (default: a new one).
     #[arg(long, value_name = "ID")]
@@ -46,7 +46,7 @@ pub struct HostArgs {
 /// `hawk world` in a build without the zenoh transport: exit 2, saying how to build it in.
 #[cfg(not(feature = "zenoh"))]
 pub fn host_main(_args: &HostArgs) -> Result<bool, Failure> {
-    Err(crate::error::without_zenoh("hawk world"))
+    Err(hawk_runtime::error::without_zenoh("hawk world"))
 }
 
 /// Runs `hawk world`; Ok(true) when the mission succeeded.

@@ -1,11 +1,11 @@
 //! The in-process engine end to end: determinism, limited communication, finite outputs.
 
-use hawk_launcher::engine::{run_in_process, MemoryRecorder, Recorder, RunSpec};
-use hawk_launcher::output::csv::{write_agents_csv, write_world_csv};
-use hawk_launcher::pilot::resolve_threats;
+use hawk_engine::pilot::resolve_threats;
+use hawk_engine::{run_in_process, MemoryRecorder, Recorder, RunSpec};
 use hawk_model::msg::{Telemetry, WorldRow};
 use hawk_model::scenario::Scenario;
 use hawk_model::SafetyMethod;
+use hawk_output::csv::{write_agents_csv, write_world_csv};
 
 fn scenario(file: &str) -> Scenario {
     let path = format!("{}/../configs/{file}", env!("CARGO_MANIFEST_DIR"));

@@ -1,12 +1,12 @@
 //! Faults in-process: lossy, bursty and late radio; killed and stalled agents; total loss.
 
-use hawk_launcher::engine::{run_in_process_with, InProcessOptions, Recorder, RunSpec, Tap};
+use hawk_engine::pilot::resolve_threats;
+use hawk_engine::{run_in_process_with, InProcessOptions, Recorder, RunSpec, Tap};
 use hawk_launcher::input::{parse_kill, parse_stall};
-use hawk_launcher::output::csv::{write_agents_csv, write_world_csv};
-use hawk_launcher::pilot::resolve_threats;
-use hawk_launcher::summary::Summary;
 use hawk_model::msg::{PeerMessage, Telemetry, WorldRow};
 use hawk_model::scenario::Scenario;
+use hawk_output::csv::{write_agents_csv, write_world_csv};
+use hawk_output::summary::Summary;
 use hawk_world::{UavStatus, World, WorldEventKind, LOST_AFTER_MISSED_DEFAULT};
 use std::collections::{BTreeMap, BTreeSet};
 

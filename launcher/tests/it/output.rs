@@ -2,11 +2,11 @@
 
 use std::path::PathBuf;
 
-use hawk_launcher::output::{
+use hawk_model::msg::{ObjectKind, Telemetry, WorldRow};
+use hawk_output::{
     render_all, write_agents_csv, write_world_csv, AgentsCsv, PlotOptions, AGENT_COLUMNS,
     WORLD_COLUMNS,
 };
-use hawk_model::msg::{ObjectKind, Telemetry, WorldRow};
 use proptest::prelude::*;
 
 const AGENTS_HEADER: &str = "t,tick,id,x,y,z,vx,vy,vz,V,chi,gamma,anchor,target,tx,ty,tz,tvx,tvy,tvz,u_pn_x,u_pn_y,u_pn_z,u_pp_x,u_pp_y,u_pp_z,u_t_x,u_t_y,u_t_z,u_nom_x,u_nom_y,u_nom_z,u_safe_x,u_safe_y,u_safe_z,u_x,u_y,u_z,n_x,n_f,mu,h,psi,threat,threat_weight,peer,t_go,t_go_hat,safety_active,threat_active,peer_active,safety_saturated,cbba_converged";

@@ -1,10 +1,10 @@
 //! A recording streamed into the run folder as the run goes writes the bytes of one written
 //! at the end, and the same summary.
 
-use hawk_launcher::engine::{run_in_process, RunSpec};
+use hawk_engine::{run_in_process, RunSpec};
 use hawk_launcher::input::load_scenario;
-use hawk_launcher::output::folder::{finish_run, FolderOptions, FolderRecorder};
-use hawk_launcher::summary::Summary;
+use hawk_output::folder::{finish_run, FolderOptions, FolderRecorder};
+use hawk_output::summary::Summary;
 use std::path::{Path, PathBuf};
 
 fn spec(sets: &[String], duration: f64) -> RunSpec {

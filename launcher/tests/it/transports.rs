@@ -6,13 +6,13 @@
 use hawk_agent::decide::Memory;
 use hawk_bus::ipc::{self, TickLimits};
 use hawk_bus::run::RunId;
-use hawk_launcher::engine::step::AgentStep;
-use hawk_launcher::engine::{play, run_in_process, Pace, Recorder, RunSpec};
-use hawk_launcher::pilot::resolve_threats;
-use hawk_launcher::runtime::agent::serve;
+use hawk_engine::pilot::resolve_threats;
+use hawk_engine::step::AgentStep;
+use hawk_engine::{play, run_in_process, Pace, Recorder, RunSpec};
 use hawk_model::msg::{Telemetry, WorldRow};
 use hawk_model::scenario::{DelayTicks, Kill, Scenario, Stall};
 use hawk_model::SafetyMethod;
+use hawk_runtime::agent::serve;
 use std::time::Duration;
 
 /// Every event a recorder is shown, in order, as text (f64 by their bits).

@@ -1,11 +1,45 @@
-//! The engine: one lockstep loop ([`lockstep::play`]) that plays a scenario with the agents
+//! hawk's engine: one lockstep loop ([`lockstep::play`]) that plays a scenario with the agents
 //! behind any transport, the one agent step ([`step::AgentStep`]) every agent runs, and the
-//! in-process transport ([`in_process::InProcess`]) that puts every agent in this thread.
-//! The multi-process runtime ([`crate::runtime`]) drives the same loop over iceoryx2 with a
-//! supervisor of its processes; both write the same bytes for the same scenario and seed.
+//! in-process transport ([`in_process::InProcess`]) that puts every agent in this thread;
+//! around them, what the loop needs of the shell: pacing on the wall clock ([`pace`]), the
+//! timing of ticks and decisions ([`latency`]), the process meters ([`meter`]), and the
+//! placing of nominal-path threats on a pilot flight ([`pilot`], [`placement`]).
+//!
+//! The multi-process runtime (`hawk-runtime`) drives the same loop over iceoryx2 or zenoh with
+//! a supervisor of its processes; both write the same bytes for the same scenario and seed.
+//! Nothing here knows the output schema (`hawk-output`) or a process (`hawk-runtime`).
+//!
+//! The one lockstep loop over the in-process port, as `hawk run --in-process` plays it:
+//!
+//! ```
+//! use hawk_engine::{run_in_process, MemoryRecorder, RunSpec};
+//! use hawk_model::scenario::Scenario;
+//! let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs/smoke.toml");
+//! let scenario = Scenario::from_toml_str(&std::fs::read_to_string(path).unwrap(), path).unwrap();
+//! let spec = RunSpec {
+//!     method: scenario.safety,
+//!     seed: 3,
+//!     duration: 2.0,
+//!     scenario,
+//! };
+//! let mut rec = MemoryRecorder::default();
+//! let world = run_in_process(&spec, &mut rec).unwrap();
+//! assert!(world.time() >= 2.0 || world.is_done());
+//! // Same seed, same bytes.
+//! let mut again = MemoryRecorder::default();
+//! run_in_process(&spec, &mut again).unwrap();
+//! assert_eq!(rec.agents, again.agents);
+//! ```
+
+#![warn(missing_docs)]
 
 pub mod in_process;
+pub mod latency;
 pub mod lockstep;
+pub mod meter;
+pub mod pace;
+pub mod pilot;
+pub mod placement;
 pub mod recorder;
 pub mod step;
 
@@ -13,14 +47,14 @@ pub use in_process::{InProcess, Tap};
 pub use lockstep::{play, Pace, Played, Supervisor};
 pub use recorder::{MemoryRecorder, Recorder};
 
-use crate::latency::AgentTimings;
-use crate::pace::Pacer;
 use anyhow::Result;
 use hawk_agent::decide::{AgentConfig, Memory};
 use hawk_model::scenario::Scenario;
 use hawk_model::SafetyMethod;
 use hawk_world::{World, WorldConfig};
 use hdrhistogram::Histogram;
+use latency::AgentTimings;
+use pace::Pacer;
 
 /// Everything a run is defined by.
 #[derive(Debug, Clone)]

@@ -1,6 +1,6 @@
 //! The one error of the `hawk` commands, by exit code: every command's failure is either bad
 //! input (exit 2: the config, a flag or an output folder is wrong) or a runtime failure (exit
-//! 3: the run, a process or writing the results failed). [`crate::cli::main`] turns it into
+//! 3: the run, a process or writing the results failed). `hawk_launcher::cli::main` turns it into
 //! the exit code and the message once; exit 0 (success) and 1 (mission failed) are the
 //! commands' `Ok` values.
 //!

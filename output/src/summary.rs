@@ -5,10 +5,10 @@
 //! is timing), `processes` (pids, startup time, when a dead process was seen) and
 //! `realtime`. Compare summaries without those ([`WALL_CLOCK_FIELDS`]).
 
-use crate::engine::EngineTimings;
 use crate::json_file::{self, JsonFileError};
-use crate::latency::stats;
-use crate::pace::Pacer;
+use hawk_engine::latency::stats;
+use hawk_engine::pace::Pacer;
+use hawk_engine::EngineTimings;
 use hawk_model::msg::{DecisionLatency, LatencyStats};
 use hawk_model::scenario::{Faults, GilbertElliott};
 use hawk_world::{MessageCounts, World, WorldEvent, WorldEventKind};
@@ -194,7 +194,7 @@ pub struct CpuSection {
 
 impl CpuSection {
     /// The section of the CPU time `used` over `ticks` ticks; `None` when no tick was played.
-    pub fn new(used: &crate::meter::CpuUse, ticks: u64) -> Option<CpuSection> {
+    pub fn new(used: &hawk_engine::meter::CpuUse, ticks: u64) -> Option<CpuSection> {
         if ticks == 0 {
             return None;
         }

@@ -18,7 +18,7 @@
 //! seed is played like every other: skipping it would drop exactly the seeds on which the
 //! shared guidance fails, and every method meets that UAV's miss alike.
 
-use crate::engine::{run_in_process, Recorder, RunSpec};
+use crate::{run_in_process, Recorder, RunSpec};
 use anyhow::{bail, Context};
 use hawk_model::frame::v3;
 use hawk_model::msg::{Telemetry, WorldRow};

@@ -5,14 +5,14 @@
 
 use super::setup::{RunFile, RunSetup, WorldDuties, TICK_DEADLINE_S};
 use super::stale::{clean_stale_runs, RUN_LABEL};
-use crate::engine::RunSpec;
 use crate::error::{Classify, Failure};
-use crate::output::folder::{partial_name, FolderOptions};
 use crate::process::{describe, Children};
 use anyhow::{anyhow, Context};
 use hawk_bus::ipc;
 use hawk_bus::run::RunId;
 use hawk_bus::zenoh::Endpoint;
+use hawk_engine::RunSpec;
+use hawk_output::folder::{partial_name, FolderOptions};
 use std::ffi::OsString;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};

@@ -1,25 +1,14 @@
-//! The shell's dealings with operating-system processes, wherever it has them: whether a pid
-//! is alive ([`pid_alive`]), room for the shared-memory file descriptors of a run
+//! The shell's dealings with operating-system processes, wherever it has them: room for the shared-memory file descriptors of a run
 //! ([`raise_open_files`]), and the one supervisor of the `hawk` processes a command starts
 //! ([`Children`]: the world and agents of `hawk run`, the floor agents of `hawk bench`).
 
 use anyhow::Context;
-use nix::errno::Errno;
 use nix::sys::resource::{getrlimit, setrlimit, Resource};
 use nix::sys::signal::{kill, Signal};
 use nix::unistd::Pid;
 use std::ffi::OsString;
 use std::process::{Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
-
-/// Whether process `pid` exists (under any user). A pid no process can have is not alive.
-pub fn pid_alive(pid: u32) -> bool {
-    let Ok(raw) = i32::try_from(pid) else {
-        return false;
-    };
-    // Signal 0 only checks; EPERM means it exists under another user.
-    !matches!(kill(Pid::from_raw(raw), None), Err(Errno::ESRCH))
-}
 
 /// Soft RLIMIT_NOFILE up to the hard limit: every iceoryx2 port maps shared-memory segments,
 /// and the world of a 64-UAV run holds a few hundred of them. Failing to raise is not fatal:
@@ -208,15 +197,4 @@ pub fn check_capacity(
         }
     }
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_live_process_exists_and_a_huge_pid_does_not() {
-        assert!(pid_alive(std::process::id()));
-        assert!(!pid_alive(u32::MAX));
-    }
 }

@@ -10,7 +10,7 @@ use hawk_bus::ipc::{self, IpcAgent, IpcWorld};
 use hawk_bus::run::RunId;
 
 /// The limits the tick samples of a run are sized for.
-pub fn tick_limits(spec: &crate::engine::RunSpec) -> ipc::TickLimits {
+pub fn tick_limits(spec: &hawk_engine::RunSpec) -> ipc::TickLimits {
     ipc::TickLimits {
         targets: spec.scenario.n_targets,
         threats: spec.scenario.n_threats,

@@ -16,15 +16,15 @@
 //! `summary.json` then says `"interrupted": true` (see `fill_partial`). The next run writing
 //! the same folder removes temporary folders whose writer is dead.
 
+use crate::atomic::write_atomic;
+use crate::csv::{put_f64, write_agents_csv, write_world_csv};
 use crate::diagnose::passes_of;
-use crate::engine::{MemoryRecorder, Recorder};
-use crate::output::atomic::write_atomic;
-use crate::output::csv::{put_f64, write_agents_csv, write_world_csv};
-use crate::output::plots::{render_all, render_latency, PlotOptions};
-use crate::output::report::print_report;
-use crate::process::pid_alive;
+use crate::plots::{render_all, render_latency, PlotOptions};
+use crate::report::print_report;
 use crate::summary::Summary;
 use anyhow::{anyhow, Context};
+use hawk_engine::meter::pid_alive;
+use hawk_engine::{MemoryRecorder, Recorder};
 use hawk_model::msg::{Telemetry, WorldRow};
 use hawk_model::scenario::Scenario;
 use std::fs;
@@ -363,7 +363,7 @@ fn remove_dead_partials(out: &Path) {
 /// run load. Placed threats come with a comment saying which seed they hold for.
 pub fn scenario_toml(scenario: &Scenario) -> anyhow::Result<String> {
     let body = toml::to_string(scenario).context("serialising the effective scenario")?;
-    Ok(match crate::placement::resolved_note(scenario) {
+    Ok(match hawk_engine::placement::resolved_note(scenario) {
         Some(note) => note + &body,
         None => body,
     })

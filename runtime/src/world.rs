@@ -1,5 +1,5 @@
 //! The world process. It owns the ground truth and plays the one lockstep loop
-//! ([`crate::engine::play`]) with the agents in other processes behind a transport (a
+//! ([`hawk_engine::play`]) with the agents in other processes behind a transport (a
 //! [`WorldLink`]: iceoryx2 in [`super::ipc`], zenoh in `super::zenoh`), supervised by
 //! [`AgentProcesses`]; then it collects the agents' accounts (latency, transport counters)
 //! and writes the run folder the same way the in-process run does ([`host`]).
@@ -17,23 +17,23 @@
 //!   dropped from the wait like a killed one and recorded, and the run goes on.
 
 use super::setup::{seconds, RunSetup, WorldDuties};
-use crate::engine::{play, Pace, Played, RunSpec, Supervisor};
 use crate::error::{Classify, Failure};
-use crate::latency::stats;
-use crate::meter::{peak_rss_kib, CpuMeter, CpuUse};
-use crate::output::folder::{finish_run, FolderOptions, FolderRecorder};
-use crate::pace::Pacer;
 use crate::process::raise_open_files;
-use crate::summary::{
-    AgentBus, AgentLatency, BusSection, CpuSection, LatencySection, ProcessDeath, Processes,
-    Realtime, Summary, WorldBus,
-};
 use anyhow::Context;
 use hawk_bus::run::RunId;
 use hawk_bus::transport::{AgentTick, ProcessWorld};
 #[cfg(feature = "zenoh")]
 use hawk_bus::zenoh::Killer;
+use hawk_engine::latency::stats;
+use hawk_engine::meter::{peak_rss_kib, CpuMeter, CpuUse};
+use hawk_engine::pace::Pacer;
+use hawk_engine::{play, Pace, Played, RunSpec, Supervisor};
 use hawk_model::msg::AgentFinal;
+use hawk_output::folder::{finish_run, FolderOptions, FolderRecorder};
+use hawk_output::summary::{
+    AgentBus, AgentLatency, BusSection, CpuSection, LatencySection, ProcessDeath, Processes,
+    Realtime, Summary, WorldBus,
+};
 use nix::sys::signal::{kill, Signal};
 use nix::unistd::Pid;
 use std::time::{Duration, Instant};

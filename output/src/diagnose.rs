@@ -256,7 +256,7 @@ pub fn passes_of(
 impl MissLog {
     /// Feeds world and agent rows (each in tick order) tick by tick, each tick's world rows
     /// before its agent rows. A run fed in pieces of whole ticks, in order, is fed as if
-    /// whole: what a streamed recording does ([`crate::output::folder`]).
+    /// whole: what a streamed recording does ([`crate::folder`]).
     pub fn feed(&mut self, world: &[WorldRow], agents: &[Telemetry]) {
         let log = self;
         let (mut w, mut a) = (0, 0);

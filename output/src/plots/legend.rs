@@ -9,31 +9,42 @@ use super::FONT;
 
 /// How an entry's sample is drawn.
 #[derive(Clone, Copy)]
-pub(crate) enum Swatch {
+pub enum Swatch {
+    /// A solid line.
     Line(RGBColor),
+    /// A dashed line.
     Dashed(RGBColor),
+    /// A filled dot.
     Dot(RGBColor),
+    /// A triangle.
     Triangle(RGBColor),
-    /// The markers of Figure 5's events.
+    /// The markers of Figure 5's events: a cross,
     Cross(RGBColor),
+    /// a ring,
     Ring(RGBColor),
+    /// two rings,
     DoubleRing(RGBColor),
+    /// a square,
     Square(RGBColor),
+    /// a plus.
     Plus(RGBColor),
 }
 
-pub(crate) struct Entry {
+/// One line of a legend.
+pub struct Entry {
+    /// Its text.
     pub label: String,
+    /// Its sample.
     pub swatch: Swatch,
 }
 
 /// Width of the strip (px).
-pub(crate) const STRIP_PX: u32 = 140;
+pub const STRIP_PX: u32 = 140;
 
 const ROW_PX: i32 = 26;
 
 /// Draws the entries top-down; those that do not fit are summarised as "+k more".
-pub(crate) fn draw<DB: DrawingBackend>(
+pub fn draw<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     entries: &[Entry],
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {

@@ -12,7 +12,7 @@ use hawk_model::scenario::{Placement, Scenario};
 pub fn ensure_resolved(scenario: &Scenario) -> anyhow::Result<()> {
     if scenario.needs_pilot() {
         bail!(
-            "{}: key `init.threat_region.placement`: \"nominal-path\" threats are placed on the seed's no-threat flight, which has not been flown: resolve the scenario first (hawk_launcher::pilot::resolve_threats)",
+            "{}: key `init.threat_region.placement`: \"nominal-path\" threats are placed on the seed's no-threat flight, which has not been flown: resolve the scenario first (hawk_engine::pilot::resolve_threats)",
             scenario.origin
         );
     }

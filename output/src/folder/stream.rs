@@ -6,11 +6,11 @@
 use super::{
     anchors_rows, deliveries_rows, open_partial, Delivery, ANCHORS_HEADER, DELIVERIES_HEADER,
 };
+use crate::atomic::write_atomic;
+use crate::csv::{AgentsCsv, WorldCsv};
 use crate::diagnose::MissLog;
-use crate::engine::MemoryRecorder;
-use crate::output::atomic::write_atomic;
-use crate::output::csv::{AgentsCsv, WorldCsv};
 use anyhow::{anyhow, Context};
+use hawk_engine::MemoryRecorder;
 use hawk_model::msg::{Telemetry, WorldRow};
 use std::fs::File;
 use std::io::{BufWriter, Write};

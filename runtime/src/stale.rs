@@ -4,10 +4,10 @@
 //! the launcher that named it is gone (its pid is in the id, see [`run_id_launcher`]) and none
 //! of its iceoryx2 nodes is alive; then all of it is removed.
 
-use crate::process::pid_alive;
 use hawk_bus::ipc::config::runs_on_disk;
 use hawk_bus::ipc::{self, CleanupReport};
 use hawk_bus::run::RunId;
+use hawk_engine::meter::pid_alive;
 use std::path::{Path, PathBuf};
 
 /// The label of the launcher's run ids; with no `_` in it, a file name's run id ends at the

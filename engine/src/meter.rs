@@ -1,6 +1,19 @@
-//! The process meters of a run, from the kernel's accounts: the peak resident set of this
-//! process, and the CPU time of a set of processes over the ticks played
+//! The process meters of a run, from the kernel's accounts: whether a process is alive, the
+//! peak resident set of this process, and the CPU time of a set of processes over the ticks played
 //! (`/proc/<pid>/schedstat`). The timing of decisions and ticks is [`crate::latency`]'s.
+
+use nix::errno::Errno;
+use nix::sys::signal::kill;
+use nix::unistd::Pid;
+
+/// Whether process `pid` exists (under any user). A pid no process can have is not alive.
+pub fn pid_alive(pid: u32) -> bool {
+    let Ok(raw) = i32::try_from(pid) else {
+        return false;
+    };
+    // Signal 0 only checks; EPERM means it exists under another user.
+    !matches!(kill(Pid::from_raw(raw), None), Err(Errno::ESRCH))
+}
 
 /// Peak resident set size of this process (KiB): `VmHWM` from /proc/self/status, else
 /// getrusage's `ru_maxrss` (KiB on Linux).
@@ -141,6 +154,12 @@ mod tests {
         (0..iters).fold(1u64, |acc, i| {
             std::hint::black_box(acc.wrapping_mul(31) ^ i)
         })
+    }
+
+    #[test]
+    fn a_live_process_exists_and_a_huge_pid_does_not() {
+        assert!(pid_alive(std::process::id()));
+        assert!(!pid_alive(u32::MAX));
     }
 
     #[test]

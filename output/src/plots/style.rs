@@ -2,10 +2,14 @@
 
 use plotters::style::{HSLColor, RGBColor};
 
-pub(crate) const TITLE_PX: u32 = 26;
-pub(crate) const CAPTION_PX: u32 = 20;
-pub(crate) const LABEL_PX: u32 = 16;
-pub(crate) const LEGEND_PX: u32 = 15;
+/// Text size of a figure's title (px).
+pub const TITLE_PX: u32 = 26;
+/// Text size of a panel's caption (px).
+pub const CAPTION_PX: u32 = 20;
+/// Text size of the axis labels (px).
+pub const LABEL_PX: u32 = 16;
+/// Text size of a legend (px).
+pub const LEGEND_PX: u32 = 15;
 
 /// Ten well-separated colours (the "tab10" set) for the first UAVs.
 const UAV_COLOURS: [RGBColor; 10] = [
@@ -21,11 +25,13 @@ const UAV_COLOURS: [RGBColor; 10] = [
     RGBColor(31, 31, 120),
 ];
 
-pub(crate) const THREAT: RGBColor = RGBColor(214, 39, 40);
-pub(crate) const TARGET: RGBColor = RGBColor(90, 90, 90);
+/// The threats' colour.
+pub const THREAT: RGBColor = RGBColor(214, 39, 40);
+/// The targets' colour.
+pub const TARGET: RGBColor = RGBColor(90, 90, 90);
 
 /// Colour of the `i`-th UAV (by position in the run, not by id).
-pub(crate) fn uav_colour(i: usize) -> RGBColor {
+pub fn uav_colour(i: usize) -> RGBColor {
     if let Some(c) = UAV_COLOURS.get(i) {
         return *c;
     }
@@ -42,7 +48,7 @@ fn hsl_to_rgb(c: HSLColor) -> (u8, u8, u8) {
 
 /// Tick-label counts that keep labels apart on an area of `w`×`h` px (one per ~110 px
 /// across, ~32 px up).
-pub(crate) fn label_counts(w: u32, h: u32) -> (usize, usize) {
+pub fn label_counts(w: u32, h: u32) -> (usize, usize) {
     (
         (w as usize / 110).clamp(2, 12),
         (h as usize / 32).clamp(3, 10),

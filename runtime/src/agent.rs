@@ -5,15 +5,15 @@
 //! and transport counters). It only ever blocks in the transport's timed event wait.
 
 use super::setup::RunSetup;
-use crate::engine::step::AgentStep;
-use crate::engine::RunSpec;
 use crate::error::{Classify, Failure};
-use crate::latency::AgentTimings;
-use crate::meter::peak_rss_kib;
 use crate::process::raise_open_files;
 use anyhow::{anyhow, bail, Context};
 use hawk_agent::decide::Memory;
 use hawk_bus::transport::{AgentPort, AgentTick, ProcessAgent, TransportError};
+use hawk_engine::latency::AgentTimings;
+use hawk_engine::meter::peak_rss_kib;
+use hawk_engine::step::AgentStep;
+use hawk_engine::RunSpec;
 use hawk_model::msg::AgentFinal;
 use nix::sys::signal::{raise, Signal};
 use std::time::{Duration, Instant};

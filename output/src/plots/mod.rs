@@ -8,8 +8,8 @@ mod data;
 mod fig5;
 mod fig6;
 mod latency;
-pub(crate) mod legend;
-pub(crate) mod style;
+pub mod legend;
+pub mod style;
 mod timeseries;
 mod top;
 
@@ -87,11 +87,11 @@ pub enum PlotError {
 }
 
 /// Font family name the figures ask for; bound to DejaVu Sans once per process.
-pub(crate) const FONT: &str = "sans-serif";
+pub const FONT: &str = "sans-serif";
 
 /// plotters keeps its ab_glyph fonts in a process-wide table, so registration is global by
 /// necessity; doing it once keeps repeated calls cheap and idempotent.
-pub(crate) fn register_fonts() -> Result<(), PlotError> {
+pub fn register_fonts() -> Result<(), PlotError> {
     static DONE: OnceLock<bool> = OnceLock::new();
     let ok = *DONE.get_or_init(|| {
         register_font(FONT, FontStyle::Normal, dejavu::sans::regular()).is_ok()

@@ -5,13 +5,13 @@
 //! the join answer. Its identity (its id, the launcher's pid, an endpoint) is all a child
 //! takes on its command line.
 
-use crate::engine::RunSpec;
-use crate::output::folder::{scenario_toml, FolderOptions};
 use anyhow::{anyhow, Context};
 use hawk_bus::run::RunId;
+use hawk_engine::RunSpec;
 use hawk_model::msg::PROTOCOL_VERSION;
 use hawk_model::scenario::Scenario;
 use hawk_model::SafetyMethod;
+use hawk_output::folder::{scenario_toml, FolderOptions};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -87,7 +87,7 @@ impl RunSetup {
     pub fn spec(&self) -> anyhow::Result<RunSpec> {
         let scenario = Scenario::with_overrides(&self.scenario, "the run's scenario", &[])?;
         scenario.validate()?;
-        crate::placement::ensure_resolved(&scenario)?;
+        hawk_engine::placement::ensure_resolved(&scenario)?;
         let method = self
             .safety
             .parse::<SafetyMethod>()
@@ -181,16 +181,11 @@ mod tests {
     use super::*;
 
     fn setup() -> RunSetup {
-        let scenario = crate::input::load_scenario(
-            Path::new(concat!(
-                env!("CARGO_MANIFEST_DIR"),
-                "/../configs/smoke.toml"
-            )),
-            &[],
-        )
-        .unwrap();
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs/smoke.toml");
+        let text = std::fs::read_to_string(path).unwrap();
+        let scenario = Scenario::from_toml_str(&text, path).unwrap();
         let spec = RunSpec {
-            scenario: crate::pilot::resolve_threats(&scenario, 7).unwrap(),
+            scenario: hawk_engine::pilot::resolve_threats(&scenario, 7).unwrap(),
             seed: 7,
             method: SafetyMethod::Proposed,
             duration: 0.1 + 0.2,

@@ -1,8 +1,8 @@
 //! The report `hawk run` prints when a run is written: the per-UAV outcome table, message
 //! counts, faults and decide latencies, then where the run folder is.
 
-use crate::output::table::{outcome_table, UavOutcomeRow};
 use crate::summary::Summary;
+use crate::table::{outcome_table, UavOutcomeRow};
 use std::path::Path;
 
 /// Prints the report of summary `s`, whose folder is `out`.
