@@ -42,7 +42,10 @@ impl RunId {
         if ok {
             Ok(RunId(id.to_owned()))
         } else {
-            Err(TransportError::InvalidRunId(id.to_owned()))
+            Err(TransportError::InvalidRunId {
+                id: id.to_owned(),
+                max: MAX_RUN_ID,
+            })
         }
     }
 
@@ -90,7 +93,10 @@ impl FromStr for RunId {
 /// frame bounds are proven up to [`MAX_AGENTS`].
 pub fn check_n(n_agents: usize) -> Result<(), TransportError> {
     if n_agents == 0 || n_agents > MAX_AGENTS {
-        return Err(TransportError::AgentCount(n_agents));
+        return Err(TransportError::AgentCount {
+            n: n_agents,
+            max: MAX_AGENTS,
+        });
     }
     Ok(())
 }
@@ -165,7 +171,7 @@ mod tests {
         assert!(RunId::new(&"x".repeat(MAX_RUN_ID)).is_ok());
         assert!(matches!(
             RunId::new(&"x".repeat(MAX_RUN_ID + 1)),
-            Err(TransportError::InvalidRunId(_))
+            Err(TransportError::InvalidRunId { .. })
         ));
     }
 
@@ -180,7 +186,10 @@ mod tests {
 
     #[test]
     fn agent_counts_and_ids_are_bounded() {
-        assert!(matches!(check_n(0), Err(TransportError::AgentCount(0))));
+        assert!(matches!(
+            check_n(0),
+            Err(TransportError::AgentCount { n: 0, .. })
+        ));
         assert!(check_n(1).is_ok() && check_n(MAX_AGENTS).is_ok());
         assert!(check_n(MAX_AGENTS + 1).is_err());
         assert!(check_id(5, 6).is_ok());

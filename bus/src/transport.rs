@@ -40,12 +40,22 @@ pub enum TransportError {
     /// This process's own side of the transport shut down under it.
     #[error("this process's transport session closed")]
     SessionClosed,
-    /// A run id that cannot name a run ([`crate::run::RunId::new`]).
-    #[error("run id {0:?} must be 1..={max} characters of [A-Za-z0-9_-]", max = crate::run::MAX_RUN_ID)]
-    InvalidRunId(String),
+    /// A run id that cannot name a run (`run::RunId::new`).
+    #[error("run id {id:?} must be 1..={max} characters of [A-Za-z0-9_-]")]
+    InvalidRunId {
+        /// The id refused.
+        id: String,
+        /// The longest id accepted.
+        max: usize,
+    },
     /// An agent count the transport cannot carry.
-    #[error("n_agents = {0} must be in 1..={max}", max = crate::run::MAX_AGENTS)]
-    AgentCount(usize),
+    #[error("n_agents = {n} must be in 1..={max}")]
+    AgentCount {
+        /// The count refused.
+        n: usize,
+        /// The most agents a run may have.
+        max: usize,
+    },
     /// An agent id the run does not have.
     #[error("no agent {id} in a run of {n_agents}")]
     NoAgent {

@@ -269,6 +269,24 @@ pub fn the_end_of_the_run_brings_the_accounts<F: Fixture>() {
     assert_eq!(finals, vec![account(0), account(1)]);
 }
 
+/// The raw sends of a transport's ports (`send_raw`, `publish_raw`: every transport has them,
+/// for the floor and the tests) as [`RawAgent`] and [`RawWorld`].
+macro_rules! raw_ports {
+    ($world:ty, $agent:ty) => {
+        impl RawAgent for $agent {
+            fn raw(&mut self, to: OwnService, frame: &[u8]) -> Result<(), TransportError> {
+                self.send_raw(to, frame)
+            }
+        }
+
+        impl RawWorld for $world {
+            fn raw(&mut self, frames: &[Vec<u8>]) -> Result<(), TransportError> {
+                self.publish_raw(frames)
+            }
+        }
+    };
+}
+
 /// Runs every case of the contract for one fixture.
 macro_rules! contract {
     ($module:ident, $fixture:ty) => {
@@ -323,17 +341,7 @@ mod over_iceoryx2 {
         }
     }
 
-    impl RawAgent for IpcAgent {
-        fn raw(&mut self, to: OwnService, frame: &[u8]) -> Result<(), TransportError> {
-            self.send_raw(to, frame)
-        }
-    }
-
-    impl RawWorld for IpcWorld {
-        fn raw(&mut self, frames: &[Vec<u8>]) -> Result<(), TransportError> {
-            self.publish_raw(frames)
-        }
-    }
+    raw_ports!(IpcWorld, IpcAgent);
 
     contract!(keeps, Iceoryx2);
 }
@@ -377,17 +385,7 @@ mod over_zenoh {
         }
     }
 
-    impl RawAgent for ZenohAgent {
-        fn raw(&mut self, to: OwnService, frame: &[u8]) -> Result<(), TransportError> {
-            self.send_raw(to, frame)
-        }
-    }
-
-    impl RawWorld for ZenohWorld {
-        fn raw(&mut self, frames: &[Vec<u8>]) -> Result<(), TransportError> {
-            self.publish_raw(frames)
-        }
-    }
+    raw_ports!(ZenohWorld, ZenohAgent);
 
     contract!(keeps, Zenoh);
 }
