@@ -12,7 +12,7 @@ use crate::allocation::replan::{AllocationStep, Allocator};
 use crate::allocation::selection::{select_target_with, Claim, SelectionInput, SelectionScratch};
 use crate::guidance::pursuit::pursuit;
 use crate::guidance::timesync::{self, nominal, sync_step, TimeSync};
-use crate::safety::{filter, PeerTrack, SafetyInput, SafetyOutput};
+use crate::safety::{filter_with, threat_layer, PeerTrack, SafetyInput, SafetyOutput, ThreatLayer};
 use hawk_model::dynamics;
 use hawk_model::frame::{arr, v3};
 use hawk_model::msg::{
@@ -54,7 +54,19 @@ pub struct Memory {
     frozen: Option<u32>,
     /// Each peer's latest heard (tick sent, position, velocity), for [`PEER_HOLD_S`].
     heard: Vec<Option<(u64, Vec3, Vec3)>>,
+    /// The threat layer of `cfg.method`, looked up in the registry once.
+    layer: Resolved,
     scratch: Scratch,
+}
+
+/// A threat layer from the method registry.
+#[derive(Clone, Copy)]
+struct Resolved(&'static dyn ThreatLayer);
+
+impl std::fmt::Debug for Resolved {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("ThreatLayer")
+    }
 }
 
 /// Working vectors of one decision, kept between ticks so that deciding allocates nothing
@@ -96,9 +108,11 @@ pub const COMMIT_T_GO_S: f64 = 10.0;
 
 impl Memory {
     /// The memory before the first tick: the UAV at `initial`, nothing heard, no anchor, no
-    /// target.
+    /// target. The method's threat layer is looked up here (`none`'s for a name the registry
+    /// does not know: every input path refuses such a name first).
     pub fn new(cfg: AgentConfig, initial: UavState) -> Memory {
         Memory {
+            layer: Resolved(threat_layer(cfg.method)),
             heard: vec![None; cfg.n_agents],
             allocator: Allocator::new(cfg.id, cfg.n_agents),
             cfg,
@@ -117,6 +131,11 @@ impl Memory {
     /// an allocation saving; never calling it changes nothing else.
     pub fn recycle(&mut self, sent: PeerMessage) {
         self.scratch.spare = sent.cbba;
+    }
+
+    /// The threat layer this agent flies.
+    pub fn threat_layer(&self) -> &'static dyn ThreatLayer {
+        self.layer.0
     }
 }
 
@@ -384,8 +403,8 @@ fn protect(
                 })
             }),
     );
-    let out = filter(
-        mem.cfg.method,
+    let out = filter_with(
+        mem.layer.0,
         &SafetyInput {
             own_pos: &own.pos,
             own_vel: &own.vel,

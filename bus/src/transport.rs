@@ -83,6 +83,16 @@ pub enum TransportError {
     /// The run could not start: agents died, left, or had not connected in time.
     #[error("{0}")]
     NotStarted(String),
+    /// An agent's own decision failed (a user's layer raised, or answered NaN or a wrong
+    /// shape): the run fails with the agent's one line, which names the method, the UAV and
+    /// the tick.
+    #[error("{reason}")]
+    AgentFailed {
+        /// The agent.
+        id: u32,
+        /// What failed, in one line.
+        reason: String,
+    },
     /// A tick published after the world ended the ticks.
     #[error("publish after end_ticks: the run's ticks are over")]
     TicksOver,

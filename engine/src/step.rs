@@ -63,6 +63,16 @@ impl AgentStep {
             Some(clock) => clock.tick(&tick.observation, inbox, &mut self.mem),
             None => hawk_agent::decide::tick(&tick.observation, inbox, &mut self.mem),
         };
+        if let Some(fault) = self.mem.threat_layer().take_fault() {
+            let cfg = &self.mem.cfg;
+            return Err(TransportError::AgentFailed {
+                id: cfg.id,
+                reason: format!(
+                    "safety method {}: UAV {}, tick {k}: {fault}",
+                    cfg.method, cfg.id
+                ),
+            });
+        }
         port.send(&report, &peer)?;
         if let (Some(clock), Some(at)) = (&mut self.timings, observed) {
             clock.put(Timed::ObserveToPublish, at.elapsed());

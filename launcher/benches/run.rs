@@ -82,7 +82,7 @@ fn bench_scaled(c: &mut Criterion) {
         let scenario = load_scenario(&path, &scaled_sets(n)).unwrap();
         let s = RunSpec {
             seed: scenario.seed,
-            method: SafetyMethod::Proposed,
+            method: SafetyMethod::PROPOSED,
             duration: 2.0,
             scenario,
         };

@@ -5,9 +5,9 @@
 //! way.
 
 use anyhow::{anyhow, bail, Context};
+use hawk_agent::safety::methods;
 use hawk_engine::RunSpec;
 use hawk_model::scenario::{Kill, Scenario, Stall};
-use hawk_model::SafetyMethod;
 use std::fs;
 use std::path::Path;
 
@@ -26,6 +26,7 @@ pub fn load_scenario(path: &Path, sets: &[String]) -> anyhow::Result<Scenario> {
     let origin = path.display().to_string();
     let scn = Scenario::with_overrides(&text, &origin, &overrides)?;
     scn.validate()?;
+    methods::known(scn.safety).map_err(|e| anyhow!("{origin}: key `safety`: {e}"))?;
     Ok(scn)
 }
 
@@ -144,9 +145,7 @@ pub struct SpecFlags<'a> {
 /// Builds the run spec from a scenario and the flags.
 pub fn spec_from_args(scn: Scenario, flags: &SpecFlags) -> anyhow::Result<RunSpec> {
     let method = match flags.safety {
-        Some(m) => m
-            .parse::<SafetyMethod>()
-            .map_err(|e| anyhow!("--safety: {e}"))?,
+        Some(m) => methods::resolve(m).map_err(|e| anyhow!("--safety: {e}"))?,
         None => scn.safety,
     };
     let duration = match flags.duration {

@@ -58,6 +58,25 @@ impl ChildProcess {
     }
 }
 
+/// What a run's children are started as, when not this executable: set once by a host whose
+/// executable is not a `hawk` (the Python package: `python -m hawkswarm`).
+static CHILD_COMMAND: std::sync::OnceLock<Vec<String>> = std::sync::OnceLock::new();
+
+/// Starts every later child as `argv` followed by its own arguments. Once per process: a
+/// second, different command is refused.
+pub fn set_child_command(argv: Vec<String>) -> Result<(), String> {
+    if argv.is_empty() {
+        return Err("the child command needs a program".into());
+    }
+    match CHILD_COMMAND.get() {
+        Some(set) if *set == argv => Ok(()),
+        Some(set) => Err(format!("the child command is already {set:?}")),
+        None => CHILD_COMMAND
+            .set(argv)
+            .map_err(|_| "the child command was set meanwhile".to_owned()),
+    }
+}
+
 /// The processes one command started, stopped and reaped on drop if still running, so no
 /// child outlives a command that fails or panics.
 #[derive(Default)]
@@ -73,11 +92,18 @@ impl Children {
         }
     }
 
-    /// Starts this same executable with `args` (stdin closed) as child `name`; returns its
-    /// index.
+    /// Starts this same executable (or the [`set_child_command`]) with `args` (stdin closed)
+    /// as child `name`; returns its index.
     pub fn spawn(&mut self, name: &str, args: &[OsString]) -> anyhow::Result<usize> {
-        let exe = std::env::current_exe().context("finding the hawk executable")?;
-        let child = Command::new(exe)
+        let mut command = match CHILD_COMMAND.get() {
+            Some(argv) => {
+                let mut c = Command::new(&argv[0]);
+                c.args(&argv[1..]);
+                c
+            }
+            None => Command::new(std::env::current_exe().context("finding the hawk executable")?),
+        };
+        let child = command
             .args(args)
             .stdin(Stdio::null())
             .spawn()

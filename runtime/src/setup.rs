@@ -10,7 +10,6 @@ use hawk_bus::run::RunId;
 use hawk_engine::RunSpec;
 use hawk_model::msg::PROTOCOL_VERSION;
 use hawk_model::scenario::Scenario;
-use hawk_model::SafetyMethod;
 use hawk_output::folder::{scenario_toml, FolderOptions};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -88,9 +87,7 @@ impl RunSetup {
         let scenario = Scenario::with_overrides(&self.scenario, "the run's scenario", &[])?;
         scenario.validate()?;
         hawk_engine::placement::ensure_resolved(&scenario)?;
-        let method = self
-            .safety
-            .parse::<SafetyMethod>()
+        let method = hawk_agent::safety::methods::resolve(&self.safety)
             .map_err(|e| anyhow!("safety {:?}: {e}", self.safety))?;
         anyhow::ensure!(
             self.duration.is_finite() && self.duration > 0.0,
@@ -179,6 +176,7 @@ pub fn seconds(s: f64) -> Duration {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use hawk_model::SafetyMethod;
 
     fn setup() -> RunSetup {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs/smoke.toml");
@@ -187,7 +185,7 @@ mod tests {
         let spec = RunSpec {
             scenario: hawk_engine::pilot::resolve_threats(&scenario, 7).unwrap(),
             seed: 7,
-            method: SafetyMethod::Proposed,
+            method: SafetyMethod::PROPOSED,
             duration: 0.1 + 0.2,
         };
         RunSetup::of(&spec, &RunId::unique("setup"), Some(2.5), true).unwrap()

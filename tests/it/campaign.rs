@@ -129,7 +129,7 @@ fn quantiles_interpolate_between_order_statistics() {
 fn csv_lines_round_trip_exactly() {
     let r = RunRecord {
         value: Some("[1, \"a\"]".into()),
-        method: SafetyMethod::DistanceCbf,
+        method: SafetyMethod::DISTANCE_CBF,
         seed: 17,
         success: false,
         n_arrived: 4,

@@ -11,6 +11,7 @@ mod hardening;
 mod multiprocess;
 mod no_latency;
 mod pilot;
+mod python;
 mod rerun;
 mod shard;
 mod soak;

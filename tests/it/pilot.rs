@@ -125,7 +125,7 @@ fn a_campaign_places_the_threats_of_each_seed_once_for_all_its_methods() {
             value: None,
             scenario: nominal.clone(),
         }],
-        methods: vec![SafetyMethod::Proposed, SafetyMethod::None],
+        methods: vec![SafetyMethod::PROPOSED, SafetyMethod::NONE],
         seeds: vec![20, 21],
     };
     let pilots = Pilots::new(&plan);
@@ -170,7 +170,7 @@ fn unresolved_and_mismatched_scenarios_are_refused() {
     let nominal = scenario("paper-4.1.toml", &[NOMINAL]);
     let spec = RunSpec {
         seed: 10,
-        method: SafetyMethod::Proposed,
+        method: SafetyMethod::PROPOSED,
         duration: 1.0,
         scenario: nominal.clone(),
     };
@@ -262,7 +262,7 @@ fn a_run_folder_replays_the_method_it_played() {
     // what was played, and replaying it plays that again.
     let cfg = "configs/smoke.toml";
     let common = ["--in-process", "--no-plots", "--quiet", "--force"];
-    for m in SafetyMethod::ALL {
+    for m in hawk_agent::safety::methods::builtin() {
         let out = out_dir(&format!("played-{m}"));
         let out_s = out.to_str().unwrap();
         let args = [

@@ -2,8 +2,9 @@
 //! reading of its worst-case term, the horizon and multi-threat variants and the baselines of
 //! §4.2, plus UAV–UAV deconfliction.
 //!
-//! Every method runs the same pipeline and differs in its threat layer only, so a comparison
-//! varies one thing:
+//! Every method runs the same pipeline and differs in its threat layer only
+//! ([`ThreatLayer`], one file a method in [`methods`](crate::safety::methods)), so a
+//! comparison varies one thing:
 //! 1. the reference command u_ref = u_nom (`apf` adds its repulsion here);
 //! 2. the threat constraint of the method, against the nearest observed threat (56):
 //!    `proposed` (48) with the worst-case threat term as (54) prints it, `vo-cbf-robust` with
@@ -34,9 +35,11 @@
 //! [`vo_cbf::Worst`]: crate::safety::vo_cbf::Worst
 
 use crate::safety::constraint::{self, Constraint};
+use crate::safety::layer::{Plan, ThreatLayer, ThreatView};
+use crate::safety::methods::threat_layer;
 use crate::safety::uav_conflict::{PeerContext, PeerTrack};
 use crate::safety::vo_cbf::Worst;
-use crate::safety::{apf, distance_cbf, horizon, multi, qp, uav_conflict, vo_cbf};
+use crate::safety::{multi, qp, uav_conflict, vo_cbf};
 use hawk_model::frame::v3;
 use hawk_model::msg::Track;
 use hawk_model::{Params, SafetyMethod, Vec3};
@@ -57,7 +60,7 @@ pub struct SafetyOutput {
     /// The nearest observed threat (56), if any.
     pub threat: Option<u32>,
     /// The weight of the worst-case threat term: 1 for `proposed` and `vo-cbf-robust`, w of
-    /// [`horizon`] for `vo-cbf-horizon` and `vo-cbf-multi` (its nearest threat's), 0 for the
+    /// [`horizon`](crate::safety::horizon) for `vo-cbf-horizon` and `vo-cbf-multi` (its nearest threat's), 0 for the
     /// others (and without threat).
     pub threat_weight: f64,
     /// The peer whose constraint was enforced, if any.
@@ -115,47 +118,6 @@ fn nearest<'a>(own_pos: &Vec3, threats: &'a [Track]) -> Option<&'a Track> {
         })
 }
 
-/// The threat constraint of `method` against one threat (with h and the weight of the
-/// worst-case term), `None` for the methods without one.
-fn threat_constraint(
-    method: SafetyMethod,
-    p_r: &Vec3,
-    v_r: &Vec3,
-    own_vel: &Vec3,
-    p: &Params,
-) -> Option<(Constraint, f64, f64)> {
-    let vo = |worst: Worst| {
-        let (c, cbf) =
-            vo_cbf::threat_constraint(p_r, v_r, p.d, p.D_s_thr, p.kappa, p.a_thr_max, worst);
-        (c, cbf.h, if worst == Worst::None { 0.0 } else { 1.0 })
-    };
-    match method {
-        SafetyMethod::Proposed => Some(vo(Worst::Boundary)),
-        SafetyMethod::VoCbfRobust => Some(vo(Worst::Everywhere)),
-        SafetyMethod::VoCbfNothreat => Some(vo(Worst::None)),
-        SafetyMethod::VoCbfHorizon | SafetyMethod::VoCbfMulti => {
-            let (c, cbf, w) = horizon::threat_constraint(
-                p_r,
-                v_r,
-                own_vel,
-                p.d,
-                p.D_s_thr,
-                p.kappa,
-                p.a_thr_max,
-                p.V_thr_max,
-                p.T_h,
-                horizon::READING,
-            );
-            Some((c, cbf.h, w))
-        }
-        SafetyMethod::DistanceCbf => {
-            let (c, h) = distance_cbf::constraint(p_r, v_r, p.d, p.D_s_thr, p.kappa_dcbf);
-            Some((c, h, 0.0))
-        }
-        SafetyMethod::Apf | SafetyMethod::None => None,
-    }
-}
-
 /// The multi-threat QP of [`multi`]: the threat constraints, most imminent first, and the
 /// peer's last; the longest feasible prefix is solved exactly. Returns the command, whether a
 /// threat or the peer constraint is active, and saturation; when even the most imminent threat
@@ -192,9 +154,16 @@ fn solve_multi(
     }
 }
 
-/// The safety filter: u_nom → bounded safe command for one UAV and one tick. A non-finite
-/// u_nom is treated as 0; non-finite tracks and peers are ignored.
+/// The safety filter of `method` (its threat layer from the registry,
+/// [`threat_layer`]): u_nom → bounded safe command for one UAV and one tick.
 pub fn filter(method: SafetyMethod, input: &SafetyInput<'_>, p: &Params) -> SafetyOutput {
+    filter_with(threat_layer(method), input, p)
+}
+
+/// The safety filter with the threat layer `layer`: the one pipeline every method runs. A
+/// non-finite u_nom is treated as 0; non-finite tracks and peers are ignored, and with a
+/// non-finite own state no threat layer runs.
+pub fn filter_with(layer: &dyn ThreatLayer, input: &SafetyInput<'_>, p: &Params) -> SafetyOutput {
     let (own_pos, own_vel) = (input.own_pos, input.own_vel);
     let own_ok = finite_vec(own_pos) && finite_vec(own_vel);
     let thr = if own_ok {
@@ -203,27 +172,35 @@ pub fn filter(method: SafetyMethod, input: &SafetyInput<'_>, p: &Params) -> Safe
         None
     };
     let rel = thr.map(|t| (v3(t.pos) - own_pos, v3(t.vel) - own_vel));
-
     let u0 = if finite_vec(input.u_nom) {
         *input.u_nom
     } else {
         Vec3::zeros()
     };
-    let mut u_ref = u0;
-    if method == SafetyMethod::Apf && own_ok {
-        let r0 = p.R_apf;
-        u_ref += apf::repulsion(
+    let plan = if own_ok {
+        let view = ThreatView {
             own_pos,
-            input.threats,
-            apf::gain(p.a_uav_max, p.D_apf, r0),
-            r0,
-        );
-        if !finite_vec(&u_ref) {
-            u_ref = u0;
-        }
-    }
+            own_vel,
+            u_nom: &u0,
+            peers: input.peers,
+            threats: input.threats,
+            nearest: thr,
+            params: p,
+        };
+        layer.plan(&view, rel.as_ref().map(|(p_r, v_r)| (p_r, v_r)))
+    } else {
+        Plan::default()
+    };
 
-    let threat_con = rel.and_then(|(p_r, v_r)| threat_constraint(method, &p_r, &v_r, own_vel, p));
+    let u_ref = match plan.u_ref {
+        Some(u) if finite_vec(&u) => u,
+        _ => u0,
+    };
+
+    let threat_con = plan
+        .barrier
+        .filter(|b| finite_vec(&b.constraint.a) && b.constraint.c.is_finite())
+        .map(|b| (b.constraint, b.h, b.weight));
     // Diagnostic h and ψ for the methods without a threat constraint: the proposed (47).
     let (h, psi, weight) = match (&threat_con, rel) {
         (Some((c, h, w)), _) => (*h, c.psi(&u_ref), *w),
@@ -257,17 +234,7 @@ pub fn filter(method: SafetyMethod, input: &SafetyInput<'_>, p: &Params) -> Safe
     };
     let peer_c = peer.map(|(_, c)| c);
 
-    let multi_threats = (method == SafetyMethod::VoCbfMulti && own_ok).then(|| {
-        let layer = multi::Layer {
-            d: p.d,
-            d_s: p.D_s_thr,
-            kappa: p.kappa,
-            a_thr_max: p.a_thr_max,
-            v_thr_max: p.V_thr_max,
-            t_h: p.T_h,
-        };
-        multi::constraints(own_pos, own_vel, input.threats, thr.map(|t| t.id), &layer)
-    });
+    let multi_threats = plan.every_threat;
     let (u, threat_tight, peer_tight, saturated) = if let Some(cs) = &multi_threats {
         solve_multi(&u_ref, cs, peer_c.as_ref(), p.a_uav_max)
     } else {

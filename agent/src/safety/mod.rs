@@ -12,6 +12,8 @@
 //!   behaviour ignored
 //! - [`apf`] — baseline: artificial potential field repulsion
 //! - [`uav_conflict`] — UAV–UAV deconfliction (constant-radius VO-CBF, shared responsibility)
+//! - [`layer`] — what a method is: its threat layer ([`ThreatLayer`])
+//! - [`methods`] — the methods, one file each, and their registry ([`threat_layer`])
 //! - [`filter`](mod@filter) — the one entry point, [`filter()`](filter::filter)
 
 pub mod apf;
@@ -19,10 +21,14 @@ pub mod constraint;
 pub mod distance_cbf;
 pub mod filter;
 pub mod horizon;
+pub mod layer;
+pub mod methods;
 pub mod multi;
 pub mod qp;
 pub mod uav_conflict;
 pub mod vo_cbf;
 
-pub use filter::{filter, SafetyInput, SafetyOutput};
+pub use filter::{filter, filter_with, SafetyInput, SafetyOutput};
+pub use layer::{Barrier, ThreatLayer, ThreatView};
+pub use methods::threat_layer;
 pub use uav_conflict::PeerTrack;

@@ -30,7 +30,7 @@ fn vel() -> impl Strategy<Value = [f64; 3]> {
 }
 
 fn method() -> impl Strategy<Value = SafetyMethod> {
-    prop::sample::select(SafetyMethod::ALL.to_vec())
+    prop::sample::select(hawk_agent::safety::methods::builtin().collect::<Vec<_>>())
 }
 
 proptest! {
@@ -130,7 +130,7 @@ fn stopwatch_hears_each_layer_in_order() {
         n_agents: 2,
         dt: 0.01,
         params: p,
-        method: SafetyMethod::Proposed,
+        method: SafetyMethod::PROPOSED,
     };
     let state = UavState {
         pos: Vec3::new(-20_000.0, 0.0, -2000.0),
@@ -181,7 +181,7 @@ fn a_dropped_message_does_not_hide_a_conflicting_peer() {
         n_agents: n,
         dt: 0.01,
         params: p.clone(),
-        method: SafetyMethod::Proposed,
+        method: SafetyMethod::PROPOSED,
     };
     // Flying +x at 300 m/s toward a target 20 km ahead; the peer 600 m ahead, head-on.
     let state = UavState {

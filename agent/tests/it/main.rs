@@ -2,5 +2,6 @@
 mod cbba;
 mod decide;
 mod guidance;
+mod methods;
 mod safety;
 mod selection;

@@ -1,7 +1,9 @@
 //! Tests of the safety layer (paper §3.3, eqs. (47)–(58)).
 
+use hawk_agent::safety::multi::ThreatConstraint;
 use hawk_agent::safety::vo_cbf::Worst;
 use hawk_agent::safety::{constraint, distance_cbf, horizon, qp, vo_cbf};
+use hawk_agent::safety::{filter_with, threat_layer, Barrier, ThreatLayer, ThreatView};
 use hawk_agent::safety::{PeerTrack, SafetyInput, SafetyOutput};
 use hawk_model::msg::Track;
 use hawk_model::{frame::arr, Params, PeerRule, SafetyMethod, Vec3};
@@ -223,6 +225,67 @@ fn finite(v: &Vec3) -> bool {
     v.iter().all(|x| x.is_finite())
 }
 
+/// A threat layer written outside hawk's registry, as a user would: it delegates every hook
+/// to a registered method's, and flies through the one pipeline.
+struct Outside(&'static dyn ThreatLayer);
+
+impl ThreatLayer for Outside {
+    fn reference(&self, view: &ThreatView<'_>) -> Option<Vec3> {
+        self.0.reference(view)
+    }
+    fn barrier(&self, view: &ThreatView<'_>, p_r: &Vec3, v_r: &Vec3) -> Option<Barrier> {
+        self.0.barrier(view, p_r, v_r)
+    }
+    fn every_threat(&self, view: &ThreatView<'_>) -> Option<Vec<ThreatConstraint>> {
+        self.0.every_threat(view)
+    }
+}
+
+/// A layer that overrides nothing.
+struct Nothing;
+
+impl ThreatLayer for Nothing {}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(500))]
+
+    /// The registry is the only thing between a method's name and its layer: a layer from
+    /// outside it that does what a registered one does gives its output to the bit, and a
+    /// layer that overrides nothing is `none`.
+    #[test]
+    fn a_layer_from_outside_the_registry_flies_the_same_pipeline(
+        own_pos in vec3(),
+        own_vel in vec3(),
+        (p_r, v_r) in geometry(),
+        u_nom in vec3(),
+        peer in geometry(),
+        n_thr in 0usize..3,
+    ) {
+        let p = Params::default();
+        let threats: Vec<Track> = (0..n_thr)
+            .map(|k| track(k as u32, own_pos + p_r * (k as f64 + 1.0), own_vel + v_r))
+            .collect();
+        let peers = [PeerTrack { id: 100, pos: own_pos + peer.0, vel: own_vel + peer.1 }];
+        let input = SafetyInput {
+            own_pos: &own_pos,
+            own_vel: &own_vel,
+            u_nom: &u_nom,
+            threats: &threats,
+            peers: &peers,
+            t_go: f64::INFINITY,
+        };
+        for m in hawk_agent::safety::methods::builtin() {
+            let registered = hawk_agent::safety::filter(m, &input, &p);
+            let outside = filter_with(&Outside(threat_layer(m)), &input, &p);
+            prop_assert_eq!(registered, outside, "{}", m);
+        }
+        prop_assert_eq!(
+            filter_with(&Nothing, &input, &p),
+            hawk_agent::safety::filter(SafetyMethod::NONE, &input, &p)
+        );
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(2000))]
 
@@ -249,19 +312,19 @@ proptest! {
             .map(|k| track(k as u32, own_pos + p_r * (k as f64 + 1.0), own_vel + v_r))
             .collect();
         let peers = [(own_pos + peer.0, own_vel + peer.1)];
-        for m in SafetyMethod::ALL {
+        for m in hawk_agent::safety::methods::builtin() {
             let out = filter(m, &own_pos, &own_vel, &u_nom, &threats, &peers, &p);
             prop_assert!(finite(&out.u) && finite(&out.u_safe), "{m}: {out:?}");
             prop_assert!(out.h.is_finite() && out.psi.is_finite(), "{m}: {out:?}");
             prop_assert!(out.threat_weight.is_finite(), "{m}: {out:?}");
             prop_assert!(out.u.norm() <= p.a_uav_max * (1.0 + 1e-9), "{m}: {out:?}");
-            if m == SafetyMethod::None && out.peer.is_none() && u_nom.norm() <= p.a_uav_max {
+            if m == SafetyMethod::NONE && out.peer.is_none() && u_nom.norm() <= p.a_uav_max {
                 prop_assert_eq!(out.u, u_nom);
             }
             prop_assert_eq!(out.threat.is_some(), n_thr > 0);
             // The relative state exactly as the filter sees it (rounding matters at ‖p_r‖ = D_s).
             let (pr, vr) = ((own_pos + p_r) - own_pos, (own_vel + v_r) - own_vel);
-            if m == SafetyMethod::Proposed && n_thr > 0 && !out.saturated && con_a_ok(&pr, &vr, &p) {
+            if m == SafetyMethod::PROPOSED && n_thr > 0 && !out.saturated && con_a_ok(&pr, &vr, &p) {
                 // The nearest threat's constraint (56) holds at the output.
                 let (con, _) = vo_cbf::threat_constraint(&pr, &vr, p.d, p.D_s_thr, p.kappa, p.a_thr_max, Worst::Boundary);
                 let scale = con.c.abs() + con.a.norm() * (u_nom.norm() + out.u.norm());
@@ -311,8 +374,8 @@ fn nominal_passes_when_comfortably_safe() {
         ),
     ];
     for t in cases {
-        for m in SafetyMethod::ALL {
-            if m == SafetyMethod::Apf {
+        for m in hawk_agent::safety::methods::builtin() {
+            if m == SafetyMethod::APF {
                 continue; // the potential field acts on distance alone
             }
             let out = filter(
@@ -327,7 +390,7 @@ fn nominal_passes_when_comfortably_safe() {
             assert_eq!(out.u, u_nom, "{m} changed u_nom for threat {}", t.id);
             assert!(!out.active && !out.saturated, "{m}: {out:?}");
             assert_eq!(out.threat, Some(t.id));
-            if m != SafetyMethod::None && m != SafetyMethod::DistanceCbf {
+            if m != SafetyMethod::NONE && m != SafetyMethod::DISTANCE_CBF {
                 assert!(out.h > 0.0 && out.psi > 0.0, "{m}: {out:?}");
             }
         }
@@ -335,7 +398,7 @@ fn nominal_passes_when_comfortably_safe() {
     // Beyond the APF's influence radius APF also passes u_nom.
     let far = track(9, Vec3::new(0.0, 3000.0, 0.0), Vec3::zeros());
     let out = filter(
-        SafetyMethod::Apf,
+        SafetyMethod::APF,
         &own_pos,
         &own_vel,
         &u_nom,
@@ -360,10 +423,10 @@ fn closed_form_restores_psi() {
         Vec3::new(-300.0, 0.0, 0.0),
     );
     for m in [
-        SafetyMethod::Proposed,
-        SafetyMethod::VoCbfRobust,
-        SafetyMethod::VoCbfNothreat,
-        SafetyMethod::DistanceCbf,
+        SafetyMethod::PROPOSED,
+        SafetyMethod::VO_CBF_ROBUST,
+        SafetyMethod::VO_CBF_NOTHREAT,
+        SafetyMethod::DISTANCE_CBF,
     ] {
         let out = filter(
             m,
@@ -381,13 +444,13 @@ fn closed_form_restores_psi() {
         let p_r = Vec3::new(3000.0, 150.0, -20.0);
         let v_r = Vec3::new(-600.0, 0.0, 0.0);
         let con = match m {
-            SafetyMethod::DistanceCbf => {
+            SafetyMethod::DISTANCE_CBF => {
                 distance_cbf::constraint(&p_r, &v_r, p.d, p.D_s_thr, p.kappa_dcbf).0
             }
             _ => {
                 let worst = match m {
-                    SafetyMethod::Proposed => Worst::Boundary,
-                    SafetyMethod::VoCbfRobust => Worst::Everywhere,
+                    SafetyMethod::PROPOSED => Worst::Boundary,
+                    SafetyMethod::VO_CBF_ROBUST => Worst::Everywhere,
                     _ => Worst::None,
                 };
                 vo_cbf::threat_constraint(&p_r, &v_r, p.d, p.D_s_thr, p.kappa, p.a_thr_max, worst).0
@@ -536,9 +599,9 @@ fn head_on_threat_is_avoided_by_the_proposed_filter_for_every_threat_law() {
         let (uav, thr) = head_on(off);
         for (name, law) in threat_laws() {
             for m in [
-                SafetyMethod::Proposed,
-                SafetyMethod::VoCbfRobust,
-                SafetyMethod::VoCbfMulti,
+                SafetyMethod::PROPOSED,
+                SafetyMethod::VO_CBF_ROBUST,
+                SafetyMethod::VO_CBF_MULTI,
             ] {
                 let e = simulate(m, uav, thr, &*law, 12.0);
                 assert!(
@@ -559,7 +622,7 @@ fn head_on_threat_hits_without_safety() {
         if !["zero", "pursuit", "pn", "min-max"].contains(&name.as_str()) {
             continue; // a constant lateral threat acceleration misses by itself
         }
-        let e = simulate(SafetyMethod::None, uav, thr, &*law, 12.0);
+        let e = simulate(SafetyMethod::NONE, uav, thr, &*law, 12.0);
         assert!(
             e.min_dist < 40.0,
             "threat {name}: min distance {}",
@@ -575,7 +638,7 @@ fn distance_cbf_acts_when_closing() {
     let (uav, thr) = head_on(Vec3::new(0.0, 20.0, 0.0));
     let t = track(2, thr.0, thr.1);
     let out = filter(
-        SafetyMethod::DistanceCbf,
+        SafetyMethod::DISTANCE_CBF,
         &uav.0,
         &uav.1,
         &Vec3::zeros(),
@@ -588,7 +651,7 @@ fn distance_cbf_acts_when_closing() {
     // It brakes: the correction points away from the threat (a = −h'(r) p̂_r).
     assert!(out.u_safe.dot(&(thr.0 - uav.0)) < 0.0);
     let e = simulate(
-        SafetyMethod::DistanceCbf,
+        SafetyMethod::DISTANCE_CBF,
         uav,
         thr,
         &|_, _, _, _| Vec3::zeros(),
@@ -650,11 +713,11 @@ fn converging_uavs_keep_their_safe_distance() {
     ];
     for (a, b) in cases {
         // The UAV–UAV layer is the same in every method, `none` included.
-        for m in SafetyMethod::ALL {
+        for m in hawk_agent::safety::methods::builtin() {
             let with = two_uavs(m, a, b, 15.0, true);
             assert!(with >= d_safe, "{m} {a:?} {b:?}: min distance {with}");
         }
-        let without = two_uavs(SafetyMethod::Proposed, a, b, 15.0, false);
+        let without = two_uavs(SafetyMethod::PROPOSED, a, b, 15.0, false);
         assert!(
             without < d_safe,
             "{a:?} {b:?}: the case must be a conflict ({without})"
@@ -675,7 +738,7 @@ fn threat_and_peer_constraints_hold_together() {
     let thr_v = Vec3::new(-300.0, 0.0, 0.0);
     let peer = (Vec3::new(1500.0, -10.0, 0.0), Vec3::new(-300.0, 0.0, 0.0));
     let out = filter(
-        SafetyMethod::Proposed,
+        SafetyMethod::PROPOSED,
         &Vec3::zeros(),
         &own_vel,
         &Vec3::zeros(),
@@ -714,7 +777,7 @@ fn threat_and_peer_constraints_hold_together() {
     assert!(pc.psi(&out.u) >= -1e-6 * pc.c.abs(), "{}", pc.psi(&out.u));
     assert_eq!(out.peer, Some(100));
     let peer_only = filter(
-        SafetyMethod::Proposed,
+        SafetyMethod::PROPOSED,
         &Vec3::zeros(),
         &own_vel,
         &Vec3::zeros(),
@@ -843,8 +906,8 @@ proptest! {
         let p = Params::default();
         let u_nom = Vec3::from(u_nom);
         let peers = [(peer.0, own_vel + peer.1)];
-        let reference = filter(SafetyMethod::None, &Vec3::zeros(), &own_vel, &u_nom, &[], &peers, &p);
-        for m in SafetyMethod::ALL {
+        let reference = filter(SafetyMethod::NONE, &Vec3::zeros(), &own_vel, &u_nom, &[], &peers, &p);
+        for m in hawk_agent::safety::methods::builtin() {
             let out = filter(m, &Vec3::zeros(), &own_vel, &u_nom, &[], &peers, &p);
             prop_assert_eq!(out.u, reference.u, "{}", m);
             prop_assert_eq!(out.peer, reference.peer);
@@ -908,15 +971,15 @@ fn horizon_ignores_a_slow_chaser_and_keeps_a_head_on_threat() {
             &p,
         )
     };
-    let robust = run(SafetyMethod::VoCbfRobust);
+    let robust = run(SafetyMethod::VO_CBF_ROBUST);
     assert!(
         robust.threat_active && robust.u_safe.norm() > 1.0,
         "{robust:?}"
     );
-    let paper = run(SafetyMethod::Proposed);
+    let paper = run(SafetyMethod::PROPOSED);
     assert!(!paper.threat_active && paper.u == u_nom, "{paper:?}");
-    let hz = run(SafetyMethod::VoCbfHorizon);
-    let ablation = run(SafetyMethod::VoCbfNothreat);
+    let hz = run(SafetyMethod::VO_CBF_HORIZON);
+    let ablation = run(SafetyMethod::VO_CBF_NOTHREAT);
     assert_eq!(hz.threat_weight, 0.0);
     assert_eq!(hz.u, ablation.u);
     assert_eq!(hz.u, u_nom, "{hz:?}");
@@ -933,11 +996,11 @@ fn horizon_ignores_a_slow_chaser_and_keeps_a_head_on_threat() {
             &p,
         )
     };
-    let hz = run(SafetyMethod::VoCbfHorizon);
+    let hz = run(SafetyMethod::VO_CBF_HORIZON);
     assert_eq!(hz.threat_weight, 1.0);
     let gated = match horizon::READING {
-        Worst::Boundary => SafetyMethod::Proposed,
-        _ => SafetyMethod::VoCbfRobust,
+        Worst::Boundary => SafetyMethod::PROPOSED,
+        _ => SafetyMethod::VO_CBF_ROBUST,
     };
     assert_eq!(hz.u, run(gated).u);
     assert!(hz.threat_active);
@@ -959,7 +1022,7 @@ fn peer_rules_differ_on_a_conflict_after_arrival() {
             ..Params::default()
         };
         hawk_agent::safety::filter(
-            SafetyMethod::Proposed,
+            SafetyMethod::PROPOSED,
             &SafetyInput {
                 own_pos: &Vec3::zeros(),
                 own_vel: &own_vel,
@@ -1073,8 +1136,8 @@ fn multi_constrains_a_far_fast_threat_the_nearest_rule_hides() {
             &p,
         )
     };
-    let paper = run(SafetyMethod::Proposed);
-    let multi = run(SafetyMethod::VoCbfMulti);
+    let paper = run(SafetyMethod::PROPOSED);
+    let multi = run(SafetyMethod::VO_CBF_MULTI);
     assert_eq!(paper.threat, Some(0));
     assert_eq!(multi.threat, Some(0));
     let (c_ahead, _) = vo_cbf::threat_constraint(

@@ -136,7 +136,7 @@ fn bench_n(config: &Path, out: &Path, n: usize, legs: &Legs) -> anyhow::Result<V
     let scenario = load_scenario(config, &sets)?;
     let spec = RunSpec {
         seed: scenario.seed,
-        method: SafetyMethod::Proposed,
+        method: SafetyMethod::PROPOSED,
         duration,
         scenario,
     };

@@ -4,16 +4,17 @@ use super::plan::{Kind, Plan, Point};
 use crate::input::load_scenario;
 use anyhow::{anyhow, bail, Context};
 use clap::Args;
+use hawk_agent::safety::methods;
 use hawk_model::SafetyMethod;
 use std::path::PathBuf;
 
 /// The default methods: the paper's, its three baselines (§4.2) and hawk's `vo-cbf-horizon`.
 pub const DEFAULT_METHODS: [SafetyMethod; 5] = [
-    SafetyMethod::Proposed,
-    SafetyMethod::None,
-    SafetyMethod::Apf,
-    SafetyMethod::DistanceCbf,
-    SafetyMethod::VoCbfHorizon,
+    SafetyMethod::PROPOSED,
+    SafetyMethod::NONE,
+    SafetyMethod::APF,
+    SafetyMethod::DISTANCE_CBF,
+    SafetyMethod::VO_CBF_HORIZON,
 ];
 
 /// Flags shared by `compare` and `sweep`.
@@ -27,12 +28,8 @@ pub struct CampaignArgs {
     /// First seed instead of the scenario's `seed`.
     #[arg(long, value_name = "S")]
     pub first_seed: Option<u64>,
-    /// Safety methods, comma-separated, in table order: proposed (the paper's (54) as printed),
-    /// none, apf, distance-cbf, vo-cbf-nothreat (the ablation without the threat-acceleration
-    /// term), vo-cbf-robust (the term priced at every state, the other reading of (48)),
-    /// vo-cbf-horizon (the term only for threats that can arrive within T_h), vo-cbf-multi
-    /// (every threat that can arrive within T_h constrained, not only the nearest). Every
-    /// method is tested against proposed on the same seeds (McNemar's exact p).
+    /// Safety methods, comma-separated, in table order, by the names `hawk methods` lists.
+    /// Every method is tested against proposed on the same seeds (McNemar's exact p).
     #[arg(
         long,
         value_delimiter = ',',
@@ -113,9 +110,7 @@ pub struct SweepArgs {
 pub fn parse_methods(names: &[String]) -> anyhow::Result<Vec<SafetyMethod>> {
     let mut out: Vec<SafetyMethod> = Vec::new();
     for n in names.iter().map(|n| n.trim()).filter(|n| !n.is_empty()) {
-        let m = n
-            .parse::<SafetyMethod>()
-            .map_err(|e| anyhow!("--methods: {e}"))?;
+        let m = methods::resolve(n).map_err(|e| anyhow!("--methods: {e}"))?;
         if out.contains(&m) {
             bail!("--methods: `{n}` is listed twice");
         }

@@ -51,7 +51,6 @@ use signal_hook::iterator::Signals;
 use std::collections::HashSet;
 use std::io::IsTerminal;
 use std::path::PathBuf;
-use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Once;
 use std::time::Instant;
@@ -284,16 +283,9 @@ fn options(a: &CampaignArgs, plan: &Plan) -> anyhow::Result<Options> {
     })
 }
 
-fn main_of(plan: anyhow::Result<Plan>, a: &CampaignArgs) -> ExitCode {
-    let bad = |e: anyhow::Error| Failure::BadInput(e).report();
-    let plan = match plan {
-        Ok(p) => p,
-        Err(e) => return bad(e),
-    };
-    let opts = match options(a, &plan) {
-        Ok(o) => o,
-        Err(e) => return bad(e),
-    };
+fn main_of(plan: anyhow::Result<Plan>, a: &CampaignArgs) -> Result<u8, Failure> {
+    let plan = plan.bad_input()?;
+    let opts = options(a, &plan).bad_input()?;
     INTERRUPTED.store(false, Ordering::SeqCst);
     install_interrupt_handler();
     match run_campaign(&plan, &opts, &INTERRUPTED) {
@@ -308,12 +300,12 @@ fn main_of(plan: anyhow::Result<Plan>, a: &CampaignArgs) -> ExitCode {
                     f.planned,
                     opts.out.display()
                 );
-                ExitCode::from(130)
+                Ok(130)
             } else {
-                ExitCode::from(0)
+                Ok(0)
             }
         }
-        Err(failure) => failure.report(),
+        Err(failure) => Err(failure),
     }
 }
 
@@ -344,8 +336,8 @@ fn print_result(plan: &Plan, opts: &Options, f: &Finished) {
     println!("campaign folder: {}", opts.out.display());
 }
 
-/// `hawk compare`; returns the process exit code.
-pub fn compare_main(args: &CompareArgs) -> ExitCode {
+/// `hawk compare`: exit 0, or 130 when interrupted (`--resume` continues).
+pub fn compare_main(args: &CompareArgs) -> Result<u8, Failure> {
     match args.figure {
         Some(seed) => figure_main(args, seed),
         None => main_of(args::compare_plan(args), &args.campaign),
@@ -354,17 +346,10 @@ pub fn compare_main(args: &CompareArgs) -> ExitCode {
 
 /// `hawk compare --figure SEED`: exit 0 the figure is written, 2 bad input, 3 a run or the
 /// drawing failed.
-fn figure_main(args: &CompareArgs, seed: u64) -> ExitCode {
+fn figure_main(args: &CompareArgs, seed: u64) -> Result<u8, Failure> {
     let a = &args.campaign;
-    let bad = |e: anyhow::Error| Failure::BadInput(e).report();
-    let plan = match args::compare_plan(args) {
-        Ok(p) => p,
-        Err(e) => return bad(e),
-    };
-    let opts = match options(a, &plan) {
-        Ok(o) => o,
-        Err(e) => return bad(e),
-    };
+    let plan = args::compare_plan(args).bad_input()?;
+    let opts = options(a, &plan).bad_input()?;
     // The folder of this scenario's campaign, not a fresh numbered one: the figure goes
     // next to the results it illustrates.
     let out = a
@@ -381,13 +366,13 @@ fn figure_main(args: &CompareArgs, seed: u64) -> ExitCode {
                 }
                 println!("figure: {}", f.path.display());
             }
-            ExitCode::from(0)
+            Ok(0)
         }
-        Err(failure) => failure.report(),
+        Err(failure) => Err(failure),
     }
 }
 
-/// `hawk sweep`; returns the process exit code.
-pub fn sweep_main(args: &SweepArgs) -> ExitCode {
+/// `hawk sweep`: exit 0, or 130 when interrupted.
+pub fn sweep_main(args: &SweepArgs) -> Result<u8, Failure> {
     main_of(args::sweep_plan(args), &args.campaign)
 }

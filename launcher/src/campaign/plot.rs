@@ -2,7 +2,7 @@
 //! the tab10 colours; a method keeps its colour in every figure).
 
 use super::report::{MethodStats, PointStats};
-use hawk_model::SafetyMethod;
+use hawk_agent::safety::methods;
 use hawk_output::plots::legend::{self, Entry, Swatch};
 use hawk_output::plots::style::{uav_colour, CAPTION_PX, LABEL_PX, TITLE_PX};
 use hawk_output::plots::{register_fonts, FONT};
@@ -15,12 +15,13 @@ type DrawResult<T, DB> = Result<T, DrawingAreaErrorKind<<DB as DrawingBackend>::
 
 const SIZE: (u32, u32) = (1400, 800);
 
-/// The colour of a method, by its place in [`SafetyMethod::ALL`].
+/// The colour of a method, by its place in the registry ([`methods::all`]).
 fn colour(method: &str) -> RGBColor {
-    let i = SafetyMethod::ALL
+    let all = methods::all();
+    let i = all
         .iter()
-        .position(|m| m.name() == method)
-        .unwrap_or(SafetyMethod::ALL.len());
+        .position(|e| e.method.name() == method)
+        .unwrap_or(all.len());
     uav_colour(i)
 }
 

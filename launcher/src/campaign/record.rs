@@ -315,7 +315,7 @@ pub fn from_line(line: &str, sweep: bool) -> Result<RunRecord, String> {
     };
     let r = RunRecord {
         value,
-        method: f[0].parse::<SafetyMethod>()?,
+        method: f[0].parse::<SafetyMethod>().map_err(|e| e.to_string())?,
         seed: f[1]
             .parse::<u64>()
             .map_err(|_| format!("seed: not a seed: `{}`", f[1]))?,

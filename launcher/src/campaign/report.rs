@@ -249,7 +249,7 @@ pub fn table(plan: &Plan, records: &[RunRecord]) -> Vec<PointStats> {
                 let base = plan
                     .methods
                     .iter()
-                    .position(|&m| m == SafetyMethod::Proposed)
+                    .position(|&m| m == SafetyMethod::PROPOSED)
                     .map(|bi| (bi, rows_of(bi)));
                 plan.methods
                     .iter()
@@ -260,7 +260,7 @@ pub fn table(plan: &Plan, records: &[RunRecord]) -> Vec<PointStats> {
                         if let Some((bi, base_rows)) = &base {
                             if *bi != mi {
                                 stats.paired =
-                                    Some(paired(SafetyMethod::Proposed.name(), &rows, base_rows));
+                                    Some(paired(SafetyMethod::PROPOSED.name(), &rows, base_rows));
                             }
                         }
                         stats
@@ -470,7 +470,7 @@ mod tests {
         let success = killed + missed + duplicate == 0;
         RunRecord {
             value: None,
-            method: SafetyMethod::Proposed,
+            method: SafetyMethod::PROPOSED,
             seed,
             success,
             n_arrived,

@@ -28,9 +28,9 @@ pub struct PlayArgs {
     /// Seed of the generated initial states (default: the scenario's `seed`).
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Safety layer: proposed | none | apf | distance-cbf | vo-cbf-nothreat | vo-cbf-robust |
-    /// vo-cbf-horizon | vo-cbf-multi (default: the scenario's `safety`). They differ in the threat layer only: the UAV–UAV
-    /// avoidance is the same in every method, `none` included.
+    /// Safety method, by a name `hawk methods` lists (default: the scenario's `safety`). The
+    /// methods differ in the threat layer only: the UAV–UAV avoidance is the same in every
+    /// method, `none` included.
     #[arg(long, value_name = "METHOD")]
     pub safety: Option<String>,
     /// Simulated duration limit in seconds (default: the scenario's `duration`).

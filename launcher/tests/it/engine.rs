@@ -42,7 +42,7 @@ fn all_finite_world(r: &WorldRow) -> bool {
 
 #[test]
 fn same_seed_gives_identical_bytes() {
-    let s = spec("paper-4.1.toml", SafetyMethod::Proposed, None);
+    let s = spec("paper-4.1.toml", SafetyMethod::PROPOSED, None);
     let mut r1 = MemoryRecorder::default();
     let w1 = run_in_process(&s, &mut r1).unwrap();
     let mut r2 = MemoryRecorder::default();
@@ -52,7 +52,7 @@ fn same_seed_gives_identical_bytes() {
     assert_eq!(w1.tick(), w2.tick());
     // A different seed is a different run.
     let mut r3 = MemoryRecorder::default();
-    let s3 = spec("paper-4.1.toml", SafetyMethod::Proposed, Some(s.seed + 1));
+    let s3 = spec("paper-4.1.toml", SafetyMethod::PROPOSED, Some(s.seed + 1));
     run_in_process(&s3, &mut r3).unwrap();
     assert_ne!(csv_bytes(&r1).0, csv_bytes(&r3).0);
 }
@@ -77,7 +77,7 @@ impl Recorder for Deliveries {
 
 #[test]
 fn no_message_crosses_more_than_d_com() {
-    let s = spec("far-apart.toml", SafetyMethod::Proposed, None);
+    let s = spec("far-apart.toml", SafetyMethod::PROPOSED, None);
     let d_com = s.scenario.params.D_com;
     let mut rec = Deliveries::default();
     let world = run_in_process(&s, &mut rec).unwrap();
@@ -115,7 +115,7 @@ fn outputs_are_finite_for_every_method_and_scenario() {
         "paper-4.1.toml",
         "paper-4.2.toml",
     ] {
-        for method in SafetyMethod::ALL {
+        for method in hawk_agent::safety::methods::builtin() {
             let s = spec(file, method, None);
             let mut rec = MemoryRecorder::default();
             run_in_process(&s, &mut rec).unwrap();
@@ -134,7 +134,7 @@ fn outputs_are_finite_for_every_method_and_scenario() {
 #[test]
 fn paper_scenarios_succeed_with_the_proposed_method() {
     for file in ["paper-4.1.toml", "paper-4.2.toml"] {
-        let s = spec(file, SafetyMethod::Proposed, None);
+        let s = spec(file, SafetyMethod::PROPOSED, None);
         let world = run_in_process(&s, &mut ()).unwrap();
         let statuses: Vec<_> = world.uavs().iter().map(|u| u.status).collect();
         assert!(world.success(), "{file}: {statuses:?}");
@@ -152,7 +152,7 @@ fn without_safety_the_threats_kill_within_ten_seeds() {
     for file in ["paper-4.1.toml", "paper-4.2.toml"] {
         let base = scenario(file).seed;
         let killed = (0..10).any(|k| {
-            let s = spec(file, SafetyMethod::None, Some(base + k));
+            let s = spec(file, SafetyMethod::NONE, Some(base + k));
             let world = run_in_process(&s, &mut ()).unwrap();
             world
                 .uavs()
@@ -176,7 +176,7 @@ const KILLING_SEEDS: [(&str, u64); 6] = [
 #[test]
 fn the_scenario_stays_adversarial_and_the_threat_layer_saves_every_uav() {
     for (file, seed) in KILLING_SEEDS {
-        for method in SafetyMethod::ALL {
+        for method in hawk_agent::safety::methods::builtin() {
             let s = spec(file, method, Some(seed));
             let world = run_in_process(&s, &mut ()).unwrap();
             let killed = world
@@ -185,13 +185,15 @@ fn the_scenario_stays_adversarial_and_the_threat_layer_saves_every_uav() {
                 .filter(|u| u.status == hawk_world::UavStatus::Killed)
                 .count();
             match method {
-                SafetyMethod::None => {
+                SafetyMethod::NONE => {
                     assert!(
                         killed > 0,
                         "{file} seed {seed}: no UAV killed without safety"
                     )
                 }
-                SafetyMethod::Proposed | SafetyMethod::VoCbfHorizon | SafetyMethod::VoCbfMulti => {
+                SafetyMethod::PROPOSED
+                | SafetyMethod::VO_CBF_HORIZON
+                | SafetyMethod::VO_CBF_MULTI => {
                     assert_eq!(killed, 0, "{file} seed {seed}: {method} lost a UAV")
                 }
                 _ => {}
@@ -218,7 +220,7 @@ impl Recorder for Targets {
 fn freeze_selection_keeps_the_first_converged_target() {
     // A kill at 10 s makes the survivors re-plan their anchors (N − 1 points) and re-select.
     let switches = |freeze: bool| {
-        let mut s = spec("paper-4.1.toml", SafetyMethod::Proposed, None);
+        let mut s = spec("paper-4.1.toml", SafetyMethod::PROPOSED, None);
         s.scenario.params.freeze_selection = freeze;
         s.scenario.faults.kill.push(hawk_model::scenario::Kill {
             agent: 2,

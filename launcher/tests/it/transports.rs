@@ -62,7 +62,7 @@ fn spec(duration: f64, faulty: bool) -> RunSpec {
     let s = resolve_threats(&s, s.seed).unwrap();
     RunSpec {
         seed: s.seed,
-        method: SafetyMethod::Proposed,
+        method: SafetyMethod::PROPOSED,
         duration,
         scenario: s,
     }

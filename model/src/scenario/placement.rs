@@ -351,7 +351,7 @@ impl Scenario {
         pilot.n_threats = 0;
         pilot.init.threat = None;
         pilot.faults = Default::default();
-        pilot.safety = SafetyMethod::None;
+        pilot.safety = SafetyMethod::NONE;
         pilot
     }
 

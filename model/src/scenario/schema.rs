@@ -39,9 +39,9 @@ pub struct Scenario {
     pub dt: f64,
     /// Simulated duration (s).
     pub duration: f64,
-    /// Lower-layer safety method (`proposed`, `none`, `apf`, `distance-cbf`, `vo-cbf-nothreat`,
-    /// `vo-cbf-robust`, `vo-cbf-horizon`, `vo-cbf-multi`). A run folder's `scenario.toml` holds
-    /// the method the run played.
+    /// Lower-layer safety method, by its name in the agent's method registry (`hawk methods`
+    /// lists them; default `proposed`). A run folder's `scenario.toml` holds the method the
+    /// run played.
     #[serde(default)]
     pub safety: SafetyMethod,
     /// Number of UAVs (≥ 1).

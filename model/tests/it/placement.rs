@@ -402,7 +402,7 @@ fn the_pilot_has_no_threats_faults_or_safety_layer() {
     assert_eq!(pilot.n_threats, 0);
     assert!(pilot.init.threat.is_none());
     assert_eq!(pilot.faults, Default::default());
-    assert_eq!(pilot.safety, hawk_model::SafetyMethod::None);
+    assert_eq!(pilot.safety, hawk_model::SafetyMethod::NONE);
     assert!(!pilot.needs_pilot());
     let (a, b) = (pilot.initial_state(4), s.initial_state(4));
     assert_eq!(a.uavs, b.uavs);

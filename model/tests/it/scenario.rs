@@ -283,7 +283,7 @@ fn broken() -> Vec<(String, &'static str)> {
             "outcome.kill_radius",
         ),
         (top("bogus = 1"), "bogus"),
-        (top("safety = \"magic\""), "safety"),
+        (top("safety = \"no such\""), "safety"),
         (
             repl("distance = [3000.0, 4000.0]", "distance = [3000.0]"),
             "init.uav_region.distance",
@@ -371,17 +371,14 @@ fn error_kinds_and_messages() {
     let e = Scenario::from_toml_str(&BASE.replace("n_uavs = 2", "n_uavs = \"two\""), "a.toml")
         .unwrap_err();
     assert_eq!(e.kind, ErrorKind::Schema);
-    let e = Scenario::from_toml_str(&format!("safety = \"magic\"\n{BASE}"), "a.toml").unwrap_err();
-    for name in [
-        "proposed",
-        "none",
-        "apf",
-        "distance-cbf",
-        "vo-cbf-nothreat",
-        "vo-cbf-horizon",
-    ] {
-        assert!(e.reason.contains(name), "{e}");
-    }
+    // The model checks that `safety` can be a name; which names are known is the method
+    // registry's (hawk_agent::safety::methods), checked where the scenario is read.
+    let e =
+        Scenario::from_toml_str(&format!("safety = \"two words\"\n{BASE}"), "a.toml").unwrap_err();
+    assert_eq!(e.key, "safety", "{e}");
+    assert!(e.reason.contains("letters, digits"), "{e}");
+    let s = Scenario::from_toml_str(&format!("safety = \"py:mod:fn\"\n{BASE}"), "a.toml").unwrap();
+    assert_eq!(s.safety.name(), "py:mod:fn");
     let e =
         Scenario::from_toml_str(&BASE.replace("n_uavs = 2", "n_uavs = 0"), "a.toml").unwrap_err();
     assert_eq!(e.kind, ErrorKind::Invalid);
@@ -435,7 +432,7 @@ fn overrides_apply_on_dotted_paths() {
     assert_eq!(s.params.D_com, 20_000.0);
     assert_eq!(s.n_threats, 12);
     assert_eq!(s.outcome.kill_radius, 100.0);
-    assert_eq!(s.safety, hawk_model::SafetyMethod::Apf);
+    assert_eq!(s.safety, hawk_model::SafetyMethod::APF);
     assert_eq!(s.seed, 9);
     assert_eq!(s.init.uav_region.speed, [320.0, 330.0]);
     assert_eq!(s.name, "a name with spaces");
@@ -464,7 +461,7 @@ fn bad_overrides_are_rejected_naming_the_key() {
         ("outcome.kill", "1"),
         ("init.uav_region.speed.x", "1"),
         ("n_uavs", "many"),
-        ("safety", "magic"),
+        ("safety", "\"two words\""),
         ("init.uav[0].speed", "300"),
         ("params..D_com", "1"),
     ] {
