@@ -100,6 +100,7 @@ def test_sweep_gives_a_table_per_value(tmp_path):
     assert len(s.table) == 2
 
 
+@pytest.mark.parametrize("in_process", [True, False])
 @pytest.mark.parametrize(
     "layer, says",
     [
@@ -108,10 +109,12 @@ def test_sweep_gives_a_table_per_value(tmp_path):
         ("py:layers:two", "shape (2,), expected (3,)"),
     ],
 )
-def test_a_failing_layer_fails_the_run_in_one_line_and_leaves_no_folder(tmp_path, layer, says):
+def test_a_failing_layer_fails_the_run_in_one_line_and_leaves_no_folder(
+    tmp_path, layer, says, in_process
+):
     out = tmp_path / "run"
     with pytest.raises(hawkswarm.RunFailed) as e:
-        hawkswarm.run("configs/paper-4.1.toml", safety=layer, out=out)
+        hawkswarm.run("configs/paper-4.1.toml", safety=layer, out=out, in_process=in_process)
     line = str(e.value)
     assert "\n" not in line
     assert f"safety method {layer}: UAV " in line and ", tick " in line and says in line, line
@@ -130,3 +133,15 @@ def test_a_missing_module_or_unknown_name_is_bad_input(tmp_path):
         hawkswarm.register("test-local-only", lambda inp: None)
         hawkswarm.run("configs/smoke.toml", safety="test-local-only", in_process=False)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_failing_layer_stops_its_campaign_naming_the_seed_and_keeps_the_finished_runs(tmp_path):
+    out = tmp_path / "c"
+    with pytest.raises(hawkswarm.RunFailed) as e:
+        hawkswarm.compare("configs/paper-4.1.toml", methods=["proposed", "py:layers:raises"],
+                          seeds=2, jobs=1, out=out)
+    line = str(e.value)
+    assert "py:layers:raises seed " in line and "ValueError: the layer gave up" in line, line
+    rows = (out / "compare.csv").read_text().splitlines()
+    # Whole rows only, each a finished run of a method that did not fail.
+    assert all(r.startswith("proposed,") for r in rows[1:]), rows

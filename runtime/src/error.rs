@@ -16,6 +16,10 @@ pub enum Failure {
     /// Exit 3: the run itself (a process, a run of a campaign, writing the results) failed.
     #[error("{0:#}")]
     Runtime(anyhow::Error),
+    /// Exit 3, printing nothing: a run's agent whose failed decision its launcher reports
+    /// (the fault file), so the user reads it once.
+    #[error("{0:#}")]
+    Told(anyhow::Error),
 }
 
 impl Failure {
@@ -23,7 +27,7 @@ impl Failure {
     pub fn exit_code(&self) -> u8 {
         match self {
             Failure::BadInput(_) => 2,
-            Failure::Runtime(_) => 3,
+            Failure::Runtime(_) | Failure::Told(_) => 3,
         }
     }
 
@@ -31,14 +35,16 @@ impl Failure {
     pub fn headline(&self) -> &'static str {
         match self {
             Failure::BadInput(_) => "error",
-            Failure::Runtime(_) => "runtime failure",
+            Failure::Runtime(_) | Failure::Told(_) => "runtime failure",
         }
     }
 
     /// Prints `hawk: error: …` or `hawk: runtime failure: …` (the whole chain of causes) and
     /// returns the exit code.
     pub fn report(&self) -> std::process::ExitCode {
-        eprintln!("hawk: {}: {self}", self.headline());
+        if !matches!(self, Failure::Told(_)) {
+            eprintln!("hawk: {}: {self}", self.headline());
+        }
         std::process::ExitCode::from(self.exit_code())
     }
 }

@@ -174,7 +174,7 @@ fn supervise(
     let world = family.spawn("world", &w).runtime()?;
     let world_pid = family.pid(world);
 
-    let outcome = watch(&mut family, world, stop);
+    let outcome = watch(&mut family, world, run_file, stop);
     if outcome.is_err() {
         family.stop_all();
         // A world stopped mid-write leaves its temporary folder behind.
@@ -209,7 +209,12 @@ fn free_loopback_endpoint() -> Result<Endpoint, Failure> {
 /// world plays is the world's business — a scheduled kill, or a crash it records as a lost
 /// UAV — and is only reported here; the world failing, an agent failing after the world
 /// ended, or a signal to the launcher fails the run.
-fn watch(family: &mut Children, world: usize, stop: &AtomicBool) -> Result<bool, Failure> {
+fn watch(
+    family: &mut Children,
+    world: usize,
+    run_file: &Path,
+    stop: &AtomicBool,
+) -> Result<bool, Failure> {
     let err = |e: std::io::Error| Failure::Runtime(anyhow!("watching the children: {e}"));
     let mut ended_early = vec![false; world];
     let world_status = loop {
@@ -224,6 +229,13 @@ fn watch(family: &mut Children, world: usize, stop: &AtomicBool) -> Result<bool,
         for (i, p) in family.iter_mut().take(world).enumerate() {
             if let Some(s) = p.poll().map_err(err)? {
                 if !std::mem::replace(&mut ended_early[i], true) && !s.success() {
+                    // An agent whose own decision failed fails the run; any other end of an
+                    // agent is a lost UAV, as a kill is.
+                    let fault = super::stale::fault_file(run_file, i as u32);
+                    if let Ok(reason) = std::fs::read_to_string(&fault) {
+                        let _ = std::fs::remove_file(&fault);
+                        return Err(Failure::Runtime(anyhow!("{reason}")));
+                    }
                     tracing::info!("{} ended during the run ({})", p.name(), describe(s));
                 }
             }

@@ -9,6 +9,7 @@ use super::ipc::{IpcAgentLink, IpcWorldLink};
 use super::setup::seconds;
 use super::world::{world_main, WorldPlan};
 use crate::error::{Classify, Failure};
+use hawk_bus::transport::TransportError;
 
 /// `hawk run-world`: the world of a run the launcher started; Ok(true) on mission success.
 pub fn run_world_main(args: &RunWorldArgs) -> Result<bool, Failure> {
@@ -48,8 +49,31 @@ fn zenoh_world(_listen: &str, _plan: WorldPlan) -> Result<bool, Failure> {
 }
 
 /// `hawk run-agent --id I`: one UAV of a run the launcher started, over iceoryx2.
+/// A decision of its own that failed (a user's layer) is left in the run's fault file for
+/// the launcher, which fails the run with it: the process then exits 3 saying nothing more.
 pub fn run_agent_main(args: &RunAgentArgs) -> Result<(), Failure> {
     let file = start_child(&args.run, args.parent)?;
     let startup = seconds(file.startup_timeout);
-    agent_main(IpcAgentLink { setup: file.setup }, args.id, startup)
+    match agent_main(IpcAgentLink { setup: file.setup }, args.id, startup) {
+        Err(Failure::Runtime(e)) => match decision_fault(&e) {
+            Some(reason) => {
+                let path = super::stale::fault_file(&args.run, args.id);
+                match hawk_output::atomic::write_atomic(&path, reason) {
+                    Ok(()) => Err(Failure::Told(e)),
+                    Err(_) => Err(Failure::Runtime(e)),
+                }
+            }
+            None => Err(Failure::Runtime(e)),
+        },
+        other => other,
+    }
+}
+
+/// The one line of a failed decision, if that is what `e` is.
+fn decision_fault(e: &anyhow::Error) -> Option<String> {
+    e.chain()
+        .find_map(|c| match c.downcast_ref::<TransportError>() {
+            Some(TransportError::AgentFailed { reason, .. }) => Some(reason.clone()),
+            _ => None,
+        })
 }

@@ -36,6 +36,17 @@ pub fn run_file(dir: &Path, run: &str) -> PathBuf {
 
 const RUN_FILE_SUFFIX: &str = ".run.json";
 
+/// Where agent `id` of the run whose run file is `run_file` leaves the one line of a failed
+/// decision for its launcher (`hawk-<run>.agent-<id>.fault`, beside the run file).
+pub fn fault_file(run_file: &Path, id: u32) -> PathBuf {
+    let name = run_file
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let stem = name.strip_suffix(RUN_FILE_SUFFIX).unwrap_or(&name);
+    run_file.with_file_name(format!("{stem}.agent-{id}.fault"))
+}
+
 /// Removes the run files in `dir` ([`run_file`]) of runs whose launcher is gone; returns how
 /// many.
 pub fn clean_stale_run_files(dir: &Path) -> usize {
