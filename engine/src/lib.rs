@@ -33,6 +33,7 @@
 
 #![warn(missing_docs)]
 
+pub mod env;
 pub mod in_process;
 pub mod latency;
 pub mod lockstep;

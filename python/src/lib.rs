@@ -5,6 +5,7 @@
 //! Every command runs the same Rust code as the `hawk` binary (`hawk_launcher::cli::run_args`),
 //! so a run from Python writes the same bytes as the CLI.
 
+mod env;
 mod layer;
 
 use hawk_agent::safety::methods;
@@ -77,5 +78,6 @@ fn _hawkswarm(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(register, m)?)?;
     m.add_function(wrap_pyfunction!(methods_list, m)?)?;
     m.add_function(wrap_pyfunction!(set_child_command, m)?)?;
+    m.add_class::<env::Episode>()?;
     Ok(())
 }

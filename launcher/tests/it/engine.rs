@@ -242,3 +242,59 @@ fn freeze_selection_keeps_the_first_converged_target() {
     assert!(switches(false) > 0, "the re-plan must switch some target");
     assert_eq!(switches(true), 0);
 }
+
+/// An episode stepped one tick at a time without actions flies hawk's own commands: the same
+/// rows as the run, on both paper scenarios (paper-4.1 with its faults on: drops and delays).
+#[test]
+fn an_env_episode_without_actions_is_the_run() {
+    use hawk_engine::env::{ActionMode, Env};
+    let mut s41 = spec("paper-4.1.toml", SafetyMethod::PROPOSED, None);
+    s41.scenario.faults.drop_probability = 0.2;
+    s41.scenario.faults.delay_ticks = hawk_model::scenario::DelayTicks::Uniform([0, 3]);
+    for s in [s41, spec("paper-4.2.toml", SafetyMethod::PROPOSED, None)] {
+        let mut rec = MemoryRecorder::default();
+        let w = run_in_process(&s, &mut rec).unwrap();
+        let mut env = Env::new(s.clone()).unwrap();
+        let mut rows: Vec<Telemetry> = Vec::new();
+        while !env.is_done() {
+            let views = env.observe().unwrap();
+            assert!(views.iter().all(|v| v.u_nom.iter().all(|x| x.is_finite())));
+            let none = vec![None; s.scenario.n_uavs];
+            env.act(&none, ActionMode::Correction).unwrap();
+            rows.extend(env.reports().iter().map(|r| r.telemetry.clone()));
+        }
+        assert_eq!(rows, rec.agents);
+        assert_eq!(env.world().tick(), w.tick());
+        assert_eq!(
+            env.statuses(),
+            w.uavs().iter().map(|u| u.status).collect::<Vec<_>>()
+        );
+    }
+}
+
+/// An action changes the flight, is bounded by a_uav,max, and a non-finite one is refused
+/// without playing the tick.
+#[test]
+fn env_actions_are_flown_bounded_and_checked() {
+    use hawk_engine::env::{ActionMode, Env};
+    use hawk_model::Vec3;
+    let s = spec("smoke.toml", SafetyMethod::PROPOSED, None);
+    let mut env = Env::new(s.clone()).unwrap();
+    let n = s.scenario.n_uavs;
+    let huge = vec![Some(Vec3::new(0.0, 0.0, -1e6)); n];
+    env.act(&huge, ActionMode::Command).unwrap();
+    let a_max = s.scenario.params.a_uav_max;
+    for r in env.reports() {
+        let u = Vec3::from(r.telemetry.u);
+        assert!((u.norm() - a_max).abs() < 1e-9 * a_max, "{u:?}");
+        assert!(u.z < 0.0);
+    }
+    let tick = env.world().tick();
+    let bad = vec![Some(Vec3::new(f64::NAN, 0.0, 0.0)); n];
+    let e = env.act(&bad, ActionMode::Correction).unwrap_err();
+    assert!(e.to_string().contains("not finite"), "{e}");
+    assert_eq!(env.world().tick(), tick, "a refused action plays no tick");
+    // The same tick is still to be played, with the same views.
+    let before = env.observe().unwrap().to_vec();
+    assert_eq!(env.observe().unwrap(), &before[..]);
+}
