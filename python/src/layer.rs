@@ -89,21 +89,16 @@ impl PyLayer {
 
     fn ask(&self, py: Python<'_>, view: &ThreatView<'_>) -> Result<Plan, String> {
         let v = |x: &Vec3| (x[0], x[1], x[2]);
+        let row = |id: u32, p: &[f64], w: &[f64]| (id, p[0], p[1], p[2], w[0], w[1], w[2]);
         let threats: Vec<Row> = view
             .threats
             .iter()
-            .map(|t| {
-                let (p, w) = (t.pos, t.vel);
-                (t.id, p[0], p[1], p[2], w[0], w[1], w[2])
-            })
+            .map(|t| row(t.id, &t.pos, &t.vel))
             .collect();
         let peers: Vec<Row> = view
             .peers
             .iter()
-            .map(|t| {
-                let (p, w) = (t.pos, t.vel);
-                (t.id, p[0], p[1], p[2], w[0], w[1], w[2])
-            })
+            .map(|t| row(t.id, t.pos.as_slice(), t.vel.as_slice()))
             .collect();
         let params = Self::params(py, view.params)?;
         let args = (
