@@ -135,13 +135,14 @@ def test_a_missing_module_or_unknown_name_is_bad_input(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_a_failing_layer_stops_its_campaign_naming_the_seed_and_keeps_the_finished_runs(tmp_path):
+def test_a_failing_layer_fails_its_runs_and_the_campaign_plays_the_others(tmp_path):
     out = tmp_path / "c"
     with pytest.raises(hawkswarm.RunFailed) as e:
         hawkswarm.compare("configs/paper-4.1.toml", methods=["proposed", "py:layers:raises"],
                           seeds=2, jobs=1, out=out)
     line = str(e.value)
     assert "py:layers:raises seed " in line and "ValueError: the layer gave up" in line, line
+    assert "1 more run(s) failed" in line, line
     rows = (out / "compare.csv").read_text().splitlines()
-    # Whole rows only, each a finished run of a method that did not fail.
-    assert all(r.startswith("proposed,") for r in rows[1:]), rows
+    # Every run of the method that did not fail is played and kept; none of the failing one's.
+    assert sorted(r.split(",")[:2] for r in rows[1:]) == [["proposed", "10"], ["proposed", "11"]], rows

@@ -10,7 +10,8 @@
 use super::churn::ChurnRecorder;
 use super::plan::{Job, Pilots, Plan};
 use super::record::RunRecord;
-use anyhow::anyhow;
+use anyhow::{anyhow, Context};
+use hawk_bus::transport::TransportError;
 use hawk_engine::run_in_process;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
@@ -31,13 +32,8 @@ pub fn run_job(plan: &Plan, pilots: &Pilots, job: Job) -> anyhow::Result<RunReco
     let spec = pilots.spec(plan, job)?;
     let started = Instant::now();
     let mut churn = ChurnRecorder::default();
-    let world = run_in_process(&spec, &mut churn).map_err(|e| {
-        anyhow!(
-            "{} seed {}: {e:#}",
-            plan.methods[job.method].name(),
-            job.seed
-        )
-    })?;
+    let world = run_in_process(&spec, &mut churn)
+        .with_context(|| format!("{} seed {}", plan.methods[job.method].name(), job.seed))?;
     let wall = started.elapsed().as_secs_f64();
     Ok(RunRecord::from_world(
         plan.points[job.point].value.clone(),
@@ -49,9 +45,22 @@ pub fn run_job(plan: &Plan, pilots: &Pilots, job: Job) -> anyhow::Result<RunReco
     ))
 }
 
+/// Whether `e` is a run's own decision failing (a user's layer raised, or answered NaN or a
+/// wrong shape): that run fails, and the campaign's other runs play on.
+fn is_decision_fault(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        matches!(
+            c.downcast_ref::<TransportError>(),
+            Some(TransportError::AgentFailed { .. })
+        )
+    })
+}
+
 /// Runs `todo` on `workers` threads (at least one) and calls `on_done` for each finished run,
-/// on this thread, in completion order. A failed run or a failing `on_done` stops the pool
-/// (the running jobs still finish) and is returned.
+/// on this thread, in completion order. A run whose decision failed is left out and the others
+/// play on; the pool then returns the first such failure, with how many there were. Any other
+/// failed run, or a failing `on_done`, stops the pool (the running jobs still finish) and is
+/// returned.
 pub fn execute(
     plan: &Plan,
     todo: &[Job],
@@ -66,6 +75,7 @@ pub fn execute(
     let (tx, rx) = mpsc::channel::<anyhow::Result<RunRecord>>();
     let mut outcome = PoolOutcome::default();
     let mut first_error: Option<anyhow::Error> = None;
+    let mut faults: Vec<anyhow::Error> = Vec::new();
     let pilots = Pilots::new(plan);
     std::thread::scope(|scope| {
         for _ in 0..workers {
@@ -78,7 +88,7 @@ pub fn execute(
                 let i = next.fetch_add(1, Ordering::SeqCst);
                 let Some(&job) = todo.get(i) else { break };
                 let result = run_job(plan, pilots, job);
-                let failed = result.is_err();
+                let failed = result.as_ref().is_err_and(|e| !is_decision_fault(e));
                 if tx.send(result).is_err() || failed {
                     break;
                 }
@@ -86,7 +96,13 @@ pub fn execute(
         }
         drop(tx);
         for result in rx {
-            let handled = result.and_then(|r| on_done(r).map(|()| 1));
+            let handled = match result {
+                Err(e) if is_decision_fault(&e) => {
+                    faults.push(e);
+                    continue;
+                }
+                other => other.and_then(|r| on_done(r).map(|()| 1)),
+            };
             match handled {
                 Ok(n) => outcome.executed += n,
                 Err(e) => {
@@ -98,6 +114,13 @@ pub fn execute(
     });
     if let Some(e) = first_error {
         return Err(e);
+    }
+    if let Some(first) = faults.first() {
+        let more = match faults.len() {
+            1 => String::new(),
+            n => format!(" ({} more run(s) failed the same way or another)", n - 1),
+        };
+        return Err(anyhow!("{first:#}{more}"));
     }
     outcome.stopped = outcome.executed < todo.len();
     Ok(outcome)
