@@ -23,7 +23,6 @@ import tempfile
 from pathlib import Path
 
 from . import _hawkswarm
-from ._layer import LayerInput
 
 __all__ = [
     "BadInput",
@@ -44,6 +43,16 @@ _hawkswarm.set_child_command([sys.executable, "-m", "hawkswarm"])
 
 #: Names registered in this process by `register`: its agent processes do not know them.
 _REGISTERED: set[str] = set()
+
+
+def __getattr__(name):
+    # NumPy is imported only where a layer is flown: every process of a multi-process run
+    # imports this package, and most of them never call Python.
+    if name == "LayerInput":
+        from ._layer import LayerInput
+
+        return LayerInput
+    raise AttributeError(f"module 'hawkswarm' has no attribute {name!r}")
 
 
 class BadInput(ValueError):
