@@ -81,6 +81,43 @@ pub fn hawk(args: &[&str]) -> Command {
     c
 }
 
+/// Whether this process ignores SIGINT, as a background job of a non-interactive shell does
+/// (`cmd &`): its children inherit that, and a SIGINT sent to them is then lost.
+pub fn sigint_ignored() -> bool {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find_map(|l| l.strip_prefix("SigIgn:"))
+                .and_then(|m| u64::from_str_radix(m.trim(), 16).ok())
+        })
+        .is_some_and(|mask| mask & (1 << (Signal::SIGINT as i32 - 1)) != 0)
+}
+
+/// [`hawk`] with SIGINT at its default action, whatever this process inherited: through
+/// python3, which resets it and execs hawk in the same process (a disposition can only be
+/// reset by the process itself, and this crate has no unsafe code to do it between fork and
+/// exec).
+pub fn hawk_default_sigint(args: &[&str]) -> Command {
+    if !sigint_ignored() {
+        return hawk(args);
+    }
+    let mut c = Command::new("python3");
+    c.current_dir(repo())
+        .args([
+            "-c",
+            "import os, signal, sys; signal.signal(signal.SIGINT, signal.SIG_DFL); \
+             os.execv(sys.argv[1], sys.argv[1:])",
+            env!("CARGO_BIN_EXE_hawk"),
+        ])
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .process_group(0);
+    c
+}
+
 /// A launcher and its process group, killed (SIGKILL to the group) and reaped on drop.
 pub struct Group(pub Child);
 

@@ -199,36 +199,26 @@ fn a_kill_while_writing_leaves_only_a_hidden_folder_marked_interrupted() {
     let mut a = vec!["run", "configs/paper-4.1.toml", "--in-process", "--quiet"];
     a.extend(LONG);
     a.extend(["--out", out.to_str().unwrap()]);
-    // The signal must land while the folder is being written. On a loaded machine this test's
-    // thread can be descheduled between seeing summary.json and sending it, and the run then
-    // finishes first: that attempt proves nothing either way, and is played again.
-    let mut attempts = 0;
+    // The run relies on SIGINT's default action: under a shell that started the tests as a
+    // background job the signal would be ignored, so it is restored for the run.
+    let g = Group(common::hawk_default_sigint(&a).spawn().expect("start hawk"));
+    // Plots are on: the writing phase lasts long enough to be caught in.
     let partial = loop {
-        attempts += 1;
-        let g = Group::start(&a);
-        // Plots are on: the writing phase lasts long enough to be caught in.
-        let partial = loop {
-            if let Some(p) = partials_of(&out)
-                .into_iter()
-                .find(|p| p.join("summary.json").exists())
-            {
-                break p;
-            }
-            assert!(
-                !out.exists(),
-                "the run finished before it could be interrupted"
-            );
-            std::thread::sleep(Duration::from_millis(1));
-        };
-        kill(g.pid(), Signal::SIGINT).unwrap();
-        let o = g.finish();
-        if o.status.code().is_some() && out.exists() && attempts < 5 {
-            let _ = std::fs::remove_dir_all(&*out);
-            continue;
+        if let Some(p) = partials_of(&out)
+            .into_iter()
+            .find(|p| p.join("summary.json").exists())
+        {
+            break p;
         }
-        assert_eq!(o.status.code(), None, "killed by the signal: {o:?}");
-        break partial;
+        assert!(
+            !out.exists(),
+            "the run finished before it could be interrupted"
+        );
+        std::thread::sleep(Duration::from_millis(1));
     };
+    kill(g.pid(), Signal::SIGINT).unwrap();
+    let o = g.finish();
+    assert_eq!(o.status.code(), None, "killed by the signal: {o:?}");
     assert!(!out.exists(), "no folder with the final name");
     let s = summary(&partial);
     assert_eq!(s["interrupted"], true, "{s}");
