@@ -23,10 +23,11 @@ impl ThreatLayer for Climb {
 }
 
 #[test]
-fn the_builtin_methods_are_hawks_eight_the_papers_first() {
+fn the_builtin_methods_start_with_the_papers_and_hawks_eight() {
+    // A method added to the list later comes after these; the reports keep their order.
     let names: Vec<String> = methods::builtin().map(|m| m.name().to_owned()).collect();
     assert_eq!(
-        names,
+        names[..8],
         [
             "proposed",
             "none",
