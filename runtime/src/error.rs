@@ -58,6 +58,19 @@ pub fn without_zenoh(command: &str) -> Failure {
     ))
 }
 
+/// The one line of a run's own decision that failed (a user's layer raised, or answered NaN
+/// or a wrong shape: `TransportError::AgentFailed`), if that is somewhere in `e`'s chain.
+pub fn decision_fault(e: &anyhow::Error) -> Option<&str> {
+    e.chain().find_map(
+        |c| match c.downcast_ref::<hawk_bus::transport::TransportError>() {
+            Some(hawk_bus::transport::TransportError::AgentFailed { reason, .. }) => {
+                Some(reason.as_str())
+            }
+            _ => None,
+        },
+    )
+}
+
 /// Says which kind of [`Failure`] an error is, at the call site.
 pub trait Classify<T> {
     /// The error, if any, as [`Failure::BadInput`].

@@ -8,8 +8,7 @@ use super::child::start_child;
 use super::ipc::{IpcAgentLink, IpcWorldLink};
 use super::setup::seconds;
 use super::world::{world_main, WorldPlan};
-use crate::error::{Classify, Failure};
-use hawk_bus::transport::TransportError;
+use crate::error::{decision_fault, Classify, Failure};
 
 /// `hawk run-world`: the world of a run the launcher started; Ok(true) on mission success.
 pub fn run_world_main(args: &RunWorldArgs) -> Result<bool, Failure> {
@@ -55,7 +54,7 @@ pub fn run_agent_main(args: &RunAgentArgs) -> Result<(), Failure> {
     let file = start_child(&args.run, args.parent)?;
     let startup = seconds(file.startup_timeout);
     match agent_main(IpcAgentLink { setup: file.setup }, args.id, startup) {
-        Err(Failure::Runtime(e)) => match decision_fault(&e) {
+        Err(Failure::Runtime(e)) => match decision_fault(&e).map(str::to_owned) {
             Some(reason) => {
                 let path = super::stale::fault_file(&args.run, args.id);
                 match hawk_output::atomic::write_atomic(&path, reason) {
@@ -67,13 +66,4 @@ pub fn run_agent_main(args: &RunAgentArgs) -> Result<(), Failure> {
         },
         other => other,
     }
-}
-
-/// The one line of a failed decision, if that is what `e` is.
-fn decision_fault(e: &anyhow::Error) -> Option<String> {
-    e.chain()
-        .find_map(|c| match c.downcast_ref::<TransportError>() {
-            Some(TransportError::AgentFailed { reason, .. }) => Some(reason.clone()),
-            _ => None,
-        })
 }

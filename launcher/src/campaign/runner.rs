@@ -11,8 +11,8 @@ use super::churn::ChurnRecorder;
 use super::plan::{Job, Pilots, Plan};
 use super::record::RunRecord;
 use anyhow::{anyhow, Context};
-use hawk_bus::transport::TransportError;
 use hawk_engine::run_in_process;
+use hawk_runtime::error::decision_fault;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::Instant;
@@ -48,12 +48,7 @@ pub fn run_job(plan: &Plan, pilots: &Pilots, job: Job) -> anyhow::Result<RunReco
 /// Whether `e` is a run's own decision failing (a user's layer raised, or answered NaN or a
 /// wrong shape): that run fails, and the campaign's other runs play on.
 fn is_decision_fault(e: &anyhow::Error) -> bool {
-    e.chain().any(|c| {
-        matches!(
-            c.downcast_ref::<TransportError>(),
-            Some(TransportError::AgentFailed { .. })
-        )
-    })
+    decision_fault(e).is_some()
 }
 
 /// Runs `todo` on `workers` threads (at least one) and calls `on_done` for each finished run,
