@@ -3,6 +3,7 @@ and clear errors from a layer that goes wrong."""
 
 import hashlib
 import math
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -113,8 +114,11 @@ def test_a_failing_layer_fails_the_run_in_one_line_and_leaves_no_folder(
     tmp_path, layer, says, in_process
 ):
     out = tmp_path / "run"
+    faults_before = set(Path(tempfile.gettempdir()).glob("hawk-*.fault"))
     with pytest.raises(hawkswarm.RunFailed) as e:
         hawkswarm.run("configs/paper-4.1.toml", safety=layer, out=out, in_process=in_process)
+    # Every agent that failed left its line; none of them is left behind.
+    assert set(Path(tempfile.gettempdir()).glob("hawk-*.fault")) <= faults_before
     line = str(e.value)
     assert "\n" not in line
     assert f"safety method {layer}: UAV " in line and ", tick " in line and says in line, line

@@ -93,6 +93,10 @@ pub fn launch(
         Err(e) => Err(Failure::Runtime(e)),
     };
     let _ = std::fs::remove_file(&path);
+    // A fault file nobody took (the run ended another way first) goes with the run file.
+    for id in 0..n {
+        let _ = std::fs::remove_file(super::stale::fault_file(&path, id as u32));
+    }
     // Every child has been reaped by now (`Children`'s drop), so no node of the run is alive.
     let cleaned =
         ipc::remove_run(&run).map_err(|e| anyhow!("cleaning the run's shared memory: {e}"));
@@ -183,6 +187,15 @@ fn supervise(
     outcome
 }
 
+/// The failure agent `i` left in its fault file (a decision of its own that failed), taken:
+/// the file is removed.
+fn taken_fault(run_file: &Path, i: usize) -> Option<Failure> {
+    let fault = super::stale::fault_file(run_file, i as u32);
+    let reason = std::fs::read_to_string(&fault).ok()?;
+    let _ = std::fs::remove_file(&fault);
+    Some(Failure::Runtime(anyhow!("{reason}")))
+}
+
 /// How long the world waits for its agents and an agent for its world (s): a minute, and
 /// more for a big swarm, whose processes take longer to start.
 fn startup_timeout(n: usize) -> f64 {
@@ -231,10 +244,8 @@ fn watch(
                 if !std::mem::replace(&mut ended_early[i], true) && !s.success() {
                     // An agent whose own decision failed fails the run; any other end of an
                     // agent is a lost UAV, as a kill is.
-                    let fault = super::stale::fault_file(run_file, i as u32);
-                    if let Ok(reason) = std::fs::read_to_string(&fault) {
-                        let _ = std::fs::remove_file(&fault);
-                        return Err(Failure::Runtime(anyhow!("{reason}")));
+                    if let Some(failure) = taken_fault(run_file, i) {
+                        return Err(failure);
                     }
                     tracing::info!("{} ended during the run ({})", p.name(), describe(s));
                 }
@@ -265,11 +276,9 @@ fn watch(
             match p.poll().map_err(err)? {
                 None => running += 1,
                 Some(s) if !s.success() && verdict.is_ok() && !ended_early[i] => {
-                    return Err(Failure::Runtime(anyhow!(
-                        "{} failed ({})",
-                        p.name(),
-                        describe(s)
-                    )));
+                    return Err(taken_fault(run_file, i).unwrap_or_else(|| {
+                        Failure::Runtime(anyhow!("{} failed ({})", p.name(), describe(s)))
+                    }));
                 }
                 Some(_) => {}
             }
