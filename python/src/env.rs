@@ -3,6 +3,7 @@
 
 use hawk_engine::env::{ActionMode, Env};
 use hawk_engine::RunSpec;
+use hawk_model::frame::{arr, v3};
 use hawk_model::scenario::Scenario;
 use hawk_model::{SafetyMethod, Vec3};
 use hawk_world::UavStatus;
@@ -33,10 +34,6 @@ fn status_name(s: UavStatus) -> &'static str {
         UavStatus::Collided => "collided",
         UavStatus::Lost => "lost",
     }
-}
-
-fn arr(v: &Vec3) -> [f64; 3] {
-    [v[0], v[1], v[2]]
 }
 
 /// A scenario's episodes, one tick at a time.
@@ -133,10 +130,7 @@ impl Episode {
     fn act(&mut self, actions: Vec<Option<[f64; 3]>>) -> PyResult<bool> {
         let mode = self.mode;
         let env = self.started()?;
-        let actions: Vec<Option<Vec3>> = actions
-            .into_iter()
-            .map(|a| a.map(|a| Vec3::new(a[0], a[1], a[2])))
-            .collect();
+        let actions: Vec<Option<Vec3>> = actions.into_iter().map(|a| a.map(v3)).collect();
         let result = env
             .act(&actions, mode)
             .map_err(|e| PyValueError::new_err(format!("{e:#}")))?;

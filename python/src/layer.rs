@@ -12,6 +12,7 @@ use hawk_agent::safety::constraint::Constraint;
 use hawk_agent::safety::layer::Plan;
 use hawk_agent::safety::methods;
 use hawk_agent::safety::{Barrier, ThreatLayer, ThreatView};
+use hawk_model::frame::arr;
 use hawk_model::{Params, Vec3};
 use pyo3::prelude::*;
 use std::cell::RefCell;
@@ -88,7 +89,6 @@ impl PyLayer {
     }
 
     fn ask(&self, py: Python<'_>, view: &ThreatView<'_>) -> Result<Plan, String> {
-        let v = |x: &Vec3| (x[0], x[1], x[2]);
         let row = |id: u32, p: &[f64], w: &[f64]| (id, p[0], p[1], p[2], w[0], w[1], w[2]);
         let threats: Vec<Row> = view
             .threats
@@ -102,9 +102,9 @@ impl PyLayer {
             .collect();
         let params = Self::params(py, view.params)?;
         let args = (
-            v(view.own_pos),
-            v(view.own_vel),
-            v(view.u_nom),
+            arr(view.own_pos),
+            arr(view.own_vel),
+            arr(view.u_nom),
             threats,
             view.nearest.map(|t| t.id),
             peers,
