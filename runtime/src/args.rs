@@ -57,6 +57,10 @@ pub struct JoinArgs {
     /// How long to try to reach the world, and to wait for the first tick (s).
     #[arg(long, value_name = "S", default_value_t = 60.0)]
     pub startup_timeout: f64,
+    /// The run's key, the world's (`hawk world --key-file`): a file of at least 16 bytes.
+    /// Without it, the key in HAWK_RUN_KEY if set.
+    #[arg(long, value_name = "FILE")]
+    pub key_file: Option<PathBuf>,
     /// The host name this agent tells the world (default: this host's). Another name than
     /// the world's makes the world treat the agent as remote — a scheduled kill is then an
     /// order over zenoh, not a SIGKILL — as if it ran on another host.

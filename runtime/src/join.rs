@@ -34,6 +34,7 @@ pub fn join_main(args: &JoinArgs) -> Result<(), Failure> {
         run,
         host: args.as_host.clone().unwrap_or_else(host_name),
         timeout,
+        key: super::zenoh::given_key(args.key_file.as_deref())?,
     };
     agent_main(link, args.id, timeout)
 }

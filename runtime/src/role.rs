@@ -37,6 +37,7 @@ fn zenoh_world(listen: &str, plan: WorldPlan) -> Result<bool, Failure> {
         .bad_input()?;
     let link = super::zenoh::ZenohWorldLink {
         endpoint,
+        key: None,
         announce: false,
     };
     world_main(link, plan)

@@ -9,13 +9,17 @@ use super::world::{Roster, WorldLink, WorldPlan};
 use crate::error::{Classify, Failure};
 use anyhow::{anyhow, Context};
 use hawk_bus::run::RunId;
-use hawk_bus::zenoh::{join, Endpoint, JoinError, JoinRequest, Setup, ZenohAgent, ZenohWorld};
+use hawk_bus::zenoh::{
+    join, Endpoint, JoinError, JoinRequest, Link, RunKey, Setup, ZenohAgent, ZenohWorld,
+};
 use std::time::Duration;
 
 /// The world's link over zenoh: a router on `endpoint` that admits the run's agents.
 pub struct ZenohWorldLink {
     /// Where to listen.
     pub endpoint: Endpoint,
+    /// The run's key, if any (required off loopback: [`check_keyed`]).
+    pub key: Option<RunKey>,
     /// Tell the user, on stderr, how agents join and when all have (a world started by hand).
     pub announce: bool,
 }
@@ -33,18 +37,22 @@ impl WorldLink for ZenohWorldLink {
             n_agents: n,
             max_delay: plan.spec.scenario.faults.max_delay(),
             payload: plan.setup.to_json().bad_input()?,
+            proof: None,
         };
-        let mut port = ZenohWorld::listen(&endpoint, setup).runtime()?;
+        let keyed = self.key.is_some();
+        let link = Link::new(self.key).within(seconds(plan.duties.deadline));
+        let mut port = ZenohWorld::listen(&endpoint, setup, link).runtime()?;
         let announce = self.announce && !plan.duties.quiet;
         if announce {
             eprintln!(
                 "hawk world: run {run} listening on {endpoint}{}; waiting for {n} agent(s): \
-                 hawk agent --connect {endpoint} --id I (I = 0..{})",
+                 hawk agent --connect {endpoint} --id I{} (I = 0..{})",
                 if endpoint.is_loopback() {
                     " (loopback: agents of this host only)"
                 } else {
                     ""
                 },
+                if keyed { " --key-file FILE" } else { "" },
                 n - 1
             );
         }
@@ -90,6 +98,8 @@ pub struct ZenohAgentLink {
     pub host: String,
     /// How long to try to reach the world.
     pub timeout: Duration,
+    /// The run's key, if the world has one.
+    pub key: Option<RunKey>,
 }
 
 impl AgentLink for ZenohAgentLink {
@@ -97,7 +107,8 @@ impl AgentLink for ZenohAgentLink {
 
     fn connect(self, id: u32) -> Result<Joined<ZenohAgent>, Failure> {
         let request = JoinRequest::new(id, self.run.map(|r| r.to_string()), self.host);
-        let joined = match join(&self.endpoint, &request, self.timeout) {
+        let link = Link::new(self.key);
+        let joined = match join(&self.endpoint, &request, self.timeout, &link) {
             Ok(joined) => joined,
             Err(e @ JoinError::Unreachable(_)) => {
                 return Err(Failure::Runtime(anyhow!("agent {id}: {e}")))
@@ -113,9 +124,28 @@ impl AgentLink for ZenohAgentLink {
                 joined.setup.n_agents
             )));
         }
-        let port = ZenohAgent::open(joined.session, &joined.setup, id)
+        let port = ZenohAgent::open(joined.session, &joined.setup, id, link.key.as_ref())
             .with_context(|| format!("agent {id}: opening ports"))
             .runtime()?;
         Ok(Joined { setup, spec, port })
     }
+}
+
+/// A world that listens off loopback needs a key: anyone who can reach it could join or
+/// speak otherwise. The error says how to make one and pass it.
+pub fn check_keyed(endpoint: &Endpoint, key: Option<&RunKey>) -> Result<(), Failure> {
+    if key.is_some() || endpoint.is_loopback() {
+        return Ok(());
+    }
+    Err(Failure::BadInput(anyhow!(
+        "--listen {endpoint} is reachable from other hosts, so the run needs a key: give one \
+         with --key-file FILE or in {} (make one: head -c 32 /dev/urandom | base64 > run.key; \
+         every agent is given the same)",
+        hawk_bus::zenoh::KEY_ENV
+    )))
+}
+
+/// The key of `--key-file`, else of the environment, else none; a bad one is bad input.
+pub fn given_key(file: Option<&std::path::Path>) -> Result<Option<RunKey>, Failure> {
+    RunKey::given(file).map_err(|e| Failure::BadInput(anyhow!("--key-file {e}")))
 }

@@ -8,6 +8,7 @@ mod common;
 mod faults_mp;
 mod golden;
 mod hardening;
+mod hosts;
 mod multiprocess;
 mod no_latency;
 mod pilot;

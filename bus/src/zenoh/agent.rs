@@ -2,30 +2,37 @@
 //! ticks, every peer's radio frames, the end of the run and the world's presence — all on one
 //! channel, in the order zenoh delivered them.
 
+use super::auth::{RunKey, Sealing};
 use super::join::Setup;
-use super::{last_number, publisher, put, zerr, Keys};
+use super::{last_number, zerr, Keys, Outlet};
 use crate::codec;
 use crate::inbox::{accept_tick, wanted_into, HeardFrames};
 use crate::stats::{count, AgentStats};
 use crate::transport::{AgentPort, AgentTick, ProcessAgent, TransportError};
 use ::zenoh::bytes::ZBytes;
 use ::zenoh::liveliness::LivelinessToken;
-use ::zenoh::pubsub::{Publisher, Subscriber};
+use ::zenoh::pubsub::Subscriber;
 use ::zenoh::sample::SampleKind;
 use ::zenoh::Wait;
 use hawk_model::msg::{AgentFinal, AgentReport, PeerMessage, PROTOCOL_VERSION};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
 use std::time::{Duration, Instant};
 
+/// How long an agent waits for a delivery before it looks whether its link to the world's
+/// router is still up: a client whose router is gone does not see the router's presence
+/// token vanish (it waits to reconnect), so the link itself is asked. The world's host lost,
+/// an agent exits within the lease and this.
+pub const WATCH: Duration = Duration::from_millis(100);
+
 /// What zenoh's threads hand the agent's thread.
 enum Inbound {
     Tick(ZBytes),
     /// A frame on `radio/{j}` (None: a key that names no agent).
     Radio(Option<u32>, ZBytes),
-    /// The world's ticks are over.
-    End,
-    /// The world tells this agent to die.
-    Kill,
+    /// The world's ticks are over (the frame, to be authenticated).
+    End(ZBytes),
+    /// The world tells this agent to die (the frame, to be authenticated).
+    Kill(ZBytes),
     /// The world's presence token vanished: its process, host or link is gone.
     WorldGone,
 }
@@ -38,8 +45,15 @@ pub struct ZenohAgent {
     inbound: Receiver<Inbound>,
     _subscribers: Vec<Subscriber<()>>,
     _token: LivelinessToken,
-    report: Publisher<'static>,
-    radio: Publisher<'static>,
+    report: Outlet,
+    radio: Outlet,
+    /// Tags this agent's frames and checks the ones it hears (a run with a key).
+    sealing: Sealing,
+    /// The keys the frames it hears come on: what their tags cover.
+    tick_key: String,
+    end_key: String,
+    kill_key: String,
+    radio_keys: Vec<String>,
     /// Frames heard from the peers, still encoded — decoded only when a tick delivers them,
     /// as over iceoryx2.
     heard: HeardFrames,
@@ -53,19 +67,31 @@ pub struct ZenohAgent {
     other_version: Option<u32>,
 }
 
+/// Whether a frame heard on `key` is the world's (it carries the run's tag, if the run has a
+/// key); one that is not is counted.
+fn authentic(sealing: &Sealing, key: &str, payload: &ZBytes, stats: &mut AgentStats) -> bool {
+    let ok = sealing.open(key, &payload.to_bytes()).is_some();
+    if !ok {
+        count(&mut stats.rejected, "unauthenticated");
+    }
+    ok
+}
+
 fn forward(tx: &Sender<Inbound>, what: Inbound) {
     // The agent's thread gone means the agent is ending: nothing to hand over.
     let _ = tx.send(what);
 }
 
 impl ZenohAgent {
-    /// Agent `id`'s ports in the run `setup` describes, on the session that joined it: its
-    /// subscribers first, then its presence token — the world starts the run once every
-    /// agent's token is there, so no tick is published before its subscriber exists.
+    /// Agent `id`'s ports in the run `setup` describes, on the session that joined it, its
+    /// frames sealed with `key` if the run has one: its subscribers first, then its presence
+    /// token — the world starts the run once every agent's token is there, so no tick is
+    /// published before its subscriber exists.
     pub fn open(
         session: ::zenoh::Session,
         setup: &Setup,
         id: u32,
+        key: Option<&RunKey>,
     ) -> Result<ZenohAgent, TransportError> {
         let n_agents = setup.n_agents;
         crate::run::check_id(id, n_agents)?;
@@ -85,8 +111,8 @@ impl ZenohAgent {
         subscribe(keys.radios(), |s| {
             Inbound::Radio(last_number(s.key_expr().as_str()), s.payload().clone())
         })?;
-        subscribe(keys.end(), |_| Inbound::End)?;
-        subscribe(keys.kill(id), |_| Inbound::Kill)?;
+        subscribe(keys.end(), |s| Inbound::End(s.payload().clone()))?;
+        subscribe(keys.kill(id), |s| Inbound::Kill(s.payload().clone()))?;
         let gone = tx.clone();
         let world = session
             .liveliness()
@@ -99,8 +125,8 @@ impl ZenohAgent {
             .wait()
             .map_err(|e| zerr("watching the world's presence", e))?;
         subscribers.push(world);
-        let report = publisher(&session, keys.report(id))?;
-        let radio = publisher(&session, keys.radio(id))?;
+        let report = Outlet::declare(&session, keys.report(id))?;
+        let radio = Outlet::declare(&session, keys.radio(id))?;
         let token = session
             .liveliness()
             .declare_token(keys.agent_alive(id))
@@ -115,6 +141,11 @@ impl ZenohAgent {
             _token: token,
             report,
             radio,
+            sealing: Sealing::new(key, &setup.run),
+            tick_key: keys.tick(id),
+            end_key: keys.end(),
+            kill_key: keys.kill(id),
+            radio_keys: (0..n_agents as u32).map(|j| keys.radio(j)).collect(),
             heard: HeardFrames::new(n_agents, setup.max_delay),
             last_tick: None,
             ended: false,
@@ -143,7 +174,7 @@ impl ZenohAgent {
         self.frame.clear();
         codec::encode_into(account, self.n_agents, &mut self.frame)
             .map_err(|e| zerr("encoding final account", e))?;
-        put(&self.report, &self.frame)
+        self.report.put(&self.sealing, &mut self.frame)
     }
 
     /// Files peer `sender`'s frame by its tick, undecoded but for the header (the oldest
@@ -154,18 +185,52 @@ impl ZenohAgent {
             count(&mut self.stats.rejected, "impostor");
             return;
         };
-        let bytes = payload.to_bytes();
-        let tick = match codec::peek_peer(&bytes) {
+        let heard = payload.to_bytes();
+        let Some(bytes) = self.sealing.open(&self.radio_keys[s as usize], &heard) else {
+            return count(&mut self.stats.rejected, "unauthenticated");
+        };
+        let tick = match codec::peek_peer(bytes) {
             Err(e) => return count(&mut self.stats.rejected, e.label()),
             Ok((from, _)) if from != s => return count(&mut self.stats.rejected, "impostor"),
             Ok((_, tick)) => tick,
         };
-        self.heard.file(s, tick, &bytes, &mut self.stats);
+        self.heard.file(s, tick, bytes, &mut self.stats);
+    }
+
+    /// The next delivery within `left`, looking at the link to the world's router every
+    /// [`WATCH`] while none comes: `Some(WorldGone)` once the link is down, `None` when
+    /// `left` passed.
+    fn receive(&mut self, left: Duration) -> Result<Option<Inbound>, TransportError> {
+        let until = Instant::now() + left;
+        loop {
+            let slice = until.saturating_duration_since(Instant::now()).min(WATCH);
+            match self.inbound.recv_timeout(slice) {
+                Ok(what) => return Ok(Some(what)),
+                Err(RecvTimeoutError::Disconnected) => return Err(TransportError::SessionClosed),
+                Err(RecvTimeoutError::Timeout) => {
+                    if !self.router_linked() {
+                        return Ok(Some(Inbound::WorldGone));
+                    }
+                    if Instant::now() >= until {
+                        return Ok(None);
+                    }
+                }
+            }
+        }
+    }
+
+    /// The session still has its link to the world's router.
+    fn router_linked(&self) -> bool {
+        self.session.info().routers_zid().wait().next().is_some()
     }
 
     /// Decodes a tick frame into `newest` if it is valid, newer than the last one served
     /// and addressed here; true if it was.
-    fn take_tick(&mut self, bytes: &[u8], newest: &mut AgentTick, found: bool) -> bool {
+    fn take_tick(&mut self, heard: &[u8], newest: &mut AgentTick, found: bool) -> bool {
+        let Some(bytes) = self.sealing.open(&self.tick_key, heard) else {
+            count(&mut self.stats.rejected, "unauthenticated");
+            return false;
+        };
         let fresh = accept_tick(
             bytes,
             self.n_agents,
@@ -197,15 +262,21 @@ impl ZenohAgent {
                 self.hear(sender, &bytes);
                 Ok(false)
             }
-            Inbound::End => {
-                self.ended = true;
+            Inbound::End(frame) => {
+                self.ended |= authentic(&self.sealing, &self.end_key, &frame, &mut self.stats);
                 Ok(false)
             }
             Inbound::WorldGone => {
                 self.world_gone = true;
                 Ok(false)
             }
-            Inbound::Kill => Err(TransportError::Killed),
+            Inbound::Kill(frame) => {
+                if authentic(&self.sealing, &self.kill_key, &frame, &mut self.stats) {
+                    Err(TransportError::Killed)
+                } else {
+                    Ok(false)
+                }
+            }
         }
     }
 }
@@ -220,17 +291,19 @@ impl ZenohAgent {
         let start = Instant::now();
         loop {
             let left = timeout.saturating_sub(start.elapsed());
-            match self.inbound.recv_timeout(left) {
-                Ok(Inbound::Tick(bytes)) => {
-                    on_tick(&bytes.to_bytes());
-                    return Ok(());
+            match self.receive(left)? {
+                Some(Inbound::Tick(bytes)) => {
+                    let heard = bytes.to_bytes();
+                    if let Some(frame) = self.sealing.open(&self.tick_key, &heard) {
+                        on_tick(frame);
+                        return Ok(());
+                    }
                 }
-                Ok(Inbound::Radio(..)) => {}
-                Ok(Inbound::End) => return Err(TransportError::Closed),
-                Ok(Inbound::Kill) => return Err(TransportError::Killed),
-                Ok(Inbound::WorldGone) => return Err(TransportError::WorldGone),
-                Err(RecvTimeoutError::Timeout) => return Err(TransportError::Timeout(timeout)),
-                Err(RecvTimeoutError::Disconnected) => return Err(TransportError::SessionClosed),
+                Some(Inbound::Radio(..)) => {}
+                Some(Inbound::End(_)) => return Err(TransportError::Closed),
+                Some(Inbound::Kill(_)) => return Err(TransportError::Killed),
+                Some(Inbound::WorldGone) => return Err(TransportError::WorldGone),
+                None => return Err(TransportError::Timeout(timeout)),
             }
         }
     }
@@ -240,9 +313,11 @@ impl ZenohAgent {
         to: crate::run::OwnService,
         frame: &[u8],
     ) -> Result<(), TransportError> {
+        self.frame.clear();
+        self.frame.extend_from_slice(frame);
         match to {
-            crate::run::OwnService::Radio => put(&self.radio, frame),
-            crate::run::OwnService::Report => put(&self.report, frame),
+            crate::run::OwnService::Radio => self.radio.put(&self.sealing, &mut self.frame),
+            crate::run::OwnService::Report => self.report.put(&self.sealing, &mut self.frame),
         }
     }
 }
@@ -276,18 +351,14 @@ impl AgentPort for ZenohAgent {
                 return Err(TransportError::WorldGone);
             }
             let left = timeout.saturating_sub(start.elapsed());
-            let what = match self.inbound.recv_timeout(left) {
-                Ok(what) => what,
-                Err(RecvTimeoutError::Timeout) => {
-                    return Err(match self.other_version {
-                        Some(found) => TransportError::VersionMismatch {
-                            found,
-                            ours: PROTOCOL_VERSION,
-                        },
-                        None => TransportError::Timeout(timeout),
-                    })
-                }
-                Err(RecvTimeoutError::Disconnected) => return Err(TransportError::SessionClosed),
+            let Some(what) = self.receive(left)? else {
+                return Err(match self.other_version {
+                    Some(found) => TransportError::VersionMismatch {
+                        found,
+                        ours: PROTOCOL_VERSION,
+                    },
+                    None => TransportError::Timeout(timeout),
+                });
             };
             found = self.handle(what, tick, false)?;
         }
@@ -305,18 +376,29 @@ impl AgentPort for ZenohAgent {
         self.frame.clear();
         codec::encode_into(peer, self.n_agents, &mut self.frame)
             .map_err(|e| zerr("encoding peer message", e))?;
-        put(&self.radio, &self.frame)?;
+        self.radio.put(&self.sealing, &mut self.frame)?;
         self.frame.clear();
         codec::encode_into(report, self.n_agents, &mut self.frame)
             .map_err(|e| zerr("encoding report", e))?;
-        put(&self.report, &self.frame)
+        self.report.put(&self.sealing, &mut self.frame)
     }
 
     /// The world's router is still connected to this session. A client whose router died
     /// does not see the router's liveliness token vanish (it waits to reconnect), so the
     /// connection itself is asked: zenoh drops it as soon as the TCP link closes.
     fn world_alive(&mut self) -> bool {
-        !self.world_gone && self.session.info().routers_zid().wait().next().is_some()
+        !self.world_gone && self.router_linked()
+    }
+}
+
+/// A session whose router is gone would spend zenoh's close timeout (10 s) on the way out,
+/// retrying the world's unreachable endpoint: an agent whose world is gone leaves its session
+/// to the process's exit instead, which closes the sockets.
+impl Drop for ZenohAgent {
+    fn drop(&mut self) {
+        if self.world_gone || !self.router_linked() {
+            std::mem::forget(self.session.clone());
+        }
     }
 }
 

@@ -6,13 +6,26 @@
 //!
 //! Both messages are JSON, so two builds of hawk can still read each other's protocol
 //! version and refuse clearly instead of failing to decode.
+//!
+//! A run with a key ([`super::auth`]) takes two rounds: the world answers a first request
+//! with a challenge, the agent asks again with the challenge and a proof of the key over its
+//! whole request, and the world's answer carries a proof over the agent's nonce. A challenge
+//! is good for one request; an answer without a valid proof is not the world's and is not
+//! believed.
 
-use super::{join_key, open_client, zerr, Endpoint};
+use super::auth::{nonce, RunKey};
+use super::{join_key, open_client, zerr, Endpoint, Link};
 use crate::transport::TransportError;
 use ::zenoh::Wait;
 use hawk_model::msg::PROTOCOL_VERSION;
 use serde::{Deserialize, Serialize};
+use std::collections::VecDeque;
 use std::time::{Duration, Instant};
+
+/// Challenges the world keeps outstanding at most: an agent answers its own within a round
+/// trip, so only a flood of strangers' requests could push one out (its agent then asks
+/// again).
+const CHALLENGES: usize = 1024;
 
 /// What an agent sends with its join query.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -29,6 +42,15 @@ pub struct JoinRequest {
     pub pid: u32,
     /// The agent's host name.
     pub host: String,
+    /// A fresh random number: the world's answer proves the key over it.
+    #[serde(default)]
+    pub nonce: String,
+    /// The world's challenge this request answers (a run with a key).
+    #[serde(default)]
+    pub challenge: Option<String>,
+    /// The proof of the run's key over the challenge and the rest of this request.
+    #[serde(default)]
+    pub proof: Option<String>,
 }
 
 impl JoinRequest {
@@ -40,9 +62,37 @@ impl JoinRequest {
             run,
             pid: std::process::id(),
             host,
+            nonce: nonce(),
+            challenge: None,
+            proof: None,
         }
     }
+
+    /// The bytes a proof covers: the request without its proof.
+    fn unproved(&self) -> Vec<u8> {
+        let bare = JoinRequest {
+            proof: None,
+            ..self.clone()
+        };
+        serde_json::to_vec(&bare).unwrap_or_default()
+    }
+
+    /// This request answering `challenge`, with its proof under `key`.
+    fn proved(&self, challenge: String, key: &RunKey) -> JoinRequest {
+        let mut asked = JoinRequest {
+            challenge: Some(challenge),
+            proof: None,
+            ..self.clone()
+        };
+        asked.proof = Some(key.prove(JOIN, &[&asked.unproved()]));
+        asked
+    }
 }
+
+/// What a join request's proof is labelled with.
+const JOIN: &str = "hawk join";
+/// What an answer's proof is labelled with.
+const SETUP: &str = "hawk setup";
 
 /// What the world answers an agent it admits.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -57,6 +107,28 @@ pub struct Setup {
     pub max_delay: u64,
     /// The launcher's description of the run (opaque to the transport).
     pub payload: String,
+    /// The proof of the run's key over the asking agent's nonce and the rest of this
+    /// answer (a run with a key).
+    #[serde(default)]
+    pub proof: Option<String>,
+}
+
+impl Setup {
+    /// The bytes a proof covers, with the agent's nonce.
+    fn unproved(&self) -> Vec<u8> {
+        let bare = Setup {
+            proof: None,
+            ..self.clone()
+        };
+        serde_json::to_vec(&bare).unwrap_or_default()
+    }
+
+    /// Whether this answer proves `key` over `nonce`.
+    fn proves(&self, key: &RunKey, nonce: &str) -> bool {
+        self.proof
+            .as_deref()
+            .is_some_and(|p| key.verifies(p, SETUP, &[nonce.as_bytes(), &self.unproved()]))
+    }
 }
 
 /// Why the world refused an agent.
@@ -66,6 +138,12 @@ pub struct Refusal {
     pub protocol: u32,
     /// What was wrong, in words.
     pub reason: String,
+    /// Not a refusal but the first half of a keyed join: ask again answering this.
+    #[serde(default)]
+    pub challenge: Option<String>,
+    /// The world's counter of a join refused for want of the key (none for other refusals).
+    #[serde(skip)]
+    pub(crate) cause: Option<&'static str>,
 }
 
 /// An agent admitted to a run: its session (a client of the world) and the run.
@@ -97,22 +175,24 @@ pub enum JoinError {
     Version(TransportError),
 }
 
-/// Joins the world at `world` as `request.id`, trying for at most `timeout` in all: the
-/// world's endpoint may not be up yet, nor its queryable declared (a query nobody answers
-/// is asked again every 100 ms).
+/// Joins the world at `world` as `request.id` with `link`'s lease and key, trying for at
+/// most `timeout` in all: the world's endpoint may not be up yet, nor its queryable declared
+/// (a query nobody answers is asked again every 100 ms).
 pub fn join(
     world: &Endpoint,
     request: &JoinRequest,
     timeout: Duration,
+    link: &Link,
 ) -> Result<Joined, JoinError> {
     let start = Instant::now();
-    let session = open_client(world, timeout).map_err(|e| JoinError::Unreachable(e.to_string()))?;
-    let body = serde_json::to_vec(request).map_err(|e| JoinError::Unreachable(e.to_string()))?;
+    let session =
+        open_client(world, timeout, link).map_err(|e| JoinError::Unreachable(e.to_string()))?;
     let refused = |reason: String| JoinError::Refused {
         at: world.to_string(),
         id: request.id,
         reason,
     };
+    let mut asking = request.clone();
     loop {
         let left = timeout.saturating_sub(start.elapsed());
         if left.is_zero() {
@@ -121,18 +201,33 @@ pub fn join(
                 request.id
             )));
         }
+        let body =
+            serde_json::to_vec(&asking).map_err(|e| JoinError::Unreachable(e.to_string()))?;
         let replies = session
             .get(join_key(request.id))
-            .payload(body.clone())
+            .payload(body)
             .timeout(left.min(Duration::from_secs(2)))
             .wait()
             .map_err(|e| JoinError::Unreachable(zerr("asking to join", e).to_string()))?;
         let mut answered = None;
         while let Ok(reply) = replies.recv() {
-            answered = Some(match reply.result() {
+            let answer = match reply.result() {
                 Ok(sample) => Ok(sample.payload().to_bytes().to_vec()),
                 Err(e) => Err(e.payload().to_bytes().to_vec()),
-            });
+            };
+            // With a key, the answer the world proved wins over any other (a stranger's
+            // queryable on the same key may answer too).
+            let proved = match (&answer, &link.key) {
+                (Ok(bytes), Some(key)) => serde_json::from_slice::<Setup>(bytes)
+                    .is_ok_and(|s| s.proves(key, &asking.nonce)),
+                _ => false,
+            };
+            if proved || answered.is_none() {
+                answered = Some(answer);
+            }
+            if proved {
+                break;
+            }
         }
         match answered {
             None => std::thread::sleep(Duration::from_millis(100).min(left)),
@@ -142,14 +237,50 @@ pub fn join(
                 if setup.protocol != PROTOCOL_VERSION {
                     return Err(version(setup.protocol));
                 }
+                match &link.key {
+                    Some(_) if setup.proof.is_none() => {
+                        return Err(refused(
+                            "the world plays without a key, but this agent was given one; \
+                             start the world with the same key (or the agent without one)"
+                                .into(),
+                        ))
+                    }
+                    Some(key) if !setup.proves(key, &asking.nonce) => {
+                        return Err(refused(
+                            "its answer does not prove the run's key: not the world's, or \
+                             the world has another key"
+                                .into(),
+                        ))
+                    }
+                    _ => {}
+                }
                 return Ok(Joined { session, setup });
             }
             Some(Err(bytes)) => {
-                return Err(match serde_json::from_slice::<Refusal>(&bytes) {
-                    Ok(r) if r.protocol != PROTOCOL_VERSION => version(r.protocol),
-                    Ok(r) => refused(r.reason),
-                    Err(_) => refused(String::from_utf8_lossy(&bytes).into_owned()),
-                });
+                let refusal = match serde_json::from_slice::<Refusal>(&bytes) {
+                    Ok(r) if r.protocol != PROTOCOL_VERSION => return Err(version(r.protocol)),
+                    Ok(r) => r,
+                    Err(_) => return Err(refused(String::from_utf8_lossy(&bytes).into_owned())),
+                };
+                match (refusal.challenge, &link.key) {
+                    (Some(challenge), Some(key)) if asking.challenge.is_none() => {
+                        asking = request.proved(challenge, key);
+                    }
+                    (Some(_), Some(_)) => {
+                        return Err(refused(
+                            "the world asked again after the key's proof: it has another key"
+                                .into(),
+                        ))
+                    }
+                    (Some(_), None) => {
+                        return Err(refused(format!(
+                            "this run needs the run's key: give the agent the world's key \
+                             with --key-file FILE or in {}",
+                            super::KEY_ENV
+                        )))
+                    }
+                    (None, _) => return Err(refused(refusal.reason)),
+                }
             }
         }
     }
@@ -166,6 +297,10 @@ fn version(found: u32) -> JoinError {
 #[derive(Debug)]
 pub(crate) struct Desk {
     pub(crate) setup: Setup,
+    /// The run's key: a join must prove it.
+    key: Option<RunKey>,
+    /// The challenges handed out and not yet answered, oldest first.
+    challenges: VecDeque<String>,
     /// Per UAV, the request of the agent admitted for it.
     pub(crate) claimed: Vec<Option<JoinRequest>>,
     /// Why agents were refused, in order.
@@ -173,10 +308,12 @@ pub(crate) struct Desk {
 }
 
 impl Desk {
-    pub(crate) fn new(setup: Setup) -> Desk {
+    pub(crate) fn new(setup: Setup, key: Option<RunKey>) -> Desk {
         let n = setup.n_agents;
         Desk {
             setup,
+            key,
+            challenges: VecDeque::new(),
             claimed: vec![None; n],
             refusals: Vec::new(),
         }
@@ -189,6 +326,8 @@ impl Desk {
         let refuse = |reason: String| Refusal {
             protocol: PROTOCOL_VERSION,
             reason,
+            challenge: None,
+            cause: None,
         };
         let request: JoinRequest = serde_json::from_slice(body)
             .map_err(|e| refuse(format!("the join request is not readable: {e}")))?;
@@ -201,6 +340,7 @@ impl Desk {
         if key_id != Some(request.id) {
             return Err(refuse("the request names another id than its key".into()));
         }
+        self.check_proof(&request)?;
         if let Some(run) = &request.run {
             if *run != self.setup.run {
                 return Err(refuse(format!(
@@ -223,8 +363,58 @@ impl Desk {
                 request.id, first.pid, first.host
             )));
         }
+        let nonce = request.nonce.clone();
         *slot = Some(request);
-        Ok(self.setup.clone())
+        let mut setup = self.setup.clone();
+        if let Some(key) = &self.key {
+            setup.proof = Some(key.prove(SETUP, &[nonce.as_bytes(), &setup.unproved()]));
+        }
+        Ok(setup)
+    }
+
+    /// With a key: a request without a challenge gets one; a request must answer a challenge
+    /// still outstanding (each is good once) with a proof of the key.
+    fn check_proof(&mut self, request: &JoinRequest) -> Result<(), Refusal> {
+        let Some(key) = &self.key else {
+            return Ok(());
+        };
+        let refuse = |reason: &str, cause| Refusal {
+            protocol: PROTOCOL_VERSION,
+            reason: reason.to_owned(),
+            challenge: None,
+            cause: Some(cause),
+        };
+        let Some(challenge) = &request.challenge else {
+            let fresh = nonce();
+            if self.challenges.len() == CHALLENGES {
+                self.challenges.pop_front();
+            }
+            self.challenges.push_back(fresh.clone());
+            return Err(Refusal {
+                protocol: PROTOCOL_VERSION,
+                reason: "this run needs the run's key".into(),
+                challenge: Some(fresh),
+                cause: None,
+            });
+        };
+        let Some(at) = self.challenges.iter().position(|c| c == challenge) else {
+            return Err(refuse(
+                "the join answers no challenge of this world (replayed, or too old)",
+                "join_replayed",
+            ));
+        };
+        self.challenges.remove(at);
+        let proved = request
+            .proof
+            .as_deref()
+            .is_some_and(|p| key.verifies(p, JOIN, &[&request.unproved()]));
+        if !proved {
+            return Err(refuse(
+                "the agent's key is not this run's",
+                "join_unauthenticated",
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -232,14 +422,19 @@ impl Desk {
 mod tests {
     use super::*;
 
-    fn desk() -> Desk {
-        Desk::new(Setup {
+    fn setup() -> Setup {
+        Setup {
             run: "r1".into(),
             protocol: PROTOCOL_VERSION,
             n_agents: 2,
             max_delay: 0,
             payload: "{}".into(),
-        })
+            proof: None,
+        }
+    }
+
+    fn desk() -> Desk {
+        Desk::new(setup(), None)
     }
 
     fn ask(d: &mut Desk, key: u32, r: &JoinRequest) -> Result<Setup, Refusal> {
@@ -276,5 +471,47 @@ mod tests {
             .reason
             .contains("another id"));
         assert!(desk().answer(Some(0), b"\xff").is_err());
+    }
+
+    fn key(text: &str) -> RunKey {
+        RunKey::from_bytes(text.as_bytes(), "test").unwrap()
+    }
+
+    fn challenge_of(r: Result<Setup, Refusal>) -> String {
+        let refusal = r.unwrap_err();
+        assert!(refusal.cause.is_none(), "a challenge is no refusal");
+        refusal.challenge.expect("a challenge")
+    }
+
+    #[test]
+    fn a_keyed_desk_admits_only_a_fresh_proof_of_its_key() {
+        let run_key = key("0123456789abcdef-run");
+        let mut d = Desk::new(setup(), Some(run_key.clone()));
+        let plain = JoinRequest::new(0, None, "h".into());
+        let c = challenge_of(ask(&mut d, 0, &plain));
+        // Wrong key, then the right key over a challenge already spent.
+        let wrong = plain.proved(c.clone(), &key("0123456789abcdef-bad"));
+        let refusal = ask(&mut d, 0, &wrong).unwrap_err();
+        assert_eq!(refusal.cause, Some("join_unauthenticated"), "{refusal:?}");
+        let spent = plain.proved(c, &run_key);
+        assert_eq!(
+            ask(&mut d, 0, &spent).unwrap_err().cause,
+            Some("join_replayed")
+        );
+        // A proof made for one request does not carry over to another id.
+        let c = challenge_of(ask(&mut d, 0, &plain));
+        let mut moved = plain.proved(c, &run_key);
+        moved.id = 1;
+        assert_eq!(
+            ask(&mut d, 1, &moved).unwrap_err().cause,
+            Some("join_unauthenticated")
+        );
+        // The real thing, and its answer proves the key over the agent's nonce.
+        let c = challenge_of(ask(&mut d, 0, &plain));
+        let answer = ask(&mut d, 0, &plain.proved(c, &run_key)).unwrap();
+        assert!(answer.proves(&run_key, &plain.nonce));
+        assert!(!answer.proves(&run_key, "another nonce"));
+        assert!(!answer.proves(&key("0123456789abcdef-bad"), &plain.nonce));
+        assert_eq!(d.claimed[0].as_ref().map(|r| r.id), Some(0));
     }
 }

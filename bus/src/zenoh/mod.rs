@@ -34,10 +34,19 @@
 //! takes its TCP connection, and with it its token, along: the world learns of a lost agent
 //! at once (besides the missed reports), and agents learn that the world is gone and exit.
 //!
-//! What this transport does not do that iceoryx2's does: prove who published a frame. Any
-//! session connected to the world's router could publish on `radio/{j}`; frames are checked
-//! for consistency (the key's sender is the payload's), not authenticated. Put the world's
-//! endpoint on a network you trust.
+//! A lost host or link ([`Link`]): a side that hears nothing from the other for the lease
+//! (1.5 s) closes the link — the world then stops waiting for that link's agents, whose UAVs
+//! are lost by the missed-ticks rule as a killed agent's; an agent exits, the world being
+//! gone. And a frame that finds a link's queue full waits at most half the lease (less under
+//! a shorter tick deadline) before that link is closed: a dead link can hold the world, or
+//! the router's forwarding of the live agents' radio, for that long and no longer. A link
+//! that drops for less than the lease and comes back loses nothing (TCP resends what was
+//! queued), so in lockstep the run's bytes are those of a run without the drop.
+//!
+//! Who may speak ([`auth`]): with the run's key every frame is tagged and every join proves
+//! the key; a frame whose tag does not verify is rejected and counted. Without a key (the
+//! world on loopback only) frames are checked for consistency (the key's sender is the
+//! payload's), not authenticated.
 //!
 //! Without the `zenoh` feature only [`Endpoint`] is here, so the command line still parses
 //! and checks the endpoints it names.
@@ -45,14 +54,22 @@
 #[cfg(feature = "zenoh")]
 pub mod agent;
 #[cfg(feature = "zenoh")]
+pub mod auth;
+#[cfg(feature = "zenoh")]
 pub mod bare;
 #[cfg(feature = "zenoh")]
 pub mod join;
 #[cfg(feature = "zenoh")]
 pub mod world;
 
+/// zenoh itself, for tools and tests that speak to a run's router as a session of their own
+/// (the multi-host tests' stranger).
+#[cfg(feature = "zenoh")]
+pub use ::zenoh as backend;
 #[cfg(feature = "zenoh")]
 pub use agent::ZenohAgent;
+#[cfg(feature = "zenoh")]
+pub use auth::{KeyError, RunKey, KEY_ENV};
 #[cfg(feature = "zenoh")]
 pub use join::{join, JoinError, JoinRequest, Joined, Setup};
 #[cfg(feature = "zenoh")]
@@ -73,6 +90,48 @@ use std::time::Duration;
 
 /// Where `hawk world` listens when not told: loopback, zenoh's usual port.
 pub const DEFAULT_LISTEN: &str = "tcp/127.0.0.1:7447";
+
+#[cfg(feature = "zenoh")]
+/// How a hawk session treats its links, and the run's key: what the world and its agents
+/// are opened with.
+#[derive(Debug, Clone)]
+pub struct Link {
+    /// The lease this side announces: the other side closes the link after hearing nothing
+    /// from it for this long (keep-alives go every quarter of it).
+    pub lease: Duration,
+    /// The longest a frame waits for room in a link's queue before the link is closed.
+    pub block: Duration,
+    /// The run's key: frames sealed and joins proved ([`auth`]); None on loopback only.
+    pub key: Option<RunKey>,
+}
+
+#[cfg(feature = "zenoh")]
+impl Link {
+    /// The lease both sides announce. An agent must see its world gone within 2 s of its
+    /// host's loss: 1.5 s of silence, then at most [`agent::WATCH`] until it looks. A drop
+    /// shorter than it costs nothing: TCP resends after 0.2, 0.6, 1.4 s of silence, each
+    /// inside the lease.
+    pub const LEASE: Duration = Duration::from_millis(1500);
+
+    /// The links of a run with this key (or none).
+    pub fn new(key: Option<RunKey>) -> Link {
+        Link {
+            lease: Link::LEASE,
+            block: Link::LEASE / 2,
+            key,
+        }
+    }
+
+    /// The same, for a world whose tick deadline is `deadline`: a full queue holds it at most
+    /// half of that too, so that the live agents' reports, forwarded by the same router,
+    /// still arrive within the tick's deadline.
+    pub fn within(mut self, deadline: Duration) -> Link {
+        if !deadline.is_zero() {
+            self.block = self.block.min(deadline / 2).max(Duration::from_millis(1));
+        }
+        self
+    }
+}
 
 /// A TCP endpoint `tcp/HOST:PORT`, checked.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -206,19 +265,36 @@ fn set(config: &mut ::zenoh::Config, key: &str, value: &str) -> Result<(), Trans
 
 #[cfg(feature = "zenoh")]
 /// What every hawk session has: explicit endpoints only (no multicast or gossip scouting,
-/// which would reach other runs' sessions on the network), no admin space.
-fn base_config(mode: &str) -> Result<::zenoh::Config, TransportError> {
+/// which would reach other runs' sessions on the network), no admin space, and `link`'s
+/// lease and longest wait on a full queue.
+fn base_config(mode: &str, link: &Link) -> Result<::zenoh::Config, TransportError> {
     let mut config = ::zenoh::Config::default();
     set(&mut config, "mode", &format!("{mode:?}"))?;
     set(&mut config, "scouting/multicast/enabled", "false")?;
     set(&mut config, "scouting/gossip/enabled", "false")?;
+    let ms = |d: Duration| d.as_millis().clamp(1, u32::MAX as u128).to_string();
+    set(&mut config, "transport/link/tx/lease", &ms(link.lease))?;
+    set(&mut config, "transport/link/tx/keep_alive", "4")?;
+    let us = link
+        .block
+        .as_micros()
+        .clamp(1, u32::MAX as u128)
+        .to_string();
+    set(
+        &mut config,
+        "transport/link/tx/queue/congestion_control/block/wait_before_close",
+        &us,
+    )?;
     Ok(config)
 }
 
 #[cfg(feature = "zenoh")]
 /// The world's session: a router listening on `listen` only.
-pub(crate) fn open_router(listen: &Endpoint) -> Result<::zenoh::Session, TransportError> {
-    let mut config = base_config("router")?;
+pub(crate) fn open_router(
+    listen: &Endpoint,
+    link: &Link,
+) -> Result<::zenoh::Session, TransportError> {
+    let mut config = base_config("router", link)?;
     set(
         &mut config,
         "listen/endpoints",
@@ -236,11 +312,12 @@ pub(crate) fn open_router(listen: &Endpoint) -> Result<::zenoh::Session, Transpo
 #[cfg(feature = "zenoh")]
 /// An agent's session: a client of the world's router at `world`; fails once `timeout`
 /// passed without reaching it (zenoh would otherwise wait forever, DESIGN §5).
-pub(crate) fn open_client(
+pub fn open_client(
     world: &Endpoint,
     timeout: Duration,
+    link: &Link,
 ) -> Result<::zenoh::Session, TransportError> {
-    let mut config = base_config("client")?;
+    let mut config = base_config("client", link)?;
     set(
         &mut config,
         "connect/endpoints",
@@ -296,14 +373,37 @@ pub(crate) fn publisher(
 }
 
 #[cfg(feature = "zenoh")]
-pub(crate) fn put(
-    publisher: &::zenoh::pubsub::Publisher<'static>,
-    frame: &[u8],
-) -> Result<(), TransportError> {
-    publisher
-        .put(frame.to_vec())
-        .wait()
-        .map_err(|e| zerr("publishing", e))
+/// A publisher and the key it publishes on (what a frame's tag covers).
+pub(crate) struct Outlet {
+    publisher: ::zenoh::pubsub::Publisher<'static>,
+    key: String,
+}
+
+#[cfg(feature = "zenoh")]
+impl Outlet {
+    pub(crate) fn declare(
+        session: &::zenoh::Session,
+        key: String,
+    ) -> Result<Outlet, TransportError> {
+        Ok(Outlet {
+            publisher: publisher(session, key.clone())?,
+            key,
+        })
+    }
+
+    /// Publishes `frame`, sealed by `sealing`: `frame` gets its tag appended (the caller's
+    /// buffer, reused for the next frame).
+    pub(crate) fn put(
+        &self,
+        sealing: &auth::Sealing,
+        frame: &mut Vec<u8>,
+    ) -> Result<(), TransportError> {
+        sealing.sign(&self.key, frame);
+        self.publisher
+            .put(frame.as_slice())
+            .wait()
+            .map_err(|e| zerr("publishing", e))
+    }
 }
 
 #[cfg(test)]

@@ -1,14 +1,15 @@
 //! The world's side of the zenoh transport: the run's router, its join desk, one tick
 //! publisher per agent, and one subscriber for every agent's reports.
 
+use super::auth::Sealing;
 use super::join::{Desk, JoinRequest, Setup};
-use super::{last_number, open_router, publisher, put, zerr, Endpoint, Keys};
+use super::{last_number, open_router, zerr, Endpoint, Keys, Link, Outlet};
 use crate::codec;
 use crate::reports::ReportJudge;
 use crate::stats::{count, WorldStats};
 use crate::transport::{AgentTick, ProcessWorld, TransportError, WorldPort};
 use ::zenoh::liveliness::LivelinessToken;
-use ::zenoh::pubsub::{Publisher, Subscriber};
+use ::zenoh::pubsub::Subscriber;
 use ::zenoh::query::Queryable;
 use ::zenoh::sample::SampleKind;
 use ::zenoh::Wait;
@@ -27,6 +28,10 @@ const QUEUED: usize = 4;
 enum Event {
     /// A frame on `report/{i}` (None: a key that names no agent).
     Report(Option<u32>, Vec<u8>),
+    /// A frame whose tag did not verify (the run has a key).
+    Forged,
+    /// A join refused for want of the run's key, by cause.
+    Unproven(&'static str),
     /// Agent i's liveliness token appeared (true) or vanished (false).
     Presence(u32, bool),
 }
@@ -44,13 +49,17 @@ enum Presence {
 pub struct Killer {
     session: ::zenoh::Session,
     keys: Keys,
+    sealing: Sealing,
 }
 
 impl Killer {
     /// Tells agent `id` to die at once (it exits without an account, as a killed process).
     pub fn kill(&self, id: u32) -> Result<(), TransportError> {
+        let key = self.keys.kill(id);
+        let mut frame = Vec::new();
+        self.sealing.sign(&key, &mut frame);
         self.session
-            .put(self.keys.kill(id), Vec::<u8>::new())
+            .put(key, frame)
             .wait()
             .map_err(|e| zerr("sending a kill", e))
     }
@@ -68,8 +77,9 @@ pub struct ZenohWorld {
     _reports: Subscriber<()>,
     _presence: Subscriber<()>,
     _token: LivelinessToken,
-    ticks: Vec<Publisher<'static>>,
-    end: Publisher<'static>,
+    ticks: Vec<Outlet>,
+    end: Outlet,
+    sealing: Sealing,
     queued: Vec<VecDeque<Vec<u8>>>,
     presence: Vec<Presence>,
     pending: crate::pending::Pending,
@@ -85,23 +95,36 @@ fn lock(desk: &Mutex<Desk>) -> std::sync::MutexGuard<'_, Desk> {
 }
 
 impl ZenohWorld {
-    /// Opens the run's router on `endpoint` and starts answering join queries with `setup`
-    /// (whose `run` prefixes every key and whose `n_agents` agents are awaited).
-    pub fn listen(endpoint: &Endpoint, setup: Setup) -> Result<ZenohWorld, TransportError> {
+    /// Opens the run's router on `endpoint` with `link`'s lease and key and starts
+    /// answering join queries with `setup` (whose `run` prefixes every key and whose
+    /// `n_agents` agents are awaited).
+    pub fn listen(
+        endpoint: &Endpoint,
+        setup: Setup,
+        link: Link,
+    ) -> Result<ZenohWorld, TransportError> {
         let n_agents = setup.n_agents;
         crate::run::check_n(n_agents)?;
         let keys = Keys::new(&setup.run);
-        let session = open_router(endpoint)?;
+        let sealing = Sealing::new(link.key.as_ref(), &setup.run);
+        let session = open_router(endpoint, &link)?;
         let (tx, events) = mpsc::channel();
         let reports_tx = tx.clone();
+        let opening = sealing.clone();
         let reports = session
             .declare_subscriber(keys.reports())
             .callback(move |sample| {
-                let id = last_number(sample.key_expr().as_str());
-                let _ = reports_tx.send(Event::Report(id, sample.payload().to_bytes().into()));
+                let key = sample.key_expr().as_str();
+                let bytes = sample.payload().to_bytes();
+                let event = match opening.open(key, &bytes) {
+                    Some(frame) => Event::Report(last_number(key), frame.to_vec()),
+                    None => Event::Forged,
+                };
+                let _ = reports_tx.send(event);
             })
             .wait()
             .map_err(|e| zerr("subscribing to reports", e))?;
+        let refused_tx = tx.clone();
         let presence = session
             .liveliness()
             .declare_subscriber(keys.agents_alive())
@@ -114,15 +137,15 @@ impl ZenohWorld {
             .wait()
             .map_err(|e| zerr("watching the agents' presence", e))?;
         let ticks = (0..n_agents as u32)
-            .map(|i| publisher(&session, keys.tick(i)))
+            .map(|i| Outlet::declare(&session, keys.tick(i)))
             .collect::<Result<Vec<_>, _>>()?;
-        let end = publisher(&session, keys.end())?;
+        let end = Outlet::declare(&session, keys.end())?;
         let token = session
             .liveliness()
             .declare_token(keys.world_alive())
             .wait()
             .map_err(|e| zerr("declaring the world's presence", e))?;
-        let desk = Arc::new(Mutex::new(Desk::new(setup)));
+        let desk = Arc::new(Mutex::new(Desk::new(setup, link.key)));
         let answering = desk.clone();
         let queryable = session
             .declare_queryable("hawk/join/*")
@@ -136,7 +159,13 @@ impl ZenohWorld {
                 let sent = match answer {
                     Ok(setup) => query.reply(query.key_expr().clone(), json(&setup)).wait(),
                     Err(refusal) => {
-                        lock(&answering).refusals.push(refusal.reason.clone());
+                        // A challenge is the first half of a keyed join, not a refusal.
+                        if refusal.challenge.is_none() {
+                            lock(&answering).refusals.push(refusal.reason.clone());
+                        }
+                        if let Some(cause) = refusal.cause {
+                            let _ = refused_tx.send(Event::Unproven(cause));
+                        }
                         query.reply_err(json(&refusal)).wait()
                     }
                 };
@@ -158,6 +187,7 @@ impl ZenohWorld {
             _token: token,
             ticks,
             end,
+            sealing,
             queued: vec![VecDeque::new(); n_agents],
             presence: vec![Presence::Absent; n_agents],
             pending: crate::pending::Pending::with_capacity(n_agents),
@@ -198,6 +228,7 @@ impl ZenohWorld {
         Killer {
             session: self.session.clone(),
             keys: self.keys.clone(),
+            sealing: self.sealing.clone(),
         }
     }
 
@@ -233,6 +264,8 @@ impl ZenohWorld {
                 q.push_back(frame);
             }
             Event::Report(..) => count(&mut self.judge.stats.rejected, "misaddressed"),
+            Event::Forged => count(&mut self.judge.stats.rejected, "unauthenticated"),
+            Event::Unproven(cause) => count(&mut self.judge.stats.rejected, cause),
             Event::Presence(i, up) => {
                 if let Some(p) = self.presence.get_mut(i as usize) {
                     *p = match (up, *p) {
@@ -286,7 +319,8 @@ impl ZenohWorld {
 
     /// The run's last tick is over: every agent is told, and sends its account.
     pub fn end_ticks(&mut self) {
-        let _ = put(&self.end, &[]);
+        self.frame.clear();
+        let _ = self.end.put(&self.sealing, &mut self.frame);
     }
 
     /// After [`Self::end_ticks`]: the accounts of the agents in `expected`, waiting at most
@@ -375,7 +409,9 @@ impl ZenohWorld {
     }
 
     pub(super) fn put_tick(&mut self, i: usize, frame: &[u8]) -> Result<(), TransportError> {
-        put(&self.ticks[i], frame)
+        self.frame.clear();
+        self.frame.extend_from_slice(frame);
+        self.ticks[i].put(&self.sealing, &mut self.frame)
     }
 
     /// The bare barrier's gather: any frame of each agent counts.
@@ -402,7 +438,7 @@ impl WorldPort for ZenohWorld {
             self.frame.clear();
             codec::encode_into(tick, self.n_agents, &mut self.frame)
                 .map_err(|e| zerr("encoding tick", e))?;
-            put(&self.ticks[i], &self.frame)?;
+            self.ticks[i].put(&self.sealing, &mut self.frame)?;
         }
         Ok(())
     }

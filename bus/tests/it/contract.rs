@@ -349,7 +349,7 @@ mod over_iceoryx2 {
 #[cfg(feature = "zenoh")]
 mod over_zenoh {
     use super::*;
-    use hawk_bus::zenoh::{join, Endpoint, JoinRequest, Setup, ZenohAgent, ZenohWorld};
+    use hawk_bus::zenoh::{join, Endpoint, JoinRequest, Link, Setup, ZenohAgent, ZenohWorld};
 
     pub struct Zenoh;
 
@@ -371,13 +371,14 @@ mod over_zenoh {
                 n_agents: n,
                 max_delay: 0,
                 payload: String::new(),
+                proof: None,
             };
-            let mut world = ZenohWorld::listen(&endpoint, setup).expect("listen");
+            let mut world = ZenohWorld::listen(&endpoint, setup, Link::new(None)).expect("listen");
             let agents = (0..n as u32)
                 .map(|i| {
                     let request = JoinRequest::new(i, None, "contract".to_owned());
-                    let joined = join(&endpoint, &request, WAIT).expect("join");
-                    ZenohAgent::open(joined.session, &joined.setup, i).expect("agent port")
+                    let joined = join(&endpoint, &request, WAIT, &Link::new(None)).expect("join");
+                    ZenohAgent::open(joined.session, &joined.setup, i, None).expect("agent port")
                 })
                 .collect();
             world.wait_for_agents(WAIT).expect("every agent joined");

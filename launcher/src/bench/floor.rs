@@ -102,10 +102,15 @@ fn zenoh_floor_agent(args: &FloorAgentArgs, endpoint: &str) -> Result<(), Failur
         .map_err(|e| anyhow!("--connect {e}"))
         .bad_input()?;
     let request = zenoh::JoinRequest::new(args.id, Some(args.run_id.clone()), String::new());
-    let joined = zenoh::join(&endpoint, &request, startup_wait(args.n))
-        .map_err(|e| anyhow!("floor agent {}: {e}", args.id))
-        .runtime()?;
-    let mut port = zenoh::ZenohAgent::open(joined.session, &joined.setup, args.id)
+    let joined = zenoh::join(
+        &endpoint,
+        &request,
+        startup_wait(args.n),
+        &zenoh::Link::new(None),
+    )
+    .map_err(|e| anyhow!("floor agent {}: {e}", args.id))
+    .runtime()?;
+    let mut port = zenoh::ZenohAgent::open(joined.session, &joined.setup, args.id, None)
         .map_err(|e| anyhow!("floor agent {}: {e}", args.id))
         .runtime()?;
     let report = vec![0u8; args.report_bytes];
@@ -139,9 +144,10 @@ pub fn run_floor_zenoh(n: usize, ticks: u64, frames: &Frames) -> anyhow::Result<
         n_agents: n,
         max_delay: 0,
         payload: String::new(),
+        proof: None,
     };
-    let mut world =
-        zenoh::ZenohWorld::listen(&endpoint, setup).context("opening the floor world")?;
+    let mut world = zenoh::ZenohWorld::listen(&endpoint, setup, zenoh::Link::new(None))
+        .context("opening the floor world")?;
     let kids = spawn_agents(&run, n, frames, Some(&endpoint))?;
     world
         .wait_for_agents(startup_wait(n))

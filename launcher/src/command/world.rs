@@ -17,7 +17,7 @@ use {
     hawk_runtime::setup::{RunSetup, WorldDuties},
     hawk_runtime::stale::RUN_LABEL,
     hawk_runtime::world::{world_main, WorldPlan},
-    hawk_runtime::zenoh::ZenohWorldLink,
+    hawk_runtime::zenoh::{check_keyed, given_key, ZenohWorldLink},
 };
 
 /// `hawk world CONFIG --listen tcp/ADDR:PORT`: the world of a run whose agents join it over
@@ -41,6 +41,10 @@ pub struct HostArgs {
     /// The run's id, which `hawk agent --run-id` can insist on (default: a new one).
     #[arg(long, value_name = "ID")]
     pub run_id: Option<String>,
+    /// The run's key: a file of at least 16 bytes that every agent is given too. Required
+    /// when `--listen` is not loopback; without it, the key in HAWK_RUN_KEY if set.
+    #[arg(long, value_name = "FILE")]
+    pub key_file: Option<std::path::PathBuf>,
 }
 
 /// `hawk world` in a build without the zenoh transport: exit 2, saying how to build it in.
@@ -55,6 +59,8 @@ pub fn host_main(args: &HostArgs) -> Result<bool, Failure> {
     let endpoint = Endpoint::parse(&args.listen)
         .map_err(|e| anyhow!("--listen {e}"))
         .bad_input()?;
+    let key = given_key(args.key_file.as_deref())?;
+    check_keyed(&endpoint, key.as_ref())?;
     let run = match &args.run_id {
         Some(id) => RunId::new(id)
             .map_err(|e| anyhow!("--run-id: {e}"))
@@ -85,6 +91,7 @@ pub fn host_main(args: &HostArgs) -> Result<bool, Failure> {
     };
     let link = ZenohWorldLink {
         endpoint,
+        key,
         announce: true,
     };
     let success = world_main(link, plan)?;

@@ -1,0 +1,545 @@
+//! Several hosts for real: the world and the agents in network namespaces on one bridge
+//! (`tools/netns/hosts`), host 0 the world's at 192.0.2.1, agents 0–2 on host 1 and 3–5 on
+//! host 2, every run keyed. Byte-identity with in-process; one agent host cut mid-run (exactly
+//! its UAVs lost, at the tick the missed-ticks rule gives, the others arrive); a flap shorter
+//! than the link's lease (bytes unchanged); a stranger's session publishing valid-looking
+//! frames (rejected, counted, bytes unchanged); joins without the key or with a wrong one
+//! (exit 2, one line); the world's host cut (agents exit within 2 s).
+//!
+//! Needs root and network namespaces: where they cannot be made, each test says so on stderr
+//! and passes without running (`.ci/run` says so too).
+#![cfg(feature = "zenoh")]
+
+use crate::common::{self, out_dir, summary, WATCHDOG};
+use hawk_bus::zenoh::backend::{self as zenoh, Wait};
+use hawk_bus::zenoh::{open_client, Endpoint, Link};
+use nix::sys::signal::{kill, Signal};
+use nix::unistd::Pid;
+use serde_json::Value;
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+const WORLD_AT: &str = "tcp/192.0.2.1:7447";
+/// M of the missed-ticks rule (`hawk_world::LOST_AFTER_MISSED_DEFAULT`).
+const M: i64 = hawk_world::LOST_AFTER_MISSED_DEFAULT as i64;
+/// The paper's scenario with loss on the radio, as the issue's trials played it.
+const PAPER: [&str; 3] = ["configs/paper-4.1.toml", "--drop", "0.2"];
+
+/// Namespaces of one test, removed (with whatever still runs in them) when it ends.
+struct Hosts {
+    name: String,
+    key: PathBuf,
+}
+
+impl Hosts {
+    /// `n` hosts, or None (said on stderr) where namespaces cannot be made. Namespaces a
+    /// killed test run left behind (their test process is gone) are removed first.
+    fn up(label: char, n: usize) -> Option<Hosts> {
+        let check = script().arg("check").output().expect("tools/netns/hosts");
+        if !check.status.success() {
+            eprintln!("skipped: {}", String::from_utf8_lossy(&check.stdout).trim());
+            return None;
+        }
+        sweep();
+        let name = format!("hk-{:x}{label}", std::process::id());
+        let _ = script().args(["down", &name]).status();
+        let up = script()
+            .args(["up", &name, &n.to_string()])
+            .output()
+            .unwrap();
+        assert!(up.status.success(), "{up:?}");
+        let key = std::env::temp_dir().join(format!("{name}.key"));
+        std::fs::write(&key, "hosts test key 0123456789abcdef\n").unwrap();
+        Some(Hosts { name, key })
+    }
+
+    fn ns(&self, host: usize) -> String {
+        format!("{}-h{host}", self.name)
+    }
+
+    /// `hawk ARGS…` on `host`, in its own process group, stderr read line by line.
+    fn hawk(&self, host: usize, args: &[&str]) -> Proc {
+        let mut c = Command::new("ip");
+        c.args(["netns", "exec", &self.ns(host), env!("CARGO_BIN_EXE_hawk")])
+            .args(args)
+            .current_dir(common::repo());
+        Proc::spawn(c)
+    }
+
+    fn world(&self, extra: &[&str], out: &Path) -> Proc {
+        let key = self.key.to_str().unwrap();
+        let mut a = vec!["world"];
+        a.extend_from_slice(extra);
+        a.extend(["--listen", WORLD_AT, "--key-file", key, "--no-plots"]);
+        a.extend(["--out", out.to_str().unwrap()]);
+        self.hawk(0, &a)
+    }
+
+    /// Agent `id` on host 1 (ids 0–2) or 2 (3–5), telling the world its host's name.
+    fn agent(&self, id: u32, extra: &[&str]) -> Proc {
+        let host = 1 + id as usize / 3;
+        let (ns, id) = (self.ns(host), id.to_string());
+        let key = self.key.to_str().unwrap();
+        let mut a = vec![
+            "agent",
+            "--connect",
+            WORLD_AT,
+            "--id",
+            &id,
+            "--as-host",
+            &ns,
+        ];
+        a.extend(["--key-file", key]);
+        a.extend_from_slice(extra);
+        self.hawk(host, &a)
+    }
+
+    /// Pulls host `host`'s cable (`up = false`) or plugs it back in.
+    fn cable(&self, host: usize, up: bool) {
+        let verb = if up { "mend" } else { "cut" };
+        let o = script()
+            .args([verb, &self.name, &host.to_string()])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{o:?}");
+    }
+}
+
+impl Drop for Hosts {
+    fn drop(&mut self) {
+        let _ = script().args(["down", &self.name]).status();
+        let _ = std::fs::remove_file(&self.key);
+    }
+}
+
+fn script() -> Command {
+    let mut c = Command::new("bash");
+    c.arg(common::repo().join("tools/netns/hosts"));
+    c
+}
+
+/// Removes the namespaces of test processes that are gone (a SIGKILLed `cargo test`).
+fn sweep() {
+    let list = Command::new("ip").args(["netns", "list"]).output().unwrap();
+    for line in String::from_utf8_lossy(&list.stdout).lines() {
+        let Some(ns) = line.split_whitespace().next() else {
+            continue;
+        };
+        let Some(rest) = ns.strip_prefix("hk-") else {
+            continue;
+        };
+        let Some((tag, _)) = rest.split_once('-') else {
+            continue;
+        };
+        let pid = tag.get(..tag.len().saturating_sub(1)).unwrap_or("");
+        let Ok(pid) = i32::from_str_radix(pid, 16) else {
+            continue;
+        };
+        if kill(Pid::from_raw(pid), None).is_err() {
+            let _ = script().args(["down", &format!("hk-{tag}")]).status();
+        }
+    }
+}
+
+/// A hawk process in a namespace: killed and reaped on drop, waited for under the watchdog.
+struct Proc {
+    child: Child,
+    lines: mpsc::Receiver<String>,
+}
+
+impl Proc {
+    fn spawn(mut c: Command) -> Proc {
+        use std::os::unix::process::CommandExt;
+        c.stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .process_group(0);
+        let mut child = c.spawn().expect("ip netns exec");
+        let stderr = child.stderr.take().unwrap();
+        let (tx, lines) = mpsc::channel();
+        std::thread::spawn(move || {
+            for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+                let _ = tx.send(line);
+            }
+        });
+        Proc { child, lines }
+    }
+
+    /// Waits for a line of stderr containing `what`.
+    fn wait_for(&self, what: &str) {
+        let start = Instant::now();
+        loop {
+            let left = WATCHDOG.saturating_sub(start.elapsed());
+            match self.lines.recv_timeout(left) {
+                Ok(line) if line.contains(what) => return,
+                Ok(_) => {}
+                Err(_) => panic!("never printed {what:?}"),
+            }
+        }
+    }
+
+    /// The exit code (None: a signal) and all of stderr, under the watchdog.
+    fn finish(mut self) -> (Option<i32>, String) {
+        let start = Instant::now();
+        let status = loop {
+            if let Some(s) = self.child.try_wait().unwrap() {
+                break s;
+            }
+            assert!(start.elapsed() < WATCHDOG, "watchdog: still running");
+            std::thread::sleep(Duration::from_millis(10));
+        };
+        // The reader thread ends with the pipe.
+        let mut err = Vec::new();
+        while let Ok(line) = self.lines.recv_timeout(Duration::from_secs(5)) {
+            err.push(line);
+        }
+        (status.code(), err.join("\n"))
+    }
+
+    /// Waits at most `within` for the exit; its code, or None if still running.
+    fn exits_within(&mut self, within: Duration) -> Option<Option<i32>> {
+        let start = Instant::now();
+        while start.elapsed() < within {
+            if let Some(s) = self.child.try_wait().unwrap() {
+                return Some(s.code());
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        None
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        let _ = nix::sys::signal::killpg(Pid::from_raw(self.child.id() as i32), Signal::SIGKILL);
+        let _ = self.child.wait();
+    }
+}
+
+/// The same run in-process, for the bytes.
+fn in_process(args: &[&str], out: &Path) {
+    let mut a = vec!["run", "--in-process", "--no-plots", "--quiet", "--force"];
+    a.extend_from_slice(args);
+    a.extend(["--out", out.to_str().unwrap()]);
+    let o = common::run(&a);
+    assert!(matches!(o.status.code(), Some(0 | 1)), "{o:?}");
+}
+
+fn same_bytes(a: &Path, b: &Path) -> bool {
+    ["agents.csv", "world.csv"].iter().all(|f| {
+        let x = std::fs::read(a.join(f)).unwrap();
+        !x.is_empty() && x == std::fs::read(b.join(f)).unwrap()
+    })
+}
+
+/// Plays `args` with the world on host 0 and six agents on hosts 1 and 2; `during` acts on
+/// the hosts while it plays. Returns the world's exit code.
+fn play(hosts: &Hosts, args: &[&str], out: &Path, during: impl FnOnce(&Hosts)) -> Option<i32> {
+    let world = hosts.world(args, out);
+    world.wait_for("waiting for 6 agent(s)");
+    let agents: Vec<Proc> = (0..6).map(|i| hosts.agent(i, &[])).collect();
+    world.wait_for("playing");
+    during(hosts);
+    let (code, err) = world.finish();
+    assert!(matches!(code, Some(0 | 1)), "world: {code:?} {err}");
+    drop(agents);
+    code
+}
+
+/// Last tick each agent reported (its last row in agents.csv).
+fn last_rows(out: &Path) -> Vec<i64> {
+    let text = std::fs::read_to_string(out.join("agents.csv")).unwrap();
+    let mut rows = text.lines();
+    let head: Vec<&str> = rows.next().unwrap().split(',').collect();
+    let col = |name: &str| head.iter().position(|h| *h == name).unwrap();
+    let (tick, id) = (col("tick"), col("id"));
+    let mut last = vec![-1i64; 6];
+    for row in rows {
+        let f: Vec<&str> = row.split(',').collect();
+        last[f[id].parse::<usize>().unwrap()] = f[tick].parse().unwrap();
+    }
+    last
+}
+
+#[test]
+fn three_hosts_play_the_in_process_run_byte_for_byte() {
+    let Some(hosts) = Hosts::up('a', 3) else {
+        return;
+    };
+    let (out, reference) = (out_dir("hosts-plain"), out_dir("hosts-plain-ref"));
+    // A kill of a remote agent is an order over zenoh: sealed too.
+    let mut args = PAPER.to_vec();
+    args.extend(["--kill", "4@20"]);
+    play(&hosts, &args, &out, |_| {});
+    in_process(&args, &reference);
+    assert!(same_bytes(&out, &reference), "differs from in-process");
+    let s = summary(&out);
+    let want: Vec<String> = (0..6).map(|i| hosts.ns(1 + i / 3)).collect();
+    assert_eq!(s["processes"]["agent_hosts"], serde_json::json!(want));
+    assert_eq!(s["bus"]["world"]["rejected"], serde_json::json!({}), "{s}");
+    assert_eq!(s["uavs"][4]["status"], "lost", "{s}");
+}
+
+#[test]
+fn a_flap_shorter_than_the_lease_changes_no_byte() {
+    let Some(hosts) = Hosts::up('f', 3) else {
+        return;
+    };
+    let (out, reference) = (out_dir("hosts-flap"), out_dir("hosts-flap-ref"));
+    play(&hosts, &PAPER, &out, |h| {
+        std::thread::sleep(Duration::from_millis(1500));
+        h.cable(2, false);
+        std::thread::sleep(Duration::from_millis(500));
+        h.cable(2, true);
+    });
+    in_process(&PAPER, &reference);
+    assert!(same_bytes(&out, &reference), "a 0.5 s flap changed the run");
+    let s = summary(&out);
+    assert!(
+        s["processes"]["deaths"].as_array().unwrap().is_empty(),
+        "{s}"
+    );
+}
+
+#[test]
+fn a_cut_host_costs_exactly_its_own_uavs_at_the_tick_the_rule_gives() {
+    let Some(hosts) = Hosts::up('c', 3) else {
+        return;
+    };
+    let out = out_dir("hosts-cut");
+    play(&hosts, &PAPER, &out, |h| {
+        std::thread::sleep(Duration::from_millis(2000));
+        h.cable(2, false);
+    });
+    let s = summary(&out);
+    let last = last_rows(&out);
+    let lost: Vec<(i64, i64)> = s["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|e| e["kind"] == "lost")
+        .map(|e| (e["agent"].as_i64().unwrap(), e["tick"].as_i64().unwrap()))
+        .collect();
+    let mut lost_ids: Vec<i64> = lost.iter().map(|l| l.0).collect();
+    lost_ids.sort();
+    assert_eq!(lost_ids, [3, 4, 5], "exactly host 2's UAVs: {lost:?}");
+    for (agent, tick) in &lost {
+        // Lost when its M-th report in a row is missing: M ticks after its last one.
+        assert_eq!(
+            *tick,
+            last[*agent as usize] + M,
+            "agent {agent}: {lost:?}, {last:?}"
+        );
+    }
+    for i in 0..3 {
+        assert_eq!(s["uavs"][i]["status"], "arrived", "UAV {i} flew on: {s}");
+        assert_eq!(s["latency"]["agents"][i]["deadline_misses"], 0, "{s}");
+    }
+}
+
+#[test]
+fn a_stranger_on_the_router_is_rejected_counted_and_changes_no_byte() {
+    let Some(hosts) = Hosts::up('r', 3) else {
+        return;
+    };
+    let (out, reference) = (out_dir("hosts-rogue"), out_dir("hosts-rogue-ref"));
+    let mut args = PAPER.to_vec();
+    args.extend(["--run-id", "rogue-target"]);
+    let mut rogue = None;
+    play(&hosts, &args, &out, |h| {
+        // The stranger: this test binary again, on host 2, as the helper below.
+        let mut c = Command::new("ip");
+        c.args(["netns", "exec", &h.ns(2)])
+            .arg(std::env::current_exe().unwrap())
+            .args(["--exact", "hosts::stranger", "--ignored", "--nocapture"])
+            .env("HAWK_STRANGER", format!("{WORLD_AT} rogue-target"));
+        rogue = Some(Proc::spawn(c));
+    });
+    let (code, err) = rogue.unwrap().finish();
+    assert_eq!(code, Some(0), "the stranger: {err}");
+    assert!(err.contains("stranger: joined no run"), "{err}");
+    in_process(&PAPER, &reference);
+    assert!(same_bytes(&out, &reference), "the stranger changed the run");
+    let s = summary(&out);
+    let counted = |v: &Value| v["unauthenticated"].as_u64().unwrap_or(0);
+    assert!(counted(&s["bus"]["world"]["rejected"]) > 0, "{}", s["bus"]);
+    for cause in ["join_unauthenticated", "join_replayed"] {
+        assert!(
+            s["bus"]["world"]["rejected"][cause].as_u64() > Some(0),
+            "{}",
+            s["bus"]
+        );
+    }
+    for a in s["bus"]["agents"].as_array().unwrap() {
+        assert!(
+            counted(&a["rejected"]) > 0,
+            "agent {}: {}",
+            a["id"],
+            s["bus"]
+        );
+    }
+}
+
+/// Not a test: the stranger of the test above, started by it on another host. A session of
+/// its own on the world's router, without the key: it copies every frame of the run it hears
+/// back onto the same key, as heard (a replay), with its tag torn off (a valid frame of an
+/// unkeyed run) and with a wrong tag; ends the run and kills agent 0 with frames of its own;
+/// and asks to fly UAV 0 with a made-up proof.
+#[test]
+#[ignore = "a helper: the stranger of a_stranger_on_the_router_is_rejected_counted_and_changes_no_byte"]
+fn stranger() {
+    let Ok(task) = std::env::var("HAWK_STRANGER") else {
+        return;
+    };
+    let (at, run) = task.split_once(' ').unwrap();
+    let endpoint = Endpoint::parse(at).unwrap();
+    let session = open_client(&endpoint, Duration::from_secs(10), &Link::new(None)).unwrap();
+    let (tx, heard) = mpsc::channel::<(String, Vec<u8>)>();
+    let _sub = session
+        .declare_subscriber(format!("hawk/{run}/**"))
+        .callback(move |s| {
+            let _ = tx.send((
+                s.key_expr().to_string(),
+                s.payload().to_bytes().into_owned(),
+            ));
+        })
+        .wait()
+        .unwrap();
+    // A made-up challenge; then a request for one, answered with a made-up proof.
+    let ask = |challenge: Value| -> Value {
+        let join = serde_json::json!({
+            "protocol": hawk_model::msg::PROTOCOL_VERSION, "id": 0, "run": null, "pid": 1,
+            "host": "stranger", "nonce": "00", "challenge": challenge, "proof": "00ff",
+        });
+        let replies = session
+            .get("hawk/join/0")
+            .payload(join.to_string())
+            .wait()
+            .unwrap();
+        let mut answer = Value::Null;
+        while let Ok(r) = replies.recv() {
+            let refusal = r.result().expect_err("the world admitted a stranger");
+            answer = serde_json::from_slice(&refusal.payload().to_bytes()).unwrap();
+        }
+        answer
+    };
+    assert!(ask("made-up".into())["reason"].is_string());
+    let challenge = ask(Value::Null)["challenge"].clone();
+    assert!(challenge.is_string(), "no challenge");
+    assert!(ask(challenge)["challenge"].is_null());
+    eprintln!("stranger: joined no run");
+    let token = session
+        .liveliness()
+        .declare_token(format!("hawk/{run}/alive/agent/3"))
+        .wait()
+        .unwrap();
+    let start = Instant::now();
+    let mut copied = 0;
+    while start.elapsed() < Duration::from_secs(4) {
+        let Ok((key, frame)) = heard.recv_timeout(Duration::from_millis(100)) else {
+            continue;
+        };
+        if key.ends_with("/end") || copied % 7 != 0 {
+            copied += 1;
+            continue;
+        }
+        copied += 1;
+        let torn = frame[..frame.len().saturating_sub(16)].to_vec();
+        let mut wrong = frame.clone();
+        if let Some(last) = wrong.last_mut() {
+            *last ^= 0x5a;
+        }
+        for bytes in [frame, torn, wrong] {
+            session.put(key.as_str(), bytes).wait().unwrap();
+        }
+    }
+    for (key, bytes) in [("end", vec![0u8; 16]), ("kill/0", vec![])] {
+        session
+            .put(format!("hawk/{run}/{key}"), bytes)
+            .wait()
+            .unwrap();
+    }
+    drop(token);
+    eprintln!("stranger: copied {copied} frames");
+    std::thread::sleep(Duration::from_millis(300));
+    let _ = zenoh::Session::close(&session).wait();
+}
+
+#[test]
+fn a_join_without_the_key_or_with_a_wrong_one_is_one_line_and_exit_2() {
+    let Some(hosts) = Hosts::up('k', 2) else {
+        return;
+    };
+    let out = out_dir("hosts-keys");
+    let world = hosts.world(&["configs/smoke.toml", "--ready-timeout", "60"], &out);
+    world.wait_for("waiting for 2 agent(s)");
+    let wrong = std::env::temp_dir().join(format!("{}.wrong", hosts.name));
+    std::fs::write(&wrong, "not the run's key, 0123456789").unwrap();
+    let ns = hosts.ns(1);
+    for (extra, says) in [
+        (vec![], "this run needs the run's key"),
+        (
+            vec!["--key-file", wrong.to_str().unwrap()],
+            "the agent's key is not this run's",
+        ),
+    ] {
+        let mut a = vec!["agent", "--connect", WORLD_AT, "--id", "0"];
+        a.extend(extra.iter().copied());
+        let mut c = Command::new("ip");
+        c.args(["netns", "exec", &ns, env!("CARGO_BIN_EXE_hawk")])
+            .args(&a)
+            .env_remove(hawk_bus::zenoh::KEY_ENV);
+        let o: Output = c.output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{a:?}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{err}");
+        assert!(err.contains(says), "{err}");
+    }
+    let _ = std::fs::remove_file(&wrong);
+    drop(world);
+    // Off loopback, the world itself refuses to start without a key.
+    let o = common::run(&["world", "configs/smoke.toml", "--listen", WORLD_AT]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("needs a key") && err.contains("--key-file"),
+        "{err}"
+    );
+}
+
+#[test]
+fn agents_exit_within_two_seconds_of_their_worlds_host_being_cut() {
+    let Some(hosts) = Hosts::up('w', 2) else {
+        return;
+    };
+    let out = out_dir("hosts-world-cut");
+    let args = [
+        "configs/smoke.toml",
+        "--duration",
+        "60",
+        "--set",
+        "init.uav_region.distance=[30000.0, 40000.0]",
+    ];
+    let world = hosts.world(&args, &out);
+    world.wait_for("waiting for 2 agent(s)");
+    let mut agents: Vec<Proc> = (0..2).map(|i| hosts.agent(i, &[])).collect();
+    world.wait_for("playing");
+    std::thread::sleep(Duration::from_millis(300));
+    hosts.cable(0, false);
+    let cut = Instant::now();
+    for a in &mut agents {
+        let left = Duration::from_secs(2).saturating_sub(cut.elapsed());
+        assert_eq!(
+            a.exits_within(left),
+            Some(Some(3)),
+            "an agent outlived its world's host by 2 s"
+        );
+    }
+    for a in agents {
+        let (_, err) = a.finish();
+        assert!(err.contains("the world is gone"), "{err}");
+    }
+}
