@@ -1,7 +1,9 @@
 //! Criterion: decoding one peer message frame as an agent does for every message a tick
 //! delivers (`codec::decode_into`, which reads the payload directly), against bincode's serde
 //! decode in place of the same bytes (what `decode_into` did before), at N = 6, 64 and 256
-//! (CBBA tables N wide). `cargo bench -p hawk-bus --bench codec`.
+//! (CBBA tables N wide). With the `zenoh` feature, the run key's seal of the same frames
+//! beside them (`zenoh::auth::Seal`: tagging a frame as it is published, checking one as it
+//! is heard). `cargo bench -p hawk-bus --bench codec [--features zenoh]`.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use hawk_bus::codec::{self, HEADER_LEN};
@@ -58,5 +60,36 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+/// What the run's key costs a frame: its tag appended when published, checked when heard.
+#[cfg(feature = "zenoh")]
+fn seal(c: &mut Criterion) {
+    use hawk_bus::zenoh::auth::Seal;
+    use hawk_bus::zenoh::RunKey;
+    let key = RunKey::from_bytes(b"a benchmark's run key, 32 bytes.", "bench").unwrap();
+    let seal = Seal::for_run(&key, "hawk-bench-run");
+    let mut g = c.benchmark_group("seal-peer");
+    for n in [6usize, 64, 256] {
+        let frame = codec::encode(&message(n), n).unwrap();
+        let topic = "hawk/hawk-bench-run/radio/1";
+        let mut sealed = frame.clone();
+        seal.sign(topic, &mut sealed);
+        g.bench_with_input(BenchmarkId::new("sign", n), &frame, |b, f| {
+            let mut out = Vec::with_capacity(f.len() + 16);
+            b.iter(|| {
+                out.clear();
+                out.extend_from_slice(black_box(f));
+                seal.sign(topic, &mut out);
+            })
+        });
+        g.bench_with_input(BenchmarkId::new("open", n), &sealed, |b, f| {
+            b.iter(|| seal.open(topic, black_box(f)).unwrap().len())
+        });
+    }
+    g.finish();
+}
+
+#[cfg(not(feature = "zenoh"))]
+fn seal(_: &mut Criterion) {}
+
+criterion_group!(benches, bench, seal);
 criterion_main!(benches);

@@ -308,6 +308,7 @@ impl AgentTimings {
             missing_peers: 0,
             lost_wakeups: 0,
             peak_rss_kib,
+            cpu: None,
         }
     }
 }

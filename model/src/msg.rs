@@ -8,7 +8,7 @@
 use serde::{Deserialize, Serialize};
 
 /// Protocol version every process of a run must agree on.
-pub const PROTOCOL_VERSION: u32 = 6;
+pub const PROTOCOL_VERSION: u32 = 7;
 
 /// One tracked object (target or threat) as an agent observes it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -348,4 +348,16 @@ pub struct AgentFinal {
     pub lost_wakeups: u64,
     /// Peak resident set size of the agent's process (KiB), if the OS told.
     pub peak_rss_kib: Option<u64>,
+    /// The CPU time of the agent's process over the ticks it served, if the OS told: how a
+    /// world meters an agent on another host, whose process it cannot read.
+    pub cpu: Option<ProcessCpu>,
+}
+
+/// CPU time of a process, every thread of it, over a number of ticks.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ProcessCpu {
+    /// Nanoseconds of CPU time (user and system).
+    pub ns: u64,
+    /// Ticks served over that time.
+    pub ticks: u64,
 }

@@ -168,6 +168,8 @@ impl LatencySection {
                     timings: t.account(i as u32, None).timings,
                     deadline_misses: 0,
                     peak_rss_kib: None,
+                    host: None,
+                    cpu_per_tick_us: None,
                 })
                 .collect(),
             world_peak_rss_kib: None,
@@ -190,6 +192,14 @@ pub struct CpuSection {
     pub agents_per_tick_us: f64,
     /// Agent processes read at both ends (a killed or crashed one is not counted at all).
     pub agents_read: usize,
+    /// Agents on other hosts, by their own accounts (their processes' CPU time over the
+    /// ticks they served, every thread), per tick of the run; included in `per_tick_us`, not
+    /// in `agents_per_tick_us`.
+    #[serde(default)]
+    pub remote_agents_per_tick_us: f64,
+    /// Agents on other hosts whose account arrived.
+    #[serde(default)]
+    pub remote_agents_read: usize,
 }
 
 impl CpuSection {
@@ -204,7 +214,21 @@ impl CpuSection {
             world_per_tick_us: per(used.own_ns),
             agents_per_tick_us: per(used.others_ns),
             agents_read: used.others_read,
+            remote_agents_per_tick_us: 0.0,
+            remote_agents_read: 0,
         })
+    }
+
+    /// Adds the CPU time of agents on other hosts, `ns` in all over the run's `ticks`, from
+    /// `read` of their accounts.
+    pub fn add_remote(&mut self, ns: u64, read: usize, ticks: u64) {
+        if ticks == 0 {
+            return;
+        }
+        let us = ns as f64 / 1e3 / ticks as f64;
+        self.remote_agents_per_tick_us += us;
+        self.remote_agents_read += read;
+        self.per_tick_us += us;
     }
 }
 
@@ -222,6 +246,12 @@ pub struct AgentLatency {
     pub deadline_misses: u64,
     /// Peak RSS of the agent's process (KiB); `null` in-process.
     pub peak_rss_kib: Option<u64>,
+    /// The host the agent ran on, as it told the world (`null` in-process and over
+    /// iceoryx2, where it is the world's).
+    pub host: Option<String>,
+    /// The CPU time of the agent's process (every thread) per tick it served, by its own
+    /// account (µs); `null` in-process.
+    pub cpu_per_tick_us: Option<f64>,
 }
 
 /// `bus`: the transport's counters, world side and each agent's side. A wall-clock section

@@ -11,10 +11,10 @@ use anyhow::{anyhow, bail, Context};
 use hawk_agent::decide::Memory;
 use hawk_bus::transport::{AgentPort, AgentTick, ProcessAgent, TransportError};
 use hawk_engine::latency::AgentTimings;
-use hawk_engine::meter::peak_rss_kib;
+use hawk_engine::meter::{peak_rss_kib, CpuMeter};
 use hawk_engine::step::AgentStep;
 use hawk_engine::RunSpec;
-use hawk_model::msg::AgentFinal;
+use hawk_model::msg::{AgentFinal, ProcessCpu};
 use nix::sys::signal::{raise, Signal};
 use std::time::{Duration, Instant};
 
@@ -85,7 +85,8 @@ pub fn agent_main<L: AgentLink>(
     };
     let mem = Memory::new(spec.agent_config(id, n), *initial);
     let mut step = AgentStep::new(mem, setup.realtime_speed.is_some(), !setup.no_latency);
-    let end = serve(&mut port, &mut step, startup_timeout)
+    let mut cpu = None;
+    let end = serve(&mut port, &mut step, startup_timeout, &mut cpu)
         .with_context(|| format!("agent {id}"))
         .runtime()?;
     if end == AgentEnd::Killed {
@@ -94,14 +95,19 @@ pub fn agent_main<L: AgentLink>(
     }
     let timings = step.timings().cloned().unwrap_or_default();
     // The world may have gone already; an account nobody reads is no failure.
-    let _ = port.send_final(&final_account(&port, &timings));
+    let _ = port.send_final(&final_account(&port, &timings, cpu));
     Ok(())
 }
 
-/// This agent's end-of-run account.
-pub fn final_account<P: ProcessAgent>(port: &P, timings: &AgentTimings) -> AgentFinal {
+/// This agent's end-of-run account, with its process's CPU time over the ticks it served.
+pub fn final_account<P: ProcessAgent>(
+    port: &P,
+    timings: &AgentTimings,
+    cpu: Option<ProcessCpu>,
+) -> AgentFinal {
     let stats = port.stats();
     let mut account = timings.account(port.id(), peak_rss_kib());
+    account.cpu = cpu;
     account.rejected = stats
         .rejected
         .iter()
@@ -115,15 +121,27 @@ pub fn final_account<P: ProcessAgent>(port: &P, timings: &AgentTimings) -> Agent
 
 /// Answers ticks with `step` until the world says stop or leaves. Gives up when the world
 /// is gone (after `startup_timeout` before the first tick) or speaks another protocol.
+/// `cpu` gets this process's CPU time (every thread) from its first tick to its last.
 pub fn serve<P: AgentPort>(
     port: &mut P,
     step: &mut AgentStep,
     startup_timeout: Duration,
+    cpu: &mut Option<ProcessCpu>,
 ) -> anyhow::Result<AgentEnd> {
     let started = Instant::now();
     let every = liveness_every(step.mem.cfg.n_agents);
     let mut looked: Option<Instant> = None;
     let mut served = 0u64;
+    let mut meter: Option<CpuMeter> = None;
+    let mut account = |meter: &Option<CpuMeter>, served: u64| {
+        *cpu = meter
+            .as_ref()
+            .and_then(CpuMeter::finish)
+            .map(|used| ProcessCpu {
+                ns: used.own_ns,
+                ticks: served,
+            });
+    };
     // Reused from tick to tick, like the peer message's tables (`AgentStep::recycle`):
     // serving a tick allocates nothing.
     let mut tick = AgentTick::default();
@@ -131,14 +149,21 @@ pub fn serve<P: AgentPort>(
     loop {
         match port.next_into(POLL, &mut tick, &mut inbox) {
             Ok(()) => {
+                if meter.is_none() {
+                    meter = Some(CpuMeter::start_all_threads(&[]));
+                }
                 let (_, peer) = step.answer(port, &tick, &inbox)?;
                 step.recycle(peer);
                 served += 1;
                 if tick.stop {
+                    account(&meter, served);
                     return Ok(AgentEnd::Stopped);
                 }
             }
-            Err(TransportError::Closed) => return Ok(AgentEnd::WorldLeft),
+            Err(TransportError::Closed) => {
+                account(&meter, served);
+                return Ok(AgentEnd::WorldLeft);
+            }
             Err(TransportError::Killed) => return Ok(AgentEnd::Killed),
             Err(TransportError::Timeout(_)) => {
                 if looked.is_some_and(|at| at.elapsed() < every) {

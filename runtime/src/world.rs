@@ -185,12 +185,23 @@ pub fn host<W: ProcessWorld>(
         unit: "us".to_owned(),
         timed,
         world_tick: stats(&played.world_tick),
-        agents: finals.iter().map(|f| agent_latency(f, &played)).collect(),
+        agents: finals
+            .iter()
+            .map(|f| agent_latency(f, &played, &processes.agent_hosts))
+            .collect(),
         world_peak_rss_kib: peak_rss_kib(),
-        cpu: procs
-            .cpu
-            .as_ref()
-            .and_then(|(used, ticks)| CpuSection::new(used, *ticks)),
+        cpu: procs.cpu.as_ref().and_then(|(used, ticks)| {
+            let mut section = CpuSection::new(used, *ticks)?;
+            // The world reads the processes of its own host; the others' own accounts
+            // stand in for theirs.
+            let remote: Vec<_> = finals
+                .iter()
+                .filter(|f| procs.remote(f.agent))
+                .filter_map(|f| f.cpu)
+                .collect();
+            section.add_remote(remote.iter().map(|c| c.ns).sum(), remote.len(), *ticks);
+            Some(section)
+        }),
     });
     summary.bus = Some(BusSection {
         world: WorldBus {
@@ -223,12 +234,17 @@ fn owned<'a>(it: impl Iterator<Item = (&'a str, u64)>) -> std::collections::BTre
     it.map(|(k, v)| (k.to_owned(), v)).collect()
 }
 
-fn agent_latency(f: &AgentFinal, played: &Played) -> AgentLatency {
+fn agent_latency(f: &AgentFinal, played: &Played, hosts: &[String]) -> AgentLatency {
     AgentLatency {
         id: f.agent,
         timings: f.timings,
         deadline_misses: played.misses.get(f.agent as usize).copied().unwrap_or(0),
         peak_rss_kib: f.peak_rss_kib,
+        host: hosts.get(f.agent as usize).cloned(),
+        cpu_per_tick_us: f
+            .cpu
+            .filter(|c| c.ticks > 0)
+            .map(|c| c.ns as f64 / 1e3 / c.ticks as f64),
     }
 }
 
@@ -295,6 +311,17 @@ impl<'a> AgentProcesses<'a> {
     /// Whether agent `id`'s process was sent its scheduled SIGKILL.
     pub fn killed(&self, id: u32) -> bool {
         self.kill_sent.get(id as usize).copied().unwrap_or(false)
+    }
+
+    /// Whether agent `id` runs on another host (its process cannot be read from here).
+    pub fn remote(&self, id: u32) -> bool {
+        #[cfg(feature = "zenoh")]
+        return self.remote.get(id as usize).copied().unwrap_or(false);
+        #[cfg(not(feature = "zenoh"))]
+        {
+            let _ = id;
+            false
+        }
     }
 }
 

@@ -281,6 +281,31 @@ fn three_hosts_play_the_in_process_run_byte_for_byte() {
     assert_eq!(s["processes"]["agent_hosts"], serde_json::json!(want));
     assert_eq!(s["bus"]["world"]["rejected"], serde_json::json!({}), "{s}");
     assert_eq!(s["uavs"][4]["status"], "lost", "{s}");
+    // Remote agents metered as local ones: each by its own account, with its host's name.
+    let latency = &s["latency"];
+    let agents = latency["agents"].as_array().unwrap();
+    assert_eq!(
+        agents.len(),
+        5,
+        "every agent's account but the killed one's: {latency}"
+    );
+    for a in agents {
+        let i = a["id"].as_u64().unwrap() as usize;
+        assert_eq!(a["host"], want[i].as_str(), "{a}");
+        assert!(a["cpu_per_tick_us"].as_f64() > Some(0.0), "{a}");
+        assert!(a["peak_rss_kib"].as_u64() > Some(0), "{a}");
+        assert!(a["decide"]["p50"].as_f64() > Some(0.0), "{a}");
+    }
+    let cpu = &latency["cpu"];
+    assert_eq!(cpu["remote_agents_read"], 5, "{cpu}");
+    assert_eq!(
+        cpu["agents_read"], 0,
+        "none of them is on the world's host: {cpu}"
+    );
+    assert!(
+        cpu["remote_agents_per_tick_us"].as_f64() > Some(0.0),
+        "{cpu}"
+    );
 }
 
 #[test]

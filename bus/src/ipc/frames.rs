@@ -124,13 +124,14 @@ const fn max_report() -> usize {
 const fn max_final() -> usize {
     let cause = seq(codec::MAX_CAUSE_LEN, 1) + U64;
     // agent, seven latency summaries, causes, skipped, missing, lost wake-ups, Option<u64>
-    // peak RSS
+    // peak RSS, Option<(u64, u64)> CPU time
     HEADER_LEN
         + agent(MAX_AGENTS)
         + 7 * LATENCY
         + seq(codec::MAX_CAUSES, cause)
         + 3 * U64
         + (1 + U64)
+        + (1 + 2 * U64)
 }
 
 #[cfg(test)]
@@ -275,6 +276,10 @@ mod tests {
             missing_peers: u64::MAX,
             lost_wakeups: u64::MAX,
             peak_rss_kib: Some(u64::MAX),
+            cpu: Some(hawk_model::msg::ProcessCpu {
+                ns: u64::MAX,
+                ticks: u64::MAX,
+            }),
         }
     }
 

@@ -67,5 +67,6 @@ pub fn account(agent: u32) -> AgentFinal {
         missing_peers: 0,
         lost_wakeups: 0,
         peak_rss_kib: Some(1000 + u64::from(agent)),
+        cpu: None,
     }
 }

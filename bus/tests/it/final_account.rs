@@ -34,6 +34,10 @@ fn account() -> AgentFinal {
         missing_peers: 7,
         lost_wakeups: 2,
         peak_rss_kib: Some(12_345),
+        cpu: Some(hawk_model::msg::ProcessCpu {
+            ns: 9_876_543,
+            ticks: 321,
+        }),
     }
 }
 

@@ -86,7 +86,8 @@ fn over_iceoryx2(spec: &RunSpec) -> EventLog {
             std::thread::spawn(move || {
                 let mut port = ipc::agent_port_with(&run, id, n, max_delay).expect("agent port");
                 let mut step = AgentStep::new(mem, false, false);
-                serve(&mut port, &mut step, Duration::from_secs(30)).expect("agent serves");
+                serve(&mut port, &mut step, Duration::from_secs(30), &mut None)
+                    .expect("agent serves");
             })
         })
         .collect();
