@@ -41,7 +41,11 @@
 //! a shorter tick deadline) before that link is closed: a dead link can hold the world, or
 //! the router's forwarding of the live agents' radio, for that long and no longer. A link
 //! that drops for less than the lease and comes back loses nothing (TCP resends what was
-//! queued), so in lockstep the run's bytes are those of a run without the drop.
+//! queued), so in lockstep the run's bytes are those of a run without the drop. An agent
+//! whose link was closed is not taken back: its UAV stays lost (its presence once gone, the
+//! world gives it no more ticks), and the agent itself, its world gone, exits. Only an agent
+//! whose link stayed up and that answers again, as after a stall, is re-admitted by the
+//! world's missed-ticks rule.
 //!
 //! Who may speak ([`auth`]): with the run's key every frame is tagged and every join proves
 //! the key; a frame whose tag does not verify is rejected and counted. Without a key (the
