@@ -348,6 +348,7 @@ fn a_cut_host_costs_exactly_its_own_uavs_at_the_tick_the_rule_gives() {
         .filter(|e| e["kind"] == "lost")
         .map(|e| (e["agent"].as_i64().unwrap(), e["tick"].as_i64().unwrap()))
         .collect();
+    eprintln!("last reports {last:?}, lost (agent, tick) {lost:?}, M = {M}");
     let mut lost_ids: Vec<i64> = lost.iter().map(|l| l.0).collect();
     lost_ids.sort();
     assert_eq!(lost_ids, [3, 4, 5], "exactly host 2's UAVs: {lost:?}");
@@ -389,6 +390,7 @@ fn a_stranger_on_the_router_is_rejected_counted_and_changes_no_byte() {
     in_process(&PAPER, &reference);
     assert!(same_bytes(&out, &reference), "the stranger changed the run");
     let s = summary(&out);
+    eprintln!("what the stranger's frames met: {}", s["bus"]);
     let counted = |v: &Value| v["unauthenticated"].as_u64().unwrap_or(0);
     assert!(counted(&s["bus"]["world"]["rejected"]) > 0, "{}", s["bus"]);
     for cause in ["join_unauthenticated", "join_replayed"] {

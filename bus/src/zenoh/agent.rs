@@ -231,11 +231,18 @@ impl ZenohAgent {
             count(&mut self.stats.rejected, "unauthenticated");
             return false;
         };
+        // Newer than the tick already found in this wait, too: a copy of it (a replay by a
+        // session on the router) is an old tick, not a skipped one.
+        let newest_seen = if found {
+            Some(newest.observation.tick)
+        } else {
+            self.last_tick
+        };
         let fresh = accept_tick(
             bytes,
             self.n_agents,
             self.id,
-            self.last_tick,
+            newest_seen,
             &mut self.tick_scratch,
             &mut self.stats,
             &mut self.other_version,
