@@ -156,6 +156,16 @@ pub fn run(args: &[&str]) -> Output {
     Group::start(args).finish()
 }
 
+/// `hawk run CONFIG MODE… EXTRA… --out OUT`; panics unless the run finished (exit 0 or 1).
+pub fn run_mode(config: &str, mode: &[&str], extra: &[&str], out: &Path) {
+    let mut a = vec!["run", config, "--no-plots", "--quiet", "--force"];
+    a.extend_from_slice(mode);
+    a.extend_from_slice(extra);
+    a.extend(["--out", out.to_str().unwrap()]);
+    let o = run(&a);
+    assert!(matches!(o.status.code(), Some(0 | 1)), "{a:?}: {o:?}");
+}
+
 pub fn summary(out: &Path) -> serde_json::Value {
     let text = std::fs::read_to_string(out.join("summary.json")).expect("summary.json");
     serde_json::from_str(&text).expect("summary json")

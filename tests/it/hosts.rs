@@ -219,13 +219,9 @@ impl Drop for Proc {
     }
 }
 
-/// The same run in-process, for the bytes.
+/// The same run (`args`: the config, then flags) in-process, for the bytes.
 fn in_process(args: &[&str], out: &Path) {
-    let mut a = vec!["run", "--in-process", "--no-plots", "--quiet", "--force"];
-    a.extend_from_slice(args);
-    a.extend(["--out", out.to_str().unwrap()]);
-    let o = common::run(&a);
-    assert!(matches!(o.status.code(), Some(0 | 1)), "{o:?}");
+    common::run_mode(args[0], &["--in-process"], &args[1..], out);
 }
 
 fn same_bytes(a: &Path, b: &Path) -> bool {

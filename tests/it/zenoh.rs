@@ -6,7 +6,7 @@
 
 use crate::common;
 
-use common::{out_dir, run, summary, Group, WATCHDOG};
+use common::{out_dir, run, run_mode, summary, Group, WATCHDOG};
 use hawk_output::summary::WALL_CLOCK_FIELDS;
 use nix::sys::signal::{kill, killpg, Signal};
 use serde_json::Value;
@@ -25,16 +25,6 @@ fn code(o: &Output) -> Option<i32> {
 fn free_port() -> u16 {
     let l = std::net::TcpListener::bind(("127.0.0.1", 0)).unwrap();
     l.local_addr().unwrap().port()
-}
-
-/// `hawk run CONFIG MODE… EXTRA… --out OUT`; panics unless the run finished (exit 0 or 1).
-fn run_mode(config: &str, mode: &[&str], extra: &[&str], out: &Path) {
-    let mut a = vec!["run", config, "--no-plots", "--quiet", "--force"];
-    a.extend_from_slice(mode);
-    a.extend_from_slice(extra);
-    a.extend(["--out", out.to_str().unwrap()]);
-    let o = run(&a);
-    assert!(matches!(code(&o), Some(0 | 1)), "{a:?}: {o:?}");
 }
 
 /// The summary without wall-clock fields and the mode: what must replay exactly.

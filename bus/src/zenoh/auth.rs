@@ -96,27 +96,24 @@ impl RunKey {
         HmacSha256::new_from_slice(&self.0).expect("HMAC accepts any key length")
     }
 
-    /// A proof of this key over `parts` under `label` (hex): what the join's messages carry.
-    pub(crate) fn prove(&self, label: &str, parts: &[&[u8]]) -> String {
+    /// The MAC of this key over `label` and `parts`, each length-prefixed.
+    fn over(&self, label: &str, parts: &[&[u8]]) -> HmacSha256 {
         let mut mac = self.mac();
         absorb(&mut mac, label.as_bytes());
         for part in parts {
             absorb(&mut mac, part);
         }
-        hex::encode(mac.finalize().into_bytes())
+        mac
+    }
+
+    /// A proof of this key over `parts` under `label` (hex): what the join's messages carry.
+    pub(crate) fn prove(&self, label: &str, parts: &[&[u8]]) -> String {
+        hex::encode(self.over(label, parts).finalize().into_bytes())
     }
 
     /// Whether `proof` is this key's over `parts` under `label` (compared in constant time).
     pub(crate) fn verifies(&self, proof: &str, label: &str, parts: &[&[u8]]) -> bool {
-        let Ok(tag) = hex::decode(proof) else {
-            return false;
-        };
-        let mut mac = self.mac();
-        absorb(&mut mac, label.as_bytes());
-        for part in parts {
-            absorb(&mut mac, part);
-        }
-        mac.verify_slice(&tag).is_ok()
+        hex::decode(proof).is_ok_and(|tag| self.over(label, parts).verify_slice(&tag).is_ok())
     }
 }
 

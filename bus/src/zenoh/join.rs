@@ -146,6 +146,18 @@ pub struct Refusal {
     pub(crate) cause: Option<&'static str>,
 }
 
+impl Refusal {
+    /// A refusal of this build for `reason`.
+    fn new(reason: impl Into<String>) -> Refusal {
+        Refusal {
+            protocol: PROTOCOL_VERSION,
+            reason: reason.into(),
+            challenge: None,
+            cause: None,
+        }
+    }
+}
+
 /// An agent admitted to a run: its session (a client of the world) and the run.
 pub struct Joined {
     /// The agent's zenoh session.
@@ -323,12 +335,7 @@ impl Desk {
     /// served: an id once given stays given for the run (a restarted agent cannot rejoin,
     /// as over iceoryx2).
     pub(crate) fn answer(&mut self, key_id: Option<u32>, body: &[u8]) -> Result<Setup, Refusal> {
-        let refuse = |reason: String| Refusal {
-            protocol: PROTOCOL_VERSION,
-            reason,
-            challenge: None,
-            cause: None,
-        };
+        let refuse = Refusal::new;
         let request: JoinRequest = serde_json::from_slice(body)
             .map_err(|e| refuse(format!("the join request is not readable: {e}")))?;
         if request.protocol != PROTOCOL_VERSION {
@@ -379,10 +386,8 @@ impl Desk {
             return Ok(());
         };
         let refuse = |reason: &str, cause| Refusal {
-            protocol: PROTOCOL_VERSION,
-            reason: reason.to_owned(),
-            challenge: None,
             cause: Some(cause),
+            ..Refusal::new(reason)
         };
         let Some(challenge) = &request.challenge else {
             let fresh = nonce();
@@ -391,10 +396,8 @@ impl Desk {
             }
             self.challenges.push_back(fresh.clone());
             return Err(Refusal {
-                protocol: PROTOCOL_VERSION,
-                reason: "this run needs the run's key".into(),
                 challenge: Some(fresh),
-                cause: None,
+                ..Refusal::new("this run needs the run's key")
             });
         };
         let Some(at) = self.challenges.iter().position(|c| c == challenge) else {
