@@ -18,6 +18,8 @@ pub(crate) struct ReportJudge {
     early_finals: Vec<Option<AgentFinal>>,
     /// The protocol version of a frame refused during the current collect.
     other_version: Option<u32>,
+    /// The tick of the latest collect: an agent's report of an earlier one is stale.
+    collecting: u64,
 }
 
 impl ReportJudge {
@@ -27,12 +29,29 @@ impl ReportJudge {
             stats: WorldStats::default(),
             early_finals: vec![None; n_agents],
             other_version: None,
+            collecting: 0,
         }
     }
 
-    /// A collect of one tick's reports begins.
-    pub(crate) fn start_collect(&mut self) {
+    /// A collect of tick `tick`'s reports begins.
+    pub(crate) fn start_collect(&mut self, tick: u64) {
         self.other_version = None;
+        self.collecting = tick;
+    }
+
+    /// Whether `bytes` is a report of a tick before the latest collect's, counted stale if
+    /// so: what a transport that queues an agent's frames between collects drops on arrival.
+    /// An agent reports its ticks in order, so only a late report or a copy of an old one
+    /// (a replay by a session on the zenoh router) is older; kept, a burst of them could push
+    /// the agent's report of the tick being collected out of a bounded queue, and the world
+    /// would wait its whole deadline for a report it had received. Anything else, a broken
+    /// frame too, is left for [`Self::report`] to judge and count.
+    pub(crate) fn outdated(&mut self, bytes: &[u8]) -> bool {
+        let old = matches!(codec::peek_report(bytes), Ok((_, t)) if t < self.collecting);
+        if old {
+            self.stats.stale_reports += 1;
+        }
+        old
     }
 
     /// A collect ended with `missing` agents that gave no report: they are counted, and if

@@ -188,7 +188,10 @@ impl Proc {
             if let Some(s) = self.child.try_wait().unwrap() {
                 break s;
             }
-            assert!(start.elapsed() < WATCHDOG, "watchdog: still running");
+            if start.elapsed() > WATCHDOG {
+                let said: Vec<String> = self.lines.try_iter().collect();
+                panic!("watchdog: still running; it said:\n{}", said.join("\n"));
+            }
             std::thread::sleep(Duration::from_millis(10));
         };
         // The reader thread ends with the pipe.
@@ -224,11 +227,31 @@ fn in_process(args: &[&str], out: &Path) {
     common::run_mode(args[0], &["--in-process"], &args[1..], out);
 }
 
-fn same_bytes(a: &Path, b: &Path) -> bool {
-    ["agents.csv", "world.csv"].iter().all(|f| {
-        let x = std::fs::read(a.join(f)).unwrap();
-        !x.is_empty() && x == std::fs::read(b.join(f)).unwrap()
-    })
+/// Where the run in `a` first parts from the one in `b` (file, line and both rows), with the
+/// summary's events and deaths; None where agents.csv and world.csv are byte-identical.
+fn first_difference(a: &Path, b: &Path) -> Option<String> {
+    for f in ["agents.csv", "world.csv"] {
+        let x = std::fs::read_to_string(a.join(f)).unwrap();
+        let y = std::fs::read_to_string(b.join(f)).unwrap();
+        if !x.is_empty() && x == y {
+            continue;
+        }
+        let (mut xs, mut ys) = (x.lines(), y.lines());
+        let mut line = 1;
+        let (here, there) = loop {
+            match (xs.next(), ys.next()) {
+                (Some(p), Some(q)) if p == q => line += 1,
+                (p, q) => break (p.unwrap_or("(end)"), q.unwrap_or("(end)")),
+            }
+        };
+        let s = summary(a);
+        return Some(format!(
+            "{f} line {line}:\n  here      {here}\n  reference {there}\n\
+             events {}\ndeaths {}\nbus {}",
+            s["events"], s["processes"]["deaths"], s["bus"]
+        ));
+    }
+    None
 }
 
 /// Plays `args` with the world on host 0 and six agents on hosts 1 and 2; `during` acts on
@@ -271,7 +294,9 @@ fn three_hosts_play_the_in_process_run_byte_for_byte() {
     args.extend(["--kill", "4@20"]);
     play(&hosts, &args, &out, |_| {});
     in_process(&args, &reference);
-    assert!(same_bytes(&out, &reference), "differs from in-process");
+    if let Some(d) = first_difference(&out, &reference) {
+        panic!("differs from in-process: {d}");
+    }
     let s = summary(&out);
     let want: Vec<String> = (0..6).map(|i| hosts.ns(1 + i / 3)).collect();
     assert_eq!(s["processes"]["agent_hosts"], serde_json::json!(want));
@@ -317,7 +342,9 @@ fn a_flap_shorter_than_the_lease_changes_no_byte() {
         h.cable(2, true);
     });
     in_process(&PAPER, &reference);
-    assert!(same_bytes(&out, &reference), "a 0.5 s flap changed the run");
+    if let Some(d) = first_difference(&out, &reference) {
+        panic!("a 0.5 s flap changed the run: {d}");
+    }
     let s = summary(&out);
     assert!(
         s["processes"]["deaths"].as_array().unwrap().is_empty(),
@@ -384,7 +411,9 @@ fn a_stranger_on_the_router_is_rejected_counted_and_changes_no_byte() {
     assert_eq!(code, Some(0), "the stranger: {err}");
     assert!(err.contains("stranger: joined no run"), "{err}");
     in_process(&PAPER, &reference);
-    assert!(same_bytes(&out, &reference), "the stranger changed the run");
+    if let Some(d) = first_difference(&out, &reference) {
+        panic!("the stranger changed the run: {d}");
+    }
     let s = summary(&out);
     eprintln!("what the stranger's frames met: {}", s["bus"]);
     let counted = |v: &Value| v["unauthenticated"].as_u64().unwrap_or(0);
@@ -407,10 +436,11 @@ fn a_stranger_on_the_router_is_rejected_counted_and_changes_no_byte() {
 }
 
 /// Not a test: the stranger of the test above, started by it on another host. A session of
-/// its own on the world's router, without the key: it copies every frame of the run it hears
-/// back onto the same key, as heard (a replay), with its tag torn off (a valid frame of an
-/// unkeyed run) and with a wrong tag; ends the run and kills agent 0 with frames of its own;
-/// and asks to fly UAV 0 with a made-up proof.
+/// its own on the world's router, without the key: every 100 ms it copies every frame of the
+/// run it heard back onto the same key as heard (replays, in bursts of old ticks behind the
+/// current ones), and every seventh also with its tag torn off (a valid frame of an unkeyed
+/// run) and with a wrong tag; ends the run and kills agent 0 with frames of its own; and asks
+/// to fly UAV 0 with a made-up proof.
 #[test]
 #[ignore = "a helper: the stranger of a_stranger_on_the_router_is_rejected_counted_and_changes_no_byte"]
 fn stranger() {
@@ -423,6 +453,8 @@ fn stranger() {
     let (tx, heard) = mpsc::channel::<(String, Vec<u8>)>();
     let _sub = session
         .declare_subscriber(format!("hawk/{run}/**"))
+        // Not its own copies: it would copy them again, without end.
+        .allowed_origin(zenoh::sample::Locality::Remote)
         .callback(move |s| {
             let _ = tx.send((
                 s.key_expr().to_string(),
@@ -459,24 +491,29 @@ fn stranger() {
         .declare_token(format!("hawk/{run}/alive/agent/3"))
         .wait()
         .unwrap();
+    // In bursts, as a stranger that was off the CPU for a while: what it heard in the last
+    // 100 ms, every frame again as heard, and every seventh torn and with a wrong tag too.
     let start = Instant::now();
     let mut copied = 0;
     while start.elapsed() < Duration::from_secs(4) {
-        let Ok((key, frame)) = heard.recv_timeout(Duration::from_millis(100)) else {
-            continue;
-        };
-        if key.ends_with("/end") || copied % 7 != 0 {
+        std::thread::sleep(Duration::from_millis(100));
+        for (key, frame) in heard.try_iter() {
+            if key.ends_with("/end") {
+                continue;
+            }
             copied += 1;
-            continue;
-        }
-        copied += 1;
-        let torn = frame[..frame.len().saturating_sub(16)].to_vec();
-        let mut wrong = frame.clone();
-        if let Some(last) = wrong.last_mut() {
-            *last ^= 0x5a;
-        }
-        for bytes in [frame, torn, wrong] {
-            session.put(key.as_str(), bytes).wait().unwrap();
+            let mut copies = vec![frame.clone()];
+            if copied % 7 == 0 {
+                let mut wrong = frame.clone();
+                if let Some(last) = wrong.last_mut() {
+                    *last ^= 0x5a;
+                }
+                copies.push(frame[..frame.len().saturating_sub(16)].to_vec());
+                copies.push(wrong);
+            }
+            for bytes in copies {
+                session.put(key.as_str(), bytes).wait().unwrap();
+            }
         }
     }
     for (key, bytes) in [("end", vec![0u8; 16]), ("kill/0", vec![])] {

@@ -272,7 +272,17 @@ pub fn decode_into<M: Wire>(
 /// tick and decode — allocate, validate — only the frames the radio actually delivers.
 /// The full frame is still checked by [`decode`] before anything uses it.
 pub fn peek_peer(bytes: &[u8]) -> Result<(u32, u64), CodecError> {
-    let payload = payload_of(bytes, MessageKind::PeerMessage)?;
+    peek_sender_tick(bytes, MessageKind::PeerMessage)
+}
+
+/// The agent and tick of a report frame, read as [`peek_peer`] reads a peer message's: what
+/// the world needs to drop a report older than the tick it collects without decoding it.
+pub fn peek_report(bytes: &[u8]) -> Result<(u32, u64), CodecError> {
+    peek_sender_tick(bytes, MessageKind::AgentReport)
+}
+
+fn peek_sender_tick(bytes: &[u8], kind: MessageKind) -> Result<(u32, u64), CodecError> {
+    let payload = payload_of(bytes, kind)?;
     let ((sender, tick), _) = bincode::serde::decode_from_slice::<(u32, u64), _>(payload, config())
         .map_err(|e| CodecError::Payload(e.to_string()))?;
     Ok((sender, tick))

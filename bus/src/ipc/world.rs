@@ -389,7 +389,7 @@ impl WorldPort for IpcWorld {
         deadline: Duration,
         out: &mut Vec<AgentReport>,
     ) -> Result<(), TransportError> {
-        self.judge.start_collect();
+        self.judge.start_collect(tick);
         let missing = self.gather(
             expected,
             deadline,

@@ -21,7 +21,9 @@ use std::sync::{Arc, Mutex, PoisonError};
 use std::time::{Duration, Instant};
 
 /// Report frames kept per agent between collects: in lockstep one is in flight; the spare
-/// absorbs a late one and the end-of-run account that follows the last report.
+/// absorbs a late one and the end-of-run account that follows the last report. Reports of
+/// ticks before the one collected are dropped on arrival ([`ReportJudge::outdated`]), so
+/// copies replayed by another session on the router cannot fill it.
 const QUEUED: usize = 4;
 
 /// What zenoh's threads hand the world's thread.
@@ -256,6 +258,9 @@ impl ZenohWorld {
     fn apply(&mut self, ev: Event) {
         match ev {
             Event::Report(Some(i), frame) if (i as usize) < self.n_agents => {
+                if self.judge.outdated(&frame) {
+                    return;
+                }
                 let q = &mut self.queued[i as usize];
                 if q.len() == QUEUED {
                     q.pop_front();
@@ -453,7 +458,7 @@ impl WorldPort for ZenohWorld {
         deadline: Duration,
         out: &mut Vec<AgentReport>,
     ) -> Result<(), TransportError> {
-        self.judge.start_collect();
+        self.judge.start_collect(tick);
         let missing = self.gather(expected, deadline, true, out, |w, i| w.drain(i, tick))?;
         self.judge.end_collect(missing)
     }

@@ -238,6 +238,43 @@ pub fn an_agent_speaks_only_as_itself<F: Fixture>() {
     );
 }
 
+/// Copies of an agent's old reports that land behind its report of the tick being collected
+/// (a replay by another session on the router) are counted stale and do not push that report
+/// out of what the world keeps between collects: the world does not wait its deadline for a
+/// report it has. Over zenoh only: an iceoryx2 report service has one publisher, the agent's
+/// own, and an honest agent reports its ticks in order, so its subscriber's bounded buffer
+/// (safe overflow drops the oldest) only ever drops what is older.
+pub fn old_reports_behind_the_current_one_do_not_push_it_out<F: Fixture>() {
+    let (mut world, mut agents) = F::open("replayed", 2);
+    for k in 0..2u64 {
+        world
+            .publish(&[tick(k, 0, vec![]), tick(k, 1, vec![])])
+            .unwrap();
+        answer_all(&mut agents, k);
+        assert_eq!(
+            world.collect(k, &[0, 1], WAIT).unwrap(),
+            reports(k, &[0, 1])
+        );
+    }
+    world
+        .publish(&[tick(2, 0, vec![]), tick(2, 1, vec![])])
+        .unwrap();
+    answer_all(&mut agents, 2);
+    let old = codec::encode(&report(1, 0), 2).unwrap();
+    for _ in 0..8 {
+        agents[0].raw(OwnService::Report, &old).unwrap();
+    }
+    // Everything in before the world looks: the copies arrive in one batch with the report.
+    std::thread::sleep(Duration::from_millis(300));
+    assert_eq!(
+        world.collect(2, &[0, 1], DEADLINE).unwrap(),
+        reports(2, &[0, 1]),
+        "{:?}",
+        world.stats()
+    );
+    assert!(world.stats().stale_reports >= 8, "{:?}", world.stats());
+}
+
 /// The end of the run: every agent waiting sees it, and each agent's account, and only its
 /// own, reaches the world.
 pub fn the_end_of_the_run_brings_the_accounts<F: Fixture>() {
@@ -389,6 +426,11 @@ mod over_zenoh {
     raw_ports!(ZenohWorld, ZenohAgent);
 
     contract!(keeps, Zenoh);
+
+    #[test]
+    fn old_reports_behind_the_current_one_do_not_push_it_out() {
+        super::old_reports_behind_the_current_one_do_not_push_it_out::<Zenoh>();
+    }
 }
 
 /// The suite has teeth: an agent port that skips the own-id check (it sends whatever it is
