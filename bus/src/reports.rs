@@ -46,6 +46,7 @@ impl ReportJudge {
     /// the agent's report of the tick being collected out of a bounded queue, and the world
     /// would wait its whole deadline for a report it had received. Anything else, a broken
     /// frame too, is left for [`Self::report`] to judge and count.
+    #[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
     pub(crate) fn outdated(&mut self, bytes: &[u8]) -> bool {
         let old = matches!(codec::peek_report(bytes), Ok((_, t)) if t < self.collecting);
         if old {

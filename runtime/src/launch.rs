@@ -6,7 +6,7 @@
 use super::setup::{RunFile, RunSetup, WorldDuties, TICK_DEADLINE_S};
 use super::stale::{clean_stale_runs, RUN_LABEL};
 use crate::error::{Classify, Failure};
-use crate::process::{describe, Children};
+use crate::process::{describe, Children, Placed};
 use anyhow::{anyhow, Context};
 use hawk_bus::ipc;
 use hawk_bus::run::RunId;
@@ -14,6 +14,7 @@ use hawk_bus::zenoh::Endpoint;
 use hawk_engine::RunSpec;
 use hawk_output::folder::{partial_name, FolderOptions};
 use std::ffi::OsString;
+use std::net::{IpAddr, Ipv4Addr};
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -33,8 +34,79 @@ const WATCH: Duration = Duration::from_millis(10);
 /// After the world ended: how long the agents may take to notice and exit.
 const AGENTS_EXIT: Duration = Duration::from_secs(10);
 
+/// Where a multi-process run's processes go: by default all on this host, a zenoh world on
+/// 127.0.0.1.
+#[derive(Debug, Clone, Default)]
+pub struct Placement {
+    /// Over zenoh: the address of this host the world listens on (a free port on it is
+    /// taken); None: 127.0.0.1. Off loopback the run is keyed: with the key in
+    /// `HAWK_RUN_KEY` if set, else with a fresh one made for the run and handed to every
+    /// process in its environment.
+    pub listen: Option<IpAddr>,
+    /// Agent i's command line starts with `agents_via[i % len]` (e.g. `ip netns exec NS`: the
+    /// agent on another host of `tools/netns/hosts`); none: the plain command.
+    pub agents_via: Vec<Vec<String>>,
+}
+
+impl Placement {
+    /// Splits each `--agents-via` command at white space; an empty one is bad input.
+    pub fn new(listen: Option<IpAddr>, agents_via: &[String]) -> anyhow::Result<Placement> {
+        let agents_via = agents_via
+            .iter()
+            .map(|cmd| {
+                let words: Vec<String> = cmd.split_whitespace().map(str::to_owned).collect();
+                anyhow::ensure!(!words.is_empty(), "--agents-via: an empty command");
+                Ok(words)
+            })
+            .collect::<anyhow::Result<_>>()?;
+        Ok(Placement { listen, agents_via })
+    }
+
+    /// What agent `id` is started after.
+    pub fn agent_via(&self, id: usize) -> &[String] {
+        match self.agents_via.len() {
+            0 => &[],
+            k => &self.agents_via[id % k],
+        }
+    }
+
+    /// Whether the zenoh world listens off loopback, where the run needs a key.
+    pub fn keyed(&self) -> bool {
+        self.listen.is_some_and(|ip| !ip.is_loopback())
+    }
+
+    /// The world's endpoint: a port free a moment ago on the listen address (the OS's choice).
+    /// The world binds it a few ms later; another process taking it in between makes the
+    /// world fail with "cannot listen on …", not a hang.
+    pub fn free_endpoint(&self) -> anyhow::Result<Endpoint> {
+        let ip = self.listen.unwrap_or(IpAddr::V4(Ipv4Addr::LOCALHOST));
+        let what = || format!("finding a free port on {ip}");
+        let port = std::net::TcpListener::bind((ip, 0))
+            .with_context(what)?
+            .local_addr()
+            .with_context(what)?
+            .port();
+        let at = match ip {
+            IpAddr::V4(v4) => format!("tcp/{v4}:{port}"),
+            IpAddr::V6(v6) => format!("tcp/[{v6}]:{port}"),
+        };
+        Endpoint::parse(&at).map_err(|e| anyhow!(e))
+    }
+
+    /// The environment of every process of a keyed run: `HAWK_RUN_KEY` as given, or a fresh
+    /// key; nothing to add to an unkeyed run.
+    pub fn key_env(&self) -> anyhow::Result<Vec<(OsString, OsString)>> {
+        #[cfg(feature = "zenoh")]
+        if self.keyed() && std::env::var_os(hawk_bus::zenoh::KEY_ENV).is_none() {
+            let key = hawk_bus::zenoh::RunKey::fresh()?;
+            return Ok(vec![(hawk_bus::zenoh::KEY_ENV.into(), key.env_value())]);
+        }
+        Ok(Vec::new())
+    }
+}
+
 /// What a multi-process run needs of `hawk run`'s flags beyond the spec and the folder.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct LaunchOptions {
     /// The world also writes `deliveries.csv` (`--log-deliveries`, `--rerun`).
     pub log_deliveries: bool,
@@ -46,6 +118,8 @@ pub struct LaunchOptions {
     pub transport: Transport,
     /// `--no-latency`: the world and the agents time nothing per tick.
     pub no_latency: bool,
+    /// Where the processes go.
+    pub placement: Placement,
 }
 
 /// Plays `spec` with the world and every UAV in their own processes; Ok(true) on mission
@@ -131,6 +205,7 @@ fn supervise(
         ]
     };
     let mut w = role("run-world");
+    let mut key_env = Vec::new();
     match opts.transport {
         Transport::Iceoryx2 => {
             let limits = super::ipc::tick_limits(spec);
@@ -145,7 +220,13 @@ fn supervise(
             for id in 0..n {
                 let mut a = role("run-agent");
                 a.extend(["--id".into(), id.to_string().into()]);
-                family.spawn(&format!("agent {id}"), &a).runtime()?;
+                let placed = Placed {
+                    via: opts.placement.agent_via(id).to_vec(),
+                    env: Vec::new(),
+                };
+                family
+                    .spawn_in(&format!("agent {id}"), &placed, &a)
+                    .runtime()?;
             }
             let pids: Vec<String> = family.pids().iter().map(u32::to_string).collect();
             w.extend(["--agent-pids".into(), pids.join(",").into()]);
@@ -154,7 +235,8 @@ fn supervise(
             // Local zenoh agents join as an agent on another host would (`hawk agent`): the
             // world's join answer tells them the run. They keep trying to reach the world's
             // endpoint until it listens.
-            let endpoint = free_loopback_endpoint()?;
+            let endpoint = opts.placement.free_endpoint().runtime()?;
+            key_env = opts.placement.key_env().runtime()?;
             let startup = startup_timeout(n).to_string();
             for id in 0..n {
                 let a: Vec<OsString> = vec![
@@ -170,12 +252,22 @@ fn supervise(
                     "--startup-timeout".into(),
                     startup.clone().into(),
                 ];
-                family.spawn(&format!("agent {id}"), &a).runtime()?;
+                let placed = Placed {
+                    via: opts.placement.agent_via(id).to_vec(),
+                    env: key_env.clone(),
+                };
+                family
+                    .spawn_in(&format!("agent {id}"), &placed, &a)
+                    .runtime()?;
             }
             w.extend(["--listen".into(), endpoint.to_string().into()]);
         }
     }
-    let world = family.spawn("world", &w).runtime()?;
+    let placed = Placed {
+        via: Vec::new(),
+        env: key_env,
+    };
+    let world = family.spawn_in("world", &placed, &w).runtime()?;
     let world_pid = family.pid(world);
 
     let outcome = watch(&mut family, world, run_file, stop);
@@ -200,22 +292,6 @@ fn taken_fault(run_file: &Path, i: usize) -> Option<Failure> {
 /// more for a big swarm, whose processes take longer to start.
 fn startup_timeout(n: usize) -> f64 {
     60.0 + 0.5 * n as f64
-}
-
-/// A TCP endpoint on 127.0.0.1 with a port that was free a moment ago (the OS's choice). The
-/// world binds it a few ms later; another process taking it in between makes the world fail
-/// with "cannot listen on …", not a hang.
-fn free_loopback_endpoint() -> Result<Endpoint, Failure> {
-    let probe = std::net::TcpListener::bind(("127.0.0.1", 0))
-        .context("finding a free port on 127.0.0.1")
-        .runtime()?;
-    let port = probe
-        .local_addr()
-        .context("finding a free port on 127.0.0.1")
-        .runtime()?
-        .port();
-    drop(probe);
-    Endpoint::parse(&format!("tcp/127.0.0.1:{port}")).map_err(|e| Failure::Runtime(anyhow!(e)))
 }
 
 /// Waits for the world to finish and the agents to follow. An agent that ends while the
@@ -292,5 +368,45 @@ fn watch(
             )));
         }
         std::thread::sleep(WATCH);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Placement;
+
+    #[test]
+    fn agents_take_the_via_commands_in_turn_and_only_off_loopback_is_keyed() {
+        let p =
+            Placement::new(None, &["ip netns exec a".into(), " taskset  -c 1 ".into()]).unwrap();
+        let via: Vec<&[String]> = (0..3).map(|i| p.agent_via(i)).collect();
+        assert_eq!(via[0], ["ip", "netns", "exec", "a"]);
+        assert_eq!(via[1], ["taskset", "-c", "1"]);
+        assert_eq!(via[2], via[0]);
+        assert!(Placement::default().agent_via(5).is_empty());
+        assert!(!p.keyed() && !Placement::default().keyed());
+        let lo = Placement::new(Some("127.0.0.1".parse().unwrap()), &[]).unwrap();
+        let off = Placement::new(Some("192.0.2.1".parse().unwrap()), &[]).unwrap();
+        assert!(!lo.keyed() && off.keyed());
+        assert!(lo.free_endpoint().unwrap().is_loopback());
+        let err = Placement::new(None, &["  ".into()]).unwrap_err();
+        assert!(err.to_string().contains("--agents-via"), "{err}");
+    }
+
+    #[cfg(feature = "zenoh")]
+    #[test]
+    fn a_keyed_run_hands_its_processes_a_fresh_key_unless_one_is_given() {
+        let off = Placement::new(Some("192.0.2.1".parse().unwrap()), &[]).unwrap();
+        let given = std::env::var_os(hawk_bus::zenoh::KEY_ENV).is_some();
+        let env = off.key_env().unwrap();
+        if given {
+            assert!(env.is_empty(), "the given key is inherited");
+        } else {
+            assert_eq!(env.len(), 1);
+            assert_eq!(env[0].0, hawk_bus::zenoh::KEY_ENV);
+            assert_eq!(env[0].1.len(), 64);
+            assert_ne!(env, off.key_env().unwrap(), "a fresh key per run");
+        }
+        assert!(Placement::default().key_env().unwrap().is_empty());
     }
 }

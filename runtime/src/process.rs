@@ -77,6 +77,16 @@ pub fn set_child_command(argv: Vec<String>) -> Result<(), String> {
     }
 }
 
+/// Where and with what a child is started beyond [`Children::spawn`]'s defaults.
+#[derive(Debug, Clone, Default)]
+pub struct Placed {
+    /// The command its line starts with (e.g. `ip netns exec NS`, `taskset -c 1`): one that
+    /// runs the rest of the line in place (exec), so that the child stays this process's.
+    pub via: Vec<String>,
+    /// Variables added to its environment.
+    pub env: Vec<(OsString, OsString)>,
+}
+
 /// The processes one command started, stopped and reaped on drop if still running, so no
 /// child outlives a command that fails or panics.
 #[derive(Default)]
@@ -95,19 +105,32 @@ impl Children {
     /// Starts this same executable (or the [`set_child_command`]) with `args` (stdin closed)
     /// as child `name`; returns its index.
     pub fn spawn(&mut self, name: &str, args: &[OsString]) -> anyhow::Result<usize> {
-        let mut command = match CHILD_COMMAND.get() {
-            Some(argv) => {
-                let mut c = Command::new(&argv[0]);
-                c.args(&argv[1..]);
-                c
-            }
-            None => Command::new(std::env::current_exe().context("finding the hawk executable")?),
+        self.spawn_in(name, &Placed::default(), args)
+    }
+
+    /// As [`Self::spawn`], after `placed.via` (a command that runs the rest of its line in
+    /// place, such as `ip netns exec NS`) and with `placed.env` added to its environment.
+    pub fn spawn_in(
+        &mut self,
+        name: &str,
+        placed: &Placed,
+        args: &[OsString],
+    ) -> anyhow::Result<usize> {
+        let exe = match CHILD_COMMAND.get() {
+            Some(argv) => argv.iter().map(OsString::from).collect(),
+            None => vec![std::env::current_exe()
+                .context("finding the hawk executable")?
+                .into_os_string()],
         };
-        let child = command
+        let mut line = placed.via.iter().map(OsString::from).chain(exe);
+        let program = line.next().context("an empty child command")?;
+        let child = Command::new(&program)
+            .args(line)
             .args(args)
+            .envs(placed.env.iter().map(|(k, v)| (k, v)))
             .stdin(Stdio::null())
             .spawn()
-            .with_context(|| format!("starting the {name} process"))?;
+            .with_context(|| format!("starting the {name} process ({})", program.display()))?;
         self.procs.push(ChildProcess {
             name: name.to_owned(),
             child,

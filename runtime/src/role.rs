@@ -35,9 +35,12 @@ fn zenoh_world(listen: &str, plan: WorldPlan) -> Result<bool, Failure> {
     let endpoint = hawk_bus::zenoh::Endpoint::parse(listen)
         .map_err(|e| anyhow::anyhow!("--listen {e}"))
         .bad_input()?;
+    // The launcher hands a keyed run's key to its world in the environment.
+    let key = super::zenoh::given_key(None)?;
+    super::zenoh::check_keyed(&endpoint, key.as_ref())?;
     let link = super::zenoh::ZenohWorldLink {
         endpoint,
-        key: None,
+        key,
         announce: false,
     };
     world_main(link, plan)

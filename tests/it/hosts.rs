@@ -329,6 +329,65 @@ fn three_hosts_play_the_in_process_run_byte_for_byte() {
     );
 }
 
+/// `--agents-via` for each agent host, round robin: agent i on host 1 + i mod 2.
+fn agents_via(hosts: &Hosts) -> Vec<String> {
+    (1..3)
+        .map(|h| format!("ip netns exec {}", hosts.ns(h)))
+        .collect()
+}
+
+#[test]
+fn hawk_run_and_hawk_bench_start_their_agents_on_other_hosts() {
+    let Some(hosts) = Hosts::up('v', 3) else {
+        return;
+    };
+    let via = agents_via(&hosts);
+    let (out, reference) = (out_dir("hosts-run"), out_dir("hosts-run-ref"));
+    let mut args = vec!["run", PAPER[0], PAPER[1], PAPER[2], "--transport", "zenoh"];
+    args.extend(["--listen", "192.0.2.1", "--no-plots", "--quiet"]);
+    args.extend(["--out", out.to_str().unwrap()]);
+    for v in &via {
+        args.extend(["--agents-via", v.as_str()]);
+    }
+    // From host 0 no agent host is reachable but over the bridge, and a world off loopback
+    // refuses to start unkeyed: a run that plays had its agents there, keyed.
+    let (code, err) = hosts.hawk(0, &args).finish();
+    assert!(matches!(code, Some(0 | 1)), "hawk run: {code:?} {err}");
+    in_process(&PAPER, &reference);
+    if let Some(d) = first_difference(&out, &reference) {
+        panic!("hawk run across hosts differs from in-process: {d}");
+    }
+    let s = summary(&out);
+    assert_eq!(s["bus"]["world"]["rejected"], serde_json::json!({}), "{s}");
+
+    let bench = out_dir("hosts-bench");
+    let mut args = vec!["bench", "--transport", "zenoh", "--n", "6", "--quick"];
+    args.extend(["--listen", "192.0.2.1", "--out", bench.to_str().unwrap()]);
+    for v in &via {
+        args.extend(["--agents-via", v.as_str()]);
+    }
+    let (code, err) = hosts.hawk(0, &args).finish();
+    assert_eq!(code, Some(0), "hawk bench: {err}");
+    let b: Value =
+        serde_json::from_str(&std::fs::read_to_string(bench.join("bench.json")).unwrap()).unwrap();
+    assert_eq!(b["listen"], "192.0.2.1", "{b}");
+    assert_eq!(b["agents_via"], serde_json::json!(via), "{b}");
+    let row = &b["rows"][0];
+    assert_eq!(row["transport"], "zenoh", "{row}");
+    for leg in ["floor", "runtime"] {
+        assert!(row[leg]["ticks_per_s"].as_f64() > Some(0.0), "{leg}: {row}");
+        assert!(
+            row[leg]["cpu_per_tick_us"].as_f64() > Some(0.0),
+            "{leg}: {row}"
+        );
+    }
+    let md = std::fs::read_to_string(bench.join("bench.md")).unwrap();
+    assert!(
+        md.contains("listened on 192.0.2.1 (keyed)") && md.contains(&via[1]),
+        "{md}"
+    );
+}
+
 #[test]
 fn a_flap_shorter_than_the_lease_changes_no_byte() {
     let Some(hosts) = Hosts::up('f', 3) else {

@@ -49,6 +49,9 @@ pub enum KeyError {
         /// Why.
         source: std::io::Error,
     },
+    /// The operating system's random generator failed.
+    #[error("no key could be made: the system's random generator failed ({0})")]
+    NoRandom(String),
     /// Too few bytes to be a secret.
     #[error("{from}: a key needs at least {MIN_KEY_LEN} bytes (not counting surrounding white space), this one has {len}; make one with: head -c 32 /dev/urandom | base64 > run.key")]
     TooShort {
@@ -80,6 +83,20 @@ impl RunKey {
             source,
         })?;
         RunKey::from_bytes(&bytes, &path.display().to_string())
+    }
+
+    /// A new key of 32 bytes from the operating system's generator, written as 64 hex
+    /// digits: what a launcher makes for a run whose processes it starts itself.
+    pub fn fresh() -> Result<RunKey, KeyError> {
+        let mut bytes = [0u8; 32];
+        getrandom::fill(&mut bytes).map_err(|e| KeyError::NoRandom(e.to_string()))?;
+        Ok(RunKey(hex::encode(bytes).into_bytes()))
+    }
+
+    /// The key as the value of [`KEY_ENV`], for a process this one starts.
+    pub fn env_value(&self) -> std::ffi::OsString {
+        use std::os::unix::ffi::OsStringExt;
+        std::ffi::OsString::from_vec(self.0.clone())
     }
 
     /// The key in `--key-file` if given, else in [`KEY_ENV`] if set, else none.

@@ -244,6 +244,7 @@ pub fn an_agent_speaks_only_as_itself<F: Fixture>() {
 /// report it has. Over zenoh only: an iceoryx2 report service has one publisher, the agent's
 /// own, and an honest agent reports its ticks in order, so its subscriber's bounded buffer
 /// (safe overflow drops the oldest) only ever drops what is older.
+#[cfg(feature = "zenoh")]
 pub fn old_reports_behind_the_current_one_do_not_push_it_out<F: Fixture>() {
     let (mut world, mut agents) = F::open("replayed", 2);
     for k in 0..2u64 {

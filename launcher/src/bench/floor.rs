@@ -19,7 +19,8 @@ use hawk_bus::zenoh;
 use hawk_engine::meter::CpuMeter;
 use hawk_output::summary::CpuSection;
 use hawk_runtime::error::{Classify, Failure};
-use hawk_runtime::process::Children;
+use hawk_runtime::launch::Placement;
+use hawk_runtime::process::{Children, Placed};
 use nix::sys::prctl::set_pdeathsig;
 use nix::sys::signal::Signal;
 use std::ffi::OsString;
@@ -101,16 +102,20 @@ fn zenoh_floor_agent(args: &FloorAgentArgs, endpoint: &str) -> Result<(), Failur
     let endpoint = zenoh::Endpoint::parse(endpoint)
         .map_err(|e| anyhow!("--connect {e}"))
         .bad_input()?;
+    // A floor across hosts is keyed as the runtime's run is: the key comes in the environment.
+    let key = zenoh::RunKey::given(None)
+        .map_err(|e| anyhow!("floor agent {}: {e}", args.id))
+        .bad_input()?;
     let request = zenoh::JoinRequest::new(args.id, Some(args.run_id.clone()), String::new());
     let joined = zenoh::join(
         &endpoint,
         &request,
         startup_wait(args.n),
-        &zenoh::Link::new(None),
+        &zenoh::Link::new(key.clone()),
     )
     .map_err(|e| anyhow!("floor agent {}: {e}", args.id))
     .runtime()?;
-    let mut port = zenoh::ZenohAgent::open(joined.session, &joined.setup, args.id, None)
+    let mut port = zenoh::ZenohAgent::open(joined.session, &joined.setup, args.id, key.as_ref())
         .map_err(|e| anyhow!("floor agent {}: {e}", args.id))
         .runtime()?;
     let report = vec![0u8; args.report_bytes];
@@ -127,17 +132,28 @@ fn zenoh_floor_agent(args: &FloorAgentArgs, endpoint: &str) -> Result<(), Failur
     }
 }
 
-/// Plays `ticks` lockstep ticks with `n` floor-agent processes over zenoh on 127.0.0.1: the
-/// same barrier as [`run_floor`], through a zenoh router instead of shared memory.
+/// Plays `ticks` lockstep ticks with `n` floor-agent processes over zenoh, the world (this
+/// process) where `placed` listens and the agents where it puts them, keyed as the runtime's
+/// run would be: the same barrier as [`run_floor`], through a zenoh router instead of shared
+/// memory.
 #[cfg(feature = "zenoh")]
-pub fn run_floor_zenoh(n: usize, ticks: u64, frames: &Frames) -> anyhow::Result<FloorRun> {
+pub fn run_floor_zenoh(
+    n: usize,
+    ticks: u64,
+    frames: &Frames,
+    placed: &Placement,
+) -> anyhow::Result<FloorRun> {
     let sampler = RssSampler::start(std::process::id());
     let run = RunId::unique("floor");
-    let probe = std::net::TcpListener::bind(("127.0.0.1", 0)).context("finding a free port")?;
-    let port_no = probe.local_addr().context("finding a free port")?.port();
-    drop(probe);
-    let endpoint =
-        zenoh::Endpoint::parse(&format!("tcp/127.0.0.1:{port_no}")).map_err(|e| anyhow!(e))?;
+    let endpoint = placed.free_endpoint()?;
+    let key_env = placed.key_env()?;
+    let key = match key_env.first() {
+        Some((_, value)) => Some(zenoh::RunKey::from_bytes(
+            value.as_encoded_bytes(),
+            "the floor's key",
+        )?),
+        None => zenoh::RunKey::given(None)?,
+    };
     let setup = zenoh::Setup {
         run: run.to_string(),
         protocol: hawk_model::msg::PROTOCOL_VERSION,
@@ -146,9 +162,9 @@ pub fn run_floor_zenoh(n: usize, ticks: u64, frames: &Frames) -> anyhow::Result<
         payload: String::new(),
         proof: None,
     };
-    let mut world = zenoh::ZenohWorld::listen(&endpoint, setup, zenoh::Link::new(None))
+    let mut world = zenoh::ZenohWorld::listen(&endpoint, setup, zenoh::Link::new(key))
         .context("opening the floor world")?;
-    let kids = spawn_agents(&run, n, frames, Some(&endpoint))?;
+    let kids = spawn_agents(&run, n, frames, Some(&endpoint), placed, &key_env)?;
     world
         .wait_for_agents(startup_wait(n))
         .context("floor agents joining")?;
@@ -196,6 +212,8 @@ fn spawn_agents(
     n: usize,
     frames: &Frames,
     connect: Option<&zenoh::Endpoint>,
+    placed: &Placement,
+    env: &[(OsString, OsString)],
 ) -> anyhow::Result<Children> {
     let mut kids = Children::with_capacity(n);
     for id in 0..n {
@@ -216,7 +234,11 @@ fn spawn_agents(
             args.extend(["--connect".to_owned(), endpoint.to_string()]);
         }
         let args: Vec<OsString> = args.into_iter().map(OsString::from).collect();
-        kids.spawn(&format!("floor agent {id}"), &args)?;
+        let how = Placed {
+            via: placed.agent_via(id).to_vec(),
+            env: env.to_vec(),
+        };
+        kids.spawn_in(&format!("floor agent {id}"), &how, &args)?;
     }
     Ok(kids)
 }
@@ -341,23 +363,34 @@ pub struct FloorRun {
 }
 
 /// Plays `ticks` lockstep ticks with `n` floor-agent processes.
-pub fn run_floor(n: usize, ticks: u64, frames: &Frames) -> anyhow::Result<FloorRun> {
+pub fn run_floor(
+    n: usize,
+    ticks: u64,
+    frames: &Frames,
+    placed: &Placement,
+) -> anyhow::Result<FloorRun> {
     let run = RunId::unique("floor");
-    let result = floor_run(&run, n, ticks, frames);
+    let result = floor_run(&run, n, ticks, frames, placed);
     let cleaned = ipc::remove_run(&run);
     let r = result?;
     cleaned.map_err(|e| anyhow!("cleaning the floor's shared memory: {e}"))?;
     Ok(r)
 }
 
-fn floor_run(run: &RunId, n: usize, ticks: u64, frames: &Frames) -> anyhow::Result<FloorRun> {
+fn floor_run(
+    run: &RunId,
+    n: usize,
+    ticks: u64,
+    frames: &Frames,
+    placed: &Placement,
+) -> anyhow::Result<FloorRun> {
     let sampler = RssSampler::start(std::process::id());
     let samples = usize::try_from(frames.limits.max_delay).unwrap_or(usize::MAX - 3) + 3;
     let tick_bytes = frames.ticks.iter().map(Vec::len).max().unwrap_or(0);
     hawk_runtime::process::check_capacity(n, frames.radio_bytes, samples, tick_bytes)?;
     let mut world =
         ipc::world_port_with(run, n, &frames.limits).context("opening the floor world's ports")?;
-    let kids = spawn_agents(run, n, frames, None)?;
+    let kids = spawn_agents(run, n, frames, None, placed, &[])?;
     world
         .wait_for_agents(startup_wait(n))
         .context("floor agents connecting")?;

@@ -209,11 +209,15 @@ pub struct Runtime {
 
 /// How the runtime leg runs `hawk run`.
 #[derive(Debug, Clone, Copy)]
-pub struct RuntimeLeg {
+pub struct RuntimeLeg<'a> {
     /// With `--no-latency`.
     pub no_latency: bool,
     /// Over this transport.
     pub transport: hawk_runtime::Transport,
+    /// `--listen`.
+    pub listen: Option<std::net::IpAddr>,
+    /// `--agents-via`, each.
+    pub agents_via: &'a [String],
 }
 
 /// `hawk run` of the scenario as a child (the real launcher, world and agents), into `out`.
@@ -244,6 +248,12 @@ pub fn runtime(
         cmd.arg("--no-latency");
     }
     cmd.args(["--transport", super::transport_name(leg.transport)]);
+    if let Some(ip) = leg.listen {
+        cmd.args(["--listen", &ip.to_string()]);
+    }
+    for via in leg.agents_via {
+        cmd.args(["--agents-via", via]);
+    }
     let mut child = cmd.spawn().context("starting hawk run")?;
     let sampler = RssSampler::start(child.id());
     let status = child.wait().context("waiting for hawk run")?;

@@ -14,6 +14,7 @@ use clap::Args;
 use hawk_engine::RunSpec;
 use hawk_model::SafetyMethod;
 use hawk_runtime::error::{Classify, Failure};
+use hawk_runtime::launch::Placement;
 use hawk_runtime::Transport;
 use std::path::{Path, PathBuf};
 
@@ -49,6 +50,15 @@ pub struct BenchArgs {
     /// invocation (e.g. `iceoryx2,zenoh`); the in-process leg is played once per N.
     #[arg(long, value_enum, value_delimiter = ',', default_values_t = vec![Transport::Iceoryx2])]
     pub transport: Vec<Transport>,
+    /// Over zenoh: the address of this host the floor's and the runtime's worlds listen on
+    /// (as `hawk run --listen`); off loopback both are keyed. With `--agents-via`, the zenoh
+    /// legs across hosts: run `hawk bench` on the world's host.
+    #[arg(long, value_name = "IP")]
+    pub listen: Option<std::net::IpAddr>,
+    /// Starts each floor agent's and runtime agent's command line with CMD (as `hawk run
+    /// --agents-via`), e.g. `ip netns exec NS`; given k times, agent i takes the (i mod k)-th.
+    #[arg(long, value_name = "CMD")]
+    pub agents_via: Vec<String>,
 }
 
 /// The scenario overrides for N UAVs: targets and threats scale with N. The threats are
@@ -77,6 +87,12 @@ pub fn bench_main(args: &BenchArgs) -> Result<bool, Failure> {
             "hawk bench --transport zenoh",
         ));
     }
+    if args.listen.is_some() && args.transport != [Transport::Zenoh] {
+        return Err(Failure::BadInput(anyhow!(
+            "--listen: only zenoh worlds listen (use --transport zenoh alone)"
+        )));
+    }
+    let placement = Placement::new(args.listen, &args.agents_via).bad_input()?;
     let duration = args.duration.unwrap_or(if args.quick { 0.5 } else { 3.0 });
     if !(duration.is_finite() && duration > 0.0) {
         return Err(Failure::BadInput(anyhow!("--duration must be positive")));
@@ -101,6 +117,7 @@ pub fn bench_main(args: &BenchArgs) -> Result<bool, Failure> {
             repeat,
             no_latency: args.no_latency,
             transports: &args.transport,
+            placement: &placement,
         };
         rows.extend(bench_n(&config, &args.out, n, &legs).runtime()?);
     }
@@ -110,6 +127,8 @@ pub fn bench_main(args: &BenchArgs) -> Result<bool, Failure> {
         duration_s: duration,
         repeat,
         rows,
+        listen: args.listen.map(|ip| ip.to_string()),
+        agents_via: args.agents_via.clone(),
     };
     print!("{}", report::table(&bench));
     report::write(&bench, &args.out).runtime()?;
@@ -122,6 +141,7 @@ struct Legs<'a> {
     repeat: usize,
     no_latency: bool,
     transports: &'a [Transport],
+    placement: &'a Placement,
 }
 
 /// One row per transport for swarm size `n`.
@@ -131,6 +151,7 @@ fn bench_n(config: &Path, out: &Path, n: usize, legs: &Legs) -> anyhow::Result<V
         repeat,
         no_latency,
         transports,
+        placement,
     } = *legs;
     let sets = scaled_sets(n);
     let scenario = load_scenario(config, &sets)?;
@@ -149,9 +170,11 @@ fn bench_n(config: &Path, out: &Path, n: usize, legs: &Legs) -> anyhow::Result<V
         // Floor and runtime alternate, so each pair shares the machine's load of the moment.
         for r in 0..repeat {
             let floor = match transport {
-                Transport::Iceoryx2 => floor::run_floor(n, inproc.ticks, &inproc.frames),
+                Transport::Iceoryx2 => floor::run_floor(n, inproc.ticks, &inproc.frames, placement),
                 #[cfg(feature = "zenoh")]
-                Transport::Zenoh => floor::run_floor_zenoh(n, inproc.ticks, &inproc.frames),
+                Transport::Zenoh => {
+                    floor::run_floor_zenoh(n, inproc.ticks, &inproc.frames, placement)
+                }
                 #[cfg(not(feature = "zenoh"))]
                 Transport::Zenoh => Err(hawk_runtime::error::without_zenoh("a zenoh floor").into()),
             };
@@ -160,6 +183,8 @@ fn bench_n(config: &Path, out: &Path, n: usize, legs: &Legs) -> anyhow::Result<V
             let opts = measure::RuntimeLeg {
                 no_latency,
                 transport,
+                listen: placement.listen,
+                agents_via: &args_via(placement),
             };
             runtimes.push(
                 measure::runtime(config, &sets, duration, &dir, &opts)
@@ -169,6 +194,15 @@ fn bench_n(config: &Path, out: &Path, n: usize, legs: &Legs) -> anyhow::Result<V
         rows.push(report::Row::new(n, name, &inproc, &floors, &runtimes));
     }
     Ok(rows)
+}
+
+/// `--agents-via` again, for the runtime leg's `hawk run`.
+fn args_via(placement: &Placement) -> Vec<String> {
+    placement
+        .agents_via
+        .iter()
+        .map(|words| words.join(" "))
+        .collect()
 }
 
 /// The transport's name in the report.

@@ -23,6 +23,38 @@ pub struct Bench {
     pub repeat: usize,
     /// One row per swarm size, in `--n` order.
     pub rows: Vec<Row>,
+    /// Where the zenoh worlds listened (`--listen`; none: 127.0.0.1, unkeyed); off loopback
+    /// the legs were keyed.
+    #[serde(default)]
+    pub listen: Option<String>,
+    /// What each floor and runtime agent was started after (`--agents-via`, agent i the
+    /// (i mod k)-th): a bench across hosts says where its agents ran.
+    #[serde(default)]
+    pub agents_via: Vec<String>,
+}
+
+impl Bench {
+    /// One line on where the processes ran, when not all on this host's loopback.
+    fn placement(&self) -> Option<String> {
+        if self.listen.is_none() && self.agents_via.is_empty() {
+            return None;
+        }
+        let mut line = String::new();
+        if let Some(ip) = &self.listen {
+            let keyed = ip
+                .parse::<std::net::IpAddr>()
+                .is_ok_and(|a| !a.is_loopback());
+            let how = if keyed { "keyed" } else { "unkeyed" };
+            let _ = write!(line, "zenoh worlds listened on {ip} ({how}); ");
+        }
+        match self.agents_via.as_slice() {
+            [] => line.push_str("agents on this host"),
+            via => {
+                let _ = write!(line, "agents started via {}", via.join(" | "));
+            }
+        }
+        Some(line)
+    }
 }
 
 /// Frame sizes of one swarm size (bytes), as the runtime encodes them.
@@ -481,6 +513,9 @@ pub fn table(b: &Bench) -> String {
         f(b.machine.load_start, 2),
         f(b.machine.load_end, 2)
     );
+    if let Some(line) = b.placement() {
+        let _ = writeln!(out, "{line}");
+    }
     out
 }
 
@@ -500,6 +535,9 @@ pub fn markdown(b: &Bench) -> String {
         b.duration_s,
         b.repeat
     );
+    if let Some(line) = b.placement() {
+        let _ = writeln!(out, "{line}.\n");
+    }
     let _ = writeln!(out, "| {} |", HEADER.join(" | "));
     let _ = writeln!(out, "|{}", "---|".repeat(HEADER.len()));
     for r in &b.rows {

@@ -11,7 +11,7 @@ use hawk_engine::{run_in_process_with, InProcessOptions, RunSpec};
 use hawk_output::folder::{finish_run, FolderOptions, FolderRecorder};
 use hawk_output::summary::{LatencySection, Realtime, Summary};
 use hawk_runtime::error::{Classify, Failure};
-use hawk_runtime::launch::{launch, LaunchOptions};
+use hawk_runtime::launch::{launch, LaunchOptions, Placement};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -30,6 +30,29 @@ pub struct RunArgs {
     /// hosts). The same bytes out either way.
     #[arg(long, value_enum, default_value_t = Transport::Iceoryx2)]
     pub transport: Transport,
+    /// Over zenoh: the address of this host the world listens on, a free port on it
+    /// (default 127.0.0.1). Off loopback the run is keyed, with the key in HAWK_RUN_KEY if
+    /// set, else with a fresh one handed to every process.
+    #[arg(long, value_name = "IP", conflicts_with = "in_process")]
+    pub listen: Option<std::net::IpAddr>,
+    /// Starts each agent's command line with CMD, e.g. `ip netns exec NS` (an agent on
+    /// another host of tools/netns/hosts) or `taskset -c 1`; given k times, agent i takes the
+    /// (i mod k)-th. CMD must run the rest of its line in place (exec): the agent stays this
+    /// launcher's child.
+    #[arg(long, value_name = "CMD", conflicts_with = "in_process")]
+    pub agents_via: Vec<String>,
+}
+
+impl RunArgs {
+    /// Where `--listen` and `--agents-via` put the processes; `--listen` needs zenoh.
+    pub fn placement(&self) -> Result<Placement, Failure> {
+        if self.listen.is_some() && self.transport != Transport::Zenoh {
+            return Err(Failure::BadInput(anyhow!(
+                "--listen: only a zenoh world listens (add --transport zenoh)"
+            )));
+        }
+        Placement::new(self.listen, &self.agents_via).bad_input()
+    }
 }
 
 /// A run checked and ready to play.
@@ -101,11 +124,12 @@ pub fn execute(run: &RunArgs) -> Result<bool, Failure> {
             "hawk run --transport zenoh",
         ));
     }
+    let placement = run.placement()?;
     let args = &run.play;
     let prepared = prepare(args)?;
     let rerun = prepared.rerun.clone();
     let folder = args.folder(prepared.out.clone());
-    let success = run_prepared(run, prepared, &folder)?;
+    let success = run_prepared(run, prepared, &folder, placement)?;
     if let Some(rrd) = rerun {
         let notes = crate::command::view::write_recording(&folder.out, &rrd)?;
         crate::command::view::report(&rrd, &notes, args.quiet);
@@ -118,6 +142,7 @@ fn run_prepared(
     run: &RunArgs,
     prepared: Prepared,
     folder: &FolderOptions,
+    placement: Placement,
 ) -> Result<bool, Failure> {
     let args = &run.play;
     let Prepared {
@@ -134,6 +159,7 @@ fn run_prepared(
             realtime_speed: speed,
             transport: run.transport,
             no_latency: args.no_latency,
+            placement,
         };
         return launch(&launch_opts, &spec, folder);
     }
