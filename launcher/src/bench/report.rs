@@ -25,11 +25,11 @@ pub struct Bench {
     pub rows: Vec<Row>,
     /// Where the zenoh worlds listened (`--listen`; none: 127.0.0.1, unkeyed); off loopback
     /// the legs were keyed.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub listen: Option<String>,
     /// What each floor and runtime agent was started after (`--agents-via`, agent i the
     /// (i mod k)-th): a bench across hosts says where its agents ran.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub agents_via: Vec<String>,
 }
 
