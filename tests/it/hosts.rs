@@ -27,6 +27,16 @@ const WORLD_AT: &str = "tcp/192.0.2.1:7447";
 const M: i64 = hawk_world::LOST_AFTER_MISSED_DEFAULT as i64;
 /// The paper's scenario with loss on the radio, as the trials played it.
 const PAPER: [&str; 3] = ["configs/paper-4.1.toml", "--drop", "0.2"];
+/// Its first 15 s of sim time: where a test needs only a live run to act on and its bytes,
+/// not the mission's end (1 500 ticks, several seconds of wall time even with optimised
+/// zenoh; a test build's unoptimised zenoh plays the whole mission in about a minute).
+const SHORT: [&str; 5] = [
+    "configs/paper-4.1.toml",
+    "--drop",
+    "0.2",
+    "--duration",
+    "15",
+];
 
 /// Namespaces of one test, removed (with whatever still runs in them) when it ends.
 struct Hosts {
@@ -343,7 +353,9 @@ fn hawk_run_and_hawk_bench_start_their_agents_on_other_hosts() {
     };
     let via = agents_via(&hosts);
     let (out, reference) = (out_dir("hosts-run"), out_dir("hosts-run-ref"));
-    let mut args = vec!["run", PAPER[0], PAPER[1], PAPER[2], "--transport", "zenoh"];
+    let mut args = vec!["run"];
+    args.extend(SHORT);
+    args.extend(["--transport", "zenoh"]);
     args.extend(["--listen", "192.0.2.1", "--no-plots", "--quiet"]);
     args.extend(["--out", out.to_str().unwrap()]);
     for v in &via {
@@ -353,7 +365,7 @@ fn hawk_run_and_hawk_bench_start_their_agents_on_other_hosts() {
     // refuses to start unkeyed: a run that plays had its agents there, keyed.
     let (code, err) = hosts.hawk(0, &args).finish();
     assert!(matches!(code, Some(0 | 1)), "hawk run: {code:?} {err}");
-    in_process(&PAPER, &reference);
+    in_process(&SHORT, &reference);
     if let Some(d) = first_difference(&out, &reference) {
         panic!("hawk run across hosts differs from in-process: {d}");
     }
@@ -394,13 +406,13 @@ fn a_flap_shorter_than_the_lease_changes_no_byte() {
         return;
     };
     let (out, reference) = (out_dir("hosts-flap"), out_dir("hosts-flap-ref"));
-    play(&hosts, &PAPER, &out, |h| {
+    play(&hosts, &SHORT, &out, |h| {
         std::thread::sleep(Duration::from_millis(1500));
         h.cable(2, false);
         std::thread::sleep(Duration::from_millis(500));
         h.cable(2, true);
     });
-    in_process(&PAPER, &reference);
+    in_process(&SHORT, &reference);
     if let Some(d) = first_difference(&out, &reference) {
         panic!("a 0.5 s flap changed the run: {d}");
     }
@@ -454,7 +466,7 @@ fn a_stranger_on_the_router_is_rejected_counted_and_changes_no_byte() {
         return;
     };
     let (out, reference) = (out_dir("hosts-rogue"), out_dir("hosts-rogue-ref"));
-    let mut args = PAPER.to_vec();
+    let mut args = SHORT.to_vec();
     args.extend(["--run-id", "rogue-target"]);
     let mut rogue = None;
     play(&hosts, &args, &out, |h| {
@@ -469,7 +481,7 @@ fn a_stranger_on_the_router_is_rejected_counted_and_changes_no_byte() {
     let (code, err) = rogue.unwrap().finish();
     assert_eq!(code, Some(0), "the stranger: {err}");
     assert!(err.contains("stranger: joined no run"), "{err}");
-    in_process(&PAPER, &reference);
+    in_process(&SHORT, &reference);
     if let Some(d) = first_difference(&out, &reference) {
         panic!("the stranger changed the run: {d}");
     }
