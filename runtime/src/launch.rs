@@ -93,13 +93,21 @@ impl Placement {
         Endpoint::parse(&at).map_err(|e| anyhow!(e))
     }
 
-    /// The environment of every process of a keyed run: `HAWK_RUN_KEY` as given, or a fresh
-    /// key; nothing to add to an unkeyed run.
+    /// The key made for a keyed run whose key is not given in `HAWK_RUN_KEY` (a given one
+    /// reaches every process by inheritance); none for any other run.
+    #[cfg(feature = "zenoh")]
+    pub fn fresh_key(&self) -> anyhow::Result<Option<hawk_bus::zenoh::RunKey>> {
+        if !self.keyed() || std::env::var_os(hawk_bus::zenoh::KEY_ENV).is_some() {
+            return Ok(None);
+        }
+        Ok(Some(hawk_bus::zenoh::RunKey::fresh()?))
+    }
+
+    /// What every process of the run adds to its environment: [`Self::fresh_key`], if any.
     pub fn key_env(&self) -> anyhow::Result<Vec<(OsString, OsString)>> {
         #[cfg(feature = "zenoh")]
-        if self.keyed() && std::env::var_os(hawk_bus::zenoh::KEY_ENV).is_none() {
-            let key = hawk_bus::zenoh::RunKey::fresh()?;
-            return Ok(vec![(hawk_bus::zenoh::KEY_ENV.into(), key.env_value())]);
+        if let Some(key) = self.fresh_key()? {
+            return Ok(vec![key.env_var()]);
         }
         Ok(Vec::new())
     }

@@ -93,10 +93,10 @@ impl RunKey {
         Ok(RunKey(hex::encode(bytes).into_bytes()))
     }
 
-    /// The key as the value of [`KEY_ENV`], for a process this one starts.
-    pub fn env_value(&self) -> std::ffi::OsString {
+    /// The key as the variable [`KEY_ENV`] and its value, for a process this one starts.
+    pub fn env_var(&self) -> (std::ffi::OsString, std::ffi::OsString) {
         use std::os::unix::ffi::OsStringExt;
-        std::ffi::OsString::from_vec(self.0.clone())
+        (KEY_ENV.into(), std::ffi::OsString::from_vec(self.0.clone()))
     }
 
     /// The key in `--key-file` if given, else in [`KEY_ENV`] if set, else none.

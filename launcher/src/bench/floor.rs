@@ -146,12 +146,10 @@ pub fn run_floor_zenoh(
     let sampler = RssSampler::start(std::process::id());
     let run = RunId::unique("floor");
     let endpoint = placed.free_endpoint()?;
-    let key_env = placed.key_env()?;
-    let key = match key_env.first() {
-        Some((_, value)) => Some(zenoh::RunKey::from_bytes(
-            value.as_encoded_bytes(),
-            "the floor's key",
-        )?),
+    let fresh = placed.fresh_key()?;
+    let key_env: Vec<_> = fresh.iter().map(zenoh::RunKey::env_var).collect();
+    let key = match fresh {
+        Some(key) => Some(key),
         None => zenoh::RunKey::given(None)?,
     };
     let setup = zenoh::Setup {

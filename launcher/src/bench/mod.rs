@@ -118,6 +118,7 @@ pub fn bench_main(args: &BenchArgs) -> Result<bool, Failure> {
             no_latency: args.no_latency,
             transports: &args.transport,
             placement: &placement,
+            agents_via: &args.agents_via,
         };
         rows.extend(bench_n(&config, &args.out, n, &legs).runtime()?);
     }
@@ -142,6 +143,8 @@ struct Legs<'a> {
     no_latency: bool,
     transports: &'a [Transport],
     placement: &'a Placement,
+    /// `--agents-via` as given, for the runtime leg's `hawk run`.
+    agents_via: &'a [String],
 }
 
 /// One row per transport for swarm size `n`.
@@ -152,6 +155,7 @@ fn bench_n(config: &Path, out: &Path, n: usize, legs: &Legs) -> anyhow::Result<V
         no_latency,
         transports,
         placement,
+        agents_via,
     } = *legs;
     let sets = scaled_sets(n);
     let scenario = load_scenario(config, &sets)?;
@@ -184,7 +188,7 @@ fn bench_n(config: &Path, out: &Path, n: usize, legs: &Legs) -> anyhow::Result<V
                 no_latency,
                 transport,
                 listen: placement.listen,
-                agents_via: &args_via(placement),
+                agents_via,
             };
             runtimes.push(
                 measure::runtime(config, &sets, duration, &dir, &opts)
@@ -194,15 +198,6 @@ fn bench_n(config: &Path, out: &Path, n: usize, legs: &Legs) -> anyhow::Result<V
         rows.push(report::Row::new(n, name, &inproc, &floors, &runtimes));
     }
     Ok(rows)
-}
-
-/// `--agents-via` again, for the runtime leg's `hawk run`.
-fn args_via(placement: &Placement) -> Vec<String> {
-    placement
-        .agents_via
-        .iter()
-        .map(|words| words.join(" "))
-        .collect()
 }
 
 /// The transport's name in the report.
