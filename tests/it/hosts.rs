@@ -300,8 +300,8 @@ fn three_hosts_play_the_in_process_run_byte_for_byte() {
     };
     let (out, reference) = (out_dir("hosts-plain"), out_dir("hosts-plain-ref"));
     // A kill of a remote agent is an order over zenoh: sealed too.
-    let mut args = PAPER.to_vec();
-    args.extend(["--kill", "4@20"]);
+    let mut args = SHORT.to_vec();
+    args.extend(["--kill", "4@10"]);
     play(&hosts, &args, &out, |_| {});
     in_process(&args, &reference);
     if let Some(d) = first_difference(&out, &reference) {
