@@ -6,7 +6,10 @@
 //!
 //! [`decide_timed`] is the layers in order, one function each: `allocate` and `select`
 //! (upper layer), `guide` (middle), `protect` (lower), then `report` (telemetry and the peer
-//! message); [`decide`] is the same path with no stopwatch.
+//! message); [`decide`] is the same path with no stopwatch. [`decide_into`] and [`tick_into`]
+//! write the telemetry row into the caller's, which a loop over ticks keeps: the row is the
+//! largest part of a decision, and moving it between the layers and the caller cost more than
+//! some of the layers.
 
 use crate::allocation::replan::{AllocationStep, Allocator};
 use crate::allocation::selection::{select_target_with, Claim, SelectionInput, SelectionScratch};
@@ -18,7 +21,7 @@ use hawk_model::frame::{arr, v3};
 use hawk_model::msg::{
     AgentReport, CbbaTables, Observation, PeerMessage, StateMsg, Telemetry, Track,
 };
-use hawk_model::{Loads, Params, SafetyMethod, UavState, Vec3};
+use hawk_model::{Attitude, Loads, Params, SafetyMethod, UavState, Vec3};
 
 /// Static configuration of one agent.
 #[derive(Debug, Clone, PartialEq)]
@@ -188,38 +191,69 @@ pub fn decide_timed<S: Stopwatch + ?Sized>(
     mem: &mut Memory,
     sw: &mut S,
 ) -> Decision {
+    let mut telemetry = Telemetry::default();
+    let message = decide_into(obs, inbox, mem, sw, &mut telemetry);
+    Decision {
+        u: Vec3::from(telemetry.u),
+        telemetry,
+        message,
+    }
+}
+
+/// [`decide_timed`], writing the telemetry row into `telemetry` (every field of it) and
+/// returning the peer message; the command is the row's `u`.
+pub fn decide_into<S: Stopwatch + ?Sized>(
+    obs: &Observation,
+    inbox: &[PeerMessage],
+    mem: &mut Memory,
+    sw: &mut S,
+    telemetry: &mut Telemetry,
+) -> PeerMessage {
+    decide_with(obs, inbox, mem, sw, telemetry).0
+}
+
+/// [`decide_into`], also returning the attitude of the own state the decision started from.
+fn decide_with<S: Stopwatch + ?Sized>(
+    obs: &Observation,
+    inbox: &[PeerMessage],
+    mem: &mut Memory,
+    sw: &mut S,
+    telemetry: &mut Telemetry,
+) -> (PeerMessage, Attitude) {
     let own = Own::of(&mem.state);
-    // Taken out of `mem` so that the layers can borrow the memory and the buffers apart.
-    let mut sc = std::mem::take(&mut mem.scratch);
-    let alloc = allocate(obs, inbox, &own, mem, &mut sc);
+    let alloc = allocate(obs, inbox, &own, mem);
     sw.lap(Layer::Allocation);
-    let selection = select(obs, inbox, &own, &alloc, mem, &mut sc);
+    let selection = select(obs, inbox, &own, &alloc, mem);
     let track = selection.and_then(|id| obs.targets.iter().find(|t| t.id == id));
     sw.lap(Layer::Selection);
-    let nominal = guide(track, inbox, &own, mem, &mut sc);
+    let nominal = guide(track, inbox, &own, mem);
     sw.lap(Layer::Guidance);
-    let safe = protect(obs, inbox, &own, &nominal, mem, &mut sc);
+    let safe = protect(obs, inbox, &own, &nominal, mem);
     sw.lap(Layer::Safety);
-    let decision = report(
-        obs, inbox, &own, &alloc, selection, track, &nominal, &safe, mem, &mut sc,
+    let message = report(
+        obs, inbox, &own, &alloc, selection, track, &nominal, &safe, mem, telemetry,
     );
-    mem.scratch = sc;
-    decision
+    (message, own.att)
 }
 
 /// The own state at the start of the tick, as every layer reads it.
 struct Own {
     state: UavState,
+    /// The sines and cosines of the state's angles: the velocity, the loads (4)–(5) and the
+    /// integration of (1) all start from them.
+    att: Attitude,
     pos: Vec3,
     vel: Vec3,
 }
 
 impl Own {
     fn of(state: &UavState) -> Own {
+        let att = state.attitude();
         Own {
             state: *state,
+            att,
             pos: state.pos,
-            vel: state.velocity(),
+            vel: state.velocity_at(&att),
         }
     }
 }
@@ -248,8 +282,8 @@ fn allocate(
     inbox: &[PeerMessage],
     own: &Own,
     mem: &mut Memory,
-    sc: &mut Scratch,
 ) -> AllocationStep {
+    let sc = &mut mem.scratch;
     sc.target_pos.clear();
     sc.target_pos.extend(obs.targets.iter().map(|t| v3(t.pos)));
     let mut tables: Vec<(u32, &CbbaTables)> = recycle(std::mem::take(&mut sc.tables));
@@ -270,8 +304,8 @@ fn select(
     own: &Own,
     alloc: &AllocationStep,
     mem: &mut Memory,
-    sc: &mut Scratch,
 ) -> Option<u32> {
+    let sc = &mut mem.scratch;
     let p = &mem.cfg.params;
     // A new anchor (e.g. a re-plan over survivors) is a new situation: the selection's
     // hysteresis, which compares targets from the UAV alone, would keep a target near the old
@@ -323,13 +357,8 @@ fn select(
 
 /// Middle layer: PN+PP pursuit (32)–(39) of the selected target and the time-to-go
 /// consensus (40)–(45) over the neighbours' t_go, combined into u_nom (46).
-fn guide(
-    track: Option<&Track>,
-    inbox: &[PeerMessage],
-    own: &Own,
-    mem: &mut Memory,
-    sc: &mut Scratch,
-) -> Nominal {
+fn guide(track: Option<&Track>, inbox: &[PeerMessage], own: &Own, mem: &mut Memory) -> Nominal {
+    let sc = &mut mem.scratch;
     let p = &mem.cfg.params;
     let (pos, vel) = (&own.pos, &own.vel);
     sc.neighbours.clear();
@@ -373,8 +402,8 @@ fn protect(
     own: &Own,
     nominal: &Nominal,
     mem: &mut Memory,
-    sc: &mut Scratch,
 ) -> Safe {
+    let sc = &mut mem.scratch;
     let p = &mem.cfg.params;
     let now = obs.t;
     sc.peers.clear();
@@ -415,12 +444,13 @@ fn protect(
         },
         p,
     );
-    let loads = dynamics::loads_from_accel(&own.state, &out.u, p.g);
+    let loads = dynamics::loads_at(&own.att, &out.u, p.g);
     Safe { out, loads }
 }
 
 /// Telemetry and the peer message of the tick: every intermediate of the three layers for
-/// `agents.csv`, and what the peers need (own state, t_go, target claim, CBBA tables).
+/// `agents.csv`, written into `telemetry`, and what the peers need (own state, t_go, target
+/// claim, CBBA tables).
 #[allow(clippy::too_many_arguments)]
 fn report(
     obs: &Observation,
@@ -432,8 +462,9 @@ fn report(
     nominal: &Nominal,
     safe: &Safe,
     mem: &mut Memory,
-    sc: &mut Scratch,
-) -> Decision {
+    telemetry: &mut Telemetry,
+) -> PeerMessage {
+    let sc = &mut mem.scratch;
     let (s, pos, vel) = (&own.state, &own.pos, &own.vel);
     let sync = nominal.sync;
     let (out, loads) = (&safe.out, &safe.loads);
@@ -446,7 +477,7 @@ fn report(
     let mut tables = std::mem::take(&mut sc.spare);
     mem.allocator.tables_into(&mut tables);
     let converged = inbox.iter().all(|m| m.cbba.winners == tables.winners);
-    let telemetry = Telemetry {
+    *telemetry = Telemetry {
         tick: obs.tick,
         t: obs.t,
         id: mem.cfg.id,
@@ -482,7 +513,7 @@ fn report(
         safety_saturated: out.saturated,
         cbba_converged: converged,
     };
-    let message = PeerMessage {
+    PeerMessage {
         sender: mem.cfg.id,
         tick: obs.tick,
         pos: arr(pos),
@@ -491,11 +522,6 @@ fn report(
         target,
         target_claim: alloc.bid,
         cbba: tables,
-    };
-    Decision {
-        u,
-        telemetry,
-        message,
     }
 }
 
@@ -516,20 +542,140 @@ pub fn tick_timed<S: Stopwatch + ?Sized>(
     mem: &mut Memory,
     sw: &mut S,
 ) -> (AgentReport, PeerMessage) {
-    let d = decide_timed(obs, inbox, mem, sw);
-    mem.state = dynamics::step(&mem.state, &d.u, mem.cfg.dt, &mem.cfg.params);
-    let report = AgentReport {
-        agent: mem.cfg.id,
-        tick: obs.tick,
-        telemetry: d.telemetry,
-        next: StateMsg::from(&mem.state),
-    };
-    (report, d.message)
+    let mut report = AgentReport::default();
+    let message = tick_into(obs, inbox, mem, sw, &mut report);
+    (report, message)
+}
+
+/// [`tick_timed`], writing the report into `report` (every field of it) and returning the
+/// peer message; pass `&mut ()` as `sw` for no timing.
+pub fn tick_into<S: Stopwatch + ?Sized>(
+    obs: &Observation,
+    inbox: &[PeerMessage],
+    mem: &mut Memory,
+    sw: &mut S,
+    report: &mut AgentReport,
+) -> PeerMessage {
+    let (message, att) = decide_with(obs, inbox, mem, sw, &mut report.telemetry);
+    // The decision started from `mem.state` and left it as it was: `att` is its attitude.
+    let u = Vec3::from(report.telemetry.u);
+    mem.state = dynamics::step_at(&mem.state, &att, &u, mem.cfg.dt, &mem.cfg.params);
+    report.agent = mem.cfg.id;
+    report.tick = obs.tick;
+    report.next = StateMsg::from(&mem.state);
+    message
 }
 
 #[cfg(test)]
 mod tests {
-    use super::recycle;
+    use super::*;
+    use hawk_model::msg::Track;
+
+    /// Three agents deciding in place over one report each, kept from tick to tick, fly
+    /// exactly what the by-value path flies: [`decide`], then (1) integrated from the state
+    /// alone, the report built from the two. Every field of the report is written each tick
+    /// (the kept one starts as garbage), and the peer messages go round as on the bus.
+    #[test]
+    fn tick_into_flies_what_decide_and_step_fly() {
+        let n = 3;
+        let p = Params::default();
+        let cfg = |id| AgentConfig {
+            id,
+            n_agents: n,
+            dt: 0.01,
+            params: p.clone(),
+            method: SafetyMethod::PROPOSED,
+        };
+        // One UAV starts climbing beyond the envelope (its start state is clamped).
+        let start = [(0.0, 0.1, 0.0), (-400.0, 0.0, 1.55), (300.0, -0.2, -0.1)];
+        let mut by_value: Vec<Memory> = (0..n)
+            .map(|i| {
+                let (y, chi, gamma) = start[i];
+                let s = UavState {
+                    pos: Vec3::new(0.0, y, -3000.0),
+                    speed: 250.0,
+                    chi,
+                    gamma,
+                };
+                Memory::new(cfg(i as u32), s)
+            })
+            .collect();
+        let mut in_place = by_value.clone();
+        let garbage = Telemetry {
+            tick: 77,
+            t: f64::NAN,
+            n_x: -1.0,
+            target: 5,
+            safety_active: true,
+            ..Telemetry::default()
+        };
+        let mut reports: Vec<AgentReport> = (0..n)
+            .map(|i| AgentReport {
+                agent: 9,
+                tick: 99,
+                telemetry: garbage.clone(),
+                next: StateMsg {
+                    pos: [1.0; 3],
+                    speed: -5.0,
+                    chi: 2.0,
+                    gamma: 0.5 + i as f64,
+                },
+            })
+            .collect();
+        let mut sent: Vec<PeerMessage> = Vec::new();
+        let mut acted = 0;
+        for k in 0..300u64 {
+            let t = k as f64 * 0.01;
+            let obs = |agent: u32| Observation {
+                tick: k,
+                t,
+                agent,
+                targets: (0..4)
+                    .map(|j| Track {
+                        id: j,
+                        pos: [18_000.0 - 10.0 * t, 900.0 * j as f64 - 1200.0, 0.0],
+                        vel: [-10.0, 0.0, 0.0],
+                    })
+                    .collect(),
+                threats: vec![Track {
+                    id: 0,
+                    pos: [2_500.0 - 300.0 * t, 50.0, -3000.0],
+                    vel: [-300.0, 0.0, 0.0],
+                }],
+            };
+            let mut next_sent = Vec::new();
+            for i in 0..n {
+                let o = obs(i as u32);
+                let inbox: Vec<PeerMessage> = sent
+                    .iter()
+                    .filter(|m| m.sender != i as u32)
+                    .cloned()
+                    .collect();
+                let mem = &mut by_value[i];
+                let d = decide(&o, &inbox, mem);
+                mem.state = dynamics::step(&mem.state, &d.u, mem.cfg.dt, &mem.cfg.params);
+                let want = AgentReport {
+                    agent: i as u32,
+                    tick: k,
+                    telemetry: d.telemetry,
+                    next: StateMsg::from(&mem.state),
+                };
+                let msg = tick_into(&o, &inbox, &mut in_place[i], &mut (), &mut reports[i]);
+                assert_eq!(format!("{:?}", reports[i]), format!("{want:?}"), "tick {k}");
+                assert_eq!(format!("{msg:?}"), format!("{:?}", d.message), "tick {k}");
+                acted += usize::from(reports[i].telemetry.safety_active);
+                let (r, m) = tick(&o, &inbox, &mut in_place[i].clone());
+                assert_eq!(r.tick, k);
+                assert_eq!(m.tick, k);
+                next_sent.push(d.message);
+                in_place[i].recycle(msg);
+            }
+            sent = next_sent;
+        }
+        // The run did exercise the layers: targets chosen, the safety filter acting.
+        assert!(reports.iter().all(|r| r.telemetry.target >= 0));
+        assert!(acted > 0);
+    }
 
     #[test]
     fn recycle_keeps_the_allocation_of_a_vector_of_borrows() {

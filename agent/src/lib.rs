@@ -43,5 +43,6 @@ pub mod guidance;
 pub mod safety;
 
 pub use decide::{
-    decide, decide_timed, tick, tick_timed, AgentConfig, Decision, Layer, Memory, Stopwatch,
+    decide, decide_into, decide_timed, tick, tick_into, tick_timed, AgentConfig, Decision, Layer,
+    Memory, Stopwatch,
 };

@@ -20,7 +20,10 @@ struct Shared {
     ticks: Vec<AgentTick>,
     /// Per agent: `ticks[i]` holds a tick not yet read.
     ready: Vec<bool>,
-    reports: Vec<Option<AgentReport>>,
+    /// Per agent: its latest report, and whether it was sent since the world last collected.
+    /// The slot stays filled so that the next report is copied over it, not moved in.
+    reports: Vec<AgentReport>,
+    sent: Vec<bool>,
     /// Per sender: its latest `history` peer messages, oldest first.
     radio: Vec<VecDeque<PeerMessage>>,
     history: usize,
@@ -105,7 +108,8 @@ impl MemoryBus {
             shared: Rc::new(RefCell::new(Shared {
                 ticks: (0..n_agents).map(|_| AgentTick::default()).collect(),
                 ready: vec![false; n_agents],
-                reports: vec![None; n_agents],
+                reports: vec![AgentReport::default(); n_agents],
+                sent: vec![false; n_agents],
                 radio: vec![VecDeque::new(); n_agents],
                 history,
             })),
@@ -170,12 +174,14 @@ impl WorldPort for MemoryWorld {
         out: &mut Vec<AgentReport>,
     ) -> Result<(), TransportError> {
         let mut sh = self.shared.borrow_mut();
+        let sh = &mut *sh;
         for &id in expected {
-            if let Some(slot) = sh.reports.get_mut(id as usize) {
-                if let Some(r) = slot.take() {
-                    if r.tick == tick {
-                        out.push(r);
-                    }
+            let i = id as usize;
+            if sh.sent.get(i).is_some_and(|&s| s) {
+                sh.sent[i] = false;
+                let r = &sh.reports[i];
+                if r.tick == tick {
+                    out.push(r.clone());
                 }
             }
         }
@@ -257,7 +263,8 @@ impl AgentPort for MemoryAgent {
                 n_agents: sh.reports.len(),
             });
         }
-        sh.reports[i] = Some(report.clone());
+        sh.reports[i].clone_from(report);
+        sh.sent[i] = true;
         let history = sh.history;
         let slots = &mut sh.radio[i];
         // The oldest message leaves the history: its vectors take the new one.
@@ -341,6 +348,38 @@ mod tests {
         w.publish(&[agent_tick(0, 6, vec![], vec![(1, 0)])])
             .unwrap();
         assert!(a[0].next(Duration::ZERO).unwrap().1.is_empty());
+    }
+
+    #[test]
+    fn a_report_is_collected_once_and_only_for_its_tick() {
+        let bus = MemoryBus::new(2);
+        let mut w = bus.world();
+        let mut a: Vec<MemoryAgent> = (0..2).map(|i| bus.agent(i)).collect();
+        let report = |agent: u32, tick: u64, n_x: f64| AgentReport {
+            agent,
+            tick,
+            telemetry: hawk_model::msg::Telemetry {
+                n_x,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let mut out = Vec::new();
+        a[0].send(&report(0, 3, 1.5), &peer(0, 3)).unwrap();
+        a[1].send(&report(1, 2, 2.5), &peer(1, 2)).unwrap();
+        w.collect_into(3, &[0, 1], Duration::ZERO, &mut out)
+            .unwrap();
+        assert_eq!(out, vec![report(0, 3, 1.5)]);
+        // Taken: a second look finds nothing, the stale one of agent 1 is gone too.
+        out.clear();
+        w.collect_into(3, &[0, 1], Duration::ZERO, &mut out)
+            .unwrap();
+        assert!(out.is_empty());
+        // A new report over the old slot is the new one, whole.
+        a[1].send(&report(1, 4, -0.5), &peer(1, 4)).unwrap();
+        w.collect_into(4, &[1, 0, 7], Duration::ZERO, &mut out)
+            .unwrap();
+        assert_eq!(out, vec![report(1, 4, -0.5)]);
     }
 
     #[test]

@@ -10,7 +10,7 @@
 //! this machine, preemption included) and the thread's CPU time (what the code costs: an
 //! agent descheduled mid-decide — 65 processes on 2 cores — adds wall time, not CPU time).
 
-use hawk_agent::decide::{tick_timed, Layer, Memory, Stopwatch};
+use hawk_agent::decide::{tick_into, Layer, Memory, Stopwatch};
 use hawk_model::msg::{
     AgentFinal, AgentReport, DecisionLatency, LatencyStats, Observation, PeerMessage,
 };
@@ -262,6 +262,20 @@ impl AgentTimings {
         inbox: &[PeerMessage],
         mem: &mut Memory,
     ) -> (AgentReport, PeerMessage) {
+        let mut report = AgentReport::default();
+        let message = self.tick_into(obs, inbox, mem, &mut report);
+        (report, message)
+    }
+
+    /// [`AgentTimings::tick`], writing the report into `report`
+    /// ([`hawk_agent::decide::tick_into`]).
+    pub fn tick_into(
+        &mut self,
+        obs: &Observation,
+        inbox: &[PeerMessage],
+        mem: &mut Memory,
+        report: &mut AgentReport,
+    ) -> PeerMessage {
         self.start_row();
         let span = Span::start();
         // The layers start after the CPU clock's read, so they do not carry its cost.
@@ -269,7 +283,7 @@ impl AgentTimings {
             last: Instant::now(),
             t: self,
         };
-        let out = tick_timed(obs, inbox, mem, &mut clock);
+        let out = tick_into(obs, inbox, mem, &mut clock, report);
         let (wall, cpu) = span.stop();
         self.put(Timed::Decide, wall);
         if let Some(cpu) = cpu {

@@ -8,7 +8,7 @@
 //! equals the world's truth again, bit for bit. This is the one re-sync rule of every mode.
 
 use crate::latency::{AgentTimings, Timed};
-use hawk_agent::decide::Memory;
+use hawk_agent::decide::{tick_into, Memory};
 use hawk_bus::transport::{AgentPort, AgentTick, TransportError};
 use hawk_model::dynamics;
 use hawk_model::msg::{AgentReport, PeerMessage};
@@ -25,6 +25,8 @@ pub struct AgentStep {
     hold: bool,
     /// Wall-clock and CPU timings of every decision, when timed.
     timings: Option<AgentTimings>,
+    /// The report of the last tick served, written over in place by the next.
+    report: AgentReport,
 }
 
 impl AgentStep {
@@ -36,18 +38,20 @@ impl AgentStep {
             last: None,
             hold,
             timings: timed.then(AgentTimings::default),
+            report: AgentReport::default(),
         }
     }
 
     /// Answers `tick` with the delivered `inbox`: catches up over ticks the world played
-    /// without it, decides, and sends report and peer message through `port`. Returns them;
-    /// hand the peer message back with [`AgentStep::recycle`] once looked at.
+    /// without it, decides, and sends report and peer message through `port`. Returns them (the
+    /// report stays the step's, until the next tick); hand the peer message back with
+    /// [`AgentStep::recycle`] once looked at.
     pub fn answer<P: AgentPort + ?Sized>(
         &mut self,
         port: &mut P,
         tick: &AgentTick,
         inbox: &[PeerMessage],
-    ) -> Result<(AgentReport, PeerMessage), TransportError> {
+    ) -> Result<(&AgentReport, PeerMessage), TransportError> {
         let observed = self.timings.is_some().then(Instant::now);
         let k = tick.observation.tick;
         let next = self.last.map_or(0, |(prev, _)| prev.saturating_add(1));
@@ -59,9 +63,10 @@ impl AgentStep {
         for _ in next..k {
             mem.state = dynamics::step(&mem.state, &u, mem.cfg.dt, &mem.cfg.params);
         }
-        let (report, peer) = match &mut self.timings {
-            Some(clock) => clock.tick(&tick.observation, inbox, &mut self.mem),
-            None => hawk_agent::decide::tick(&tick.observation, inbox, &mut self.mem),
+        let report = &mut self.report;
+        let peer = match &mut self.timings {
+            Some(clock) => clock.tick_into(&tick.observation, inbox, &mut self.mem, report),
+            None => tick_into(&tick.observation, inbox, &mut self.mem, &mut (), report),
         };
         if let Some(fault) = self.mem.threat_layer().take_fault() {
             let cfg = &self.mem.cfg;
@@ -73,7 +78,7 @@ impl AgentStep {
                 ),
             });
         }
-        port.send(&report, &peer)?;
+        port.send(report, &peer)?;
         if let (Some(clock), Some(at)) = (&mut self.timings, observed) {
             clock.put(Timed::ObserveToPublish, at.elapsed());
         }

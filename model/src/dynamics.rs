@@ -15,7 +15,7 @@
 
 use crate::frame::Vec3;
 use crate::params::Params;
-use crate::state::{Loads, UavState};
+use crate::state::{Attitude, Loads, UavState};
 
 /// Largest |γ| the integrator lets the aircraft reach (85°).
 ///
@@ -33,10 +33,10 @@ pub const V_FLOOR: f64 = 1.0;
 
 /// The rotation of (3)/(5): columns are the velocity direction e_v, the horizontal right
 /// e_y = [−sin χ, cos χ, 0] and e_z = e_v × e_y rotated into the vertical plane
-/// ([sin γ cos χ, sin γ sin χ, cos γ], "down" of the wind frame).
-fn wind_axes(chi: f64, gamma: f64) -> [Vec3; 3] {
-    let (sc, cc) = chi.sin_cos();
-    let (sg, cg) = gamma.sin_cos();
+/// ([sin γ cos χ, sin γ sin χ, cos γ], "down" of the wind frame), from the state's attitude.
+fn wind_axes(a: &Attitude) -> [Vec3; 3] {
+    let (sc, cc) = (a.sin_chi, a.cos_chi);
+    let (sg, cg) = (a.sin_gamma, a.cos_gamma);
     [
         Vec3::new(cg * cc, cg * sc, -sg),
         Vec3::new(-sc, cc, 0.0),
@@ -50,7 +50,7 @@ fn wind_axes(chi: f64, gamma: f64) -> [Vec3; 3] {
 /// Erratum: the printed (3) adds \[0,0,1\]ᵀ without the factor g; g·\[0,0,1\]ᵀ is what
 /// differentiating (1) gives (docs/errata.md, (2)–(3)).
 pub fn accel_from_loads(s: &UavState, l: &Loads, g: f64) -> Vec3 {
-    let [ev, ey, ez] = wind_axes(s.chi, s.gamma);
+    let [ev, ey, ez] = wind_axes(&s.attitude());
     let (sm, cm) = l.mu.sin_cos();
     g * (l.n_x * ev + l.n_f * sm * ey - l.n_f * cm * ez) + Vec3::new(0.0, 0.0, g)
 }
@@ -70,7 +70,17 @@ pub fn loads_from_accel(s: &UavState, u: &Vec3, g: f64) -> Loads {
     if !(g.is_finite() && g > 0.0) {
         return Loads::default();
     }
-    let [ev, ey, ez] = wind_axes(s.chi, s.gamma);
+    loads_at(&s.attitude(), u, g)
+}
+
+/// Eqs. (4)–(5), [`loads_from_accel`] at a state whose [`UavState::attitude`] is `a`: the
+/// loads read nothing else of the state, so a caller that holds its attitude spares the
+/// sines and cosines.
+pub fn loads_at(a: &Attitude, u: &Vec3, g: f64) -> Loads {
+    if !(g.is_finite() && g > 0.0) {
+        return Loads::default();
+    }
+    let [ev, ey, ez] = wind_axes(a);
     let a = (u - Vec3::new(0.0, 0.0, g)) / g;
     let (g1, g2, g3) = (ev.dot(&a), ey.dot(&a), ez.dot(&a));
     let n_f = g2.hypot(g3);
@@ -84,9 +94,14 @@ pub fn loads_from_accel(s: &UavState, u: &Vec3, g: f64) -> Loads {
 /// |cos γ| at cos([`GAMMA_MAX`]) (sign kept) in χ̇ and γ̇. Inside the envelope [`step`] keeps
 /// the aircraft in, neither floor is active and this is (1) verbatim.
 pub fn state_derivative(s: &UavState, l: &Loads, g: f64) -> [f64; 6] {
-    let v = s.velocity();
-    let (sg, cg) = s.gamma.sin_cos();
-    let (sm, cm) = l.mu.sin_cos();
+    derivative_at(s, &s.attitude(), l.mu.sin_cos(), l, g)
+}
+
+/// Eq. (1) as [`state_derivative`], given the state's attitude `a` and (sin μ, cos μ) of the
+/// loads: a step holds the loads, and so μ, over its four stages.
+fn derivative_at(s: &UavState, a: &Attitude, (sm, cm): (f64, f64), l: &Loads, g: f64) -> [f64; 6] {
+    let v = s.velocity_at(a);
+    let (sg, cg) = (a.sin_gamma, a.cos_gamma);
     let speed = s.speed.max(V_FLOOR);
     let cg_min = GAMMA_MAX.cos();
     let cg_div = if cg.abs() >= cg_min {
@@ -170,8 +185,17 @@ fn from_vec(y: &[f64; 6]) -> UavState {
 
 /// (1) with the envelope limits: V̇ ≤ 0 at/above `v_max`, V̇ ≥ 0 at/below `v_min`,
 /// γ̇ ≤ 0 at/above +[`GAMMA_MAX`], γ̇ ≥ 0 at/below −[`GAMMA_MAX`].
-fn bounded_derivative(y: &[f64; 6], l: &Loads, g: f64, v_min: f64, v_max: f64) -> [f64; 6] {
-    let mut d = state_derivative(&from_vec(y), l, g);
+/// `a` is the attitude of `y`, `mu` the sine and cosine of `l.mu`.
+fn bounded_derivative(
+    y: &[f64; 6],
+    a: &Attitude,
+    mu: (f64, f64),
+    l: &Loads,
+    g: f64,
+    v_min: f64,
+    v_max: f64,
+) -> [f64; 6] {
+    let mut d = derivative_at(&from_vec(y), a, mu, l, g);
     if (y[3] >= v_max && d[3] > 0.0) || (y[3] <= v_min && d[3] < 0.0) {
         d[3] = 0.0;
     }
@@ -204,6 +228,15 @@ fn axpy(y: &[f64; 6], h: f64, k: &[f64; 6]) -> [f64; 6] {
 /// order in dt (the wind axes rotate during the step); the velocity vector is held exactly when
 /// u_cmd = 0. A `dt` that is not positive and finite returns `s` unchanged.
 pub fn step(s: &UavState, u_cmd: &Vec3, dt: f64, p: &Params) -> UavState {
+    step_from(s, None, u_cmd, dt, p)
+}
+
+/// [`step`] from a state whose [`UavState::attitude`] `a` the caller already took.
+pub fn step_at(s: &UavState, a: &Attitude, u_cmd: &Vec3, dt: f64, p: &Params) -> UavState {
+    step_from(s, Some(a), u_cmd, dt, p)
+}
+
+fn step_from(s: &UavState, a: Option<&Attitude>, u_cmd: &Vec3, dt: f64, p: &Params) -> UavState {
     if !(dt.is_finite() && dt > 0.0) {
         return *s;
     }
@@ -213,15 +246,27 @@ pub fn step(s: &UavState, u_cmd: &Vec3, dt: f64, p: &Params) -> UavState {
         gamma: bound(s.gamma, -GAMMA_MAX, GAMMA_MAX),
         ..*s
     };
+    // The start state has s's χ, and its γ unless that was outside the envelope: then, and
+    // only then, its attitude is not s's.
+    let a0 = match a {
+        Some(a) if start.gamma.to_bits() == s.gamma.to_bits() => *a,
+        _ => start.attitude(),
+    };
     let u = saturate_accel(u_cmd, p.a_uav_max);
-    let loads = loads_from_accel(&start, &u, p.g);
+    let loads = loads_at(&a0, &u, p.g);
+    let mu = loads.mu.sin_cos();
 
     let y0 = to_vec(&start);
-    let f = |y: &[f64; 6]| bounded_derivative(y, &loads, p.g, v_min, v_max);
-    let k1 = f(&y0);
-    let k2 = f(&axpy(&y0, dt / 2.0, &k1));
-    let k3 = f(&axpy(&y0, dt / 2.0, &k2));
-    let k4 = f(&axpy(&y0, dt, &k3));
+    let f = |y: &[f64; 6], a: &Attitude| bounded_derivative(y, a, mu, &loads, p.g, v_min, v_max);
+    // y0 is the start state itself: the first stage takes its attitude as it is.
+    let k1 = f(&y0, &a0);
+    let stage = |h: f64, k: &[f64; 6]| {
+        let y = axpy(&y0, h, k);
+        f(&y, &from_vec(&y).attitude())
+    };
+    let k2 = stage(dt / 2.0, &k1);
+    let k3 = stage(dt / 2.0, &k2);
+    let k4 = stage(dt, &k3);
     let y1: [f64; 6] =
         std::array::from_fn(|i| y0[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
 
@@ -351,6 +396,80 @@ mod tests {
             s = step(&s, &Vec3::new(0.0, 0.0, -30.0), 0.01, &p);
             assert!(s.gamma.abs() <= GAMMA_MAX);
             assert!(s.chi.is_finite() && s.pos.iter().all(|c| c.is_finite()));
+        }
+    }
+
+    /// The integration as (1) reads without shared sines and cosines: every stage from
+    /// [`state_derivative`] of its own state, the loads from the start state.
+    fn step_reference(s: &UavState, u_cmd: &Vec3, dt: f64, p: &Params) -> UavState {
+        let (v_min, v_max) = (p.V_uav_min, p.V_uav_max);
+        let start = UavState {
+            speed: bound(s.speed, v_min, v_max),
+            gamma: bound(s.gamma, -GAMMA_MAX, GAMMA_MAX),
+            ..*s
+        };
+        let loads = loads_from_accel(&start, &saturate_accel(u_cmd, p.a_uav_max), p.g);
+        let f = |y: &[f64; 6]| {
+            let mut d = state_derivative(&from_vec(y), &loads, p.g);
+            if (y[3] >= v_max && d[3] > 0.0) || (y[3] <= v_min && d[3] < 0.0) {
+                d[3] = 0.0;
+            }
+            if (y[5] >= GAMMA_MAX && d[5] > 0.0) || (y[5] <= -GAMMA_MAX && d[5] < 0.0) {
+                d[5] = 0.0;
+            }
+            d
+        };
+        let y0 = to_vec(&start);
+        let k1 = f(&y0);
+        let k2 = f(&axpy(&y0, dt / 2.0, &k1));
+        let k3 = f(&axpy(&y0, dt / 2.0, &k2));
+        let k4 = f(&axpy(&y0, dt, &k3));
+        let y1: [f64; 6] =
+            std::array::from_fn(|i| y0[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+        let mut next = from_vec(&y1);
+        next.speed = bound(next.speed, v_min, v_max);
+        next.gamma = bound(next.gamma, -GAMMA_MAX, GAMMA_MAX);
+        next.chi = wrap_angle(next.chi);
+        next
+    }
+
+    fn bits(s: &UavState) -> [u64; 6] {
+        to_vec(s).map(f64::to_bits)
+    }
+
+    #[test]
+    fn shared_sines_and_cosines_change_no_bit() {
+        let p = Params::default();
+        let speeds = [0.0, 120.0, 250.0, 399.9, 600.0];
+        // γ inside the envelope, on its edges, beyond them (the start state is clamped) and
+        // the signed zeros.
+        let gammas = [-1.55, -GAMMA_MAX, -0.3, -0.0, 0.0, 0.2, GAMMA_MAX, 1.5];
+        let chis = [-PI, -2.0, 0.0, 0.7, 3.1];
+        let commands = [
+            Vec3::zeros(),
+            Vec3::new(3.0, -20.0, 7.0),
+            Vec3::new(0.0, 0.0, -60.0),
+            Vec3::new(-25.0, 4.0, 9.0),
+        ];
+        for &speed in &speeds {
+            for &gamma in &gammas {
+                for &chi in &chis {
+                    let s = state(speed, chi, gamma);
+                    let a = s.attitude();
+                    assert_eq!(s.velocity_at(&a), s.velocity());
+                    for u in &commands {
+                        let want = step_reference(&s, u, 0.01, &p);
+                        assert_eq!(bits(&step(&s, u, 0.01, &p)), bits(&want), "{s:?} {u:?}");
+                        assert_eq!(bits(&step_at(&s, &a, u, 0.01, &p)), bits(&want));
+                        let l = loads_from_accel(&s, u, p.g);
+                        let at = loads_at(&a, u, p.g);
+                        assert_eq!(
+                            [l.n_x, l.n_f, l.mu].map(f64::to_bits),
+                            [at.n_x, at.n_f, at.mu].map(f64::to_bits)
+                        );
+                    }
+                }
+            }
         }
     }
 

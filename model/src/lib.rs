@@ -34,4 +34,4 @@ pub mod threat;
 pub use frame::{Vec3, G};
 pub use method::SafetyMethod;
 pub use params::{Params, PeerRule};
-pub use state::{Loads, TargetState, ThreatState, UavState};
+pub use state::{Attitude, Loads, TargetState, ThreatState, UavState};

@@ -207,7 +207,7 @@ impl Telemetry {
 }
 
 /// Kinematic state of a UAV as it goes on the wire.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct StateMsg {
     /// Position (m, z-down).
     pub pos: [f64; 3],
@@ -243,7 +243,7 @@ impl From<&StateMsg> for crate::state::UavState {
 
 /// What an agent sends the world after deciding tick `tick` (step 2 of a tick, ARCHITECTURE.md):
 /// its telemetry for the tick and its state after integrating its own dynamics over dt.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct AgentReport {
     /// The reporting agent (UAV id).
     pub agent: u32,

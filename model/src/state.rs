@@ -16,11 +16,43 @@ pub struct UavState {
     pub gamma: f64,
 }
 
+/// The sines and cosines of a state's heading χ and flight-path angle γ: all that the
+/// velocity (1), the wind axes of (3) and the loads (4)–(5) read of the two angles. Taken once
+/// per state and handed to each of them, they are the very values each would take itself.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Attitude {
+    /// sin χ.
+    pub sin_chi: f64,
+    /// cos χ.
+    pub cos_chi: f64,
+    /// sin γ.
+    pub sin_gamma: f64,
+    /// cos γ.
+    pub cos_gamma: f64,
+}
+
 impl UavState {
     /// Inertial velocity v = [V cosγ cosχ, V cosγ sinχ, −V sinγ] (the first three rows of (1)).
     pub fn velocity(&self) -> Vec3 {
-        let (sc, cc) = self.chi.sin_cos();
-        let (sg, cg) = self.gamma.sin_cos();
+        self.velocity_at(&self.attitude())
+    }
+
+    /// The sines and cosines of χ and γ.
+    pub fn attitude(&self) -> Attitude {
+        let (sin_chi, cos_chi) = self.chi.sin_cos();
+        let (sin_gamma, cos_gamma) = self.gamma.sin_cos();
+        Attitude {
+            sin_chi,
+            cos_chi,
+            sin_gamma,
+            cos_gamma,
+        }
+    }
+
+    /// [`UavState::velocity`] from `a`, which must be this state's [`UavState::attitude`].
+    pub fn velocity_at(&self, a: &Attitude) -> Vec3 {
+        let (sc, cc) = (a.sin_chi, a.cos_chi);
+        let (sg, cg) = (a.sin_gamma, a.cos_gamma);
         Vec3::new(self.speed * cg * cc, self.speed * cg * sc, -self.speed * sg)
     }
 
