@@ -477,42 +477,78 @@ fn report(
     let mut tables = std::mem::take(&mut sc.spare);
     mem.allocator.tables_into(&mut tables);
     let converged = inbox.iter().all(|m| m.cbba.winners == tables.winners);
-    *telemetry = Telemetry {
-        tick: obs.tick,
-        t: obs.t,
-        id: mem.cfg.id,
-        pos: arr(pos),
-        vel: arr(vel),
-        speed: s.speed,
-        chi: s.chi,
-        gamma: s.gamma,
-        anchor,
-        target,
-        target_pos: track.map_or([0.0; 3], |t| t.pos),
-        target_vel: track.map_or([0.0; 3], |t| t.vel),
-        anchor_pos: alloc.anchor_pos.map_or([0.0; 3], |p| arr(&p)),
-        u_pn: arr(&nominal.u_pn),
-        u_pp: arr(&nominal.u_pp),
-        u_t: arr(&nominal.u_t),
-        u_nom: arr(&nominal.u_nom),
-        u_safe: arr(&out.u_safe),
-        u: arr(&u),
-        n_x: loads.n_x,
-        n_f: loads.n_f,
-        mu: loads.mu,
-        h: out.h,
-        psi: out.psi,
-        threat: out.threat.map_or(-1, |t| t as i32),
-        threat_weight: out.threat_weight,
-        peer: out.peer.map_or(-1, |t| t as i32),
-        t_go,
-        t_go_hat,
-        safety_active: out.active,
-        threat_active: out.threat_active,
-        peer_active: out.peer_active,
-        safety_saturated: out.saturated,
-        cbba_converged: converged,
-    };
+    // Field by field into the caller's row (a whole new row would be built aside and
+    // copied over); destructured so that a new field cannot be forgotten.
+    let Telemetry {
+        tick: row_tick,
+        t: row_t,
+        id,
+        pos: row_pos,
+        vel: row_vel,
+        speed,
+        chi,
+        gamma,
+        anchor: row_anchor,
+        target: row_target,
+        target_pos,
+        target_vel,
+        anchor_pos,
+        u_pn,
+        u_pp,
+        u_t,
+        u_nom,
+        u_safe,
+        u: row_u,
+        n_x,
+        n_f,
+        mu,
+        h,
+        psi,
+        threat,
+        threat_weight,
+        peer,
+        t_go: row_t_go,
+        t_go_hat: row_t_go_hat,
+        safety_active,
+        threat_active,
+        peer_active,
+        safety_saturated,
+        cbba_converged,
+    } = telemetry;
+    *row_tick = obs.tick;
+    *row_t = obs.t;
+    *id = mem.cfg.id;
+    *row_pos = arr(pos);
+    *row_vel = arr(vel);
+    *speed = s.speed;
+    *chi = s.chi;
+    *gamma = s.gamma;
+    *row_anchor = anchor;
+    *row_target = target;
+    *target_pos = track.map_or([0.0; 3], |t| t.pos);
+    *target_vel = track.map_or([0.0; 3], |t| t.vel);
+    *anchor_pos = alloc.anchor_pos.map_or([0.0; 3], |p| arr(&p));
+    *u_pn = arr(&nominal.u_pn);
+    *u_pp = arr(&nominal.u_pp);
+    *u_t = arr(&nominal.u_t);
+    *u_nom = arr(&nominal.u_nom);
+    *u_safe = arr(&out.u_safe);
+    *row_u = arr(&u);
+    *n_x = loads.n_x;
+    *n_f = loads.n_f;
+    *mu = loads.mu;
+    *h = out.h;
+    *psi = out.psi;
+    *threat = out.threat.map_or(-1, |t| t as i32);
+    *threat_weight = out.threat_weight;
+    *peer = out.peer.map_or(-1, |t| t as i32);
+    *row_t_go = t_go;
+    *row_t_go_hat = t_go_hat;
+    *safety_active = out.active;
+    *threat_active = out.threat_active;
+    *peer_active = out.peer_active;
+    *safety_saturated = out.saturated;
+    *cbba_converged = converged;
     PeerMessage {
         sender: mem.cfg.id,
         tick: obs.tick,
@@ -557,9 +593,17 @@ pub fn tick_into<S: Stopwatch + ?Sized>(
     report: &mut AgentReport,
 ) -> PeerMessage {
     let (message, att) = decide_with(obs, inbox, mem, sw, &mut report.telemetry);
-    // The decision started from `mem.state` and left it as it was: `att` is its attitude.
-    let u = Vec3::from(report.telemetry.u);
-    mem.state = dynamics::step_at(&mem.state, &att, &u, mem.cfg.dt, &mem.cfg.params);
+    // The decision started from `mem.state` and left it as it was: `att` is its attitude,
+    // and the row's loads are those of its command there, with the same g.
+    let t = &report.telemetry;
+    let u = Vec3::from(t.u);
+    let loads = Loads {
+        n_x: t.n_x,
+        n_f: t.n_f,
+        mu: t.mu,
+    };
+    let flown = Some((&u, &loads));
+    mem.state = dynamics::step_at(&mem.state, &att, flown, &u, mem.cfg.dt, &mem.cfg.params);
     report.agent = mem.cfg.id;
     report.tick = obs.tick;
     report.next = StateMsg::from(&mem.state);

@@ -231,12 +231,24 @@ pub fn step(s: &UavState, u_cmd: &Vec3, dt: f64, p: &Params) -> UavState {
     step_from(s, None, u_cmd, dt, p)
 }
 
-/// [`step`] from a state whose [`UavState::attitude`] `a` the caller already took.
-pub fn step_at(s: &UavState, a: &Attitude, u_cmd: &Vec3, dt: f64, p: &Params) -> UavState {
-    step_from(s, Some(a), u_cmd, dt, p)
+/// [`step`] from a state whose [`UavState::attitude`] `a` the caller already took; `flown`,
+/// if given, is a command u and its loads `loads_at(a, u, p.g)`, which the step takes as its
+/// own when it flies that very u from that attitude.
+pub fn step_at(
+    s: &UavState,
+    a: &Attitude,
+    flown: Option<(&Vec3, &Loads)>,
+    u_cmd: &Vec3,
+    dt: f64,
+    p: &Params,
+) -> UavState {
+    step_from(s, Some((a, flown)), u_cmd, dt, p)
 }
 
-fn step_from(s: &UavState, a: Option<&Attitude>, u_cmd: &Vec3, dt: f64, p: &Params) -> UavState {
+/// What the caller of [`step_at`] already took of the start state.
+type Known<'a> = (&'a Attitude, Option<(&'a Vec3, &'a Loads)>);
+
+fn step_from(s: &UavState, known: Option<Known>, u_cmd: &Vec3, dt: f64, p: &Params) -> UavState {
     if !(dt.is_finite() && dt > 0.0) {
         return *s;
     }
@@ -248,12 +260,13 @@ fn step_from(s: &UavState, a: Option<&Attitude>, u_cmd: &Vec3, dt: f64, p: &Para
     };
     // The start state has s's χ, and its γ unless that was outside the envelope: then, and
     // only then, its attitude is not s's.
-    let a0 = match a {
-        Some(a) if start.gamma.to_bits() == s.gamma.to_bits() => *a,
-        _ => start.attitude(),
-    };
+    let known = known.filter(|_| start.gamma.to_bits() == s.gamma.to_bits());
+    let a0 = known.map_or_else(|| start.attitude(), |(a, _)| *a);
     let u = saturate_accel(u_cmd, p.a_uav_max);
-    let loads = loads_at(&a0, &u, p.g);
+    let loads = match known.and_then(|(_, flown)| flown) {
+        Some((v, l)) if v.map(f64::to_bits) == u.map(f64::to_bits) => *l,
+        _ => loads_at(&a0, &u, p.g),
+    };
     let mu = loads.mu.sin_cos();
 
     let y0 = to_vec(&start);
@@ -460,9 +473,15 @@ mod tests {
                     for u in &commands {
                         let want = step_reference(&s, u, 0.01, &p);
                         assert_eq!(bits(&step(&s, u, 0.01, &p)), bits(&want), "{s:?} {u:?}");
-                        assert_eq!(bits(&step_at(&s, &a, u, 0.01, &p)), bits(&want));
+                        assert_eq!(bits(&step_at(&s, &a, None, u, 0.01, &p)), bits(&want));
                         let l = loads_from_accel(&s, u, p.g);
                         let at = loads_at(&a, u, p.g);
+                        let flown = Some((u, &at));
+                        assert_eq!(bits(&step_at(&s, &a, flown, u, 0.01, &p)), bits(&want));
+                        // Loads of another command are not taken.
+                        let other = u + Vec3::new(0.0, 1e-3, 0.0);
+                        let flown = Some((&other, &at));
+                        assert_eq!(bits(&step_at(&s, &a, flown, u, 0.01, &p)), bits(&want));
                         assert_eq!(
                             [l.n_x, l.n_f, l.mu].map(f64::to_bits),
                             [at.n_x, at.n_f, at.mu].map(f64::to_bits)

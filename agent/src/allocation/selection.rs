@@ -283,6 +283,29 @@ fn orientation(p: &Vec3, v: &Vec3, pt: &Vec3) -> f64 {
     1.0 - cos / std::f64::consts::PI
 }
 
+/// The first `k` of `items` stably sorted by `cmp`, into `out` (cleared first): what sorting
+/// a copy of `items` and keeping its first `k` gives, in one pass that keeps only those `k`.
+/// Each item goes after every kept one that is not greater (the stable order), and an item
+/// pushed to place `k` or later can never come back into the first `k`.
+fn first_sorted_into(
+    out: &mut Vec<usize>,
+    items: &[usize],
+    k: usize,
+    cmp: impl Fn(usize, usize) -> std::cmp::Ordering,
+) {
+    out.clear();
+    for &j in items {
+        let at = out
+            .iter()
+            .position(|&q| cmp(q, j).is_gt())
+            .unwrap_or(out.len());
+        if at < k {
+            out.insert(at, j);
+            out.truncate(k);
+        }
+    }
+}
+
 /// Choose the target to pursue, eqs. (24)–(31) with de-duplication and hysteresis (see the
 /// module docs for the procedure).
 pub fn select_target(inp: &SelectionInput, p: &Params) -> Selection {
@@ -360,13 +383,11 @@ pub fn select_target_with(
     }
     let to_anchor = |j: usize| anchor_d[j];
     if pool.is_empty() {
-        pool.extend_from_slice(avail);
-        pool.sort_by(|&a, &b| {
+        first_sorted_into(pool, avail, FALLBACK_NEAREST, |a, b| {
             to_anchor(a)
                 .total_cmp(&to_anchor(b))
                 .then(all[a].id.cmp(&all[b].id))
         });
-        pool.truncate(FALLBACK_NEAREST);
     }
 
     let d_nei = p.D_nei;
@@ -430,6 +451,40 @@ pub fn select_target_with(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn first_sorted_is_the_head_of_a_stable_sort() {
+        // Keys with many ties (equal keys must keep their order in `items`), NaN and signed
+        // zeros (`total_cmp` orders them), over every k up to past the length.
+        let keys = [
+            3.0,
+            -0.0,
+            1.0,
+            f64::NAN,
+            0.0,
+            1.0,
+            -2.0,
+            1.0,
+            f64::INFINITY,
+            0.0,
+            3.0,
+            -2.0,
+        ];
+        let cmp = |a: usize, b: usize| keys[a].total_cmp(&keys[b]);
+        let mut out = vec![7, 7];
+        for rot in 0..keys.len() {
+            let mut items: Vec<usize> = (0..keys.len()).collect();
+            items.rotate_left(rot);
+            items.truncate(keys.len() - rot % 3);
+            for k in 0..=items.len() + 1 {
+                let mut want = items.clone();
+                want.sort_by(|&a, &b| cmp(a, b));
+                want.truncate(k);
+                first_sorted_into(&mut out, &items, k, cmp);
+                assert_eq!(out, want, "rot {rot}, k {k}");
+            }
+        }
+    }
 
     fn tg(id: u32, x: f64, y: f64) -> Tg {
         Tg {
