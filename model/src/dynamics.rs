@@ -280,9 +280,14 @@ fn step_from(s: &UavState, known: Option<Known>, u_cmd: &Vec3, dt: f64, p: &Para
     let k2 = stage(dt / 2.0, &k1);
     let k3 = stage(dt / 2.0, &k2);
     let k4 = stage(dt, &k3);
+    rk4_end(&y0, [&k1, &k2, &k3, &k4], dt, v_min, v_max)
+}
+
+/// The RK4 combination of the four stages from `y0`, brought back into the envelope.
+fn rk4_end(y0: &[f64; 6], k: [&[f64; 6]; 4], dt: f64, v_min: f64, v_max: f64) -> UavState {
+    let [k1, k2, k3, k4] = k;
     let y1: [f64; 6] =
         std::array::from_fn(|i| y0[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
-
     let mut next = from_vec(&y1);
     next.speed = bound(next.speed, v_min, v_max);
     next.gamma = bound(next.gamma, -GAMMA_MAX, GAMMA_MAX);
@@ -437,13 +442,7 @@ mod tests {
         let k2 = f(&axpy(&y0, dt / 2.0, &k1));
         let k3 = f(&axpy(&y0, dt / 2.0, &k2));
         let k4 = f(&axpy(&y0, dt, &k3));
-        let y1: [f64; 6] =
-            std::array::from_fn(|i| y0[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
-        let mut next = from_vec(&y1);
-        next.speed = bound(next.speed, v_min, v_max);
-        next.gamma = bound(next.gamma, -GAMMA_MAX, GAMMA_MAX);
-        next.chi = wrap_angle(next.chi);
-        next
+        rk4_end(&y0, [&k1, &k2, &k3, &k4], dt, v_min, v_max)
     }
 
     fn bits(s: &UavState) -> [u64; 6] {
