@@ -338,3 +338,76 @@ impl Rng {
         lo + (hi - lo) * (self.next() >> 11) as f64 / (1u64 << 53) as f64
     }
 }
+
+/// One run of a paper scenario at its demo seed, `hawk run configs/<name>.toml --no-plots
+/// --quiet` in one mode: its folder and the launcher's exit code.
+#[derive(Debug)]
+pub struct PaperRun {
+    pub dir: OutDir,
+    pub code: Option<i32>,
+}
+
+/// Tests that read a shared [`paper_run`]: the last of them to call [`paper_run_read`] removes
+/// its folder.
+const PAPER_RUN_READERS: usize = 2;
+
+type PaperRunSlot = (
+    std::sync::OnceLock<PaperRun>,
+    std::sync::atomic::AtomicUsize,
+);
+
+fn paper_run_slot(name: &str, in_process: bool) -> &'static PaperRunSlot {
+    static SLOTS: [PaperRunSlot; 4] = [const {
+        (
+            std::sync::OnceLock::new(),
+            std::sync::atomic::AtomicUsize::new(0),
+        )
+    }; 4];
+    let scenario = match name {
+        "paper-4.1" => 0,
+        "paper-4.2" => 1,
+        other => panic!("no shared run of {other}"),
+    };
+    &SLOTS[2 * scenario + usize::from(in_process)]
+}
+
+/// The paper scenario `name` (`paper-4.1` or `paper-4.2`) played once per test binary in each
+/// mode, for the golden digests (`golden.rs`) and the modes' byte identity (`multiprocess.rs`)
+/// alike: the first test to ask plays it, the other waits for it and reads the same folder.
+pub fn paper_run(name: &str, in_process: bool) -> &'static PaperRun {
+    paper_run_slot(name, in_process).0.get_or_init(|| {
+        let mode = if in_process { "ip" } else { "mp" };
+        let dir = out_dir(&format!("paper-run-{name}-{mode}"));
+        let config = format!("configs/{name}.toml");
+        let mut args = vec![
+            "run",
+            &config,
+            "--no-plots",
+            "--quiet",
+            "--out",
+            dir.to_str().unwrap(),
+        ];
+        if in_process {
+            args.push("--in-process");
+        }
+        let o = run(&args);
+        // 0: mission success, 1: mission failed — both are finished runs; anything else is not.
+        assert!(matches!(o.status.code(), Some(0 | 1)), "{args:?}: {o:?}");
+        PaperRun {
+            dir,
+            code: o.status.code(),
+        }
+    })
+}
+
+/// A reader of [`paper_run`]`(name, in_process)` is done with it: the last one removes the
+/// folder (a failed reader never gets here, and leaves it to look at).
+pub fn paper_run_read(name: &str, in_process: bool) {
+    let (run, readers) = paper_run_slot(name, in_process);
+    let done = readers.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
+    if done == PAPER_RUN_READERS {
+        if let Some(r) = run.get() {
+            let _ = std::fs::remove_dir_all(&*r.dir);
+        }
+    }
+}

@@ -8,7 +8,6 @@
 
 use crate::common;
 
-use common::{hawk, out_dir};
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -41,28 +40,14 @@ fn sha256_hex(path: &Path) -> String {
         .collect()
 }
 
-/// Plays `scenario` at its own seed and returns the digest of each recording.
+/// The digest of each recording of `scenario` at its own seed, from its shared run
+/// ([`common::paper_run`]).
 fn digests(scenario: &str, in_process: bool) -> BTreeMap<String, String> {
-    let mode = if in_process { "ip" } else { "mp" };
-    let out = out_dir(&format!("golden-{scenario}-{mode}"));
-    let config = format!("configs/{scenario}.toml");
-    let out_s = out.to_str().unwrap();
-    let mut args = vec!["run", &config, "--no-plots", "-q", "--out", out_s];
-    if in_process {
-        args.push("--in-process");
-    }
-    let status = hawk(&args).status().expect("start hawk");
-    // 0 or 1: the mission's outcome is part of what the digest pins, not of this check.
-    assert!(
-        matches!(status.code(), Some(0 | 1)),
-        "hawk {args:?} exited {status}"
-    );
-    let got = FILES
+    let run = common::paper_run(scenario, in_process);
+    FILES
         .iter()
-        .map(|f| ((*f).to_owned(), sha256_hex(&out.join(f))))
-        .collect();
-    let _ = std::fs::remove_dir_all(&out);
-    got
+        .map(|f| ((*f).to_owned(), sha256_hex(&run.dir.join(f))))
+        .collect()
 }
 
 #[test]
@@ -96,6 +81,7 @@ fn paper_recordings_match_the_golden_digest_in_both_modes() {
                     "{s} {file} ({mode}) differs from tests/golden/digests.txt"
                 );
             }
+            common::paper_run_read(s, in_process);
         }
     }
 }

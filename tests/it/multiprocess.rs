@@ -76,12 +76,12 @@ fn assert_same_recordings(mp: &Path, ip: &Path) {
 
 #[test]
 fn paper_scenarios_are_byte_identical_in_both_modes_with_seven_processes() {
-    for (config, name) in [
-        ("configs/paper-4.1.toml", "p41"),
-        ("configs/paper-4.2.toml", "p42"),
-    ] {
-        let (mp, ip) = both_modes(config, &[], name);
-        assert_same_recordings(&mp, &ip);
+    for name in ["paper-4.1", "paper-4.2"] {
+        // The runs the golden digests read too (`paper_run`): played once for both.
+        let (mp_run, ip_run) = (paper_run(name, false), paper_run(name, true));
+        assert_eq!(mp_run.code, ip_run.code, "{name}: the modes' exit codes");
+        let (mp, ip) = (&*mp_run.dir, &*ip_run.dir);
+        assert_same_recordings(mp, ip);
         // The world process writes the scenario it loaded: the launcher's, with the threats
         // it placed on the nominal paths.
         let effective = std::fs::read_to_string(mp.join("scenario.toml")).unwrap();
@@ -90,12 +90,12 @@ fn paper_scenarios_are_byte_identical_in_both_modes_with_seven_processes() {
             effective,
             std::fs::read_to_string(ip.join("scenario.toml")).unwrap()
         );
-        let s = summary(&mp);
+        let s = summary(mp);
         assert_eq!(s["success"], true, "{name}");
         check_processes(&s, 6);
-        assert_eq!(summary(&ip)["mode"], "in-process");
-        let _ = std::fs::remove_dir_all(mp);
-        let _ = std::fs::remove_dir_all(ip);
+        assert_eq!(summary(ip)["mode"], "in-process");
+        paper_run_read(name, false);
+        paper_run_read(name, true);
     }
 }
 
