@@ -254,21 +254,8 @@ impl Stopwatch for LayerClock<'_> {
 }
 
 impl AgentTimings {
-    /// [`hawk_agent::decide::tick`], timing each layer and the whole decision (with the
+    /// [`hawk_agent::decide::tick_into`], timing each layer and the whole decision (with the
     /// integration of the own dynamics) on the wall clock and in CPU time.
-    pub fn tick(
-        &mut self,
-        obs: &Observation,
-        inbox: &[PeerMessage],
-        mem: &mut Memory,
-    ) -> (AgentReport, PeerMessage) {
-        let mut report = AgentReport::default();
-        let message = self.tick_into(obs, inbox, mem, &mut report);
-        (report, message)
-    }
-
-    /// [`AgentTimings::tick`], writing the report into `report`
-    /// ([`hawk_agent::decide::tick_into`]).
     pub fn tick_into(
         &mut self,
         obs: &Observation,

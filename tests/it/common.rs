@@ -156,14 +156,16 @@ pub fn run(args: &[&str]) -> Output {
     Group::start(args).finish()
 }
 
-/// `hawk run CONFIG MODE… EXTRA… --out OUT`; panics unless the run finished (exit 0 or 1).
-pub fn run_mode(config: &str, mode: &[&str], extra: &[&str], out: &Path) {
+/// `hawk run CONFIG MODE… EXTRA… --out OUT`; panics unless the run finished (exit 0 or 1),
+/// and returns which.
+pub fn run_mode(config: &str, mode: &[&str], extra: &[&str], out: &Path) -> Option<i32> {
     let mut a = vec!["run", config, "--no-plots", "--quiet", "--force"];
     a.extend_from_slice(mode);
     a.extend_from_slice(extra);
     a.extend(["--out", out.to_str().unwrap()]);
     let o = run(&a);
     assert!(matches!(o.status.code(), Some(0 | 1)), "{a:?}: {o:?}");
+    o.status.code()
 }
 
 pub fn summary(out: &Path) -> serde_json::Value {
@@ -339,8 +341,8 @@ impl Rng {
     }
 }
 
-/// One run of a paper scenario at its demo seed, `hawk run configs/<name>.toml --no-plots
-/// --quiet` in one mode: its folder and the launcher's exit code.
+/// One run of a paper scenario at its demo seed ([`run_mode`] of `configs/<name>.toml`) in one
+/// mode: its folder and the launcher's exit code.
 #[derive(Debug)]
 pub struct PaperRun {
     pub dir: OutDir,
@@ -376,27 +378,14 @@ fn paper_run_slot(name: &str, in_process: bool) -> &'static PaperRunSlot {
 /// alike: the first test to ask plays it, the other waits for it and reads the same folder.
 pub fn paper_run(name: &str, in_process: bool) -> &'static PaperRun {
     paper_run_slot(name, in_process).0.get_or_init(|| {
-        let mode = if in_process { "ip" } else { "mp" };
+        let (mode, args): (_, &[&str]) = if in_process {
+            ("ip", &["--in-process"])
+        } else {
+            ("mp", &[])
+        };
         let dir = out_dir(&format!("paper-run-{name}-{mode}"));
-        let config = format!("configs/{name}.toml");
-        let mut args = vec![
-            "run",
-            &config,
-            "--no-plots",
-            "--quiet",
-            "--out",
-            dir.to_str().unwrap(),
-        ];
-        if in_process {
-            args.push("--in-process");
-        }
-        let o = run(&args);
-        // 0: mission success, 1: mission failed — both are finished runs; anything else is not.
-        assert!(matches!(o.status.code(), Some(0 | 1)), "{args:?}: {o:?}");
-        PaperRun {
-            dir,
-            code: o.status.code(),
-        }
+        let code = run_mode(&format!("configs/{name}.toml"), args, &[], &dir);
+        PaperRun { dir, code }
     })
 }
 

@@ -149,7 +149,7 @@ pub fn run_floor_zenoh(
     let fresh = placed.fresh_key()?;
     let key_env: Vec<_> = fresh.iter().map(zenoh::RunKey::env_var).collect();
     let key = match fresh {
-        Some(key) => Some(key),
+        fresh @ Some(_) => fresh,
         None => zenoh::RunKey::given(None)?,
     };
     let setup = zenoh::Setup {
