@@ -59,15 +59,15 @@ fn sigkill_of_an_agent_at_a_random_tick_is_handled_and_the_next_run_is_clean() {
     let mut rng = Rng(8);
     for round in 0..3 {
         let agent = rng.below(0, 6) as usize;
-        let after = Duration::from_millis(rng.below(0, 1200));
+        let after = Duration::from_millis(rng.below(0, 600));
         let out = out_dir(&format!("agent-killed-{round}"));
-        // 20 000 ticks: 2 s even at 10 000 ticks/s, so that a kill up to 1.2 s in still lands
-        // mid-run (the 15 000 ticks of `LONG` alone took 2.5 s once the transport got faster,
-        // and a late kill found the run over). The run plays on to its end after the kill: a
-        // longer one would only play more ticks of the same survivors.
+        // 10 000 ticks: 1 s even at 10 000 ticks/s, so that a kill up to 0.6 s in still lands
+        // mid-run (a test build plays ~2 000 ticks/s of this run beside the other tests). The
+        // run plays on to its end after the kill: a longer one would only play more ticks of
+        // the same survivors.
         let g = start_run(
             "configs/paper-4.1.toml",
-            &[&LONG[..], &["--duration", "200"]].concat(),
+            &[&LONG[..], &["--duration", "100"]].concat(),
             &out,
         );
         // A random tick of the run, not of its startup.

@@ -429,7 +429,10 @@ fn a_cut_host_costs_exactly_its_own_uavs_at_the_tick_the_rule_gives() {
         return;
     };
     let out = out_dir("hosts-cut");
-    play(&hosts, &PAPER, &out, |h| {
+    // The mission's first 20 s (2 000 ticks, at ~250 ticks/s over a test build's zenoh): the cut 2 s in
+    // lands mid-run, and the survivors then fly on for the rest of it.
+    let args = [&PAPER[..], &["--duration", "20"]].concat();
+    play(&hosts, &args, &out, |h| {
         std::thread::sleep(Duration::from_millis(2000));
         h.cable(2, false);
     });
@@ -454,8 +457,15 @@ fn a_cut_host_costs_exactly_its_own_uavs_at_the_tick_the_rule_gives() {
             "agent {agent}: {lost:?}, {last:?}"
         );
     }
+    // The other hosts' UAVs flew on to the run's last tick, well after the loss.
+    let end = *last.iter().max().unwrap();
+    assert!(
+        lost.iter().all(|(_, tick)| *tick < end),
+        "{lost:?}, {last:?}"
+    );
     for i in 0..3 {
-        assert_eq!(s["uavs"][i]["status"], "arrived", "UAV {i} flew on: {s}");
+        assert_eq!(s["uavs"][i]["status"], "flying", "UAV {i}: {s}");
+        assert_eq!(last[i], end, "UAV {i} flew on: {last:?}");
         assert_eq!(s["latency"]["agents"][i]["deadline_misses"], 0, "{s}");
     }
 }
