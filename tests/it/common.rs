@@ -4,6 +4,7 @@
 
 use hawk_bus::ipc;
 use hawk_bus::run::RunId;
+use hawk_output::summary::WALL_CLOCK_FIELDS;
 use nix::sys::signal::{killpg, Signal};
 use nix::unistd::Pid;
 use std::os::unix::process::CommandExt;
@@ -171,6 +172,54 @@ pub fn run_mode(config: &str, mode: &[&str], extra: &[&str], out: &Path) -> Opti
 pub fn summary(out: &Path) -> serde_json::Value {
     let text = std::fs::read_to_string(out.join("summary.json")).expect("summary.json");
     serde_json::from_str(&text).expect("summary json")
+}
+
+/// `summary.json` without what depends on the wall clock or on how the run was carried: what
+/// every run of one scenario and seed shares, in-process, over iceoryx2, over zenoh.
+pub fn replayable(out: &Path) -> serde_json::Value {
+    let mut s = summary(out);
+    let obj = s.as_object_mut().unwrap();
+    for f in WALL_CLOCK_FIELDS.iter().chain(&["mode"]) {
+        obj.remove(*f);
+    }
+    s
+}
+
+/// Where run folder `a` differs from `b`, if it does: the first line of `agents.csv` or
+/// `world.csv` that differs (or is missing: an empty recording counts as differing), with
+/// `a`'s events, deaths and bus account to say why; else its replayable summary.
+pub fn first_difference(a: &Path, b: &Path) -> Option<String> {
+    for f in ["agents.csv", "world.csv"] {
+        let x = std::fs::read_to_string(a.join(f)).unwrap();
+        let y = std::fs::read_to_string(b.join(f)).unwrap();
+        if !x.is_empty() && x == y {
+            continue;
+        }
+        let (mut xs, mut ys) = (x.lines(), y.lines());
+        let mut line = 1;
+        let (here, there) = loop {
+            match (xs.next(), ys.next()) {
+                (Some(p), Some(q)) if p == q => line += 1,
+                (p, q) => break (p.unwrap_or("(end)"), q.unwrap_or("(end)")),
+            }
+        };
+        let s = summary(a);
+        return Some(format!(
+            "{f} line {line}:\n  here      {here}\n  reference {there}\n\
+             events {}\ndeaths {}\nbus {}",
+            s["events"], s["processes"]["deaths"], s["bus"]
+        ));
+    }
+    let (x, y) = (replayable(a), replayable(b));
+    (x != y).then(|| format!("summary.json:\n  here      {x}\n  reference {y}"))
+}
+
+/// Run folders `a` and `b` hold the same run: the same recordings, byte for byte, and the same
+/// replayable summary.
+pub fn assert_same_run(a: &Path, b: &Path) {
+    if let Some(d) = first_difference(a, b) {
+        panic!("{} differs from {}: {d}", a.display(), b.display());
+    }
 }
 
 /// Live (non-zombie) processes of process group `pgid`, with their command lines.

@@ -7,9 +7,8 @@
 
 use crate::common;
 
-use common::{out_dir, repo, summary, Group};
+use common::{assert_same_run, out_dir, repo, summary, Group};
 use hawk_model::scenario::Scenario;
-use hawk_output::summary::WALL_CLOCK_FIELDS;
 use serde_json::Value;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
@@ -24,33 +23,6 @@ fn run(config: &str, extra: &[&str], out: &Path) -> Output {
     let o = Group::start(&args).finish();
     assert!(matches!(o.status.code(), Some(0 | 1)), "{args:?}: {o:?}");
     o
-}
-
-/// The summary without its wall-clock fields and the mode: what must replay exactly.
-fn replayable(out: &Path) -> Value {
-    let mut s = summary(out);
-    let obj = s.as_object_mut().unwrap();
-    for f in WALL_CLOCK_FIELDS.iter().chain(&["mode"]) {
-        obj.remove(*f);
-    }
-    s
-}
-
-fn assert_same_recordings(a: &Path, b: &Path) {
-    for f in ["agents.csv", "world.csv"] {
-        let x = std::fs::read(a.join(f)).unwrap();
-        let y = std::fs::read(b.join(f)).unwrap();
-        assert!(!x.is_empty());
-        assert!(
-            x == y,
-            "{f} differs: {} vs {} ({} vs {} bytes)",
-            a.display(),
-            b.display(),
-            x.len(),
-            y.len()
-        );
-    }
-    assert_eq!(replayable(a), replayable(b));
 }
 
 /// Rows of agents.csv as maps column → value.
@@ -141,8 +113,8 @@ fn twenty_percent_loss_multi_process_is_the_in_process_run_and_replays() {
     run(cfg, &["--drop", "0.2"], &mp1);
     run(cfg, &["--drop", "0.2"], &mp2);
     run(cfg, &["--drop", "0.2", "--in-process"], &ip);
-    assert_same_recordings(&mp1, &mp2);
-    assert_same_recordings(&mp1, &ip);
+    assert_same_run(&mp1, &mp2);
+    assert_same_run(&mp1, &ip);
     let s = summary(&mp1);
     assert_eq!(s["link_faults"]["drop_probability"], 0.2);
     assert!(s["messages"]["dropped_fault"].as_u64().unwrap() > 0);
@@ -187,7 +159,7 @@ fn kill_one_of_six_multi_process_matches_in_process_and_five_survivors_arrive() 
     let cfg = "configs/paper-4.1.toml";
     run(cfg, &["--kill", "2@10"], &mp);
     run(cfg, &["--kill", "2@10", "--in-process"], &ip);
-    assert_same_recordings(&mp, &ip);
+    assert_same_run(&mp, &ip);
     let s = summary(&mp);
     let f = &s["faults"][0];
     assert_eq!(
@@ -229,7 +201,7 @@ fn a_two_second_stall_multi_process_is_readmitted_and_ends_conflict_free() {
     let cfg = "configs/paper-4.1.toml";
     run(cfg, &["--stall", "3@20+2"], &mp);
     run(cfg, &["--stall", "3@20+2", "--in-process"], &ip);
-    assert_same_recordings(&mp, &ip);
+    assert_same_run(&mp, &ip);
     let s = summary(&mp);
     let f = &s["faults"][0];
     assert_eq!(f["kind"], "stall");
@@ -262,7 +234,7 @@ fn a_stall_with_delayed_messages_multi_process_is_the_in_process_run() {
     ];
     run(cfg, &args, &mp);
     run(cfg, &[&args[..], &["--in-process"]].concat(), &ip);
-    assert_same_recordings(&mp, &ip);
+    assert_same_run(&mp, &ip);
     let s = summary(&mp);
     assert!(
         s["messages"]["delivered_late"].as_u64().unwrap() > 0,

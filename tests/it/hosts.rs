@@ -10,7 +10,7 @@
 //! and passes without running (`.ci/run` says so too).
 #![cfg(feature = "zenoh")]
 
-use crate::common::{self, out_dir, summary, WATCHDOG};
+use crate::common::{self, first_difference, out_dir, summary, WATCHDOG};
 use hawk_bus::zenoh::backend::{self as zenoh, Wait};
 use hawk_bus::zenoh::{open_client, Endpoint, Link};
 use nix::sys::signal::{kill, Signal};
@@ -235,33 +235,6 @@ impl Drop for Proc {
 /// The same run (`args`: the config, then flags) in-process, for the bytes.
 fn in_process(args: &[&str], out: &Path) {
     common::run_mode(args[0], &["--in-process"], &args[1..], out);
-}
-
-/// Where the run in `a` first parts from the one in `b` (file, line and both rows), with the
-/// summary's events and deaths; None where agents.csv and world.csv are byte-identical.
-fn first_difference(a: &Path, b: &Path) -> Option<String> {
-    for f in ["agents.csv", "world.csv"] {
-        let x = std::fs::read_to_string(a.join(f)).unwrap();
-        let y = std::fs::read_to_string(b.join(f)).unwrap();
-        if !x.is_empty() && x == y {
-            continue;
-        }
-        let (mut xs, mut ys) = (x.lines(), y.lines());
-        let mut line = 1;
-        let (here, there) = loop {
-            match (xs.next(), ys.next()) {
-                (Some(p), Some(q)) if p == q => line += 1,
-                (p, q) => break (p.unwrap_or("(end)"), q.unwrap_or("(end)")),
-            }
-        };
-        let s = summary(a);
-        return Some(format!(
-            "{f} line {line}:\n  here      {here}\n  reference {there}\n\
-             events {}\ndeaths {}\nbus {}",
-            s["events"], s["processes"]["deaths"], s["bus"]
-        ));
-    }
-    None
 }
 
 /// Plays `args` with the world on host 0 and six agents on hosts 1 and 2; `during` acts on

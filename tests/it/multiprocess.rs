@@ -40,38 +40,18 @@ fn check_processes(s: &serde_json::Value, n: usize) {
     );
 }
 
+/// One run multi-process and in-process, both finished with the same exit code.
 fn both_modes(config: &str, sets: &[&str], name: &str) -> (common::OutDir, common::OutDir) {
     let mp = out_dir(&format!("{name}-mp"));
     let ip = out_dir(&format!("{name}-ip"));
-    let mut common = vec!["run", config, "--no-plots", "--quiet"];
-    for s in sets {
-        common.extend(["--set", s]);
-    }
-    let mut a = common.clone();
-    a.extend(["--out", mp.to_str().unwrap()]);
-    let o = run(&a);
-    // 0: mission success, 1: mission failed — both are finished runs; anything else is not.
-    let code = o.status.code();
-    assert!(matches!(code, Some(0 | 1)), "multi-process: {o:?}");
-    let mut b = common;
-    b.extend(["--out", ip.to_str().unwrap(), "--in-process"]);
-    let o = run(&b);
-    assert_eq!(o.status.code(), code, "in-process: {o:?}");
+    let sets: Vec<&str> = sets.iter().flat_map(|s| ["--set", s]).collect();
+    let code = run_mode(config, &[], &sets, &mp);
+    assert_eq!(
+        run_mode(config, &["--in-process"], &sets, &ip),
+        code,
+        "in-process"
+    );
     (mp, ip)
-}
-
-fn assert_same_recordings(mp: &Path, ip: &Path) {
-    for f in ["agents.csv", "world.csv"] {
-        let a = std::fs::read(mp.join(f)).unwrap();
-        let b = std::fs::read(ip.join(f)).unwrap();
-        assert!(!a.is_empty());
-        assert!(
-            a == b,
-            "{f} differs between the modes ({} vs {} bytes)",
-            a.len(),
-            b.len()
-        );
-    }
 }
 
 #[test]
@@ -81,7 +61,7 @@ fn paper_scenarios_are_byte_identical_in_both_modes_with_seven_processes() {
         let (mp_run, ip_run) = (paper_run(name, false), paper_run(name, true));
         assert_eq!(mp_run.code, ip_run.code, "{name}: the modes' exit codes");
         let (mp, ip) = (&*mp_run.dir, &*ip_run.dir);
-        assert_same_recordings(mp, ip);
+        assert_same_run(mp, ip);
         // The world process writes the scenario it loaded: the launcher's, with the threats
         // it placed on the nominal paths.
         let effective = std::fs::read_to_string(mp.join("scenario.toml")).unwrap();
@@ -105,7 +85,7 @@ fn sixteen_uavs_in_seventeen_processes() {
     // UAV may miss after a late dodge), both modes must reach it UAV by UAV.
     let sets = ["n_uavs=16", "n_targets=20", "n_threats=8"];
     let (mp, ip) = both_modes("configs/paper-4.1.toml", &sets, "n16");
-    assert_same_recordings(&mp, &ip);
+    assert_same_run(&mp, &ip);
     let (s, si) = (summary(&mp), summary(&ip));
     check_processes(&s, 16);
     // The outcome is the in-process engine's, UAV by UAV.

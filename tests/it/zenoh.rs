@@ -6,10 +6,8 @@
 
 use crate::common;
 
-use common::{out_dir, run, run_mode, summary, Group, WATCHDOG};
-use hawk_output::summary::WALL_CLOCK_FIELDS;
+use common::{assert_same_run, out_dir, run, run_mode, summary, Group, WATCHDOG};
 use nix::sys::signal::{kill, killpg, Signal};
-use serde_json::Value;
 use std::io::{BufRead, BufReader};
 use std::os::unix::process::ExitStatusExt;
 use std::path::Path;
@@ -27,26 +25,6 @@ fn free_port() -> u16 {
     l.local_addr().unwrap().port()
 }
 
-/// The summary without wall-clock fields and the mode: what must replay exactly.
-fn replayable(out: &Path) -> Value {
-    let mut s = summary(out);
-    let obj = s.as_object_mut().unwrap();
-    for f in WALL_CLOCK_FIELDS.iter().chain(&["mode"]) {
-        obj.remove(*f);
-    }
-    s
-}
-
-fn assert_same(a: &Path, b: &Path) {
-    for f in ["agents.csv", "world.csv"] {
-        let x = std::fs::read(a.join(f)).unwrap();
-        let y = std::fs::read(b.join(f)).unwrap();
-        assert!(!x.is_empty());
-        assert!(x == y, "{f} differs: {} vs {}", a.display(), b.display());
-    }
-    assert_eq!(replayable(a), replayable(b));
-}
-
 /// The three modes of one run, compared; returns the zenoh run's folder.
 fn three_modes(config: &str, extra: &[&str], name: &str) -> common::OutDir {
     let z = out_dir(&format!("{name}-zenoh"));
@@ -55,8 +33,8 @@ fn three_modes(config: &str, extra: &[&str], name: &str) -> common::OutDir {
     run_mode(config, &["--transport", "zenoh"], extra, &z);
     run_mode(config, &[], extra, &i);
     run_mode(config, &["--in-process"], extra, &p);
-    assert_same(&z, &p);
-    assert_same(&i, &p);
+    assert_same_run(&z, &p);
+    assert_same_run(&i, &p);
     let s = summary(&z);
     assert_eq!(s["processes"]["transport"], "zenoh", "{s}");
     assert_eq!(summary(&i)["processes"]["transport"], "iceoryx2");
@@ -182,7 +160,7 @@ fn agents_started_by_hand_as_if_on_other_hosts_play_the_same_run() {
     assert_eq!(ends[1].status.signal(), Some(9), "{:?}", ends[1]);
     let reference = out_dir("by-hand-inproc");
     run_mode("configs/smoke.toml", &["--in-process"], &extra, &reference);
-    assert_same(&out, &reference);
+    assert_same_run(&out, &reference);
     let s = summary(&out);
     assert_eq!(s["processes"]["agent_hosts"][1], "far-away", "{s}");
     let deaths = s["processes"]["deaths"].as_array().unwrap();
@@ -272,8 +250,8 @@ fn two_zenoh_runs_at_once_do_not_interfere() {
         &["--duration", "3"],
         &p,
     );
-    assert_same(&a, &p);
-    assert_same(&b, &p);
+    assert_same_run(&a, &p);
+    assert_same_run(&b, &p);
     assert_ne!(
         summary(&a)["processes"]["run_id"],
         summary(&b)["processes"]["run_id"]
@@ -365,7 +343,7 @@ fn a_second_agent_for_one_id_another_run_or_an_id_out_of_range_is_refused() {
         &duration,
         &reference,
     );
-    assert_same(&out, &reference);
+    assert_same_run(&out, &reference);
 }
 
 #[test]
@@ -388,7 +366,7 @@ fn a_stall_with_delayed_messages_over_zenoh_is_the_in_process_run() {
         &z,
     );
     run_mode("configs/paper-4.1.toml", &["--in-process"], &extra, &p);
-    assert_same(&z, &p);
+    assert_same_run(&z, &p);
     let log = std::fs::read(z.join("deliveries.csv")).unwrap();
     assert!(log == std::fs::read(p.join("deliveries.csv")).unwrap());
     let s = summary(&z);
