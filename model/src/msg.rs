@@ -8,7 +8,7 @@
 use serde::{Deserialize, Serialize};
 
 /// Protocol version every process of a run must agree on.
-pub const PROTOCOL_VERSION: u32 = 7;
+pub const PROTOCOL_VERSION: u32 = 8;
 
 /// One tracked object (target or threat) as an agent observes it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -124,7 +124,7 @@ impl AgentLink for ZenohAgentLink {
                 joined.setup.n_agents
             )));
         }
-        let port = ZenohAgent::open(joined.session, &joined.setup, id, link.key.as_ref())
+        let port = ZenohAgent::open(joined, id, link.key.as_ref())
             .with_context(|| format!("agent {id}: opening ports"))
             .runtime()?;
         Ok(Joined { setup, spec, port })

@@ -583,6 +583,110 @@ fn stranger() {
 }
 
 #[test]
+fn a_strangers_presence_tokens_neither_stop_the_start_nor_change_a_byte() {
+    let Some(hosts) = Hosts::up('p', 3) else {
+        return;
+    };
+    let (out, reference) = (out_dir("hosts-presence"), out_dir("hosts-presence-ref"));
+    let mut args = SHORT.to_vec();
+    args.extend(["--run-id", "presence-target"]);
+    let world = hosts.world(&args, &out);
+    world.wait_for("waiting for 6 agent(s)");
+    // The stranger flaps its tokens from before the first agent joins until into the run.
+    let mut c = Command::new("ip");
+    c.args(["netns", "exec", &hosts.ns(2)])
+        .arg(std::env::current_exe().unwrap())
+        .args([
+            "--exact",
+            "hosts::presence_stranger",
+            "--ignored",
+            "--nocapture",
+        ])
+        .env("HAWK_STRANGER", format!("{WORLD_AT} presence-target"));
+    let stranger = Proc::spawn(c);
+    std::thread::sleep(Duration::from_millis(500));
+    let agents: Vec<Proc> = (0..6).map(|i| hosts.agent(i, &[])).collect();
+    world.wait_for("playing");
+    let (code, err) = world.finish();
+    assert!(matches!(code, Some(0 | 1)), "world: {code:?} {err}");
+    drop(agents);
+    let (code, err) = stranger.finish();
+    assert_eq!(code, Some(0), "the stranger: {err}");
+    assert!(err.contains("stranger: copied 6 agents' tokens"), "{err}");
+    in_process(&SHORT, &reference);
+    if let Some(d) = first_difference(&out, &reference) {
+        panic!("the stranger's tokens changed the run: {d}");
+    }
+    let s = summary(&out);
+    let rejected = &s["bus"]["world"]["rejected"];
+    assert!(
+        rejected["presence_unproven"].as_u64() > Some(0),
+        "{rejected}"
+    );
+}
+
+/// The presence stranger of a_strangers_presence_tokens_neither_stop_the_start_nor_change_a_byte:
+/// on the world's router (`HAWK_STRANGER`: its endpoint and the run), for 8 s, every 20 ms it
+/// declares and drops a token for every agent id — untagged, with a made-up tag — and one
+/// for the world; and a copy of every agent's own token once it sees one.
+#[test]
+#[ignore = "a helper: the stranger of a_strangers_presence_tokens_neither_stop_the_start_nor_change_a_byte"]
+fn presence_stranger() {
+    let Ok(task) = std::env::var("HAWK_STRANGER") else {
+        return;
+    };
+    let (at, run) = task.split_once(' ').unwrap();
+    let endpoint = Endpoint::parse(at).unwrap();
+    let session = open_client(&endpoint, Duration::from_secs(10), &Link::new(None)).unwrap();
+    let (tx, seen) = mpsc::channel::<String>();
+    let _watch = session
+        .liveliness()
+        .declare_subscriber(format!("hawk/{run}/alive/agent/*/*"))
+        .history(true)
+        .callback(move |s| {
+            if s.kind() == zenoh::sample::SampleKind::Put {
+                let _ = tx.send(s.key_expr().to_string());
+            }
+        })
+        .wait()
+        .unwrap();
+    const MADE_UP: &str = "00ff00ff00ff00ff00ff00ff00ff00ff";
+    let mut forged: Vec<String> = (0..6)
+        .flat_map(|i| {
+            [
+                format!("hawk/{run}/alive/agent/{i}"),
+                format!("hawk/{run}/alive/agent/{i}/{MADE_UP}"),
+            ]
+        })
+        .collect();
+    forged.push(format!("hawk/{run}/alive/world"));
+    let mut copied = std::collections::BTreeSet::new();
+    let start = Instant::now();
+    while start.elapsed() < Duration::from_secs(8) {
+        for key in seen.try_iter().filter(|k| !k.ends_with(MADE_UP)) {
+            if copied.insert(key.clone()) {
+                forged.push(key);
+            }
+        }
+        let tokens: Vec<_> = forged
+            .iter()
+            .map(|k| {
+                session
+                    .liveliness()
+                    .declare_token(k.as_str())
+                    .wait()
+                    .unwrap()
+            })
+            .collect();
+        std::thread::sleep(Duration::from_millis(10));
+        drop(tokens);
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    eprintln!("stranger: copied {} agents' tokens", copied.len());
+    let _ = zenoh::Session::close(&session).wait();
+}
+
+#[test]
 fn a_join_without_the_key_or_with_a_wrong_one_is_one_line_and_exit_2() {
     let Some(hosts) = Hosts::up('k', 2) else {
         return;

@@ -3,7 +3,7 @@
 //! channel, in the order zenoh delivered them.
 
 use super::auth::{RunKey, Sealing};
-use super::join::Setup;
+use super::join::Joined;
 use super::{last_number, zerr, Keys, Outlet};
 use crate::codec;
 use crate::inbox::{accept_tick, wanted_into, HeardFrames};
@@ -83,16 +83,22 @@ fn forward(tx: &Sender<Inbound>, what: Inbound) {
 }
 
 impl ZenohAgent {
-    /// Agent `id`'s ports in the run `setup` describes, on the session that joined it, its
-    /// frames sealed with `key` if the run has one: its subscribers first, then its presence
-    /// token — the world starts the run once every agent's token is there, so no tick is
-    /// published before its subscriber exists.
+    /// Agent `id`'s ports in the run it `joined`, on the session that joined it, its frames
+    /// sealed with `key` if the run has one: its subscribers first, then its presence token —
+    /// the world starts the run once every agent's token is there, so no tick is published
+    /// before its subscriber exists. The token is tagged with the key over the join's nonce
+    /// (`Sealing::presence_tag`): the world believes no other.
     pub fn open(
-        session: ::zenoh::Session,
-        setup: &Setup,
+        joined: Joined,
         id: u32,
         key: Option<&RunKey>,
     ) -> Result<ZenohAgent, TransportError> {
+        let Joined {
+            session,
+            setup,
+            nonce,
+        } = joined;
+        let setup = &setup;
         let n_agents = setup.n_agents;
         crate::run::check_id(id, n_agents)?;
         let keys = Keys::new(&setup.run);
@@ -127,9 +133,11 @@ impl ZenohAgent {
         subscribers.push(world);
         let report = Outlet::declare(&session, keys.report(id))?;
         let radio = Outlet::declare(&session, keys.radio(id))?;
+        let sealing = Sealing::new(key, &setup.run);
+        let tag = sealing.presence_tag(&keys.agent_alive_topic(id), &nonce);
         let token = session
             .liveliness()
-            .declare_token(keys.agent_alive(id))
+            .declare_token(keys.agent_alive(id, &tag))
             .wait()
             .map_err(|e| zerr("declaring this agent's presence", e))?;
         Ok(ZenohAgent {
@@ -141,7 +149,7 @@ impl ZenohAgent {
             _token: token,
             report,
             radio,
-            sealing: Sealing::new(key, &setup.run),
+            sealing,
             tick_key: keys.tick(id),
             end_key: keys.end(),
             kill_key: keys.kill(id),

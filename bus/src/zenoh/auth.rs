@@ -197,6 +197,22 @@ impl Sealing {
         Sealing(key.map(|k| Seal::for_run(k, run)))
     }
 
+    /// The last chunk of the presence token of the agent that joined with `nonce`, for
+    /// `topic` (its id's): with the run's key, a tag of the key over both, so that a stranger,
+    /// who sees every token on the router but has no key, cannot declare one before the agent
+    /// does (a copy of one already declared changes nothing: zenoh holds a key's token while
+    /// any session declares it); without a key the nonce, so that no token of another process
+    /// for the same id counts.
+    pub(crate) fn presence_tag(&self, topic: &str, nonce: &str) -> String {
+        match &self.0 {
+            Some(seal) => {
+                let tag = seal.tag(topic, nonce.as_bytes()).finalize().into_bytes();
+                hex::encode(&tag[..TAG_LEN])
+            }
+            None => nonce.to_owned(),
+        }
+    }
+
     /// `frame` as published on `topic`: tagged if the run has a key.
     pub(crate) fn sign(&self, topic: &str, frame: &mut Vec<u8>) {
         if let Some(seal) = &self.0 {
@@ -254,6 +270,31 @@ mod tests {
         let mut empty = Vec::new();
         seal.sign("hawk/run-a/end", &mut empty);
         assert_eq!(seal.open("hawk/run-a/end", &empty), Some(&[][..]));
+    }
+
+    #[test]
+    fn a_presence_tag_is_bound_to_the_key_the_run_the_id_and_the_join() {
+        let k = key("0123456789abcdef-one");
+        let tag = |k: Option<&RunKey>, run: &str, topic: &str, nonce: &str| {
+            Sealing::new(k, run).presence_tag(topic, nonce)
+        };
+        let t = tag(Some(&k), "r", "hawk/r/alive/agent/3", "n1");
+        assert_eq!(t.len(), 2 * TAG_LEN);
+        assert!(t.bytes().all(|b| b.is_ascii_hexdigit()), "{t}");
+        assert_eq!(t, tag(Some(&k), "r", "hawk/r/alive/agent/3", "n1"));
+        let other_key = key("0123456789abcdef-two");
+        for (why, other) in [
+            (
+                "key",
+                tag(Some(&other_key), "r", "hawk/r/alive/agent/3", "n1"),
+            ),
+            ("run", tag(Some(&k), "s", "hawk/r/alive/agent/3", "n1")),
+            ("id", tag(Some(&k), "r", "hawk/r/alive/agent/4", "n1")),
+            ("join", tag(Some(&k), "r", "hawk/r/alive/agent/3", "n2")),
+        ] {
+            assert_ne!(t, other, "another {why}, the same tag");
+        }
+        assert_eq!(tag(None, "r", "hawk/r/alive/agent/3", "n1"), "n1");
     }
 
     #[test]

@@ -164,6 +164,8 @@ pub struct Joined {
     pub session: ::zenoh::Session,
     /// The run, as the world described it.
     pub setup: Setup,
+    /// The nonce the agent joined with: its presence token is made from it.
+    pub nonce: String,
 }
 
 /// Why joining failed.
@@ -266,7 +268,11 @@ pub fn join(
                     }
                     _ => {}
                 }
-                return Ok(Joined { session, setup });
+                return Ok(Joined {
+                    session,
+                    setup,
+                    nonce: asking.nonce.clone(),
+                });
             }
             Some(Err(bytes)) => {
                 let refusal = match serde_json::from_slice::<Refusal>(&bytes) {

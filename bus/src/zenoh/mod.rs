@@ -17,7 +17,7 @@
 //! | `hawk/{run}/radio/{i}` | agent i | every agent (`radio/*`) |
 //! | `hawk/{run}/end` | world (the ticks are over) | every agent |
 //! | `hawk/{run}/kill/{i}` | world (a scheduled kill of a remote agent) | agent i |
-//! | `hawk/{run}/alive/world`, `…/alive/agent/{i}` (liveliness tokens) | each process | world, agents |
+//! | `hawk/{run}/alive/world`, `…/alive/agent/{i}/{tag}` (liveliness tokens) | each process | world, agents |
 //!
 //! Limited communication stays real, exactly as over iceoryx2: every agent hears every
 //! peer's radio frame, keeps it undecoded, and is handed only those its tick's
@@ -33,6 +33,9 @@
 //! Presence: the world and every joined agent hold a liveliness token. A process that dies
 //! takes its TCP connection, and with it its token, along: the world learns of a lost agent
 //! at once (besides the missed reports), and agents learn that the world is gone and exit.
+//! Anyone on the router can declare a token, so an agent's ends in a tag of the run's key over
+//! its key expression and the agent's join nonce (`auth::Sealing::presence_tag`); the world
+//! believes only the token of the agent that joined as i and counts any other.
 //!
 //! A lost host or link ([`Link`]): a side that hears nothing from the other for the lease
 //! (1.5 s) closes the link — the world then stops waiting for that link's agents, whose UAVs
@@ -237,11 +240,25 @@ impl Keys {
     pub(crate) fn world_alive(&self) -> String {
         format!("{}/alive/world", self.prefix)
     }
-    pub(crate) fn agent_alive(&self, i: u32) -> String {
+    /// What agent i's presence tag is made for ([`auth::Sealing::presence_tag`]).
+    pub(crate) fn agent_alive_topic(&self, i: u32) -> String {
         format!("{}/alive/agent/{i}", self.prefix)
     }
+    pub(crate) fn agent_alive(&self, i: u32, tag: &str) -> String {
+        format!("{}/alive/agent/{i}/{tag}", self.prefix)
+    }
+    /// Every agent presence token, and anything else declared under their prefix: what is
+    /// not an agent's own is counted, not believed.
     pub(crate) fn agents_alive(&self) -> String {
-        format!("{}/alive/agent/*", self.prefix)
+        format!("{}/alive/agent/**", self.prefix)
+    }
+    /// The agent id and tag of a presence token's key (`…/alive/agent/{i}/{tag}`).
+    pub(crate) fn presence_of<'a>(&self, key: &'a str) -> Option<(u32, &'a str)> {
+        let rest = key
+            .strip_prefix(self.prefix.as_str())?
+            .strip_prefix("/alive/agent/")?;
+        let (id, tag) = rest.split_once('/')?;
+        Some((id.parse().ok()?, tag))
     }
 }
 
@@ -413,6 +430,24 @@ impl Outlet {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[cfg(feature = "zenoh")]
+    #[test]
+    fn a_presence_token_names_its_agent_and_tag_and_nothing_else_does() {
+        let k = Keys::new("r1");
+        let key = k.agent_alive(3, "ab12");
+        assert_eq!(key, "hawk/r1/alive/agent/3/ab12");
+        assert_eq!(k.presence_of(&key), Some((3, "ab12")));
+        assert_eq!(k.agent_alive_topic(3), "hawk/r1/alive/agent/3");
+        for other in [
+            "hawk/r1/alive/agent/3",
+            "hawk/r1/alive/agent/x/ab12",
+            "hawk/r2/alive/agent/3/ab12",
+            "hawk/r1/alive/world",
+        ] {
+            assert_eq!(k.presence_of(other), None, "{other}");
+        }
+    }
 
     #[test]
     fn endpoints_parse_and_say_what_is_wrong() {

@@ -34,8 +34,9 @@ enum Event {
     Forged,
     /// A join refused for want of the run's key, by cause.
     Unproven(&'static str),
-    /// Agent i's liveliness token appeared (true) or vanished (false).
-    Presence(u32, bool),
+    /// A liveliness token under the agents' prefix appeared (true) or vanished (false): its
+    /// agent id and tag (None: a key of no such shape).
+    Presence(Option<(u32, String)>, bool),
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -127,14 +128,16 @@ impl ZenohWorld {
             .wait()
             .map_err(|e| zerr("subscribing to reports", e))?;
         let refused_tx = tx.clone();
+        let presence_keys = keys.clone();
         let presence = session
             .liveliness()
             .declare_subscriber(keys.agents_alive())
             .history(true)
             .callback(move |sample| {
-                if let Some(id) = last_number(sample.key_expr().as_str()) {
-                    let _ = tx.send(Event::Presence(id, sample.kind() == SampleKind::Put));
-                }
+                let of = presence_keys
+                    .presence_of(sample.key_expr().as_str())
+                    .map(|(id, tag)| (id, tag.to_owned()));
+                let _ = tx.send(Event::Presence(of, sample.kind() == SampleKind::Put));
             })
             .wait()
             .map_err(|e| zerr("watching the agents' presence", e))?;
@@ -271,16 +274,31 @@ impl ZenohWorld {
             Event::Report(..) => count(&mut self.judge.stats.rejected, "misaddressed"),
             Event::Forged => count(&mut self.judge.stats.rejected, "unauthenticated"),
             Event::Unproven(cause) => count(&mut self.judge.stats.rejected, cause),
-            Event::Presence(i, up) => {
-                if let Some(p) = self.presence.get_mut(i as usize) {
-                    *p = match (up, *p) {
-                        (true, Presence::Absent) => Presence::Alive,
-                        (true, seen) => seen,
-                        (false, _) => Presence::Gone,
-                    };
-                }
+            Event::Presence(of, up) => {
+                // Anyone on the router can declare and drop a token; only the one tagged for
+                // the agent that joined as i is i's presence.
+                let Some(i) = of.and_then(|(i, tag)| self.proven_presence(i, &tag)) else {
+                    count(&mut self.judge.stats.rejected, "presence_unproven");
+                    return;
+                };
+                let p = &mut self.presence[i];
+                *p = match (up, *p) {
+                    (true, Presence::Absent) => Presence::Alive,
+                    (true, seen) => seen,
+                    (false, _) => Presence::Gone,
+                };
             }
         }
+    }
+
+    /// Agent `i`'s index, if `tag` is the presence tag of the agent that joined as `i`.
+    fn proven_presence(&self, i: u32, tag: &str) -> Option<usize> {
+        let desk = lock(&self.desk);
+        let joined = desk.claimed.get(i as usize)?.as_ref()?;
+        let expected = self
+            .sealing
+            .presence_tag(&self.keys.agent_alive_topic(i), &joined.nonce);
+        (expected == tag).then_some(i as usize)
     }
 
     /// Every UAV has an agent that joined and holds its presence token (declared after all

@@ -416,7 +416,7 @@ mod over_zenoh {
                 .map(|i| {
                     let request = JoinRequest::new(i, None, "contract".to_owned());
                     let joined = join(&endpoint, &request, WAIT, &Link::new(None)).expect("join");
-                    ZenohAgent::open(joined.session, &joined.setup, i, None).expect("agent port")
+                    ZenohAgent::open(joined, i, None).expect("agent port")
                 })
                 .collect();
             world.wait_for_agents(WAIT).expect("every agent joined");

@@ -115,7 +115,7 @@ fn zenoh_floor_agent(args: &FloorAgentArgs, endpoint: &str) -> Result<(), Failur
     )
     .map_err(|e| anyhow!("floor agent {}: {e}", args.id))
     .runtime()?;
-    let mut port = zenoh::ZenohAgent::open(joined.session, &joined.setup, args.id, key.as_ref())
+    let mut port = zenoh::ZenohAgent::open(joined, args.id, key.as_ref())
         .map_err(|e| anyhow!("floor agent {}: {e}", args.id))
         .runtime()?;
     let report = vec![0u8; args.report_bytes];
