@@ -77,6 +77,9 @@ pub fn main() -> ExitCode {
 /// Its multi-process runs start this same binary as their agents, so every agent knows the
 /// methods too. A method whose name is taken, or no name at all, is bad input (exit 2).
 pub fn main_with(methods: Vec<methods::Method>) -> ExitCode {
+    if let Err(e) = crate::log::init() {
+        return Failure::BadInput(e).report();
+    }
     for m in methods {
         if let Err(e) = methods::register_method(m) {
             return Failure::BadInput(e.into()).report();

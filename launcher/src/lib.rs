@@ -27,3 +27,4 @@ pub mod campaign;
 pub mod cli;
 pub mod command;
 pub mod input;
+pub mod log;

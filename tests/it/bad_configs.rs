@@ -373,5 +373,17 @@ fn a_missing_file_and_bad_flags_are_bad_input() {
             "{bad:?}"
         );
     }
+    // Levels that are not levels: one line naming the variable, before anything runs.
+    let out = dir.join("never");
+    let o = Command::new(env!("CARGO_BIN_EXE_hawk"))
+        .args(["run", "--in-process", g, "--out", out.to_str().unwrap()])
+        .env("HAWK_LOG", "hawk=loud")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("HAWK_LOG=\"hawk=loud\""), "{err}");
+    assert!(!out.exists());
     let _ = std::fs::remove_dir_all(&dir);
 }

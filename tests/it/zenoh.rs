@@ -327,6 +327,10 @@ fn a_second_agent_for_one_id_another_run_or_an_id_out_of_range_is_refused() {
     let other = agent(port, 1, &["--run-id", "someone-else"]).finish();
     refused(&other, 2, "not run someone-else");
     let a1 = agent(port, 1, &[]);
+    // The refusals before the start, in the world's log (`HAWK_LOG` unset: hawk's warnings).
+    let line = world.wait_for("refused an agent");
+    assert!(line.contains("WARN"), "{line}");
+    assert!(line.contains("agent id 7 is out of range"), "{line}");
     world.wait_for("playing");
     let twin = agent(port, 0, &[]).finish();
     refused(&twin, 2, "agent id 0 is already taken");
