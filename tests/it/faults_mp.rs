@@ -7,23 +7,12 @@
 
 use crate::common;
 
-use common::{assert_same_run, out_dir, repo, summary, Group};
+use common::{assert_same_run, out_dir, repo, run_mode, summary, Group};
 use hawk_model::scenario::Scenario;
 use serde_json::Value;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
-use std::process::Output;
 use std::time::Instant;
-
-/// `hawk run <config> <extra> --out <out>`; panics unless the run finished (exit 0 or 1).
-fn run(config: &str, extra: &[&str], out: &Path) -> Output {
-    let mut args = vec!["run", config, "--no-plots", "--quiet", "--force"];
-    args.extend_from_slice(extra);
-    args.extend(["--out", out.to_str().unwrap()]);
-    let o = Group::start(&args).finish();
-    assert!(matches!(o.status.code(), Some(0 | 1)), "{args:?}: {o:?}");
-    o
-}
 
 /// Rows of agents.csv as maps column → value.
 fn agent_rows(out: &Path) -> Vec<BTreeMap<String, String>> {
@@ -110,9 +99,9 @@ fn assert_plausible_latency(out: &Path, n: usize, dead: &[u32]) {
 fn twenty_percent_loss_multi_process_is_the_in_process_run_and_replays() {
     let (mp1, mp2, ip) = (out_dir("loss-mp1"), out_dir("loss-mp2"), out_dir("loss-ip"));
     let cfg = "configs/paper-4.1.toml";
-    run(cfg, &["--drop", "0.2"], &mp1);
-    run(cfg, &["--drop", "0.2"], &mp2);
-    run(cfg, &["--drop", "0.2", "--in-process"], &ip);
+    run_mode(cfg, &[], &["--drop", "0.2"], &mp1);
+    run_mode(cfg, &[], &["--drop", "0.2"], &mp2);
+    run_mode(cfg, &[], &["--drop", "0.2", "--in-process"], &ip);
     assert_same_run(&mp1, &mp2);
     assert_same_run(&mp1, &ip);
     let s = summary(&mp1);
@@ -157,8 +146,8 @@ fn twenty_percent_loss_multi_process_is_the_in_process_run_and_replays() {
 fn kill_one_of_six_multi_process_matches_in_process_and_five_survivors_arrive() {
     let (mp, ip) = (out_dir("kill-mp"), out_dir("kill-ip"));
     let cfg = "configs/paper-4.1.toml";
-    run(cfg, &["--kill", "2@10"], &mp);
-    run(cfg, &["--kill", "2@10", "--in-process"], &ip);
+    run_mode(cfg, &[], &["--kill", "2@10"], &mp);
+    run_mode(cfg, &[], &["--kill", "2@10", "--in-process"], &ip);
     assert_same_run(&mp, &ip);
     let s = summary(&mp);
     let f = &s["faults"][0];
@@ -199,8 +188,8 @@ fn kill_one_of_six_multi_process_matches_in_process_and_five_survivors_arrive() 
 fn a_two_second_stall_multi_process_is_readmitted_and_ends_conflict_free() {
     let (mp, ip) = (out_dir("stall-mp"), out_dir("stall-ip"));
     let cfg = "configs/paper-4.1.toml";
-    run(cfg, &["--stall", "3@20+2"], &mp);
-    run(cfg, &["--stall", "3@20+2", "--in-process"], &ip);
+    run_mode(cfg, &[], &["--stall", "3@20+2"], &mp);
+    run_mode(cfg, &[], &["--stall", "3@20+2", "--in-process"], &ip);
     assert_same_run(&mp, &ip);
     let s = summary(&mp);
     let f = &s["faults"][0];
@@ -232,8 +221,8 @@ fn a_stall_with_delayed_messages_multi_process_is_the_in_process_run() {
         "30",
         "--log-deliveries",
     ];
-    run(cfg, &args, &mp);
-    run(cfg, &[&args[..], &["--in-process"]].concat(), &ip);
+    run_mode(cfg, &[], &args, &mp);
+    run_mode(cfg, &[], &[&args[..], &["--in-process"]].concat(), &ip);
     assert_same_run(&mp, &ip);
     let s = summary(&mp);
     assert!(
@@ -277,7 +266,12 @@ fn a_stall_with_delayed_messages_multi_process_is_the_in_process_run() {
 fn a_realtime_run_takes_its_simulated_duration_and_completes() {
     let out = out_dir("realtime");
     let started = Instant::now();
-    run("configs/smoke.toml", &["--realtime", "--speed", "1"], &out);
+    run_mode(
+        "configs/smoke.toml",
+        &[],
+        &["--realtime", "--speed", "1"],
+        &out,
+    );
     let wall = started.elapsed().as_secs_f64();
     let s = summary(&out);
     let simulated = s["end_time_s"].as_f64().unwrap();
