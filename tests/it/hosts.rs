@@ -240,8 +240,20 @@ fn in_process(args: &[&str], out: &Path) {
 /// Plays `args` with the world on host 0 and six agents on hosts 1 and 2; `during` acts on
 /// the hosts while it plays. Returns the world's exit code.
 fn play(hosts: &Hosts, args: &[&str], out: &Path, during: impl FnOnce(&Hosts)) -> Option<i32> {
+    play_around(hosts, args, out, |_| {}, during)
+}
+
+/// [`play`], with `before` acting on the hosts once the world waits, before any agent starts.
+fn play_around(
+    hosts: &Hosts,
+    args: &[&str],
+    out: &Path,
+    before: impl FnOnce(&Hosts),
+    during: impl FnOnce(&Hosts),
+) -> Option<i32> {
     let world = hosts.world(args, out);
     world.wait_for("waiting for 6 agent(s)");
+    before(hosts);
     let agents: Vec<Proc> = (0..6).map(|i| hosts.agent(i, &[])).collect();
     world.wait_for("playing");
     during(hosts);
@@ -453,13 +465,7 @@ fn a_stranger_on_the_router_is_rejected_counted_and_changes_no_byte() {
     args.extend(["--run-id", "rogue-target"]);
     let mut rogue = None;
     play(&hosts, &args, &out, |h| {
-        // The stranger: this test binary again, on host 2, as the helper below.
-        let mut c = Command::new("ip");
-        c.args(["netns", "exec", &h.ns(2)])
-            .arg(std::env::current_exe().unwrap())
-            .args(["--exact", "hosts::stranger", "--ignored", "--nocapture"])
-            .env("HAWK_STRANGER", format!("{WORLD_AT} rogue-target"));
-        rogue = Some(Proc::spawn(c));
+        rogue = Some(start_stranger(h, "hosts::stranger", "rogue-target"));
     });
     let (code, err) = rogue.unwrap().finish();
     assert_eq!(code, Some(0), "the stranger: {err}");
@@ -489,7 +495,29 @@ fn a_stranger_on_the_router_is_rejected_counted_and_changes_no_byte() {
     }
 }
 
-/// Not a test: the stranger of the test above, started by it on another host. A session of
+/// A stranger on host 2: this test binary again, running the ignored helper `test` against
+/// the world's router and run `run`.
+fn start_stranger(hosts: &Hosts, test: &str, run: &str) -> Proc {
+    let mut c = Command::new("ip");
+    c.args(["netns", "exec", &hosts.ns(2)])
+        .arg(std::env::current_exe().unwrap())
+        .args(["--exact", test, "--ignored", "--nocapture"])
+        .env("HAWK_STRANGER", format!("{WORLD_AT} {run}"));
+    Proc::spawn(c)
+}
+
+/// In a stranger helper: a session on the router `HAWK_STRANGER` names (its endpoint, then
+/// the run), and the run; None when not started as one.
+fn stranger_on_the_router() -> Option<(zenoh::Session, String)> {
+    let task = std::env::var("HAWK_STRANGER").ok()?;
+    let (at, run) = task.split_once(' ').unwrap();
+    let endpoint = Endpoint::parse(at).unwrap();
+    let session = open_client(&endpoint, Duration::from_secs(10), &Link::new(None)).unwrap();
+    Some((session, run.to_owned()))
+}
+
+/// Not a test: the stranger of a_stranger_on_the_router_is_rejected_counted_and_changes_no_byte,
+/// started by it on another host. A session of
 /// its own on the world's router, without the key: every 100 ms it copies every frame of the
 /// run it heard back onto the same key as heard (replays, in bursts of old ticks behind the
 /// current ones), and every seventh also with its tag torn off (a valid frame of an unkeyed
@@ -498,12 +526,10 @@ fn a_stranger_on_the_router_is_rejected_counted_and_changes_no_byte() {
 #[test]
 #[ignore = "a helper: the stranger of a_stranger_on_the_router_is_rejected_counted_and_changes_no_byte"]
 fn stranger() {
-    let Ok(task) = std::env::var("HAWK_STRANGER") else {
+    let Some((session, run)) = stranger_on_the_router() else {
         return;
     };
-    let (at, run) = task.split_once(' ').unwrap();
-    let endpoint = Endpoint::parse(at).unwrap();
-    let session = open_client(&endpoint, Duration::from_secs(10), &Link::new(None)).unwrap();
+    let run = run.as_str();
     let (tx, heard) = mpsc::channel::<(String, Vec<u8>)>();
     let _sub = session
         .declare_subscriber(format!("hawk/{run}/**"))
@@ -590,27 +616,18 @@ fn a_strangers_presence_tokens_neither_stop_the_start_nor_change_a_byte() {
     let (out, reference) = (out_dir("hosts-presence"), out_dir("hosts-presence-ref"));
     let mut args = SHORT.to_vec();
     args.extend(["--run-id", "presence-target"]);
-    let world = hosts.world(&args, &out);
-    world.wait_for("waiting for 6 agent(s)");
     // The stranger flaps its tokens from before the first agent joins until into the run.
-    let mut c = Command::new("ip");
-    c.args(["netns", "exec", &hosts.ns(2)])
-        .arg(std::env::current_exe().unwrap())
-        .args([
-            "--exact",
+    let mut stranger = None;
+    let before = |h: &Hosts| {
+        stranger = Some(start_stranger(
+            h,
             "hosts::presence_stranger",
-            "--ignored",
-            "--nocapture",
-        ])
-        .env("HAWK_STRANGER", format!("{WORLD_AT} presence-target"));
-    let stranger = Proc::spawn(c);
-    std::thread::sleep(Duration::from_millis(500));
-    let agents: Vec<Proc> = (0..6).map(|i| hosts.agent(i, &[])).collect();
-    world.wait_for("playing");
-    let (code, err) = world.finish();
-    assert!(matches!(code, Some(0 | 1)), "world: {code:?} {err}");
-    drop(agents);
-    let (code, err) = stranger.finish();
+            "presence-target",
+        ));
+        std::thread::sleep(Duration::from_millis(500));
+    };
+    play_around(&hosts, &args, &out, before, |_| {});
+    let (code, err) = stranger.unwrap().finish();
     assert_eq!(code, Some(0), "the stranger: {err}");
     assert!(err.contains("stranger: copied 6 agents' tokens"), "{err}");
     in_process(&SHORT, &reference);
@@ -632,12 +649,10 @@ fn a_strangers_presence_tokens_neither_stop_the_start_nor_change_a_byte() {
 #[test]
 #[ignore = "a helper: the stranger of a_strangers_presence_tokens_neither_stop_the_start_nor_change_a_byte"]
 fn presence_stranger() {
-    let Ok(task) = std::env::var("HAWK_STRANGER") else {
+    let Some((session, run)) = stranger_on_the_router() else {
         return;
     };
-    let (at, run) = task.split_once(' ').unwrap();
-    let endpoint = Endpoint::parse(at).unwrap();
-    let session = open_client(&endpoint, Duration::from_secs(10), &Link::new(None)).unwrap();
+    let run = run.as_str();
     let (tx, seen) = mpsc::channel::<String>();
     let _watch = session
         .liveliness()
