@@ -1,13 +1,15 @@
 //! Criterion: decoding one peer message frame as an agent does for every message a tick
 //! delivers (`codec::decode_into`, which reads the payload directly), against bincode's serde
 //! decode in place of the same bytes (what `decode_into` did before), at N = 6, 64 and 256
-//! (CBBA tables N wide). With the `zenoh` feature, the run key's seal of the same frames
+//! (CBBA tables N wide); and the same for the agent's own tick (N + 4 targets and N threats,
+//! as `hawk bench` scales the scenario, and N − 1 senders delivered). With the `zenoh` feature, the run key's seal of the same frames
 //! beside them (`zenoh::auth::Seal`: tagging a frame as it is published, checking one as it
 //! is heard). `cargo bench -p hawk-bus --bench codec [--features zenoh]`.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use hawk_bus::codec::{self, HEADER_LEN};
-use hawk_model::msg::{CbbaTables, PeerMessage};
+use hawk_bus::codec::{self, Wire, HEADER_LEN};
+use hawk_bus::transport::AgentTick;
+use hawk_model::msg::{CbbaTables, Observation, PeerMessage, Track};
 use serde::Deserialize;
 use std::hint::black_box;
 
@@ -60,6 +62,48 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
+fn tick(n: usize) -> AgentTick {
+    let track = |i: usize| Track {
+        id: i as u32,
+        pos: [1000.5 * i as f64, -2000.25, -1500.0 + i as f64],
+        vel: [-20.0, 12.5 + i as f64 / 3.0, 0.25],
+    };
+    AgentTick {
+        observation: Observation {
+            tick: 1234,
+            t: 12.34,
+            agent: 0,
+            targets: (0..n + 4).map(track).collect(),
+            threats: (0..n).map(track).collect(),
+        },
+        deliver_from: (1..n as u32).collect(),
+        late: Vec::new(),
+        stop: false,
+    }
+}
+
+/// The payload's decode alone, the direct reader's against serde's (the frame's checks and
+/// the tick's validation, the same for both, are left out).
+fn bench_tick(c: &mut Criterion) {
+    let mut g = c.benchmark_group("decode-tick");
+    for n in [6usize, 64, 256] {
+        let frame = codec::encode(&tick(n), n).unwrap();
+        let mut place = tick(n);
+        let payload = &frame[HEADER_LEN..];
+        g.bench_with_input(BenchmarkId::new("direct", n), &payload, |b, p| {
+            b.iter(|| AgentTick::decode_payload_into(black_box(p), &mut place).unwrap())
+        });
+        let config = bincode::config::standard().with_limit::<{ codec::MAX_PAYLOAD }>();
+        g.bench_with_input(BenchmarkId::new("serde", n), &payload, |b, p| {
+            b.iter(|| {
+                bincode::serde::seed_decode_from_slice(InPlace(&mut place), black_box(p), config)
+                    .unwrap()
+            })
+        });
+    }
+    g.finish();
+}
+
 /// What the run's key costs a frame: its tag appended when published, checked when heard.
 #[cfg(feature = "zenoh")]
 fn seal(c: &mut Criterion) {
@@ -91,5 +135,5 @@ fn seal(c: &mut Criterion) {
 #[cfg(not(feature = "zenoh"))]
 fn seal(_: &mut Criterion) {}
 
-criterion_group!(benches, bench, seal);
+criterion_group!(benches, bench, bench_tick, seal);
 criterion_main!(benches);

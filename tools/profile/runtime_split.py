@@ -48,7 +48,7 @@ RULES = [
     ("decide", r"hawk_agent::"),
     ("radio medium", r"hawk_world::medium|comm::in_range"),
     ("world step", r"hawk_world::|hawk_launcher::engine"),
-    ("codec", r"bincode|serde|peer_read|hawk_bus::codec|validate|Wire"),
+    ("codec", r"bincode|serde|hawk_bus::codec|validate|Wire"),
     ("inbox, pending", r"HeardFrames|inbox|pending"),
     ("iceoryx2 send", r"Publisher|publisher::|loan|send_sample|Sender|SampleMut|reclaim|"
                       r"retrieve_returned|send_frame"),

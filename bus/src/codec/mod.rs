@@ -24,7 +24,7 @@ use hawk_model::msg::{
 };
 use serde::{Deserialize, Serialize};
 
-mod peer_read;
+mod direct;
 
 /// First four bytes of every frame.
 pub const MAGIC: [u8; 4] = *b"HAWK";
@@ -517,10 +517,10 @@ impl Wire for PeerMessage {
         Ok(m)
     }
 
-    /// Without serde: [`peer_read`] reads bincode's encoding directly (the same values and
+    /// Without serde: [`direct`] reads bincode's encoding directly (the same values and
     /// refusals as [`decode_serde_into`]).
     fn decode_payload_into(bytes: &[u8], place: &mut Self) -> Result<(), CodecError> {
-        let used = peer_read::read_into(bytes, place)?;
+        let used = direct::peer_into(bytes, place)?;
         if used != bytes.len() {
             return Err(CodecError::TrailingPayload {
                 extra: bytes.len() - used,
@@ -573,14 +573,6 @@ struct TickRef<'a> {
     stop: bool,
 }
 
-#[derive(Deserialize)]
-struct TickOwned {
-    observation: Observation,
-    deliver_from: Vec<u32>,
-    late: Vec<(u32, u64)>,
-    stop: bool,
-}
-
 impl Wire for AgentTick {
     const KIND: MessageKind = MessageKind::AgentTick;
 
@@ -622,29 +614,21 @@ impl Wire for AgentTick {
     }
 
     fn decode_payload(bytes: &[u8]) -> Result<Self, CodecError> {
-        let t: TickOwned = decode_serde(bytes)?;
-        Ok(AgentTick {
-            observation: t.observation,
-            deliver_from: t.deliver_from,
-            late: t.late,
-            stop: t.stop,
-        })
+        let mut t = AgentTick::default();
+        Self::decode_payload_into(bytes, &mut t)?;
+        Ok(t)
     }
 
+    /// Without serde, into the tick's own vectors: [`direct`] reads bincode's encoding
+    /// directly (the same values and refusals as [`decode_serde_into`]).
     fn decode_payload_into(bytes: &[u8], place: &mut Self) -> Result<(), CodecError> {
-        // The vectors move into the mirror and back: their buffers are reused.
-        let mut t = TickOwned {
-            observation: std::mem::take(&mut place.observation),
-            deliver_from: std::mem::take(&mut place.deliver_from),
-            late: std::mem::take(&mut place.late),
-            stop: place.stop,
-        };
-        let decoded = decode_serde_into(bytes, &mut t);
-        place.observation = t.observation;
-        place.deliver_from = t.deliver_from;
-        place.late = t.late;
-        place.stop = t.stop;
-        decoded
+        let used = direct::tick_into(bytes, place)?;
+        if used != bytes.len() {
+            return Err(CodecError::TrailingPayload {
+                extra: bytes.len() - used,
+            });
+        }
+        Ok(())
     }
 }
 
@@ -861,6 +845,101 @@ pub(crate) mod tests {
                 ok,
                 "{winners} winners, {bids} bids: {serde:?}"
             );
+        }
+    }
+
+    fn any_track() -> impl Strategy<Value = Track> {
+        (
+            prop_oneof![any::<u32>(), 0u32..300],
+            proptest::array::uniform3(bits()),
+            proptest::array::uniform3(bits()),
+        )
+            .prop_map(|(id, pos, vel)| Track { id, pos, vel })
+    }
+
+    /// Ticks of any shape, valid or not: the decoders run before validation.
+    fn any_tick() -> impl Strategy<Value = AgentTick> {
+        let ids = || prop_oneof![any::<u32>(), 0u32..300];
+        (
+            (
+                prop_oneof![any::<u64>(), 0u64..70_000],
+                bits(),
+                ids(),
+                any::<bool>(),
+            ),
+            proptest::collection::vec(any_track(), 0..12),
+            proptest::collection::vec(any_track(), 0..12),
+            proptest::collection::vec(ids(), 0..12),
+            proptest::collection::vec((ids(), prop_oneof![any::<u64>(), 0u64..300]), 0..6),
+        )
+            .prop_map(
+                |((tick, t, agent, stop), targets, threats, deliver_from, late)| AgentTick {
+                    observation: Observation {
+                        tick,
+                        t,
+                        agent,
+                        targets,
+                        threats,
+                    },
+                    deliver_from,
+                    late,
+                    stop,
+                },
+            )
+    }
+
+    fn tick_bytes(t: &AgentTick) -> Vec<u8> {
+        let mut out = Vec::new();
+        t.encode_payload_into(&mut out).unwrap();
+        out
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(2048))]
+        /// The direct reader decodes a tick as serde does, bit for bit, and refuses what serde
+        /// refuses, with the same label — into a tick that held another.
+        #[test]
+        fn ticks_match_bincode(
+            t in any_tick(),
+            before in any_tick(),
+            how in any::<u8>(),
+            at in any::<usize>(),
+            v in any::<u8>(),
+        ) {
+            let bytes = mangle(tick_bytes(&t), how, at, v);
+            let mut fast = before;
+            let a = AgentTick::decode_payload_into(&bytes, &mut fast);
+            let b = decode_serde::<AgentTick>(&bytes);
+            match (&a, &b) {
+                (Ok(()), Ok(serde)) => prop_assert_eq!(tick_bytes(&fast), tick_bytes(serde)),
+                (Err(x), Err(y)) => prop_assert_eq!(x.label(), y.label()),
+                _ => prop_assert!(false, "direct {a:?}, serde {b:?}"),
+            }
+            if how % 6 == 0 {
+                prop_assert!(a.is_ok());
+            }
+        }
+    }
+
+    /// A tick's reads claim what bincode's do: 21 000 tracks claim 1 092 000 bytes (a 4-byte id
+    /// and six 8-byte floats each), over the 1 048 576 of the limit, in 1 029 000 bytes; 20 000
+    /// claim 1 040 000, under it.
+    #[test]
+    fn a_ticks_size_limit_is_bincodes() {
+        for (tracks, ok) in [(21_000, false), (20_000, true)] {
+            let mut t = AgentTick::default();
+            let track = Track {
+                id: 0,
+                pos: [0.0; 3],
+                vel: [0.0; 3],
+            };
+            t.observation.targets = vec![track; tracks];
+            let bytes = tick_bytes(&t);
+            let mut fast = AgentTick::default();
+            let a = AgentTick::decode_payload_into(&bytes, &mut fast);
+            let b = decode_serde::<AgentTick>(&bytes);
+            assert_eq!(a.is_ok(), ok, "{tracks} tracks: {a:?}");
+            assert_eq!(b.is_ok(), ok, "{tracks} tracks: {b:?}");
         }
     }
 

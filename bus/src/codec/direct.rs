@@ -1,22 +1,24 @@
-//! A peer message's payload read straight from bincode 2's standard encoding, without serde:
-//! the same bytes, the same values, the same refusals, several times faster. An agent decodes
-//! every message a tick delivers — at N = 64 about nine 64-wide CBBA tables a tick, at
-//! N = 256 about a hundred 256-wide ones — and serde's visitor, one call chain per element,
-//! made decoding the largest cost of an agent's own beside `decide` (measured in
-//! BENCHMARKS.md).
+//! Peer messages' and ticks' payloads read straight from bincode 2's standard encoding,
+//! without serde: the same bytes, the same values, the same refusals, several times faster.
+//! An agent decodes every message a tick delivers — at N = 64 about nine 64-wide CBBA tables a
+//! tick, at N = 256 about a hundred 256-wide ones — and its own tick, at N = 64 68 target
+//! tracks and up to 64 threat tracks; serde's visitor, one call chain per element, made these
+//! decodes the largest cost of an agent's own beside `decide` (measured in BENCHMARKS.md).
 //!
 //! The encoding (bincode 2, `config::standard()`): fields in declaration order; integers as
 //! varints — one byte up to 250, else a tag 251 / 252 / 253 and a little-endian u16 / u32 /
 //! u64 (a u32 refuses 253, both refuse 254 and 255) — signed ones zigzag-mapped first; `f64`
-//! as 8 little-endian bytes; `[f64; 3]` as three of them; a `Vec` as its length (a varint
-//! usize) then its elements. bincode's size limit counts what each read claims (4 bytes for
-//! a 32-bit integer, 8 for a 64-bit one or a length, whatever its varint's size), and so does
-//! this reader, so a payload bincode would refuse for its limit is refused here too.
-//! `matches_bincode` (codec.rs) holds the two decoders to each other on valid and mangled
-//! payloads.
+//! as 8 little-endian bytes; `[f64; 3]` and a tuple as their elements; a `bool` as one byte,
+//! 0 or 1; a `Vec` as its length (a varint usize) then its elements. bincode's size limit
+//! counts what each read claims (1 byte for a `bool`, 4 for a 32-bit integer, 8 for a 64-bit
+//! one or a length, whatever its varint's size), and so does this reader, so a payload bincode
+//! would refuse for its limit is refused here too. `matches_bincode` and
+//! `ticks_match_bincode` (codec tests) hold the two decoders to each other on valid and
+//! mangled payloads.
 
 use super::{CodecError, MAX_PAYLOAD};
-use hawk_model::msg::{CbbaTables, PeerMessage};
+use crate::transport::AgentTick;
+use hawk_model::msg::{CbbaTables, PeerMessage, Track};
 
 struct Reader<'a> {
     bytes: &'a [u8],
@@ -111,6 +113,16 @@ impl Reader<'_> {
         Ok(())
     }
 
+    /// A `Vec`'s length, refused if its elements, each at least one byte, cannot all be
+    /// there: no read claims what the payload cannot hold.
+    fn short_len(&mut self) -> Result<usize, CodecError> {
+        let n = self.len()?;
+        if n > self.bytes.len() - self.at {
+            return Err(refuse("unexpected end"));
+        }
+        Ok(n)
+    }
+
     fn i32s(&mut self, out: &mut Vec<i32>) -> Result<(), CodecError> {
         let n = self.len()?;
         // Each element takes at least one byte: a longer claim cannot be met.
@@ -123,11 +135,61 @@ impl Reader<'_> {
         }
         Ok(())
     }
+
+    fn bool(&mut self) -> Result<bool, CodecError> {
+        self.claim(1)?;
+        match self.take::<1>()? {
+            [0] => Ok(false),
+            [1] => Ok(true),
+            _ => Err(refuse("invalid boolean value")),
+        }
+    }
+
+    /// Each track's six floats in one bounds check and one claim of their 48 bytes (what
+    /// bincode's six reads claim together).
+    fn tracks(&mut self, out: &mut Vec<Track>) -> Result<(), CodecError> {
+        let n = self.short_len()?;
+        out.clear();
+        for _ in 0..n {
+            let id = self.u32()?;
+            self.claim(48)?;
+            let b: [u8; 48] = self.take()?;
+            let f = |i: usize| {
+                let mut x = [0u8; 8];
+                x.copy_from_slice(&b[8 * i..8 * i + 8]);
+                f64::from_le_bytes(x)
+            };
+            out.push(Track {
+                id,
+                pos: [f(0), f(1), f(2)],
+                vel: [f(3), f(4), f(5)],
+            });
+        }
+        Ok(())
+    }
+
+    fn u32s(&mut self, out: &mut Vec<u32>) -> Result<(), CodecError> {
+        let n = self.short_len()?;
+        out.clear();
+        for _ in 0..n {
+            out.push(self.u32()?);
+        }
+        Ok(())
+    }
+
+    fn u32_u64s(&mut self, out: &mut Vec<(u32, u64)>) -> Result<(), CodecError> {
+        let n = self.short_len()?;
+        out.clear();
+        for _ in 0..n {
+            out.push((self.u32()?, self.u64()?));
+        }
+        Ok(())
+    }
 }
 
 /// Decodes a peer message's payload into `place`, reusing its vectors; the number of bytes
 /// it used. On an error `place` holds a partial message (the caller discards it).
-pub(super) fn read_into(bytes: &[u8], place: &mut PeerMessage) -> Result<usize, CodecError> {
+pub(super) fn peer_into(bytes: &[u8], place: &mut PeerMessage) -> Result<usize, CodecError> {
     let mut r = Reader {
         bytes,
         at: 0,
@@ -150,5 +212,25 @@ pub(super) fn read_into(bytes: &[u8], place: &mut PeerMessage) -> Result<usize, 
     r.i32s(winners)?;
     r.f64s(bids)?;
     r.f64s(stamps)?;
+    Ok(r.at)
+}
+
+/// Decodes a tick's payload into `place`, reusing its vectors; the number of bytes it used.
+/// On an error `place` holds a partial tick (the caller discards it).
+pub(super) fn tick_into(bytes: &[u8], place: &mut AgentTick) -> Result<usize, CodecError> {
+    let mut r = Reader {
+        bytes,
+        at: 0,
+        claimed: 0,
+    };
+    let o = &mut place.observation;
+    o.tick = r.u64()?;
+    o.t = r.f64()?;
+    o.agent = r.u32()?;
+    r.tracks(&mut o.targets)?;
+    r.tracks(&mut o.threats)?;
+    r.u32s(&mut place.deliver_from)?;
+    r.u32_u64s(&mut place.late)?;
+    place.stop = r.bool()?;
     Ok(r.at)
 }
