@@ -6,7 +6,8 @@
 //! beside them (`zenoh::auth::Seal`: tagging a frame as it is published, checking one as it
 //! is heard). `cargo bench -p hawk-bus --bench codec [--features zenoh]`.
 
-use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use criterion::measurement::WallTime;
+use criterion::{criterion_group, criterion_main, BenchmarkGroup, BenchmarkId, Criterion};
 use hawk_bus::codec::{self, Wire, HEADER_LEN};
 use hawk_bus::transport::AgentTick;
 use hawk_model::msg::{CbbaTables, Observation, PeerMessage, Track};
@@ -42,6 +43,22 @@ impl<'de, T: Deserialize<'de>> serde::de::DeserializeSeed<'de> for InPlace<'_, T
     }
 }
 
+/// bincode's serde decode of `payload` in place into `place`, as `serde`/`n` of `g`.
+fn serde_in_place<T: for<'de> Deserialize<'de>>(
+    g: &mut BenchmarkGroup<'_, WallTime>,
+    n: usize,
+    payload: &[u8],
+    place: &mut T,
+) {
+    let config = bincode::config::standard().with_limit::<{ codec::MAX_PAYLOAD }>();
+    g.bench_with_input(BenchmarkId::new("serde", n), &payload, |b, p| {
+        b.iter(|| {
+            bincode::serde::seed_decode_from_slice(InPlace(&mut *place), black_box(p), config)
+                .unwrap()
+        })
+    });
+}
+
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("decode-peer");
     for n in [6usize, 64, 256] {
@@ -51,13 +68,7 @@ fn bench(c: &mut Criterion) {
             b.iter(|| codec::decode_into(black_box(f), n, &mut place).unwrap())
         });
         let payload = &frame[HEADER_LEN..];
-        let config = bincode::config::standard().with_limit::<{ codec::MAX_PAYLOAD }>();
-        g.bench_with_input(BenchmarkId::new("serde", n), &payload, |b, p| {
-            b.iter(|| {
-                bincode::serde::seed_decode_from_slice(InPlace(&mut place), black_box(p), config)
-                    .unwrap()
-            })
-        });
+        serde_in_place(&mut g, n, payload, &mut place);
     }
     g.finish();
 }
@@ -93,13 +104,7 @@ fn bench_tick(c: &mut Criterion) {
         g.bench_with_input(BenchmarkId::new("direct", n), &payload, |b, p| {
             b.iter(|| AgentTick::decode_payload_into(black_box(p), &mut place).unwrap())
         });
-        let config = bincode::config::standard().with_limit::<{ codec::MAX_PAYLOAD }>();
-        g.bench_with_input(BenchmarkId::new("serde", n), &payload, |b, p| {
-            b.iter(|| {
-                bincode::serde::seed_decode_from_slice(InPlace(&mut place), black_box(p), config)
-                    .unwrap()
-            })
-        });
+        serde_in_place(&mut g, n, payload, &mut place);
     }
     g.finish();
 }

@@ -784,6 +784,23 @@ pub(crate) mod tests {
         bytes
     }
 
+    /// The direct reader's answer `a` (the value it left in `fast`) is serde's `b`: the same
+    /// value, compared by its encoding (NaN payloads and −0 included), or a refusal with the
+    /// same label.
+    fn agree<M: std::fmt::Debug>(
+        a: &Result<(), CodecError>,
+        fast: &M,
+        b: &Result<M, CodecError>,
+        bytes: fn(&M) -> Vec<u8>,
+    ) -> Result<(), TestCaseError> {
+        match (a, b) {
+            (Ok(()), Ok(serde)) => prop_assert_eq!(bytes(fast), bytes(serde)),
+            (Err(x), Err(y)) => prop_assert_eq!(x.label(), y.label()),
+            _ => prop_assert!(false, "direct {a:?}, serde {b:?}"),
+        }
+        Ok(())
+    }
+
     fn peer_bytes(m: &PeerMessage) -> Vec<u8> {
         let mut out = Vec::new();
         encode_serde_into(m, &mut out).unwrap();
@@ -805,12 +822,8 @@ pub(crate) mod tests {
             let bytes = mangle(peer_bytes(&m), how, at, v);
             let (mut fast, mut serde) = (before.clone(), before);
             let a = PeerMessage::decode_payload_into(&bytes, &mut fast);
-            let b = decode_serde_into(&bytes, &mut serde);
-            match (&a, &b) {
-                (Ok(()), Ok(())) => prop_assert_eq!(peer_bytes(&fast), peer_bytes(&serde)),
-                (Err(x), Err(y)) => prop_assert_eq!(x.label(), y.label()),
-                _ => prop_assert!(false, "direct {a:?}, serde {b:?}"),
-            }
+            let b = decode_serde_into(&bytes, &mut serde).map(|()| serde);
+            agree(&a, &fast, &b, peer_bytes)?;
             if how % 6 == 0 {
                 prop_assert!(a.is_ok());
             }
@@ -910,11 +923,7 @@ pub(crate) mod tests {
             let mut fast = before;
             let a = AgentTick::decode_payload_into(&bytes, &mut fast);
             let b = decode_serde::<AgentTick>(&bytes);
-            match (&a, &b) {
-                (Ok(()), Ok(serde)) => prop_assert_eq!(tick_bytes(&fast), tick_bytes(serde)),
-                (Err(x), Err(y)) => prop_assert_eq!(x.label(), y.label()),
-                _ => prop_assert!(false, "direct {a:?}, serde {b:?}"),
-            }
+            agree(&a, &fast, &b, tick_bytes)?;
             if how % 6 == 0 {
                 prop_assert!(a.is_ok());
             }
