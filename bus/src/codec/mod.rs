@@ -297,11 +297,7 @@ fn encode_serde_into<T: Serialize>(value: &T, out: &mut Vec<u8>) -> Result<(), C
 fn decode_serde<T: for<'de> Deserialize<'de>>(bytes: &[u8]) -> Result<T, CodecError> {
     let (value, used) = bincode::serde::decode_from_slice::<T, _>(bytes, config())
         .map_err(|e| CodecError::Payload(e.to_string()))?;
-    if used != bytes.len() {
-        return Err(CodecError::TrailingPayload {
-            extra: bytes.len() - used,
-        });
-    }
+    all_used(bytes, used)?;
     Ok(value)
 }
 
@@ -318,18 +314,21 @@ impl<'de, T: Deserialize<'de>> serde::de::DeserializeSeed<'de> for InPlace<'_, T
     }
 }
 
+/// A payload's decode used every byte of it: what is left over is refused, not ignored.
+fn all_used(bytes: &[u8], used: usize) -> Result<(), CodecError> {
+    match bytes.len() - used {
+        0 => Ok(()),
+        extra => Err(CodecError::TrailingPayload { extra }),
+    }
+}
+
 fn decode_serde_into<T: for<'de> Deserialize<'de>>(
     bytes: &[u8],
     place: &mut T,
 ) -> Result<(), CodecError> {
     let ((), used) = bincode::serde::seed_decode_from_slice(InPlace(place), bytes, config())
         .map_err(|e| CodecError::Payload(e.to_string()))?;
-    if used != bytes.len() {
-        return Err(CodecError::TrailingPayload {
-            extra: bytes.len() - used,
-        });
-    }
-    Ok(())
+    all_used(bytes, used)
 }
 
 fn finite(field: &'static str, x: f64) -> Result<(), CodecError> {
@@ -521,12 +520,7 @@ impl Wire for PeerMessage {
     /// refusals as [`decode_serde_into`]).
     fn decode_payload_into(bytes: &[u8], place: &mut Self) -> Result<(), CodecError> {
         let used = direct::peer_into(bytes, place)?;
-        if used != bytes.len() {
-            return Err(CodecError::TrailingPayload {
-                extra: bytes.len() - used,
-            });
-        }
-        Ok(())
+        all_used(bytes, used)
     }
 }
 
@@ -623,12 +617,7 @@ impl Wire for AgentTick {
     /// directly (the same values and refusals as [`decode_serde_into`]).
     fn decode_payload_into(bytes: &[u8], place: &mut Self) -> Result<(), CodecError> {
         let used = direct::tick_into(bytes, place)?;
-        if used != bytes.len() {
-            return Err(CodecError::TrailingPayload {
-                extra: bytes.len() - used,
-            });
-        }
-        Ok(())
+        all_used(bytes, used)
     }
 }
 

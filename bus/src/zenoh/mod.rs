@@ -245,7 +245,7 @@ impl Keys {
         format!("{}/alive/agent/{i}", self.prefix)
     }
     pub(crate) fn agent_alive(&self, i: u32, tag: &str) -> String {
-        format!("{}/alive/agent/{i}/{tag}", self.prefix)
+        format!("{}/{tag}", self.agent_alive_topic(i))
     }
     /// Every agent presence token, and anything else declared under their prefix: what is
     /// not an agent's own is counted, not believed.
